@@ -1,0 +1,80 @@
+"""Every frame conversion of the project: yaw <-> quaternion, J(psi), world <-> body.
+
+Conventions (marine, as in the paper and Fossen): world frame ``odom_ned`` (x north,
+y east, z down), body frame ``base_link_frd`` (x forward, y right, z down). The
+vehicle is 4-DOF: roll and pitch are zero, so the orientation is a rotation by psi
+about the (down) z axis. Odometry carries the pose in the world frame and the twist
+in the body frame (REP-105). Nothing else in the project converts frames.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+WORLD_FRAME = 'odom_ned'
+BODY_FRAME = 'base_link_frd'
+
+
+def wrap_angle(angle: float) -> float:
+    """Wrap an angle to [-pi, pi)."""
+    return (angle + math.pi) % (2.0 * math.pi) - math.pi
+
+
+def yaw_to_quaternion(psi: float) -> tuple[float, float, float, float]:
+    """Quaternion (x, y, z, w) of a rotation by ``psi`` about the z axis."""
+    half = 0.5 * psi
+    return (0.0, 0.0, math.sin(half), math.cos(half))
+
+
+def quaternion_to_yaw(x: float, y: float, z: float, w: float) -> float:
+    """Yaw of a quaternion (x, y, z, w), wrapped to [-pi, pi].
+
+    Uses the full ZYX formula, so a quaternion with small roll and pitch still gives
+    its heading; the quaternion need not be normalised.
+    """
+    return math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+
+
+def rotation_j(psi: float) -> np.ndarray:
+    """J(psi) of the 4-DOF model: body velocity nu -> world rate eta'."""
+    c, s = math.cos(psi), math.sin(psi)
+    return np.array([[c, -s, 0.0, 0.0],
+                     [s, c, 0.0, 0.0],
+                     [0.0, 0.0, 1.0, 0.0],
+                     [0.0, 0.0, 0.0, 1.0]])
+
+
+def body_to_world(psi: float, vec: np.ndarray) -> np.ndarray:
+    """J(psi) @ vec for a 4-vector [x, y, z, yaw] (velocity, force, ...)."""
+    c, s = math.cos(psi), math.sin(psi)
+    return np.array([c * vec[0] - s * vec[1], s * vec[0] + c * vec[1], vec[2], vec[3]])
+
+
+def world_to_body(psi: float, vec: np.ndarray) -> np.ndarray:
+    """J(psi)^T @ vec for a 4-vector [x, y, z, yaw]."""
+    c, s = math.cos(psi), math.sin(psi)
+    return np.array([c * vec[0] + s * vec[1], -s * vec[0] + c * vec[1], vec[2], vec[3]])
+
+
+def odometry_fields(eta: np.ndarray, nu: np.ndarray) -> tuple[tuple[float, ...], ...]:
+    """The numbers an Odometry message carries for pose ``eta`` and body twist ``nu``.
+
+    Returns (position xyz, orientation xyzw, linear xyz, angular xyz).
+    """
+    return ((float(eta[0]), float(eta[1]), float(eta[2])),
+            yaw_to_quaternion(float(eta[3])),
+            (float(nu[0]), float(nu[1]), float(nu[2])),
+            (0.0, 0.0, float(nu[3])))
+
+
+def state_from_odometry(position, orientation, linear, angular) -> tuple[np.ndarray, np.ndarray]:
+    """(eta, eta') in the world frame from Odometry numbers (pose world, twist body).
+
+    The inverse of :func:`odometry_fields` followed by J(psi): node and offline run
+    both call it, so they see bit-identical states.
+    """
+    psi = quaternion_to_yaw(*orientation)
+    eta = np.array([position[0], position[1], position[2], psi], dtype=float)
+    nu = np.array([linear[0], linear[1], linear[2], angular[2]], dtype=float)
+    return eta, body_to_world(psi, nu)

@@ -1,0 +1,120 @@
+"""The adaptive law of Sahu & Subudhi (2014), eqs. 9-11 and 37, as printed.
+
+tau = Y(eta_d', eta_d'') alpha_hat - K_D s,   alpha_hat' = -Gamma Y^T s,
+s = e_v + Lambda e_p, with the desired-state regressor and 8 parameters
+alpha = [m11, d11, m22, d22, m33, d33, m44, d44] (d_ii: quadratic damping).
+tau is an inertial-frame force (the paper's plant is written in world coordinates).
+See shared/design/CONTROL.md, section 1, for what is printed and what is wrong.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .frames import wrap_angle
+from .reference import ReferenceSample
+from .validation import finite_vector
+
+PAPER_PARAM_NAMES: tuple[str, ...] = ('m11', 'd11', 'm22', 'd22', 'm33', 'd33', 'm44', 'd44')
+# Table 1: masses and the quadratic damping coefficients (the regressor's columns)
+PAPER_ALPHA_TRUE: tuple[float, ...] = (100.0, 222.15, 109.0, 400.18, 125.0, 225.76, 28.8, 11.78)
+PAPER_K_D: tuple[float, ...] = (10.0, 20.0, 50.0, 10.0)
+PAPER_LAMBDA: tuple[float, ...] = (50.0, 10.0, 20.0, 20.0)
+GAMMA_PRESETS: dict[str, tuple[float, ...]] = {
+    # as printed: positive semi-definite, d22, m33 and d33 never adapt
+    'paper': (200.0, 10.0, 20.0, 0.0, 0.0, 0.0, 10.0, 10.0),
+    # positive definite (CONTROL.md 2.3)
+    'recommended': (200.0, 10.0, 20.0, 10.0, 20.0, 10.0, 10.0, 10.0),
+}
+
+
+@dataclass(frozen=True)
+class PaperLawParams:
+    """Gains and initial estimate of the paper's law, validated on construction."""
+
+    k_d: tuple[float, ...] = PAPER_K_D
+    lam: tuple[float, ...] = PAPER_LAMBDA
+    gamma: tuple[float, ...] = GAMMA_PRESETS['paper']
+    alpha0: tuple[float, ...] = tuple(0.5 * a for a in PAPER_ALPHA_TRUE)
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, 'k_d', finite_vector('k_d', self.k_d, 4, positive=True))
+        object.__setattr__(self, 'lam', finite_vector('lambda', self.lam, 4, positive=True))
+        object.__setattr__(self, 'gamma',
+                           finite_vector('gamma', self.gamma, 8, nonnegative=True))
+        object.__setattr__(self, 'alpha0', finite_vector('alpha0', self.alpha0, 8))
+
+
+@dataclass(frozen=True)
+class LawOutput:
+    """One evaluation of a law: the force, the estimate's rate and the sliding variable."""
+
+    tau: np.ndarray            # inertial frame for the paper law
+    theta_rate: np.ndarray     # d/dt of the estimate
+    s: np.ndarray
+
+
+def paper_regressor(ref: ReferenceSample) -> np.ndarray:
+    """Y of eq. 37 (4 x 8): rows [eta_d_i'', |eta_d_i'| eta_d_i'] in columns (m_ii, d_ii)."""
+    y = np.zeros((4, 8))
+    for i in range(4):
+        y[i, 2 * i] = ref.eta_ddot[i]
+        y[i, 2 * i + 1] = abs(ref.eta_dot[i]) * ref.eta_dot[i]
+    return y
+
+
+def tracking_errors(eta: np.ndarray, eta_dot: np.ndarray,
+                    ref: ReferenceSample) -> tuple[np.ndarray, np.ndarray]:
+    """(e_p, e_v) with the yaw error wrapped to [-pi, pi)."""
+    e_p = eta - ref.eta
+    e_p[3] = wrap_angle(e_p[3])
+    return e_p, eta_dot - ref.eta_dot
+
+
+def paper_law(eta: np.ndarray, eta_dot: np.ndarray, ref: ReferenceSample,
+              alpha_hat: np.ndarray, params: PaperLawParams) -> LawOutput:
+    """Eqs. 9-11: inertial force and adaptation rate for one state."""
+    e_p, e_v = tracking_errors(eta, eta_dot, ref)
+    s = e_v + np.asarray(params.lam) * e_p
+    y = paper_regressor(ref)
+    tau = y @ alpha_hat - np.asarray(params.k_d) * s
+    rate = -np.asarray(params.gamma) * (y.T @ s)
+    return LawOutput(tau=tau, theta_rate=rate, s=s)
+
+
+@dataclass
+class AdaptiveController:
+    """Discrete-time driver of a law: one call per state sample.
+
+    The estimate is integrated by explicit Euler between samples: at a sample at time
+    t_k it first advances theta_hat by (t_k - t_{k-1}) times the rate found at t_{k-1},
+    then evaluates the law. A gap longer than ``max_gap_ns`` (lost data) is not
+    integrated: the estimate is frozen across it rather than jumping.
+    """
+
+    params: PaperLawParams
+    max_gap_ns: int = 500_000_000
+    theta_hat: np.ndarray = field(init=False)
+    _last_t_ns: int | None = field(init=False, default=None)
+    _last_rate: np.ndarray | None = field(init=False, default=None)
+
+    names = PAPER_PARAM_NAMES
+
+    def __post_init__(self) -> None:
+        self.theta_hat = np.array(self.params.alpha0, dtype=float)
+
+    def update(self, t_ns: int, eta: np.ndarray, eta_dot: np.ndarray,
+               ref: ReferenceSample) -> LawOutput:
+        """Advance the estimate to ``t_ns`` and evaluate the law there."""
+        if self._last_t_ns is not None and self._last_rate is not None:
+            gap = t_ns - self._last_t_ns
+            if gap <= 0:
+                raise ValueError(f'sample time {t_ns} ns not after the last one '
+                                 f'{self._last_t_ns} ns')
+            if gap <= self.max_gap_ns:
+                self.theta_hat = self.theta_hat + (gap / 1e9) * self._last_rate
+        out = paper_law(eta, eta_dot, ref, self.theta_hat, self.params)
+        self._last_t_ns = t_ns
+        self._last_rate = out.theta_rate
+        return out

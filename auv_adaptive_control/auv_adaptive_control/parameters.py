@@ -1,0 +1,57 @@
+"""Node parameters as data: one spec per parameter, shared by the node, the YAML files,
+the offline run and the command line, so a value means the same everywhere.
+
+Pure (no rclpy): ``ros_parameters`` turns a spec into declared ROS parameters.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any, Callable, Generic, Mapping, Sequence, TypeVar
+
+Core = TypeVar('Core')
+
+
+@dataclass(frozen=True)
+class ParamSpec:
+    """One ROS parameter: name, typed default, description and static range."""
+
+    name: str
+    default: Any                      # bool, int, float, str, or a list of float
+    description: str
+    read_only: bool = False           # structural: fixed for the node's lifetime
+    low: float | None = None          # numeric range, as ROS descriptors show it
+    high: float | None = None
+    choices: Sequence[str] = ()
+
+    def __post_init__(self) -> None:
+        if isinstance(self.default, list):
+            object.__setattr__(self, 'default', [float(v) for v in self.default])
+
+
+@dataclass(frozen=True)
+class NodeParameters(Generic[Core]):
+    """The parameters of one node and the function that builds its core from them.
+
+    ``build`` receives every parameter's value by name and returns the validated core
+    configuration, raising ValueError with the reason for a bad value.
+    """
+
+    node_name: str
+    specs: tuple[ParamSpec, ...]
+    build: Callable[[Mapping[str, Any]], Core]
+
+    def defaults(self) -> dict[str, Any]:
+        return {s.name: s.default for s in self.specs}
+
+    def values(self, overrides: Mapping[str, Any] | None = None) -> dict[str, Any]:
+        """Defaults updated with ``overrides``; an unknown name is an error."""
+        values = self.defaults()
+        for key, value in (overrides or {}).items():
+            if key not in values:
+                raise ValueError(f'{self.node_name}: unknown parameter {key!r}; known: '
+                                 f'{", ".join(sorted(values))}')
+            values[key] = value
+        return values
+
+    def build_from(self, overrides: Mapping[str, Any] | None = None) -> Core:
+        return self.build(self.values(overrides))

@@ -1,0 +1,32 @@
+"""Topic names and message types of the project's graph, shared by every node and tool.
+
+Names are relative so that the default namespace ``auv`` (or any remapping) applies;
+``/clock`` is global by ROS convention.
+"""
+from __future__ import annotations
+
+ODOM = 'odom'
+CMD_WRENCH = 'cmd_wrench'
+REFERENCE = 'reference'
+REFERENCE_POSE = 'reference/pose'
+ALPHA_HAT = 'alpha_hat'
+CLOCK = '/clock'
+DEFAULT_NAMESPACE = 'auv'
+
+# topic (relative) -> ROS type name, for the recorder and the bag tools
+TYPES: dict[str, str] = {
+    ODOM: 'nav_msgs/msg/Odometry',
+    CMD_WRENCH: 'geometry_msgs/msg/WrenchStamped',
+    REFERENCE: 'trajectory_msgs/msg/MultiDOFJointTrajectory',
+    REFERENCE_POSE: 'geometry_msgs/msg/PoseStamped',
+    ALPHA_HAT: 'std_msgs/msg/Float64MultiArray',
+    CLOCK: 'rosgraph_msgs/msg/Clock',
+}
+
+
+def resolve(topic: str, namespace: str = DEFAULT_NAMESPACE) -> str:
+    """Absolute name of a project topic under ``namespace``."""
+    if topic.startswith('/'):
+        return topic
+    ns = '/' + namespace.strip('/') if namespace.strip('/') else ''
+    return f'{ns}/{topic}'
