@@ -78,3 +78,24 @@ def state_from_odometry(position, orientation, linear, angular) -> tuple[np.ndar
     eta = np.array([position[0], position[1], position[2], psi], dtype=float)
     nu = np.array([linear[0], linear[1], linear[2], angular[2]], dtype=float)
     return eta, body_to_world(psi, nu)
+
+
+def reference_fields(eta_d: np.ndarray, eta_d_dot: np.ndarray,
+                     eta_d_ddot: np.ndarray) -> tuple[tuple[float, ...], ...]:
+    """Numbers of one reference point: (translation, rotation xyzw, velocity linear,
+    velocity angular, acceleration linear, acceleration angular), all world frame."""
+    return ((float(eta_d[0]), float(eta_d[1]), float(eta_d[2])),
+            yaw_to_quaternion(float(eta_d[3])),
+            (float(eta_d_dot[0]), float(eta_d_dot[1]), float(eta_d_dot[2])),
+            (0.0, 0.0, float(eta_d_dot[3])),
+            (float(eta_d_ddot[0]), float(eta_d_ddot[1]), float(eta_d_ddot[2])),
+            (0.0, 0.0, float(eta_d_ddot[3])))
+
+
+def reference_from_fields(translation, rotation, lin_vel, ang_vel, lin_acc,
+                          ang_acc) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(eta_d, eta_d', eta_d'') from the numbers of :func:`reference_fields`."""
+    eta = np.array([translation[0], translation[1], translation[2],
+                    quaternion_to_yaw(*rotation)], dtype=float)
+    return (eta, np.array([lin_vel[0], lin_vel[1], lin_vel[2], ang_vel[2]], dtype=float),
+            np.array([lin_acc[0], lin_acc[1], lin_acc[2], ang_acc[2]], dtype=float))

@@ -44,14 +44,45 @@ class NodeParameters(Generic[Core]):
         return {s.name: s.default for s in self.specs}
 
     def values(self, overrides: Mapping[str, Any] | None = None) -> dict[str, Any]:
-        """Defaults updated with ``overrides``; an unknown name is an error."""
+        """Defaults updated with ``overrides``, each coerced to its parameter's type (as
+        ROS would hold it); an unknown name or a wrong type is a ValueError."""
+        specs = {s.name: s for s in self.specs}
         values = self.defaults()
         for key, value in (overrides or {}).items():
-            if key not in values:
+            if key not in specs:
                 raise ValueError(f'{self.node_name}: unknown parameter {key!r}; known: '
-                                 f'{", ".join(sorted(values))}')
-            values[key] = value
+                                 f'{", ".join(sorted(specs))}')
+            values[key] = coerce(specs[key], value)
         return values
 
     def build_from(self, overrides: Mapping[str, Any] | None = None) -> Core:
         return self.build(self.values(overrides))
+
+
+def coerce(spec: ParamSpec, value: Any) -> Any:
+    """``value`` as the type of ``spec.default`` (int -> float allowed, as ROS allows in
+    YAML), or ValueError naming the parameter."""
+    default = spec.default
+    try:
+        if isinstance(default, bool):
+            if not isinstance(value, bool):
+                raise TypeError
+            return value
+        if isinstance(default, int):
+            if isinstance(value, bool) or not isinstance(value, int):
+                raise TypeError
+            return value
+        if isinstance(default, float):
+            if isinstance(value, bool) or not isinstance(value, (int, float)):
+                raise TypeError
+            return float(value)
+        if isinstance(default, str):
+            if not isinstance(value, str):
+                raise TypeError
+            return value
+        if isinstance(value, (str, bytes)) or any(isinstance(v, bool) for v in value):
+            raise TypeError
+        return [float(v) for v in value]
+    except (TypeError, ValueError):
+        kind = 'list of numbers' if isinstance(default, list) else type(default).__name__
+        raise ValueError(f'parameter {spec.name} must be a {kind}, got {value!r}') from None

@@ -1,0 +1,34 @@
+# The project's entry points. `make demo` and `make test` work on a fresh machine with
+# Python 3.11+ (they create .venv and install everything pinned).
+PYTHON ?= python3
+VENV ?= .venv
+PY := $(VENV)/bin/python
+PACKAGES := ./auv_adaptive_control ./auv_trajectory ./auv_sim_plant
+# ament index of the venv, so `ros2 run`-style lookups (and message definitions) resolve
+export AMENT_PREFIX_PATH := $(abspath $(VENV))
+export ROS_AUTOMATIC_DISCOVERY_RANGE ?= LOCALHOST
+DEMO_DOMAIN ?= 42
+
+.PHONY: venv install demo test bench lint clean
+
+$(VENV)/.deps: requirements.txt requirements-test.txt
+	$(PYTHON) -m venv $(VENV)
+	$(PY) -m pip install --quiet --upgrade pip
+	$(PY) -m pip install --quiet -r requirements.txt -r requirements-test.txt
+	touch $@
+
+venv: $(VENV)/.deps
+
+install: venv
+	$(PY) -m pip install --quiet --no-deps --no-build-isolation --force-reinstall $(PACKAGES)
+
+demo: install
+	ROS_DOMAIN_ID=$(DEMO_DOMAIN) $(VENV)/bin/auv-sim --scenario paper-circle --plant paper \
+	  --law paper --gamma paper --alpha0 0.5 --start origin --transport dds --clock lockstep \
+	  --summary bags/last-summary.json
+
+test: install
+	$(VENV)/bin/pytest
+
+clean:
+	rm -rf $(VENV) build */build */*.egg-info .pytest_cache

@@ -1,0 +1,247 @@
+"""Reads the project's rosbag2 MCAP bags: raw messages in log-time order, topics, run metadata.
+
+A bag is a directory with ``metadata.yaml`` and ``<name>_0.mcap`` (what ``ros2 bag`` and
+the recorder write) or a lone ``.mcap`` file. Every problem a user can cause (missing
+path, no metadata.yaml, a file cut off by a kill, a file that is not MCAP) is a
+``BagError`` with a message that says what to do, never a traceback from a library.
+"""
+from __future__ import annotations
+
+import importlib
+import io
+import os
+import struct
+from dataclasses import dataclass
+from functools import lru_cache
+from pathlib import Path
+from typing import Any, Iterable, Iterator, NamedTuple
+
+import yaml
+from mcap.exceptions import McapError
+from mcap.reader import SeekingReader
+
+MAGIC = b'\x89MCAP0\r\n'
+FOOTER_RECORD_SIZE = 1 + 8 + 8 + 8 + 4      # opcode, length, summary_start, offset, crc
+METADATA_FILE = 'metadata.yaml'
+
+
+class BagError(Exception):
+    """A bag that cannot be opened or read; ``str()`` is a one-line message for the user."""
+
+
+class BagMessage(NamedTuple):
+    """One recorded message: raw CDR bytes as received, times in integer nanoseconds."""
+
+    topic: str
+    type_name: str
+    log_time_ns: int
+    publish_time_ns: int
+    data: bytes
+
+
+@dataclass(frozen=True)
+class TopicInfo:
+    """A topic of a bag: its ROS type and how many messages it has."""
+
+    type: str
+    count: int
+
+
+def _check_magic(path: Path) -> None:
+    """BagError unless ``path`` starts with the MCAP magic (a foreign file otherwise)."""
+    try:
+        with path.open('rb') as f:
+            head = f.read(len(MAGIC))
+    except OSError as exc:
+        raise BagError(f'cannot read {path}: {exc.strerror or exc}') from None
+    if head != MAGIC:
+        raise BagError(f'{path} is not an MCAP file (it does not start with the MCAP magic)')
+
+
+def mcap_is_complete(path: Path) -> bool:
+    """True if the file ends with a footer and the closing magic (finished by its writer).
+
+    A file cut off by SIGKILL has neither; ``repair`` rebuilds it from its complete chunks.
+    """
+    size = path.stat().st_size
+    if size < 2 * len(MAGIC) + FOOTER_RECORD_SIZE:
+        return False
+    with path.open('rb') as f:
+        f.seek(size - len(MAGIC) - FOOTER_RECORD_SIZE)
+        tail = f.read()
+    return tail[-len(MAGIC):] == MAGIC and tail[0] == 0x02 and \
+        struct.unpack_from('<Q', tail, 1)[0] == FOOTER_RECORD_SIZE - 9
+
+
+def find_mcap(path: str | os.PathLike[str]) -> tuple[Path, Path | None, dict[str, Any] | None]:
+    """Resolve a bag path to (mcap file, bag dir or None, parsed metadata.yaml or None)."""
+    p = Path(path)
+    if not p.exists():
+        raise BagError(f'{p}: no such bag (neither a directory nor an .mcap file)')
+    if p.is_file():
+        return p, None, None
+    meta_path = p / METADATA_FILE
+    if not meta_path.is_file():
+        hint = (' (a recorder that was killed leaves none: run `auv-bag repair '
+                f'{p}`)') if any(p.glob('*.mcap')) else ''
+        raise BagError(f'{p}: not a bag directory, it has no {METADATA_FILE}{hint}')
+    meta = load_metadata_yaml(meta_path)
+    files = meta.get('relative_file_paths') or []
+    if meta.get('storage_identifier') != 'mcap' or len(files) != 1:
+        raise BagError(f'{meta_path}: expected storage_identifier mcap and exactly one file, '
+                       f'got {meta.get("storage_identifier")!r} and {files!r}')
+    mcap_path = p / Path(files[0]).name
+    if not mcap_path.is_file():
+        raise BagError(f'{p}: {METADATA_FILE} names {files[0]}, which does not exist')
+    return mcap_path, p, meta
+
+
+def load_metadata_yaml(path: Path) -> dict[str, Any]:
+    """The ``rosbag2_bagfile_information`` map of a metadata.yaml, or BagError."""
+    try:
+        doc = yaml.safe_load(path.read_text())
+    except (OSError, UnicodeDecodeError, yaml.YAMLError) as exc:
+        raise BagError(f'{path}: cannot read it as YAML: {exc}') from None
+    info = doc.get('rosbag2_bagfile_information') if isinstance(doc, dict) else None
+    if not isinstance(info, dict):
+        raise BagError(f'{path}: not a rosbag2 metadata file '
+                       '(no rosbag2_bagfile_information map)')
+    return info
+
+
+class BagReader:
+    """Random-access reader of one complete bag (directory or lone .mcap).
+
+    Use as a context manager or call ``close()``. Opening checks everything that can be
+    checked up front so that iteration only fails on corruption inside a chunk.
+    """
+
+    def __init__(self, path: str | os.PathLike[str]) -> None:
+        self.mcap_path, self.bag_dir, self.bag_metadata = find_mcap(path)
+        _check_magic(self.mcap_path)
+        if not mcap_is_complete(self.mcap_path):
+            where = self.bag_dir or self.mcap_path
+            raise BagError(f'{self.mcap_path} is truncated (no summary or footer: the '
+                           f'recorder was probably killed); run `auv-bag repair {where}`')
+        self._file = self.mcap_path.open('rb')
+        try:
+            self._reader = SeekingReader(self._file)
+            header = self._reader.get_header()
+            summary = self._reader.get_summary()
+        except (McapError, struct.error, ValueError, EOFError, OSError) as exc:
+            self._file.close()
+            raise BagError(f'{self.mcap_path}: corrupt MCAP file: {exc}') from None
+        if header.profile != 'ros2':
+            self._file.close()
+            raise BagError(f'{self.mcap_path}: an MCAP file but not a ROS 2 bag '
+                           f'(profile {header.profile!r}, expected "ros2")')
+        if summary is None:
+            self._file.close()
+            raise BagError(f'{self.mcap_path}: MCAP file without a summary section; '
+                           f'run `auv-bag repair` on it')
+        self._summary = summary
+
+    # --- context manager --------------------------------------------------------------
+    def __enter__(self) -> BagReader:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    def close(self) -> None:
+        self._file.close()
+
+    # --- contents ----------------------------------------------------------------------
+    def topics(self) -> dict[str, TopicInfo]:
+        """Topic name -> (type, message count), in channel order."""
+        stats = self._summary.statistics
+        counts = stats.channel_message_counts if stats else {}
+        out: dict[str, TopicInfo] = {}
+        for cid, ch in self._summary.channels.items():
+            schema = self._summary.schemas.get(ch.schema_id)
+            type_name = schema.name if schema else ''
+            prev = out.get(ch.topic)
+            n = counts.get(cid, 0) + (prev.count if prev else 0)
+            out[ch.topic] = TopicInfo(type_name, n)
+        return out
+
+    def channel_metadata(self) -> dict[str, dict[str, str]]:
+        """Topic name -> the channel's metadata (offered_qos_profiles, topic_type_hash)."""
+        return {ch.topic: dict(ch.metadata) for ch in self._summary.channels.values()}
+
+    @property
+    def message_count(self) -> int:
+        stats = self._summary.statistics
+        return stats.message_count if stats else 0
+
+    @property
+    def start_time_ns(self) -> int:
+        stats = self._summary.statistics
+        return stats.message_start_time if stats and stats.message_count else 0
+
+    @property
+    def end_time_ns(self) -> int:
+        stats = self._summary.statistics
+        return stats.message_end_time if stats and stats.message_count else 0
+
+    @property
+    def duration_ns(self) -> int:
+        return self.end_time_ns - self.start_time_ns
+
+    def metadata(self) -> dict[str, dict[str, str]]:
+        """The MCAP Metadata records (run metadata), name -> key/value map."""
+        try:
+            return {m.name: dict(m.metadata) for m in self._reader.iter_metadata()}
+        except (McapError, struct.error, ValueError, EOFError) as exc:
+            raise BagError(f'{self.mcap_path}: corrupt metadata record: {exc}') from None
+
+    def messages(self, topics: Iterable[str] | None = None) -> Iterator[BagMessage]:
+        """Every message (optionally of ``topics`` only) in log-time order, undecoded."""
+        schemas = self._summary.schemas
+        try:
+            for _schema, channel, msg in self._reader.iter_messages(
+                    topics=list(topics) if topics is not None else None,
+                    log_time_order=True):
+                s = schemas.get(channel.schema_id)
+                yield BagMessage(channel.topic, s.name if s else '', msg.log_time,
+                                 msg.publish_time, msg.data)
+        except (McapError, struct.error, ValueError, EOFError, io.UnsupportedOperation) as exc:
+            raise BagError(f'{self.mcap_path}: corrupt data: {exc}') from None
+
+    __iter__ = messages
+
+
+@lru_cache(maxsize=None)
+def message_class(type_name: str) -> Any:
+    """The Python class of ROS type ``pkg/msg/Type``.
+
+    Uses rosidl_runtime_py when it is installed (a full ROS install), else imports
+    ``pkg.msg`` directly, which is all a pip-installed rclpy offers.
+    """
+    try:
+        from rosidl_runtime_py.utilities import get_message  # type: ignore[import-not-found]
+    except ImportError:
+        get_message = None
+    if get_message is not None:
+        try:
+            return get_message(type_name)
+        except (AttributeError, ModuleNotFoundError, ValueError) as exc:
+            raise BagError(f'unknown message type {type_name!r}: {exc}') from None
+    parts = type_name.split('/')
+    if len(parts) != 3 or not all(parts):
+        raise BagError(f'message type {type_name!r} is not of the form pkg/msg/Type')
+    pkg, ns, name = parts
+    try:
+        return getattr(importlib.import_module(f'{pkg}.{ns}'), name)
+    except (ImportError, AttributeError) as exc:
+        raise BagError(f'unknown message type {type_name!r}: {exc}') from None
+
+
+def decode(type_name: str, raw: bytes) -> Any:
+    """Deserialize raw CDR bytes of ``type_name`` into its rclpy message object."""
+    from rclpy.serialization import deserialize_message
+    return deserialize_message(raw, message_class(type_name))
+
+
+__all__ = ['BagError', 'BagMessage', 'BagReader', 'TopicInfo', 'decode', 'find_mcap',
+           'load_metadata_yaml', 'mcap_is_complete', 'message_class']

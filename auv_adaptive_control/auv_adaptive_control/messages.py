@@ -1,0 +1,126 @@
+"""Copies between ROS messages and core types. Numbers only move; every conversion of
+frames or angles is in ``frames`` (pure), which the offline run calls the same way."""
+from __future__ import annotations
+
+from typing import Sequence
+
+import numpy as np
+from geometry_msgs.msg import PoseStamped, Transform, Twist, WrenchStamped
+from nav_msgs.msg import Odometry
+from std_msgs.msg import Float64MultiArray, MultiArrayDimension
+from trajectory_msgs.msg import MultiDOFJointTrajectory, MultiDOFJointTrajectoryPoint
+
+from . import frames
+from .reference import ReferenceSample, ReferenceWindow
+from .timebase import ns_to_stamp, stamp_to_ns
+
+REFERENCE_JOINT = 'base_link'   # the one "joint" of a reference window: the vehicle body
+
+
+def _xyz(vec, values) -> None:
+    vec.x, vec.y, vec.z = values
+
+
+def _xyzw(q, values) -> None:
+    q.x, q.y, q.z, q.w = values
+
+
+def fill_odometry(msg: Odometry, t_ns: int, eta: np.ndarray, nu: np.ndarray) -> Odometry:
+    """Pose (world) and body twist into ``msg``; frame ids are left as set by the caller."""
+    pos, quat, lin, ang = frames.odometry_fields(eta, nu)
+    ns_to_stamp(t_ns, msg.header.stamp)
+    _xyz(msg.pose.pose.position, pos)
+    _xyzw(msg.pose.pose.orientation, quat)
+    _xyz(msg.twist.twist.linear, lin)
+    _xyz(msg.twist.twist.angular, ang)
+    return msg
+
+
+def odometry_state(msg: Odometry) -> tuple[int, np.ndarray, np.ndarray]:
+    """(t_ns, eta, eta') in the world frame."""
+    p, q = msg.pose.pose.position, msg.pose.pose.orientation
+    lin, ang = msg.twist.twist.linear, msg.twist.twist.angular
+    eta, eta_dot = frames.state_from_odometry((p.x, p.y, p.z), (q.x, q.y, q.z, q.w),
+                                              (lin.x, lin.y, lin.z), (ang.x, ang.y, ang.z))
+    return stamp_to_ns(msg.header.stamp), eta, eta_dot
+
+
+def reference_message(t0_ns: int, dt_ns: int, samples: Sequence[ReferenceSample],
+                      frame_id: str) -> MultiDOFJointTrajectory:
+    """A window of reference samples at t0 + i dt (time_from_start = i dt)."""
+    msg = MultiDOFJointTrajectory()
+    ns_to_stamp(t0_ns, msg.header.stamp)
+    msg.header.frame_id = frame_id
+    msg.joint_names = [REFERENCE_JOINT]
+    points = []
+    for i, s in enumerate(samples):
+        tr, rot, lv, av, la, aa = frames.reference_fields(s.eta, s.eta_dot, s.eta_ddot)
+        transform, vel, acc = Transform(), Twist(), Twist()
+        _xyz(transform.translation, tr)
+        _xyzw(transform.rotation, rot)
+        _xyz(vel.linear, lv)
+        _xyz(vel.angular, av)
+        _xyz(acc.linear, la)
+        _xyz(acc.angular, aa)
+        point = MultiDOFJointTrajectoryPoint(transforms=[transform], velocities=[vel],
+                                             accelerations=[acc])
+        ns_to_stamp(i * dt_ns, point.time_from_start)
+        points.append(point)
+    msg.points = points
+    return msg
+
+
+def reference_window(msg: MultiDOFJointTrajectory) -> ReferenceWindow:
+    """The samples of a reference message; ValueError if it is not a valid window."""
+    t0 = stamp_to_ns(msg.header.stamp)
+    times, samples = [], []
+    for point in msg.points:
+        if not (point.transforms and point.velocities and point.accelerations):
+            raise ValueError('reference point needs a transform, a velocity and an '
+                             'acceleration')
+        tr, vel, acc = point.transforms[0], point.velocities[0], point.accelerations[0]
+        eta, eta_dot, eta_ddot = frames.reference_from_fields(
+            (tr.translation.x, tr.translation.y, tr.translation.z),
+            (tr.rotation.x, tr.rotation.y, tr.rotation.z, tr.rotation.w),
+            (vel.linear.x, vel.linear.y, vel.linear.z),
+            (vel.angular.x, vel.angular.y, vel.angular.z),
+            (acc.linear.x, acc.linear.y, acc.linear.z),
+            (acc.angular.x, acc.angular.y, acc.angular.z))
+        times.append(t0 + stamp_to_ns(point.time_from_start))
+        samples.append(ReferenceSample(eta, eta_dot, eta_ddot))
+    return ReferenceWindow(tuple(times), tuple(samples))
+
+
+def fill_pose(msg: PoseStamped, t_ns: int, eta: np.ndarray) -> PoseStamped:
+    ns_to_stamp(t_ns, msg.header.stamp)
+    tr, rot, *_ = frames.reference_fields(eta, np.zeros(4), np.zeros(4))
+    _xyz(msg.pose.position, tr)
+    _xyzw(msg.pose.orientation, rot)
+    return msg
+
+
+def fill_wrench(msg: WrenchStamped, t_ns: int, tau_body: np.ndarray) -> WrenchStamped:
+    """Body-frame [X, Y, Z, N] into a wrench (roll and pitch moments zero)."""
+    ns_to_stamp(t_ns, msg.header.stamp)
+    _xyz(msg.wrench.force, (float(tau_body[0]), float(tau_body[1]), float(tau_body[2])))
+    _xyz(msg.wrench.torque, (0.0, 0.0, float(tau_body[3])))
+    return msg
+
+
+def wrench_vector(msg: WrenchStamped) -> tuple[int, np.ndarray]:
+    f, m = msg.wrench.force, msg.wrench.torque
+    return stamp_to_ns(msg.header.stamp), np.array([f.x, f.y, f.z, m.z], dtype=float)
+
+
+def alpha_hat_message(names: Sequence[str], values: np.ndarray) -> Float64MultiArray:
+    """The estimate, its parameter names in the layout's one dimension label
+    (comma-separated), so a tool with only the bag knows what each number is."""
+    msg = Float64MultiArray()
+    msg.layout.dim = [MultiArrayDimension(label=','.join(names), size=len(names),
+                                          stride=len(names))]
+    msg.data = [float(v) for v in values]
+    return msg
+
+
+def alpha_hat_names(msg: Float64MultiArray) -> list[str]:
+    return msg.layout.dim[0].label.split(',') if msg.layout.dim else []

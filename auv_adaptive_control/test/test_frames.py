@@ -1,0 +1,51 @@
+import math
+
+import numpy as np
+from hypothesis import given, strategies as st
+
+from auv_adaptive_control import frames
+
+angles = st.floats(min_value=-50.0, max_value=50.0, allow_nan=False)
+vec4 = st.lists(st.floats(min_value=-1e3, max_value=1e3), min_size=4, max_size=4)
+
+
+@given(angles)
+def test_wrap_angle_range_and_equivalence(a):
+    w = frames.wrap_angle(a)
+    assert -math.pi <= w < math.pi
+    assert math.isclose(math.cos(w), math.cos(a), abs_tol=1e-9)
+    assert math.isclose(math.sin(w), math.sin(a), abs_tol=1e-9)
+
+
+@given(angles)
+def test_yaw_quaternion_round_trip(psi):
+    q = frames.yaw_to_quaternion(psi)
+    assert math.isclose(sum(c * c for c in q), 1.0, rel_tol=1e-12)
+    assert abs(frames.wrap_angle(frames.quaternion_to_yaw(*q) - psi)) < 1e-12
+
+
+@given(angles, vec4)
+def test_world_body_rotations_are_inverse_and_match_j(psi, v):
+    v = np.array(v)
+    j = frames.rotation_j(psi)
+    np.testing.assert_allclose(j @ j.T, np.eye(4), atol=1e-15)
+    np.testing.assert_allclose(frames.body_to_world(psi, v), j @ v, atol=1e-9)
+    np.testing.assert_allclose(frames.world_to_body(psi, v), j.T @ v, atol=1e-9)
+    np.testing.assert_allclose(frames.world_to_body(psi, frames.body_to_world(psi, v)), v,
+                               atol=1e-9)
+
+
+def test_body_x_axis_points_along_heading():
+    # NED/FRD: heading pi/2 is east, so forward motion is +y in the world
+    np.testing.assert_allclose(frames.body_to_world(math.pi / 2, np.array([1.0, 0, 0, 0])),
+                               [0.0, 1.0, 0.0, 0.0], atol=1e-15)
+
+
+@given(angles, vec4, vec4)
+def test_odometry_round_trip_gives_world_rate(psi, pos, nu):
+    eta = np.array([*pos[:3], frames.wrap_angle(psi)])
+    nu = np.array(nu)
+    eta_m, eta_dot = frames.state_from_odometry(*frames.odometry_fields(eta, nu))
+    np.testing.assert_allclose(eta_m[:3], eta[:3])
+    assert abs(frames.wrap_angle(eta_m[3] - eta[3])) < 1e-12
+    np.testing.assert_allclose(eta_dot, frames.rotation_j(eta[3]) @ nu, atol=1e-9)

@@ -1,0 +1,107 @@
+"""A simulation over DDS: the three nodes (and the recorder) as separate processes.
+
+The plant waits for the controller and the recorder to subscribe before its first step,
+and exits by itself at the end of the run; the others are then stopped with SIGINT. The
+run's samples are read back from the bag, so the summary of a DDS run is, by
+construction, what ``auv-bag analyze`` computes from the same bag.
+"""
+from __future__ import annotations
+
+import json
+import shutil
+import tempfile
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from auv_adaptive_control import __version__
+from auv_adaptive_control.law import PAPER_PARAM_NAMES
+from auv_adaptive_control.metrics import RunLog
+
+from .processes import NodeProcess, parameters_yaml, ros_environment, start_node, wait_any_exit
+from .scenario import SimConfig, true_parameters
+from .config import PLANT_PARAMETERS
+
+
+@dataclass
+class DdsResult:
+    status: str                              # 'done', 'failed:<node>', 'timeout'
+    exit_codes: dict[str, int] = field(default_factory=dict)
+    log: RunLog | None = None
+    bag_dir: Path | None = None
+    wall_time_s: float = 0.0
+    logs: dict[str, str] = field(default_factory=dict)   # node -> tail of its log
+
+    @property
+    def ok(self) -> bool:
+        return self.status == 'done' and all(c == 0 for c in self.exit_codes.values())
+
+
+def run_metadata(config: SimConfig, node_params: dict) -> dict[str, dict[str, str]]:
+    """MCAP metadata records that make a bag self-describing for analysis."""
+    plant = PLANT_PARAMETERS.build_from(node_params['plant']).plant
+    return {
+        'auv_run': {
+            'scenario': config.scenario,
+            'sim_config': json.dumps(config.as_dict()),
+            'package_version': __version__,
+            'alpha_hat_names': ','.join(PAPER_PARAM_NAMES),
+            'alpha_true': json.dumps(dict(zip(PAPER_PARAM_NAMES, true_parameters(plant)))),
+        },
+        'auv_node_parameters': {node: json.dumps(values) for node, values in node_params.items()},
+    }
+
+
+def default_timeout(config: SimConfig) -> float:
+    steps = config.duration / config.dt
+    if config.clock == 'realtime':
+        return config.duration + 60.0
+    return 60.0 + 0.02 * steps          # generous: lockstep runs at >= 1000 steps/s
+
+
+def run_dds(config: SimConfig, bag_dir: Path | None, *, domain_id: int,
+            discovery_range: str = 'LOCALHOST', namespace: str = 'auv',
+            timeout: float | None = None, log_dir: Path | None = None) -> DdsResult:
+    """Run ``config`` over DDS. ``bag_dir`` None records to a temporary bag (deleted
+    after the summary is read)."""
+    from auv_adaptive_control.bag.analysis import run_log_from_bag   # needs rclpy
+
+    node_params = config.node_parameters()
+    work = Path(tempfile.mkdtemp(prefix='auv-sim-'))
+    keep_bag = bag_dir is not None
+    bag = Path(bag_dir) if keep_bag else work / 'bag'
+    node_params['plant']['min_odom_subscribers'] = 2          # controller + recorder
+    recorder_params = {'bag_dir': str(bag.resolve()),
+                       'run_metadata': json.dumps(run_metadata(config, node_params))}
+    params_file = work / 'params.yaml'
+    params_file.write_text(parameters_yaml({**node_params, 'recorder': recorder_params}))
+    env = ros_environment(domain_id, discovery_range)
+    logs = log_dir or work / 'logs'
+    sim_time = ('-p', 'use_sim_time:=true')
+    t0 = time.monotonic()
+    procs: dict[str, NodeProcess] = {}
+    result = DdsResult(status='timeout')
+    try:
+        procs['recorder'] = start_node('recorder', params_file, env, logs, namespace, sim_time)
+        procs['controller'] = start_node('controller', params_file, env, logs, namespace,
+                                         sim_time)
+        procs['trajectory'] = start_node('trajectory', params_file, env, logs, namespace,
+                                         sim_time)
+        procs['plant'] = start_node('plant', params_file, env, logs, namespace)
+        result.status = wait_any_exit(list(procs.values()), procs['plant'],
+                                      timeout if timeout is not None else default_timeout(config))
+        time.sleep(0.5)      # let the last command and estimate reach the recorder
+    finally:
+        for name in ('plant', 'trajectory', 'controller', 'recorder'):
+            if name in procs:
+                result.exit_codes[name] = procs[name].stop()
+                result.logs[name] = procs[name].log_tail()
+    result.wall_time_s = time.monotonic() - t0
+    try:
+        if result.status == 'done' and (bag / 'metadata.yaml').exists():
+            result.log = run_log_from_bag(bag)
+    finally:
+        if keep_bag:
+            result.bag_dir = bag
+        shutil.rmtree(work, ignore_errors=True)
+    return result

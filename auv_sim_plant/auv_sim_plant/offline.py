@@ -1,0 +1,59 @@
+"""The three cores in one process, no DDS: the same step-by-step exchange as a lockstep
+run over DDS, through the same wire conversions, hence the same numbers."""
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from auv_adaptive_control import frames
+from auv_adaptive_control.controller_config import CONTROLLER_PARAMETERS
+from auv_adaptive_control.law import AdaptiveController
+from auv_adaptive_control.metrics import RunLog
+from auv_adaptive_control.timebase import seconds
+from auv_trajectory.config import TRAJECTORY_PARAMETERS
+from auv_trajectory.trajectories import sample
+
+from .config import PLANT_PARAMETERS
+from .dynamics import initial_state, pose_and_body_twist, rk4_step
+from .scenario import SimConfig, true_parameters
+
+
+def run_offline(config: SimConfig) -> RunLog:
+    """Simulate ``config`` and return samples k = 0..N (t_N = duration)."""
+    params = config.node_parameters()
+    traj = TRAJECTORY_PARAMETERS.build_from(params['trajectory'])
+    plant_cfg = PLANT_PARAMETERS.build_from(params['plant'])
+    ctrl_cfg = CONTROLLER_PARAMETERS.build_from(params['controller'])
+    plant, dt_ns = plant_cfg.plant, plant_cfg.dt_ns
+    if traj.dt_ns != dt_ns:
+        raise ValueError(f'trajectory dt ({traj.dt_ns} ns) must equal the plant dt '
+                         f'({dt_ns} ns) for the offline run')
+    steps = plant_cfg.steps
+    ctrl = AdaptiveController(ctrl_cfg.law)
+    x = initial_state(plant, plant_cfg.initial_pose, plant_cfg.initial_twist)
+    n = steps + 1
+    t_ns = np.arange(n, dtype=np.int64) * dt_ns
+    eta_log, eta_d_log = np.zeros((n, 4)), np.zeros((n, 4))
+    tau_log, theta_log = np.zeros((n, 4)), np.zeros((n, len(ctrl.names)))
+    h = seconds(dt_ns)
+    wall0 = time.perf_counter()
+    for k in range(n):
+        eta, nu = pose_and_body_twist(x, plant)
+        eta_m, eta_dot_m = frames.state_from_odometry(*frames.odometry_fields(eta, nu))
+        s = sample(traj.trajectory, seconds(k * dt_ns))
+        eta_d, eta_d_dot, eta_d_ddot = frames.reference_from_fields(
+            *frames.reference_fields(s.eta, s.eta_dot, s.eta_ddot))
+        ref = type(s)(eta_d, eta_d_dot, eta_d_ddot)
+        out = ctrl.update(k * dt_ns, eta_m, eta_dot_m, ref)
+        tau = (frames.world_to_body(eta_m[3], out.tau) if ctrl_cfg.inertial_to_body
+               else out.tau)
+        eta_log[k], eta_d_log[k], tau_log[k], theta_log[k] = eta_m, eta_d, tau, ctrl.theta_hat
+        if k < steps:
+            x = rk4_step(x, tau, plant, h)
+    wall = time.perf_counter() - wall0
+    return RunLog(t_ns=t_ns, eta=eta_log, eta_d=eta_d_log, tau_body=tau_log,
+                  theta_hat=theta_log, names=ctrl.names,
+                  theta_true=true_parameters(plant),
+                  law_frame='world' if ctrl_cfg.inertial_to_body else 'body',
+                  info={'wall_time_s': wall, 'steps_per_s': n / wall if wall > 0 else None})

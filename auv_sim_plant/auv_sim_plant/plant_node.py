@@ -1,0 +1,136 @@
+"""plant_node: the simulated vehicle. Integrates the 4-DOF dynamics with RK4, takes the
+body-frame wrench on ``cmd_wrench``, publishes ``odom`` and, as the simulation's time
+source, ``/clock``.
+
+lockstep: t = 0 is published once the controller (and recorder) are subscribed; each
+step is taken only when the command stamped with the current time has arrived, so the
+run is deterministic and as fast as DDS allows. If the command does not come within
+``resend_period`` the current clock and odometry are sent again (a message lost to late
+discovery cannot stall the run; the controller answers a repeat with the same command).
+realtime: a wall timer steps every dt with the latest command (zero if older than
+``command_timeout``), as a vehicle would.
+
+A command with a non-finite value is refused (counted, logged, zero wrench instead).
+"""
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+from geometry_msgs.msg import WrenchStamped
+from nav_msgs.msg import Odometry
+from rclpy.node import Node
+from rclpy.task import Future
+from rosgraph_msgs.msg import Clock
+
+from auv_adaptive_control import frames, qos, topics
+from auv_adaptive_control.messages import fill_odometry, wrench_vector
+from auv_adaptive_control.node_main import run_node
+from auv_adaptive_control.ros_parameters import declare
+from auv_adaptive_control.timebase import ns_to_stamp, seconds
+
+from .config import PLANT_PARAMETERS, PlantNodeConfig
+from .dynamics import initial_state, pose_and_body_twist, rk4_step
+
+
+class PlantNode(Node):
+    def __init__(self, **kwargs) -> None:
+        super().__init__('plant', **kwargs)
+        self._params = declare(self, PLANT_PARAMETERS)
+        cfg = self.config
+        self.done = Future()
+        self._x = initial_state(cfg.plant, cfg.initial_pose, cfg.initial_twist)
+        self._k = 0
+        self._tau = np.zeros(4)
+        self._tau_wall = -math.inf
+        self.rejected_commands = 0
+        self._odom_msg = Odometry()
+        self._odom_msg.header.frame_id = frames.WORLD_FRAME
+        self._odom_msg.child_frame_id = frames.BODY_FRAME
+        self._clock_msg = Clock()
+        self._odom_pub = self.create_publisher(Odometry, topics.ODOM, qos.STATE)
+        self._clock_pub = self.create_publisher(Clock, topics.CLOCK, qos.CLOCK)
+        self._cmd_sub = self.create_subscription(WrenchStamped, topics.CMD_WRENCH,
+                                                 self._on_cmd, qos.COMMAND)
+        self._started = False
+        self._last_sent_wall = 0.0
+        self._start_timer = self.create_timer(0.05, self._try_start)
+        self._step_timer = None
+
+    @property
+    def config(self) -> PlantNodeConfig:
+        return self._params.core
+
+    @property
+    def t_ns(self) -> int:
+        return self._k * self.config.dt_ns
+
+    # --- start ---------------------------------------------------------------------
+    def _try_start(self) -> None:
+        cfg = self.config
+        if self._started:
+            if cfg.clock_mode == 'lockstep' and \
+                    time.monotonic() - self._last_sent_wall > cfg.resend_period:
+                self.get_logger().warning(f'no command for t = {seconds(self.t_ns):.3f} s '
+                                          f'after {cfg.resend_period} s; sending again')
+                self._publish_state()
+            return
+        if (self._odom_pub.get_subscription_count() < cfg.min_odom_subscribers
+                or self._cmd_sub_publisher_count() < 1):
+            return
+        self._started = True
+        self.get_logger().info(f'starting: {cfg.plant.model} plant, {cfg.clock_mode}, '
+                               f'dt = {seconds(cfg.dt_ns)} s')
+        if cfg.clock_mode == 'realtime':
+            self._step_timer = self.create_timer(seconds(cfg.dt_ns), self._on_realtime_tick)
+        self._publish_state()
+
+    def _cmd_sub_publisher_count(self) -> int:
+        return self.count_publishers(self._cmd_sub.topic_name)
+
+    # --- commands and steps ------------------------------------------------------------
+    def _on_cmd(self, msg: WrenchStamped) -> None:
+        stamp_ns, tau = wrench_vector(msg)
+        if not np.all(np.isfinite(tau)):
+            self.rejected_commands += 1
+            self.get_logger().error(f'refused a non-finite command {tau.tolist()} '
+                                    f'({self.rejected_commands} so far); zero wrench instead',
+                                    throttle_duration_sec=1.0)
+            tau = np.zeros(4)
+        if self.config.clock_mode == 'realtime':
+            self._tau, self._tau_wall = tau, time.monotonic()
+            return
+        if not self._started or stamp_ns != self.t_ns:
+            return      # a repeat of an old command, or one for a state not yet sent
+        self._finish_or_step(tau)
+
+    def _on_realtime_tick(self) -> None:
+        fresh = time.monotonic() - self._tau_wall <= self.config.command_timeout
+        self._finish_or_step(self._tau if fresh else np.zeros(4))
+
+    def _finish_or_step(self, tau: np.ndarray) -> None:
+        steps = self.config.steps
+        if steps is not None and self._k >= steps:
+            if not self.done.done():
+                self.get_logger().info(f'run complete at t = {seconds(self.t_ns):.3f} s')
+                self.done.set_result(True)
+            return
+        self._x = rk4_step(self._x, tau, self.config.plant, seconds(self.config.dt_ns))
+        self._k += 1
+        self._publish_state()
+
+    def _publish_state(self) -> None:
+        eta, nu = pose_and_body_twist(self._x, self.config.plant)
+        ns_to_stamp(self.t_ns, self._clock_msg.clock)
+        self._clock_pub.publish(self._clock_msg)
+        self._odom_pub.publish(fill_odometry(self._odom_msg, self.t_ns, eta, nu))
+        self._last_sent_wall = time.monotonic()
+
+
+def main(args=None) -> None:
+    run_node(PlantNode, args)
+
+
+if __name__ == '__main__':
+    main()

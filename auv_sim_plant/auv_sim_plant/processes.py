@@ -1,0 +1,108 @@
+"""Starting and stopping the project's node processes, for auv-sim, tests and benchmarks.
+
+Every process gets ``ROS_AUTOMATIC_DISCOVERY_RANGE`` (LOCALHOST unless told otherwise)
+and the chosen ``ROS_DOMAIN_ID``; each is ended by its pid (SIGINT, then SIGKILL after a
+grace period), never by name.
+"""
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Mapping
+
+NODE_MODULES = {
+    'trajectory': 'auv_trajectory.trajectory_node',
+    'plant': 'auv_sim_plant.plant_node',
+    'controller': 'auv_adaptive_control.controller_node',
+    'recorder': 'auv_adaptive_control.recorder_node',
+}
+
+
+def ros_environment(domain_id: int, discovery_range: str = 'LOCALHOST') -> dict[str, str]:
+    env = dict(os.environ)
+    env['ROS_DOMAIN_ID'] = str(domain_id)
+    env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = discovery_range
+    env.setdefault('AMENT_PREFIX_PATH', sys.prefix)
+    env['PYTHONUNBUFFERED'] = '1'
+    return env
+
+
+def parameters_yaml(node_params: Mapping[str, Mapping[str, Any]]) -> str:
+    """A ROS 2 parameters file, one ``/**/<node>`` section per node (any namespace).
+
+    JSON is valid YAML and keeps floats as floats (700.0, not 700), which ROS needs to
+    type a double parameter.
+    """
+    doc = {f'/**/{node}': {'ros__parameters': dict(values)}
+           for node, values in node_params.items()}
+    return json.dumps(doc, indent=1)
+
+
+@dataclass
+class NodeProcess:
+    name: str
+    popen: subprocess.Popen
+    log_path: Path
+    _log: Any = field(repr=False, default=None)
+
+    @property
+    def pid(self) -> int:
+        return self.popen.pid
+
+    def poll(self) -> int | None:
+        return self.popen.poll()
+
+    def stop(self, grace: float = 15.0) -> int:
+        """SIGINT, wait up to ``grace`` s, then SIGKILL. Returns the exit code."""
+        if self.popen.poll() is None:
+            self.popen.send_signal(signal.SIGINT)
+            try:
+                self.popen.wait(grace)
+            except subprocess.TimeoutExpired:
+                self.popen.kill()
+                self.popen.wait()
+        if self._log is not None:
+            self._log.close()
+            self._log = None
+        return self.popen.returncode
+
+    def log_tail(self, lines: int = 20) -> str:
+        try:
+            return ''.join(self.log_path.read_text(errors='replace').splitlines(True)[-lines:])
+        except OSError:
+            return ''
+
+
+def start_node(name: str, params_file: Path, env: Mapping[str, str], log_dir: Path,
+               namespace: str = 'auv', extra_ros_args: tuple[str, ...] = ()) -> NodeProcess:
+    """Start one node as ``python -m <module>`` (the interpreter of this process)."""
+    log_dir.mkdir(parents=True, exist_ok=True)
+    log_path = log_dir / f'{name}.log'
+    log = open(log_path, 'w')
+    cmd = [sys.executable, '-m', NODE_MODULES[name], '--ros-args',
+           '-r', f'__ns:=/{namespace.strip("/")}', '--params-file', str(params_file),
+           *extra_ros_args]
+    popen = subprocess.Popen(cmd, env=dict(env), stdout=log, stderr=subprocess.STDOUT,
+                             stdin=subprocess.DEVNULL)
+    return NodeProcess(name=name, popen=popen, log_path=log_path, _log=log)
+
+
+def wait_any_exit(processes: list[NodeProcess], watch: NodeProcess, timeout: float,
+                  poll: float = 0.05) -> str:
+    """Wait until ``watch`` exits ('done'), another process exits first ('failed:<name>'),
+    or ``timeout`` wall seconds pass ('timeout')."""
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if watch.poll() is not None:
+            return 'done'
+        for p in processes:
+            if p is not watch and p.poll() is not None:
+                return f'failed:{p.name}'
+        time.sleep(poll)
+    return 'timeout'

@@ -1,0 +1,83 @@
+"""A simulation run described once (scenario, plant, law, start, ...), turned into the
+parameters of the three nodes. The DDS run hands these to the node processes; the
+offline run builds the cores from the very same dicts, so both run one configuration.
+"""
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass, field
+from typing import Any
+
+from auv_adaptive_control.controller_config import CONTROLLER_PARAMETERS
+from auv_adaptive_control.validation import choice, finite_scalar
+from auv_trajectory.config import TRAJECTORY_PARAMETERS
+from auv_trajectory.trajectories import SCENARIOS, sample
+
+from .config import CLOCK_MODES, PLANT_PARAMETERS
+from .dynamics import PLANT_MODELS
+
+STARTS = ('origin', 'reference')
+NODES = ('trajectory', 'plant', 'controller')
+
+
+@dataclass(frozen=True)
+class SimConfig:
+    scenario: str = 'paper-circle'
+    plant: str = 'paper'
+    law: str = 'paper'
+    gamma: str = 'paper'
+    alpha0: float = 0.5
+    start: str = 'origin'
+    duration: float = 700.0
+    dt: float = 0.01
+    clock: str = 'lockstep'
+    blend_time: float = 0.0
+    # extra node parameters: {'plant': {'current': [...]}, ...}
+    overrides: dict[str, dict[str, Any]] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        choice('scenario', self.scenario, SCENARIOS)
+        choice('plant', self.plant, PLANT_MODELS)
+        choice('start', self.start, STARTS)
+        choice('clock', self.clock, CLOCK_MODES)
+        finite_scalar('alpha0', self.alpha0, low=0.0)
+        finite_scalar('duration', self.duration, low=0.0, low_open=True)
+        finite_scalar('dt', self.dt, low=0.0, low_open=True)
+        finite_scalar('blend_time', self.blend_time, low=0.0)
+        for node in self.overrides:
+            choice('override node', node, NODES)
+        self.node_parameters()      # every node refuses what it would refuse at start
+
+    def as_dict(self) -> dict[str, Any]:
+        return asdict(self)
+
+    def node_parameters(self) -> dict[str, dict[str, Any]]:
+        """Parameter values of each node (only those that differ from defaults + all
+        that the configuration sets), validated by each node's own spec."""
+        traj = {'scenario': self.scenario, 'dt': self.dt, 'blend_time': self.blend_time,
+                **self.overrides.get('trajectory', {})}
+        path_start = TRAJECTORY_PARAMETERS.build_from({**traj, 'blend_time': 0.0})
+        pose0 = ([0.0, 0.0, 0.0, 0.0] if self.start == 'origin'
+                 else [float(v) for v in sample(path_start.trajectory, 0.0).eta])
+        traj.setdefault('blend_from', pose0)
+        plant = {'model': self.plant, 'dt': self.dt, 'duration': self.duration,
+                 'clock_mode': self.clock, 'initial_pose': pose0,
+                 **self.overrides.get('plant', {})}
+        plant_cfg = PLANT_PARAMETERS.build_from(plant).plant
+        controller = {'law': self.law, 'gamma_preset': self.gamma,
+                      'alpha0_fraction': self.alpha0,
+                      'alpha_nominal': true_parameters(plant_cfg),
+                      **self.overrides.get('controller', {})}
+        params = {'trajectory': traj, 'plant': plant, 'controller': controller}
+        for spec, node in ((TRAJECTORY_PARAMETERS, 'trajectory'), (PLANT_PARAMETERS, 'plant'),
+                           (CONTROLLER_PARAMETERS, 'controller')):
+            spec.build_from(params[node])
+        return params
+
+
+def true_parameters(plant) -> list[float]:
+    """The paper law's alpha of a plant: masses and quadratic damping, interleaved."""
+    out: list[float] = []
+    for m, d in zip(plant.mass, plant.damping_quadratic):
+        out += [m, d]
+    return out
+

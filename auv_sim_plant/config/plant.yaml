@@ -1,0 +1,30 @@
+# Parameters of plant_node (defaults). Every one is declared with a descriptor:
+#   ros2 param describe /auv/plant <name>
+/**/plant:
+  ros__parameters:
+    # paper: decoupled world-frame model of the paper; body: J(psi), Coriolis, damping on the current-relative velocity [read-only]
+    model: 'paper'
+    # m11, m22, m33 (kg), m44 (kg m^2), added mass included
+    mass: [100.0, 109.0, 125.0, 28.8]
+    # linear damping Xu, Yv, Zw, Nr
+    damping_linear: [10.0, 0.0, 10.0, 1.8]
+    # quadratic damping Xuu, Yvv, Zww, Nrr
+    damping_quadratic: [222.15, 400.18, 225.76, 11.78]
+    # ocean current, world frame (NED), m/s; body model only
+    current: [0.0, 0.0, 0.0]
+    # integration step (fixed-step RK4), s [read-only]
+    dt: 0.01
+    # lockstep: step when the command for the current step has arrived; realtime: step on the wall clock with the latest command [read-only]
+    clock_mode: 'lockstep'
+    # start pose [x, y, z, psi], m and rad [read-only]
+    initial_pose: [0.0, 0.0, 0.0, 0.0]
+    # start body twist [u, v, w, r] [read-only]
+    initial_twist: [0.0, 0.0, 0.0, 0.0]
+    # simulated seconds after which the node exits; 0: never [read-only]
+    duration: 0.0
+    # subscribers on odom (controller, recorder) to wait for before the first step, so no sample is lost to discovery [read-only]
+    min_odom_subscribers: 1
+    # lockstep: wall seconds without the command after which the current clock and odometry are sent again
+    resend_period: 1.0
+    # realtime: a command older than this (wall s) is replaced by zero wrench
+    command_timeout: 0.5

@@ -1,0 +1,28 @@
+"""ament_python package auv_sim_plant (installable with colcon or pip)."""
+from glob import glob
+
+from setuptools import find_packages, setup
+
+PACKAGE = 'auv_sim_plant'
+# Node executables live in lib/<pkg>/ where `ros2 run` looks, for colcon and pip alike
+# (pip ignores setup.cfg's script_dir, so they are shipped as data files).
+NODE_EXECUTABLES = ['bin/plant_node']
+
+setup(
+    name=PACKAGE,
+    version='0.1.0',
+    packages=find_packages(exclude=['test']),
+    data_files=[
+        ('share/ament_index/resource_index/packages', [f'resource/{PACKAGE}']),
+        (f'share/{PACKAGE}', ['package.xml']),
+        (f'share/{PACKAGE}/config', glob('config/*.yaml')),
+        (f'lib/{PACKAGE}', NODE_EXECUTABLES),
+    ],
+    install_requires=['setuptools'],
+    zip_safe=False,
+    maintainer='AUV adaptive control maintainers',
+    maintainer_email='maintainers@auv-adaptive-control.invalid',
+    description='Simulated 4-DOF AUV plant (paper and body-frame models, RK4, lockstep or real-time clock) and the auv-sim runner',
+    license='Apache-2.0',
+    entry_points={'console_scripts': ['auv-sim = auv_sim_plant.cli:main',]},
+)

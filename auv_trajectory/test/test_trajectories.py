@@ -1,0 +1,57 @@
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given, strategies as st
+
+from auv_trajectory.trajectories import TrajectoryParams, sample, smoothstep5
+
+CASES = [TrajectoryParams(scenario='paper-circle'), TrajectoryParams(scenario='paper-spiral'),
+         TrajectoryParams(scenario='paper-spiral', blend_time=30.0,
+                          blend_from=(1.0, -2.0, 0.5, -2.5))]
+
+
+def test_paper_case_1_and_2_values():
+    c = sample(CASES[0], 100.0)
+    np.testing.assert_allclose(c.eta, [10 * math.sin(1.0), 10 * math.cos(1.0), 10.0, math.pi / 3])
+    s = sample(CASES[1], 100.0)
+    assert s.eta[2] == 100.0 and s.eta_dot[2] == 1.0
+
+
+@pytest.mark.parametrize('params', CASES)
+@given(t=st.floats(0.5, 200.0))
+def test_rates_and_accelerations_are_the_derivatives(params, t):
+    h = 1e-4
+    a, b, c = sample(params, t - h), sample(params, t), sample(params, t + h)
+    np.testing.assert_allclose(b.eta_dot, (c.eta - a.eta) / (2 * h), atol=1e-5)
+    np.testing.assert_allclose(b.eta_ddot, (c.eta_dot - a.eta_dot) / (2 * h), atol=1e-5)
+
+
+def test_blend_starts_at_rest_at_the_start_pose_and_joins_the_path_smoothly():
+    p = CASES[2]
+    s0 = sample(p, 0.0)
+    np.testing.assert_allclose(s0.eta, p.blend_from)
+    np.testing.assert_allclose(s0.eta_dot, 0.0)
+    np.testing.assert_allclose(s0.eta_ddot, 0.0)
+    path = TrajectoryParams(scenario='paper-spiral')
+    for t in (30.0 - 1e-7, 30.0):
+        a, b = sample(p, t), sample(path, t)
+        np.testing.assert_allclose(a.eta_dot, b.eta_dot, atol=1e-5)
+        np.testing.assert_allclose(a.eta_ddot, b.eta_ddot, atol=1e-5)
+
+
+def test_smoothstep_end_conditions():
+    assert smoothstep5(0.0) == (0.0, 0.0, 0.0) and smoothstep5(1.0) == (1.0, 0.0, 0.0)
+    v, d, dd = smoothstep5(0.5)
+    assert v == pytest.approx(0.5) and d == pytest.approx(1.875) and dd == pytest.approx(0.0)
+
+
+@pytest.mark.parametrize('kwargs,match', [
+    ({'scenario': 'square'}, 'scenario must be one of'),
+    ({'radius': -1.0}, 'radius must be >= 0'),
+    ({'blend_time': float('inf')}, 'blend_time must be finite'),
+    ({'blend_from': (0, 0, 0)}, 'blend_from must have 4'),
+])
+def test_invalid_trajectory_parameters_are_refused(kwargs, match):
+    with pytest.raises(ValueError, match=match):
+        TrajectoryParams(**kwargs)
