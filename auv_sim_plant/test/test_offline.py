@@ -1,0 +1,60 @@
+"""The offline run: the paper's Case 1 converges; bad configurations are refused."""
+import numpy as np
+import pytest
+
+from auv_adaptive_control.metrics import summarize
+from auv_sim_plant.cli import main as auv_sim
+from auv_sim_plant.offline import run_offline
+from auv_sim_plant.scenario import SimConfig
+
+
+def test_paper_case_1_from_origin_converges_within_about_10_s():
+    s = summarize(run_offline(SimConfig(duration=60.0)))
+    settle = s['settle_time_s']['0.1']
+    assert settle['x'] < 12.0 and settle['y'] < 12.0 and settle['z'] < 12.0
+    assert all(abs(v) < 0.02 for v in s['final_abs_error'].values())
+    # forces do not vanish: the circle needs damping force (CONTROL.md 2.4)
+    assert abs(s['tau_final']['x']) > 0.1
+
+
+def test_spiral_with_printed_gamma_keeps_heave_error_recommended_removes_it():
+    paper = summarize(run_offline(SimConfig(scenario='paper-spiral', duration=120.0,
+                                            start='reference', gamma='paper')))
+    rec = summarize(run_offline(SimConfig(scenario='paper-spiral', duration=120.0,
+                                          start='reference', gamma='recommended')))
+    assert paper['alpha_hat_final']['d33'] == pytest.approx(0.5 * 225.76)   # never adapts
+    assert paper['final_abs_error']['z'] > 10 * rec['final_abs_error']['z']
+
+
+def test_start_at_reference_has_zero_initial_error():
+    log = run_offline(SimConfig(duration=1.0, start='reference'))
+    np.testing.assert_allclose(log.eta[0], log.eta_d[0], atol=1e-12)
+
+
+@pytest.mark.parametrize('kwargs,match', [
+    (dict(duration=1.005, dt=0.01), 'whole number of steps'),
+    (dict(alpha0=-1.0), 'alpha0 must be >= 0'),
+    (dict(overrides={'plant': {'mass': [1.0, 2.0]}}), 'mass must have 4'),
+    (dict(overrides={'plant': {'nonsense': 1.0}}), 'unknown parameter'),
+    (dict(overrides={'controller': {'k_d': 'fast'}}), 'must be a list of numbers'),
+])
+def test_invalid_configurations_are_refused(kwargs, match):
+    with pytest.raises(ValueError, match=match):
+        SimConfig(**kwargs)
+
+
+def test_cli_refuses_bad_flags_with_usage_error(capsys):
+    with pytest.raises(SystemExit) as exc:
+        auv_sim(['--duration', '-5'])
+    assert exc.value.code == 2 and 'duration must be > 0' in capsys.readouterr().err
+
+
+def test_cli_offline_writes_summary(tmp_path):
+    out = tmp_path / 's.json'
+    assert auv_sim(['--duration', '2', '--summary', str(out), '--quiet']) == 0
+    import json
+    s = json.loads(out.read_text())
+    for key in ('settle_time_s', 'rms_error_after_50s', 'peak_abs_tau', 'tau_at_20s',
+                'tau_final', 'alpha_hat_final', 'alpha_true'):
+        assert key in s
+    assert set(s['settle_time_s']) == {'0.1', '0.01'}

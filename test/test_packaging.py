@@ -1,0 +1,89 @@
+"""The install is what `ros2 run` / `ros2 launch` need: ament index, lib/<pkg>/ executables,
+share/<pkg>/ config, package.xml; and the YAML defaults are the declared defaults."""
+import os
+import signal
+import subprocess
+import sys
+import time
+import xml.etree.ElementTree as ET
+from pathlib import Path
+
+import pytest
+import yaml
+from ament_index_python.packages import get_package_prefix, get_package_share_directory
+
+from auv_adaptive_control.controller_config import CONTROLLER_PARAMETERS
+from auv_sim_plant.config import PLANT_PARAMETERS
+from auv_trajectory.config import TRAJECTORY_PARAMETERS
+
+REPO = Path(__file__).resolve().parents[1]
+EXECUTABLES = [('auv_trajectory', 'trajectory_node'), ('auv_sim_plant', 'plant_node'),
+               ('auv_adaptive_control', 'controller_node'),
+               ('auv_adaptive_control', 'recorder_node')]
+SPECS = [('auv_adaptive_control', 'controller.yaml', CONTROLLER_PARAMETERS),
+         ('auv_sim_plant', 'plant.yaml', PLANT_PARAMETERS),
+         ('auv_trajectory', 'trajectory.yaml', TRAJECTORY_PARAMETERS)]
+
+
+def ros2_run_path(package: str, executable: str) -> Path:
+    """What `ros2 run` does: the package's prefix from the ament index, then
+    <prefix>/lib/<package>/<executable>, which must be an executable file."""
+    prefix = Path(get_package_prefix(package))
+    path = prefix / 'lib' / package / executable
+    assert path.is_file() and os.access(path, os.X_OK), path
+    return path
+
+
+@pytest.mark.parametrize('package,executable', EXECUTABLES)
+def test_executables_resolve_like_ros2_run(package, executable):
+    path = ros2_run_path(package, executable)
+    assert path.read_text().startswith('#!/usr/bin/env python3')
+
+
+@pytest.mark.parametrize('package,executable', EXECUTABLES[:3])
+def test_resolved_executable_starts_a_node_and_stops_on_sigint(package, executable,
+                                                               domain_id):
+    path = ros2_run_path(package, executable)
+    env = dict(os.environ, ROS_DOMAIN_ID=str(domain_id),
+               PATH=f'{Path(sys.executable).parent}:{os.environ["PATH"]}')
+    proc = subprocess.Popen([str(path), '--ros-args', '-r', '__ns:=/auv', '--log-level', 'debug'],
+                            env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
+    try:
+        time.sleep(3.0)
+        assert proc.poll() is None, proc.stdout.read().decode()
+        proc.send_signal(signal.SIGINT)
+        assert proc.wait(15) == 0
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+
+
+@pytest.mark.parametrize('package,filename,spec', SPECS)
+def test_installed_yaml_declares_exactly_the_node_defaults(package, filename, spec):
+    path = Path(get_package_share_directory(package)) / 'config' / filename
+    doc = yaml.safe_load(path.read_text())
+    (key, section), = doc.items()
+    assert key == f'/**/{spec.node_name}'
+    values = section['ros__parameters']
+    assert values == spec.defaults()
+    for name, value in values.items():        # floats written as floats, for ROS typing
+        assert type(value) is type(spec.defaults()[name]), name
+    spec.build(values)                         # and they are valid
+
+
+def test_launch_file_is_installed_and_names_real_executables():
+    launch = Path(get_package_share_directory('auv_adaptive_control')) / 'launch' / 'sim_launch.py'
+    text = launch.read_text()
+    compile(text, str(launch), 'exec')
+    for package, executable in EXECUTABLES:
+        assert f"package='{package}', executable='{executable}'" in text
+
+
+@pytest.mark.parametrize('package', ['auv_adaptive_control', 'auv_sim_plant', 'auv_trajectory'])
+def test_package_xml_is_format_3_ament_python(package):
+    root = ET.parse(Path(get_package_share_directory(package)) / 'package.xml').getroot()
+    assert root.get('format') == '3' and root.findtext('name') == package
+    assert root.find('export/build_type').text == 'ament_python'
+    deps = {e.text for e in root.findall('exec_depend')}
+    assert 'rclpy' in deps
