@@ -9,7 +9,7 @@ export AMENT_PREFIX_PATH := $(abspath $(VENV))
 export ROS_AUTOMATIC_DISCOVERY_RANGE ?= LOCALHOST
 DEMO_DOMAIN ?= 42
 
-.PHONY: venv install demo test bench lint clean
+.PHONY: venv install demo test bench lint clean paper-table
 
 $(VENV)/.deps: requirements.txt requirements-test.txt
 	$(PYTHON) -m venv $(VENV)
@@ -32,3 +32,6 @@ test: install
 
 clean:
 	rm -rf $(VENV) build */build */*.egg-info .pytest_cache
+
+paper-table: install
+	$(PY) bench/paper_table.py

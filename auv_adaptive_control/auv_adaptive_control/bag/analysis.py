@@ -86,7 +86,8 @@ def run_log_from_messages(messages: Iterable[tuple[str, bytes]],
 def run_log_from_bag(bag: Path) -> RunLog:
     from .reader import BagReader
     reader = BagReader(Path(bag))
-    return run_log_from_messages(((m[0], m[4]) for m in reader.messages()), reader.metadata())
+    return run_log_from_messages(((m.topic, m.data) for m in reader.messages()),
+                                 reader.metadata())
 
 
 def config_of(metadata: Mapping[str, Mapping[str, str]]) -> dict[str, Any]:

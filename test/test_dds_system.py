@@ -1,0 +1,68 @@
+"""System test: the three node processes (plus the recorder) over DDS in lockstep.
+
+The run must converge, leave a readable bag, and give the same trajectory as the
+offline run of the same configuration to 1e-9.
+"""
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from auv_adaptive_control.metrics import max_abs_difference, summarize
+from auv_sim_plant.dds_run import run_dds
+from auv_sim_plant.offline import run_offline
+from auv_sim_plant.scenario import SimConfig
+
+pytestmark = pytest.mark.dds
+
+
+def assert_same_run(dds, offline, tol=1e-9):
+    np.testing.assert_array_equal(dds.t_ns, offline.t_ns)
+    for name in ('eta', 'eta_d', 'tau_body', 'theta_hat'):
+        a, b = getattr(dds, name), getattr(offline, name)
+        assert np.max(np.abs(a - b)) <= tol * max(1.0, np.max(np.abs(b))), name
+
+
+@pytest.mark.parametrize('plant,start,gamma', [('paper', 'origin', 'paper'),
+                                               ('body', 'reference', 'recommended')])
+def test_lockstep_dds_run_equals_offline_and_converges(tmp_path, domain_id, plant, start,
+                                                       gamma):
+    cfg = SimConfig(scenario='paper-circle', plant=plant, start=start, gamma=gamma,
+                    duration=15.0)
+    result = run_dds(cfg, tmp_path / 'bag', domain_id=domain_id)
+    assert result.ok, (result.status, result.exit_codes, result.logs)
+    assert (tmp_path / 'bag' / 'metadata.yaml').exists()
+    offline = run_offline(cfg)
+    assert len(result.log.t_ns) == int(15.0 / 0.01) + 1      # every step, none lost
+    assert_same_run(result.log, offline)
+    dds_summary, off_summary = summarize(result.log), summarize(offline)
+    off_summary.pop('run')
+    assert max_abs_difference(dds_summary, off_summary) <= 1e-9
+    assert all(abs(e) < 0.1 for e in dds_summary['final_abs_error'].values())
+
+
+def test_auv_sim_cli_over_dds_prints_and_writes_the_summary(tmp_path, domain_id):
+    out = tmp_path / 'summary.json'
+    proc = subprocess.run(
+        [sys.executable, '-m', 'auv_sim_plant.cli', '--scenario', 'paper-spiral',
+         '--plant', 'paper', '--law', 'paper', '--gamma', 'recommended', '--alpha0', '0.5',
+         '--start', 'reference', '--duration', '3', '--transport', 'dds', '--clock',
+         'lockstep', '--bag', str(tmp_path / 'bag'), '--summary', str(out),
+         '--domain-id', str(domain_id)], capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, proc.stderr
+    summary = json.loads(out.read_text())
+    assert json.loads(proc.stdout) == summary
+    assert summary['samples'] == 301 and summary['config']['transport'] == 'dds'
+    assert list(summary['alpha_hat_final']) == ['m11', 'd11', 'm22', 'd22', 'm33', 'd33',
+                                                'm44', 'd44']
+
+
+def test_realtime_dds_run_completes_and_tracks(tmp_path, domain_id):
+    cfg = SimConfig(scenario='paper-circle', start='reference', duration=4.0, clock='realtime')
+    result = run_dds(cfg, None, domain_id=domain_id)
+    assert result.ok, (result.status, result.exit_codes, result.logs)
+    # a wall-clock loop may skip a sample now and then, but not many
+    assert len(result.log.t_ns) >= 0.9 * 401
+    assert max(abs(v) for v in summarize(result.log)['final_abs_error'].values()) < 0.05
