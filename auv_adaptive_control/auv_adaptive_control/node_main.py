@@ -6,12 +6,28 @@ spin; ``on_shutdown`` hooks of the node run before the context goes away.
 """
 from __future__ import annotations
 
+import os
 import sys
 from typing import Callable
 
 import rclpy
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
+
+EXECUTORS = ('events', 'single')
+
+
+def make_executor(kind: str | None = None) -> Executor:
+    """The executor named by ``kind`` or $AUV_EXECUTOR: 'single' (default, rclpy's
+    SingleThreadedExecutor) or 'events' (rclpy.experimental.EventsExecutor: experimental;
+    with rclpy 7.1.6 here it stalls the lockstep loop, so it is opt-in only)."""
+    kind = kind or os.environ.get('AUV_EXECUTOR', 'single')
+    if kind not in EXECUTORS:
+        raise ValueError(f'AUV_EXECUTOR must be one of {", ".join(EXECUTORS)}, got {kind!r}')
+    if kind == 'events':
+        from rclpy.experimental import EventsExecutor
+        return EventsExecutor()
+    return SingleThreadedExecutor()
 
 
 def run_node(factory: Callable[[], Node], args=None) -> None:
@@ -25,13 +41,14 @@ def run_node(factory: Callable[[], Node], args=None) -> None:
             rclpy.logging.get_logger('auv').error(f'invalid parameters: {exc}')
             status = 2
             return
-        executor = SingleThreadedExecutor()
+        executor = make_executor()
         executor.add_node(node)
         done = getattr(node, 'done', None)      # a Future the node completes to stop
-        if done is not None:
-            executor.spin_until_future_complete(done)
-        else:
-            executor.spin()
+        # spin_once in a loop rather than spin() or spin_until_future_complete(): with
+        # rclpy 7.1.6's EventsExecutor those two neither return on SIGINT nor notice a
+        # future completed by a callback (and busy-wait); spin_once does both.
+        while rclpy.ok() and not (done is not None and done.done()):
+            executor.spin_once(timeout_sec=0.1)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:

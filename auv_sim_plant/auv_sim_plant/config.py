@@ -89,7 +89,7 @@ PLANT_PARAMETERS: NodeParameters[PlantNodeConfig] = NodeParameters(
         ParamSpec('min_odom_subscribers', 1, 'subscribers on odom (controller, recorder) to '
                   'wait for before the first step, so no sample is lost to discovery',
                   read_only=True, low=0, high=100),
-        ParamSpec('resend_period', 1.0, 'lockstep: wall seconds without the command after '
+        ParamSpec('resend_period', 0.25, 'lockstep: wall seconds without the command after '
                   'which the current clock and odometry are sent again', low=1e-3, high=60.0),
         ParamSpec('command_timeout', 0.5, 'realtime: a command older than this (wall s) is '
                   'replaced by zero wrench', low=1e-3, high=60.0),

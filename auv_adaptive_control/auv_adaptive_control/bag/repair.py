@@ -168,7 +168,7 @@ class _Copier:
                 hash_ = ''
         self._channels[c.id] = self._w.add_topic(
             c.topic, schema.name, c.metadata.get('offered_qos_profiles', ''),
-            hash_ or 'unknown', definition=schema.data.decode())
+            hash_, definition=schema.data.decode())
         self._topics[c.id] = c.topic
 
     def message(self, m: Message) -> None:

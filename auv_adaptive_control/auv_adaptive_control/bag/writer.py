@@ -181,6 +181,8 @@ def _check_target(bag_dir: Path, exist_ok: bool, min_free_bytes: int) -> None:
     ancestor = bag_dir
     while not ancestor.exists():
         ancestor = ancestor.parent
+    if not ancestor.is_dir():
+        raise BagWriteError(f'cannot write bag {bag_dir}: {ancestor} is not a directory')
     if not os.access(ancestor, os.W_OK | os.X_OK):
         raise BagWriteError(f'cannot write bag {bag_dir}: {ancestor} is not writable')
     free = shutil.disk_usage(ancestor).free
@@ -257,7 +259,7 @@ class BagWriter:
         else:
             qos = [dict(p) for p in (offered_qos_profiles or [])]
             qos_yaml = _dump_yaml(qos) if qos else ''
-        hash_ = topic_type_hash or type_hash(type_name)
+        hash_ = type_hash(type_name) if topic_type_hash is None else topic_type_hash
         cid = self._mcap.register_channel(
             topic, 'cdr', self._schemas[type_name],
             {'offered_qos_profiles': qos_yaml, 'topic_type_hash': hash_})
@@ -381,5 +383,6 @@ def write_metadata_yaml(bag_dir: Path, doc: Mapping[str, Any]) -> Path:
     return path
 
 
-__all__ = ['BagWriteError', 'BagWriter', 'bag_metadata_doc', 'DEFAULT_CHUNK_SIZE', 'DEFAULT_MIN_FREE_BYTES',
-           'message_definition', 'qos_profile_map', 'type_hash', 'write_metadata_yaml']
+__all__ = ['BagWriteError', 'BagWriter', 'DEFAULT_CHUNK_SIZE', 'DEFAULT_MIN_FREE_BYTES',
+           'bag_metadata_doc', 'message_definition', 'qos_profile_map', 'type_hash',
+           'write_metadata_yaml']

@@ -1,0 +1,371 @@
+"""The recorder as a real process over DDS: start gate, SIGINT/SIGTERM, SIGKILL + repair.
+
+Each test has its own ROS_DOMAIN_ID (51..59, this module's range) and localhost-only
+discovery; every recorder process is ended by pid in a finally block.
+"""
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+from typing import Any, Callable, Iterator
+
+os.environ.setdefault('AMENT_PREFIX_PATH', sys.prefix)   # ament index finds share/<pkg>
+
+import pytest
+import rclpy
+import yaml
+from mcap.reader import make_reader
+from mcap_ros2.decoder import DecoderFactory
+from rclpy.context import Context
+from rclpy.duration import Duration as RclDuration
+from rclpy.executors import SingleThreadedExecutor
+from rosbags.rosbag2 import Reader as RosbagsReader
+from rosbags.typesys import Stores, get_types_from_msg, get_typestore
+
+from builtin_interfaces.msg import Time
+from geometry_msgs.msg import PoseStamped, Transform, WrenchStamped
+from nav_msgs.msg import Odometry
+from rosgraph_msgs.msg import Clock
+from std_msgs.msg import Float64MultiArray
+from trajectory_msgs.msg import MultiDOFJointTrajectory, MultiDOFJointTrajectoryPoint
+
+from auv_adaptive_control import qos, topics
+from auv_adaptive_control.bag import BagError, BagReader, decode, repair, type_hash
+from auv_adaptive_control.bag.cli import main as cli_main
+
+PACKAGE_ROOT = Path(__file__).resolve().parents[1]      # .../auv_adaptive_control
+NS = '/auv'
+N = 100
+RUN_META = {'run': {'scenario': 'test', 'seed': '3'}, 'plant': {'dt': '0.001'}}
+PROFILES = {topics.ODOM: qos.STATE, topics.CMD_WRENCH: qos.COMMAND,
+            topics.REFERENCE: qos.REFERENCE, topics.REFERENCE_POSE: qos.REFERENCE,
+            topics.ALPHA_HAT: qos.ESTIMATE, topics.CLOCK: qos.CLOCK}
+CLASSES = {topics.ODOM: Odometry, topics.CMD_WRENCH: WrenchStamped,
+           topics.REFERENCE: MultiDOFJointTrajectory, topics.REFERENCE_POSE: PoseStamped,
+           topics.ALPHA_HAT: Float64MultiArray, topics.CLOCK: Clock}
+
+
+def make_message(topic: str, i: int) -> Any:
+    """A message whose content identifies ``i``; value() reads it back."""
+    m = CLASSES[topic]()
+    f = float(i)
+    if topic == topics.ODOM:
+        m.header.stamp = Time(sec=i, nanosec=1)
+        m.pose.pose.position.x = f
+    elif topic == topics.CMD_WRENCH:
+        m.header.stamp = Time(sec=i, nanosec=2)
+        m.wrench.force.x = f
+    elif topic == topics.REFERENCE:
+        p = MultiDOFJointTrajectoryPoint()
+        p.transforms = [Transform()]
+        p.transforms[0].translation.x = f
+        m.joint_names, m.points = ['base'], [p]
+    elif topic == topics.REFERENCE_POSE:
+        m.pose.position.y = f
+    elif topic == topics.ALPHA_HAT:
+        m.data = [f, -f, 0.5]
+    else:
+        m.clock = Time(sec=i, nanosec=3)
+    return m
+
+
+VALUE: dict[str, Callable[[Any], Any]] = {
+    topics.ODOM: lambda m: (int(m.header.stamp.sec), m.pose.pose.position.x),
+    topics.CMD_WRENCH: lambda m: (int(m.header.stamp.sec), m.wrench.force.x),
+    topics.REFERENCE: lambda m: (list(m.joint_names), m.points[0].transforms[0].translation.x),
+    topics.REFERENCE_POSE: lambda m: m.pose.position.y,
+    topics.ALPHA_HAT: lambda m: [float(v) for v in m.data],
+    topics.CLOCK: lambda m: (int(m.clock.sec), int(m.clock.nanosec)),
+}
+
+
+def abs_name(topic: str) -> str:
+    return topics.resolve(topic, NS)
+
+
+def rel_name(name: str) -> str:
+    return next(t for t in topics.TYPES if abs_name(t) == name)
+
+
+def expected_values(topic: str, indices: range) -> list[Any]:
+    return [VALUE[topic](make_message(topic, i)) for i in indices]
+
+
+# --- processes and the test's own ROS node --------------------------------------------
+def wait_until(predicate: Callable[[], bool], timeout: float, what: str,
+               rec: Recorder | None = None) -> None:
+    """Poll ``predicate``; fail with the recorder's log on timeout or if it exited."""
+    deadline = time.monotonic() + timeout
+    while not predicate():
+        exited = rec is not None and rec.proc.poll() is not None
+        if exited or time.monotonic() > deadline:
+            tail = rec.output()[-3000:] if rec is not None else ''
+            why = 'the recorder exited' if exited else f'timed out after {timeout} s'
+            raise AssertionError(f'{why} waiting for {what}\n{tail}')
+        time.sleep(0.05)
+
+
+def run_metadata_param(meta: dict[str, dict[str, str]]) -> str:
+    """-p value of run_metadata: JSON text, quoted so ROS's YAML parser keeps a string."""
+    return "run_metadata:='" + json.dumps(meta).replace("'", "''") + "'"
+
+
+class Recorder:
+    """The recorder subprocess; its output goes to a file (no pipe to fill up)."""
+
+    def __init__(self, bag_dir: Path, domain: int, log: Path, *params: str) -> None:
+        env = dict(os.environ)
+        env.update(ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST',
+                   PYTHONUNBUFFERED='1',
+                   PYTHONPATH=os.pathsep.join(filter(None, [str(PACKAGE_ROOT),
+                                                            env.get('PYTHONPATH')])))
+        env.setdefault('AMENT_PREFIX_PATH', sys.prefix)
+        cmd = [sys.executable, '-m', 'auv_adaptive_control.recorder_node', '--ros-args',
+               '-p', f'bag_dir:={bag_dir}', '-r', f'__ns:={NS}']
+        for p in params:
+            cmd += ['-p', p]
+        self.log = log
+        self._log_file = log.open('wb')
+        self.proc = subprocess.Popen(cmd, env=env, stdout=self._log_file,
+                                     stderr=subprocess.STDOUT)
+
+    def output(self) -> str:
+        return self.log.read_text()
+
+    def signal(self, sig: int) -> None:
+        os.kill(self.proc.pid, sig)
+
+    def wait(self, timeout: float = 30.0) -> int:
+        try:
+            return self.proc.wait(timeout=timeout)
+        except subprocess.TimeoutExpired:
+            raise AssertionError(f'recorder did not exit in {timeout} s\n'
+                                 f'{self.output()[-3000:]}') from None
+
+    def cleanup(self) -> None:
+        if self.proc.poll() is None:
+            os.kill(self.proc.pid, signal.SIGKILL)
+            self.proc.wait(timeout=10)
+        self._log_file.close()
+
+
+class Peer:
+    """An in-process rclpy node with its own Context, playing the plant and controller."""
+
+    def __init__(self, domain: int) -> None:
+        self.context = Context()
+        rclpy.init(context=self.context, domain_id=domain)
+        self.node = rclpy.create_node('test_peer', namespace=NS, context=self.context)
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+        self.pubs: dict[str, Any] = {}
+
+    def publisher(self, topic: str) -> Any:
+        self.pubs[topic] = self.node.create_publisher(CLASSES[topic], topic, PROFILES[topic])
+        return self.pubs[topic]
+
+    def subscribers(self, topic: str) -> int:
+        return self.node.count_subscribers(abs_name(topic))
+
+    def publish_rounds(self, indices: range) -> None:
+        for i in indices:
+            for topic, pub in self.pubs.items():
+                pub.publish(make_message(topic, i))
+            time.sleep(0.002)
+
+    def wait_acked(self) -> None:
+        for topic, pub in self.pubs.items():
+            assert pub.wait_for_all_acked(RclDuration(seconds=10)), topic
+
+    def close(self) -> None:
+        self.executor.shutdown()
+        self.node.destroy_node()
+        rclpy.try_shutdown(context=self.context)
+
+
+@pytest.fixture
+def localhost(monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setenv('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+
+
+@pytest.fixture
+def session(tmp_path: Path, localhost: None) -> Iterator[Callable[..., tuple[Recorder, Peer]]]:
+    """Starts a recorder and a peer on a domain; always ends both."""
+    started: list[Any] = []
+
+    def start(domain: int, *params: str, bag: str = 'run') -> tuple[Recorder, Peer]:
+        assert 51 <= domain <= 59
+        rec = Recorder(tmp_path / bag, domain, tmp_path / f'{bag}.log', *params)
+        started.append(rec)
+        peer = Peer(domain)
+        started.append(peer)
+        return rec, peer
+
+    try:
+        yield start
+    finally:
+        for thing in reversed(started):
+            if isinstance(thing, Recorder):
+                thing.cleanup()
+            else:
+                thing.close()
+
+
+def _open_gate(rec: Recorder, peer: Peer, check_gate: bool) -> None:
+    """Publishers appear as in a run; the recorder subscribes odom last."""
+    peer.publisher(topics.ODOM)
+    wait_until(lambda: peer.subscribers(topics.CMD_WRENCH) >= 1, 30,
+               'the recorder subscribing cmd_wrench', rec)
+    if check_gate:
+        time.sleep(1.0)
+        assert peer.subscribers(topics.ODOM) == 0, 'odom subscribed before the gate opened'
+    for topic in topics.TYPES:
+        if topic != topics.ODOM:
+            peer.publisher(topic)
+    wait_until(lambda: peer.subscribers(topics.ODOM) >= 1, 30,
+               'the recorder subscribing odom (ready)', rec)
+
+
+# --- checks on the bag ----------------------------------------------------------------
+def values_by_topic_mcap(mcap_path: Path) -> dict[str, list[Any]]:
+    out: dict[str, list[Any]] = {}
+    with mcap_path.open('rb') as f:
+        reader = make_reader(f, decoder_factories=[DecoderFactory()])
+        for _s, channel, _m, decoded in reader.iter_decoded_messages(log_time_order=True):
+            out.setdefault(channel.topic, []).append(VALUE[rel_name(channel.topic)](decoded))
+    return out
+
+
+def values_by_topic_rosbags(bag: Path) -> dict[str, list[Any]]:
+    store = get_typestore(Stores.EMPTY)
+    out: dict[str, list[Any]] = {}
+    with RosbagsReader(bag) as reader:
+        for conn in reader.connections:
+            store.register(get_types_from_msg(conn.msgdef.data, conn.msgtype))
+        for conn, _stamp, raw in reader.messages():
+            msg = store.deserialize_cdr(raw, conn.msgtype)
+            out.setdefault(conn.topic, []).append(VALUE[rel_name(conn.topic)](msg))
+    return out
+
+
+def values_by_topic_own(bag: Path) -> dict[str, list[Any]]:
+    out: dict[str, list[Any]] = {}
+    with BagReader(bag) as r:
+        for m in r.messages():
+            assert m.log_time_ns > 0 and m.publish_time_ns > 0
+            assert m.publish_time_ns <= m.log_time_ns + 1_000_000     # sent before received
+            out.setdefault(m.topic, []).append(VALUE[rel_name(m.topic)](decode(m.type_name,
+                                                                              m.data)))
+    return out
+
+
+def check_complete_bag(bag: Path, indices: range) -> None:
+    """Every published message is in the bag, per topic in order, for all readers."""
+    expected = {abs_name(t): expected_values(t, indices) for t in topics.TYPES}
+    assert values_by_topic_own(bag) == expected
+    assert values_by_topic_mcap(bag / f'{bag.name}_0.mcap') == expected
+    assert values_by_topic_rosbags(bag) == expected
+    info = yaml.safe_load((bag / 'metadata.yaml').read_text())['rosbag2_bagfile_information']
+    assert info['message_count'] == len(indices) * len(topics.TYPES)
+    for entry in info['topics_with_message_count']:
+        tm = entry['topic_metadata']
+        assert entry['message_count'] == len(indices)
+        assert tm['type_description_hash'] == type_hash(tm['type'])
+        profiles = tm['offered_qos_profiles']
+        assert len(profiles) == 1                       # the one publisher of the test
+        assert profiles[0]['reliability'] == 'reliable'
+        assert profiles[0]['durability'] == 'volatile'
+    with BagReader(bag) as r:
+        assert r.metadata() == RUN_META
+        chan = r.channel_metadata()
+    for entry in info['topics_with_message_count']:
+        tm = entry['topic_metadata']
+        assert yaml.safe_load(chan[tm['name']]['offered_qos_profiles']) == \
+            tm['offered_qos_profiles']
+
+
+# --- tests ----------------------------------------------------------------------------
+# The SIGTERM case also runs with use_sim_time, as the simulation does: the gate must open
+# although no /clock has been published yet (the plant publishes it only once it steps).
+@pytest.mark.parametrize('sig, domain, sim_time', [(signal.SIGINT, 51, 'false'),
+                                                   (signal.SIGTERM, 52, 'true')],
+                         ids=['SIGINT', 'SIGTERM-sim-time'])
+def test_records_everything_and_stops_cleanly(session: Callable[..., tuple[Recorder, Peer]],
+                                              tmp_path: Path, sig: int, domain: int,
+                                              sim_time: str) -> None:
+    rec, peer = session(domain, run_metadata_param(RUN_META), f'use_sim_time:={sim_time}')
+    _open_gate(rec, peer, check_gate=True)
+    wait_until(lambda: 'recorder ready' in rec.output(), 10, 'the ready log line', rec)
+    peer.publish_rounds(range(N))
+    peer.wait_acked()
+    time.sleep(0.3)
+    rec.signal(sig)
+    assert rec.wait() == 0, rec.output()[-3000:]
+    check_complete_bag(tmp_path / 'run', range(N))
+
+
+def test_sigkill_then_repair(session: Callable[..., tuple[Recorder, Peer]],
+                             tmp_path: Path) -> None:
+    rec, peer = session(53, run_metadata_param(RUN_META))
+    _open_gate(rec, peer, check_gate=False)
+    peer.publish_rounds(range(N))
+    peer.wait_acked()
+    time.sleep(1.5)                         # > the recorder's flush period: on disk now
+    peer.publish_rounds(range(N, N + 20))   # mid-stream when the kill comes
+    rec.signal(signal.SIGKILL)
+    assert rec.wait() == -signal.SIGKILL
+    bag = tmp_path / 'run'
+    assert not (bag / 'metadata.yaml').exists()
+    with pytest.raises(BagError, match='repair'):
+        BagReader(bag)
+    assert cli_main(['info', str(bag)]) == 2
+
+    report = repair(bag)
+    assert report.was_truncated and report.backup_path is not None
+    assert report.backup_path.exists() and report.metadata_records == len(RUN_META)
+    for reader in (values_by_topic_own, values_by_topic_rosbags):
+        got = reader(bag)
+        for topic in topics.TYPES:
+            values = got[abs_name(topic)]
+            # every flushed message is back, in order; the rest are a prefix of the tail
+            assert values[:N] == expected_values(topic, range(N))
+            assert values[N:] == expected_values(topic, range(N, N + len(values) - N))
+    assert values_by_topic_mcap(bag / 'run_0.mcap') == values_by_topic_own(bag)
+
+
+def test_refuses_bad_bag_dir(session: Callable[..., tuple[Recorder, Peer]],
+                             tmp_path: Path) -> None:
+    used = tmp_path / 'used'
+    used.mkdir()
+    (used / 'precious.txt').write_text('keep me')
+    rec, _peer = session(54, bag='used')
+    assert rec.wait() == 2
+    assert 'not empty' in rec.output()
+    assert sorted(p.name for p in used.iterdir()) == ['precious.txt']
+    rec2, _ = session(54, 'run_metadata:=not-json', bag='other')
+    assert rec2.wait() == 2
+    assert 'run_metadata' in rec2.output()
+    assert not (tmp_path / 'other').exists()
+
+
+def test_without_gate_topic_records_at_once(session: Callable[..., tuple[Recorder, Peer]],
+                                            tmp_path: Path) -> None:
+    rec, peer = session(55, 'topics:=[cmd_wrench, /clock]')
+    wait_until(lambda: 'recorder ready' in rec.output(), 30, 'the ready log line', rec)
+    peer.publisher(topics.CMD_WRENCH)
+    peer.publisher(topics.CLOCK)
+    wait_until(lambda: peer.subscribers(topics.CMD_WRENCH) >= 1 and
+               peer.subscribers(topics.CLOCK) >= 1, 30, 'recorder subscriptions', rec)
+    peer.publish_rounds(range(10))
+    peer.wait_acked()
+    time.sleep(0.3)
+    rec.signal(signal.SIGINT)
+    assert rec.wait() == 0
+    with BagReader(tmp_path / 'run') as r:
+        assert {k: v.count for k, v in r.topics().items()} == {'/auv/cmd_wrench': 10,
+                                                                '/clock': 10}
