@@ -23,7 +23,7 @@ from trajectory_msgs.msg import MultiDOFJointTrajectory
 
 from . import frames, qos, topics
 from .controller_config import CONTROLLER_PARAMETERS, ControllerNodeConfig
-from .law import AdaptiveController
+from .controller_core import ControllerCore
 from .messages import (alpha_hat_message, fill_wrench, odometry_state, reference_window)
 from .node_main import run_node
 from .reference import ReferenceWindow
@@ -34,7 +34,7 @@ class ControllerNode(Node):
     def __init__(self, **kwargs) -> None:
         super().__init__('controller', **kwargs)
         self._params = declare(self, CONTROLLER_PARAMETERS, self._on_config)
-        self._ctrl = AdaptiveController(self.config.law)
+        self._ctrl = ControllerCore(self.config)
         self._windows: list[tuple[int, ReferenceWindow]] = []   # (receive ns, window), newest first
         self._pending: tuple[int, np.ndarray, np.ndarray] | None = None
         self._last_t_ns: int | None = None
@@ -59,7 +59,7 @@ class ControllerNode(Node):
         return self._ctrl.theta_hat
 
     def _on_config(self, config: ControllerNodeConfig) -> None:
-        self._ctrl.params = config.law      # new gains from the next sample; estimate kept
+        self._ctrl.reconfigure(config)      # new gains from the next sample; estimate kept
 
     def _now_ns(self) -> int:
         return self.get_clock().now().nanoseconds
@@ -108,8 +108,7 @@ class ControllerNode(Node):
         if window is None:
             self._pending = (t_ns, eta, eta_dot)      # answered when its reference comes
             return
-        out = self._ctrl.update(t_ns, eta, eta_dot, window.sample_at(t_ns))
-        tau = frames.world_to_body(eta[3], out.tau) if self.config.inertial_to_body else out.tau
+        tau = self._ctrl.step(t_ns, eta, eta_dot, window.sample_at(t_ns))
         self._last_t_ns = t_ns
         if not np.all(np.isfinite(tau)):
             self._reject('command_nonfinite', f'law gave {tau.tolist()} at {t_ns} ns')

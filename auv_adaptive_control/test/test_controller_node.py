@@ -112,7 +112,7 @@ def test_bad_gain_at_run_time_is_refused_and_old_one_kept(node):
     assert node.config.law.k_d == old
     result = node.set_parameters([Parameter('k_d', value=[1.0, 2.0, 3.0, 4.0])])[0]
     assert result.successful and node.config.law.k_d == (1.0, 2.0, 3.0, 4.0)
-    assert node._ctrl.params.k_d == (1.0, 2.0, 3.0, 4.0)
+    assert node._ctrl._ctrl.params.k_d == (1.0, 2.0, 3.0, 4.0)
 
 
 def test_invalid_start_parameter_refuses_to_start(ros_context):

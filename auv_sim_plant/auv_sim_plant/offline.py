@@ -8,7 +8,7 @@ import numpy as np
 
 from auv_adaptive_control import frames
 from auv_adaptive_control.controller_config import CONTROLLER_PARAMETERS
-from auv_adaptive_control.law import AdaptiveController
+from auv_adaptive_control.controller_core import ControllerCore
 from auv_adaptive_control.metrics import RunLog
 from auv_adaptive_control.timebase import seconds
 from auv_trajectory.config import TRAJECTORY_PARAMETERS
@@ -30,7 +30,7 @@ def run_offline(config: SimConfig) -> RunLog:
         raise ValueError(f'trajectory dt ({traj.dt_ns} ns) must equal the plant dt '
                          f'({dt_ns} ns) for the offline run')
     steps = plant_cfg.steps
-    ctrl = AdaptiveController(ctrl_cfg.law)
+    ctrl = ControllerCore(ctrl_cfg)
     x = initial_state(plant, plant_cfg.initial_pose, plant_cfg.initial_twist)
     n = steps + 1
     t_ns = np.arange(n, dtype=np.int64) * dt_ns
@@ -45,9 +45,7 @@ def run_offline(config: SimConfig) -> RunLog:
         eta_d, eta_d_dot, eta_d_ddot = frames.reference_from_fields(
             *frames.reference_fields(s.eta, s.eta_dot, s.eta_ddot))
         ref = type(s)(eta_d, eta_d_dot, eta_d_ddot)
-        out = ctrl.update(k * dt_ns, eta_m, eta_dot_m, ref)
-        tau = (frames.world_to_body(eta_m[3], out.tau) if ctrl_cfg.inertial_to_body
-               else out.tau)
+        tau = ctrl.step(k * dt_ns, eta_m, eta_dot_m, ref)
         eta_log[k], eta_d_log[k], tau_log[k], theta_log[k] = eta_m, eta_d, tau, ctrl.theta_hat
         if k < steps:
             x = rk4_step(x, tau, plant, h)
@@ -55,5 +53,5 @@ def run_offline(config: SimConfig) -> RunLog:
     return RunLog(t_ns=t_ns, eta=eta_log, eta_d=eta_d_log, tau_body=tau_log,
                   theta_hat=theta_log, names=ctrl.names,
                   theta_true=true_parameters(plant),
-                  law_frame='world' if ctrl_cfg.inertial_to_body else 'body',
+                  law_frame=ctrl.law_frame,
                   info={'wall_time_s': wall, 'steps_per_s': n / wall if wall > 0 else None})
