@@ -1,5 +1,4 @@
 """Fixtures for node tests: a private rclpy Context per test, on its own domain."""
-import copy
 import os
 import sys
 
@@ -18,13 +17,3 @@ def ros_context():
     rclpy.init(context=ctx, domain_id=IN_PROCESS_DOMAIN)
     yield ctx
     rclpy.try_shutdown(context=ctx)
-
-
-class CapturePublisher:
-    """Stands in for a node's publisher: keeps a copy of everything published."""
-
-    def __init__(self):
-        self.messages = []
-
-    def publish(self, msg):
-        self.messages.append(copy.deepcopy(msg))

@@ -4,7 +4,7 @@ import math
 import numpy as np
 import pytest
 import rclpy
-from conftest import CapturePublisher
+from capture_publisher import CapturePublisher
 from geometry_msgs.msg import WrenchStamped
 from nav_msgs.msg import Odometry
 from rclpy.executors import SingleThreadedExecutor
