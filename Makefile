@@ -9,7 +9,7 @@ export AMENT_PREFIX_PATH := $(abspath $(VENV))
 export ROS_AUTOMATIC_DISCOVERY_RANGE ?= LOCALHOST
 DEMO_DOMAIN ?= 42
 
-.PHONY: venv install demo test bench lint clean paper-table
+.PHONY: venv install demo test bench lint clean paper-table config
 
 $(VENV)/.deps: requirements.txt requirements-test.txt
 	$(PYTHON) -m venv $(VENV)
@@ -35,3 +35,6 @@ clean:
 
 paper-table: install
 	$(PY) bench/paper_table.py
+
+config: venv
+	PYTHONPATH=auv_adaptive_control:auv_sim_plant:auv_trajectory $(PY) -m auv_sim_plant.write_config

@@ -1,6 +1,7 @@
 """The controller exactly as controller_node runs it, without ROS: law, discrete-time
-estimate and output frame. The node, the offline run and ``auv-bag rerun-controller``
-all call this, so a command computed anywhere is the same number."""
+estimate, output frame and saturation. The node, the offline run and
+``auv-bag rerun-controller`` all call this, so a command computed anywhere is the same
+number."""
 from __future__ import annotations
 
 import numpy as np
@@ -14,8 +15,10 @@ from .reference import ReferenceSample
 class ControllerCore:
     def __init__(self, config: ControllerNodeConfig) -> None:
         self.config = config
-        self._ctrl = AdaptiveController(config.law)
+        self._ctrl = AdaptiveController(config.law, config.adaptation)
         self.last_output: LawOutput | None = None
+        self.saturated = np.zeros(4, dtype=bool)
+        self._psi = 0.0
 
     @property
     def names(self) -> tuple[str, ...]:
@@ -26,18 +29,44 @@ class ControllerCore:
         return self._ctrl.theta_hat
 
     @property
+    def rotates(self) -> bool:
+        return self.config.law.frame == 'world' and self.config.inertial_to_body
+
+    @property
     def law_frame(self) -> str:
         """Frame of the law's own force: 'world' when it is rotated into the body frame."""
-        return 'world' if self.config.inertial_to_body else 'body'
+        return 'world' if self.rotates else 'body'
 
     def reconfigure(self, config: ControllerNodeConfig) -> None:
-        """New gains from the next sample on; the estimate is kept."""
+        """New gains and limits from the next sample on; the estimate is kept."""
         self.config = config
         self._ctrl.params = config.law
+        self._ctrl.adaptation = config.adaptation
+
+    def _body(self, tau: np.ndarray) -> np.ndarray:
+        return world_to_body(self._psi, tau) if self.rotates else tau
+
+    def _adapt_rows(self, out: LawOutput) -> np.ndarray:
+        """Which regressor rows may adapt: not those whose axis is saturated. The paper
+        law's rows are world axes, which the body x-y limits mix: x and y stop together."""
+        limits = np.asarray(self.config.saturation)
+        sat = (limits > 0) & (np.abs(self._body(out.tau)) > limits)
+        self.saturated = sat
+        rows = ~sat
+        if self.config.law.frame == 'world' and (sat[0] or sat[1]):
+            rows[0] = rows[1] = False
+        return rows.astype(float)
 
     def step(self, t_ns: int, eta: np.ndarray, eta_dot: np.ndarray,
              ref: ReferenceSample) -> np.ndarray:
         """The body-frame wrench [X, Y, Z, N] answering the state at ``t_ns``."""
-        out = self._ctrl.update(t_ns, eta, eta_dot, ref)
+        self._psi = float(eta[3])
+        limited = any(self.config.saturation)
+        out = self._ctrl.update(t_ns, eta, eta_dot, ref,
+                                self._adapt_rows if limited else None)
         self.last_output = out
-        return world_to_body(eta[3], out.tau) if self.config.inertial_to_body else out.tau
+        tau = self._body(out.tau)
+        if limited:
+            limits = np.asarray(self.config.saturation)
+            tau = np.where(limits > 0, np.clip(tau, -limits, limits), tau)
+        return tau

@@ -9,6 +9,7 @@ See shared/design/CONTROL.md, section 1, for what is printed and what is wrong.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Any, Callable
 
 import numpy as np
 
@@ -45,14 +46,37 @@ class PaperLawParams:
                            finite_vector('gamma', self.gamma, 8, nonnegative=True))
         object.__setattr__(self, 'alpha0', finite_vector('alpha0', self.alpha0, 8))
 
+    names = PAPER_PARAM_NAMES
+    frame = 'world'
+
+    @property
+    def theta0(self) -> tuple[float, ...]:
+        return self.alpha0
+
+    @staticmethod
+    def theta_of(mass, damping_linear, damping_quadratic) -> list[float]:
+        """alpha of a vehicle: masses and quadratic damping, interleaved (eq. 38)."""
+        return [v for m, d in zip(mass, damping_quadratic) for v in (float(m), float(d))]
+
+    def evaluate(self, eta, eta_dot, ref, theta) -> 'LawOutput':
+        return paper_law(eta, eta_dot, ref, theta, self)
+
 
 @dataclass(frozen=True)
 class LawOutput:
-    """One evaluation of a law: the force, the estimate's rate and the sliding variable."""
+    """One evaluation of a law.
 
-    tau: np.ndarray            # inertial frame for the paper law
-    theta_rate: np.ndarray     # d/dt of the estimate
+    ``tau`` is in the law's frame; the gradient adaptation is
+    theta' = -Gamma Y^T e_rows (``theta_rate``), where ``e_rows`` is the sliding
+    variable in the frame of the regressor's rows (world for the paper law, body for
+    Slotine-Li); ``s`` is the world-frame sliding variable.
+    """
+
+    tau: np.ndarray
+    theta_rate: np.ndarray
     s: np.ndarray
+    regressor: np.ndarray | None = None       # Y (4 x P)
+    e_rows: np.ndarray | None = None
 
 
 def paper_regressor(ref: ReferenceSample) -> np.ndarray:
@@ -80,33 +104,44 @@ def paper_law(eta: np.ndarray, eta_dot: np.ndarray, ref: ReferenceSample,
     y = paper_regressor(ref)
     tau = y @ alpha_hat - np.asarray(params.k_d) * s
     rate = -np.asarray(params.gamma) * (y.T @ s)
-    return LawOutput(tau=tau, theta_rate=rate, s=s)
+    return LawOutput(tau=tau, theta_rate=rate, s=s, regressor=y, e_rows=s)
 
 
 @dataclass
 class AdaptiveController:
-    """Discrete-time driver of a law: one call per state sample.
+    """Discrete-time driver of a law (any object with ``names``, ``theta0``, ``gamma``
+    and ``evaluate``): one call per state sample.
 
     The estimate is integrated by explicit Euler between samples: at a sample at time
     t_k it first advances theta_hat by (t_k - t_{k-1}) times the rate found at t_{k-1},
     then evaluates the law. A gap longer than ``max_gap_ns`` (lost data) is not
-    integrated: the estimate is frozen across it rather than jumping.
+    integrated: the estimate is frozen across it rather than jumping. ``adaptation``
+    modifies the gradient rate (projection, leakage, dead zone; see adaptation.py), and
+    ``mask`` (per row of the regressor, 0 or 1) stops adaptation on saturated axes.
     """
 
-    params: PaperLawParams
+    params: Any
+    adaptation: Any = None
     max_gap_ns: int = 500_000_000
     theta_hat: np.ndarray = field(init=False)
     _last_t_ns: int | None = field(init=False, default=None)
     _last_rate: np.ndarray | None = field(init=False, default=None)
 
-    names = PAPER_PARAM_NAMES
-
     def __post_init__(self) -> None:
-        self.theta_hat = np.array(self.params.alpha0, dtype=float)
+        self.theta_hat = np.array(self.params.theta0, dtype=float)
+        self.theta_prior = self.theta_hat.copy()
 
-    def update(self, t_ns: int, eta: np.ndarray, eta_dot: np.ndarray,
-               ref: ReferenceSample) -> LawOutput:
-        """Advance the estimate to ``t_ns`` and evaluate the law there."""
+    @property
+    def names(self) -> tuple[str, ...]:
+        return self.params.names
+
+    def update(self, t_ns: int, eta: np.ndarray, eta_dot: np.ndarray, ref: ReferenceSample,
+               mask: Callable[[LawOutput], np.ndarray] | None = None) -> LawOutput:
+        """Advance the estimate to ``t_ns`` and evaluate the law there.
+
+        ``mask(out)`` may say which regressor rows may adapt at this sample (computed
+        from the law's output, e.g. the axes not in saturation).
+        """
         if self._last_t_ns is not None and self._last_rate is not None:
             gap = t_ns - self._last_t_ns
             if gap <= 0:
@@ -114,7 +149,26 @@ class AdaptiveController:
                                  f'{self._last_t_ns} ns')
             if gap <= self.max_gap_ns:
                 self.theta_hat = self.theta_hat + (gap / 1e9) * self._last_rate
-        out = paper_law(eta, eta_dot, ref, self.theta_hat, self.params)
+                if self.adaptation is not None:
+                    self.theta_hat = self.adaptation.project(self.theta_hat)
+        out = self.params.evaluate(eta, eta_dot, ref, self.theta_hat)
+        rate = out.theta_rate
+        if self.adaptation is not None or mask is not None:
+            rows = None if mask is None else mask(out)
+            rate = adapted_rate(out, np.asarray(self.params.gamma), self.theta_hat,
+                                self.theta_prior, self.adaptation, rows)
         self._last_t_ns = t_ns
-        self._last_rate = out.theta_rate
+        self._last_rate = rate
         return out
+
+
+def adapted_rate(out: LawOutput, gamma: np.ndarray, theta: np.ndarray, prior: np.ndarray,
+                 adaptation, rows: np.ndarray | None) -> np.ndarray:
+    """theta' = -Gamma (Y^T (rows * e_rows)) with the adaptation's modifications."""
+    if out.regressor is None or out.regressor.shape[1] == 0:
+        return out.theta_rate
+    e = out.e_rows if rows is None else out.e_rows * rows
+    rate = -gamma * (out.regressor.T @ e)
+    if adaptation is not None:
+        rate = adaptation.modify(rate, out, gamma, theta, prior)
+    return rate

@@ -86,3 +86,27 @@ def coerce(spec: ParamSpec, value: Any) -> Any:
     except (TypeError, ValueError):
         kind = 'list of numbers' if isinstance(default, list) else type(default).__name__
         raise ValueError(f'parameter {spec.name} must be a {kind}, got {value!r}') from None
+
+
+def _yaml_value(value: Any) -> str:
+    if isinstance(value, bool):
+        return 'true' if value else 'false'
+    if isinstance(value, (int, float)):
+        return repr(value)
+    if isinstance(value, str):
+        return "'" + value.replace("'", "''") + "'"
+    return '[' + ', '.join(_yaml_value(v) for v in value) + ']'
+
+
+def to_yaml(spec: NodeParameters) -> str:
+    """The package's config/<node>.yaml: every parameter at its default, described.
+
+    Written by ``make config``; a test checks the installed files equal the specs.
+    """
+    lines = [f'# Parameters of {spec.node_name}_node (defaults). Every one is declared with '
+             'a descriptor:', f'#   ros2 param describe /auv/{spec.node_name} <name>',
+             f'/**/{spec.node_name}:', '  ros__parameters:']
+    for s in spec.specs:
+        lines.append(f'    # {s.description}' + (' [read-only]' if s.read_only else ''))
+        lines.append(f'    {s.name}: {_yaml_value(s.default)}')
+    return '\n'.join(lines) + '\n'

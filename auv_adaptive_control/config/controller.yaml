@@ -2,21 +2,35 @@
 #   ros2 param describe /auv/controller <name>
 /**/controller:
   ros__parameters:
-    # adaptive law: paper (Sahu & Subudhi eqs. 9-11, 37) [read-only]
+    # control law: paper (Sahu & Subudhi eqs. 9-11, 37), slotine-li (body-frame adaptive, 12 parameters), pd (K_D s only), computed-torque (slotine-li with fixed nominal parameters) [read-only]
     law: 'paper'
-    # adaptation gain Gamma: paper (as printed, only semi-definite), recommended (positive definite) or custom (the gamma parameter)
-    gamma_preset: 'paper'
+    # adaptation gain Gamma: default (paper law: as printed; slotine-li: recommended), paper (printed, only semi-definite), recommended (positive definite) or custom (the gamma parameter)
+    gamma_preset: 'default'
     # diagonal of Gamma for gamma_preset custom, one per estimated parameter
     gamma: [200.0, 10.0, 20.0, 10.0, 20.0, 10.0, 10.0, 10.0]
     # diagonal of K_D (x, y, z, psi), > 0
     k_d: [10.0, 20.0, 50.0, 10.0]
     # diagonal of Lambda (x, y, z, psi), > 0
     lambda: [50.0, 10.0, 20.0, 20.0]
-    # nominal parameter vector [m11, d11, m22, d22, m33, d33, m44, d44] that alpha0_fraction scales [read-only]
-    alpha_nominal: [100.0, 222.15, 109.0, 400.18, 125.0, 225.76, 28.8, 11.78]
-    # initial estimate alpha_hat(0) as a fraction of alpha_nominal [read-only]
+    # nominal m11, m22, m33, m44 (kg, kg m^2) that alpha0_fraction scales [read-only]
+    nominal_mass: [100.0, 109.0, 125.0, 28.8]
+    # nominal linear damping Xu, Yv, Zw, Nr [read-only]
+    nominal_damping_linear: [10.0, 0.0, 10.0, 1.8]
+    # nominal quadratic damping Xuu, Yvv, Zww, Nrr [read-only]
+    nominal_damping_quadratic: [222.15, 400.18, 225.76, 11.78]
+    # initial estimate as a fraction of the nominal parameters [read-only]
     alpha0_fraction: 0.5
+    # robust modification: none, projection (estimates kept in projection_bounds x nominal), leakage (sigma-modification towards the initial estimate), deadzone (no adaptation while |s| < deadzone)
+    adaptation: 'none'
+    # projection: [low, high] factors of the nominal parameters (a zero nominal is only kept >= 0)
+    projection_bounds: [0.25, 2.0]
+    # leakage: sigma, 1/s
+    leakage_sigma: 0.05
+    # deadzone: |s| below which adaptation stops
+    deadzone: 0.01
+    # body-frame wrench limits |X|, |Y|, |Z| (N), |N| (N m); 0 = no limit. Adaptation stops on a saturated axis
+    saturation: [0.0, 0.0, 0.0, 0.0]
     # odometry or reference older than this (s, node clock) is not used: no command is published from it
     stale_timeout: 0.5
-    # rotate the law's world-frame force into the body frame before publishing (false: publish it as if it were body-frame, the paper taken literally)
+    # rotate a world-frame law's force (paper, pd) into the body frame before publishing (false: publish it as if it were body-frame, the paper taken literally)
     inertial_to_body: true

@@ -41,8 +41,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument('--scenario', choices=SCENARIOS, default='paper-circle')
     p.add_argument('--plant', choices=PLANT_MODELS, default='paper')
     p.add_argument('--law', choices=LAWS, default='paper')
-    p.add_argument('--gamma', choices=('paper', 'recommended'), default='paper',
-                   help='Gamma preset (paper: as printed; recommended: positive definite)')
+    p.add_argument('--gamma', choices=('default', 'paper', 'recommended'), default='default',
+                   help='Gamma preset (default: paper law as printed, slotine-li recommended; '
+                   'paper: as printed; recommended: positive definite)')
     p.add_argument('--alpha0', type=float, default=0.5, metavar='FRACTION',
                    help='initial estimate as a fraction of the true parameters')
     p.add_argument('--start', choices=STARTS, default='origin',

@@ -15,11 +15,10 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from auv_adaptive_control import __version__
-from auv_adaptive_control.law import PAPER_PARAM_NAMES
 from auv_adaptive_control.metrics import RunLog
 
 from .processes import NodeProcess, parameters_yaml, ros_environment, start_node, wait_any_exit
-from .scenario import SimConfig, true_parameters
+from .scenario import SimConfig, parameter_names, true_parameters
 from .config import PLANT_PARAMETERS
 
 
@@ -45,8 +44,9 @@ def run_metadata(config: SimConfig, node_params: dict) -> dict[str, dict[str, st
             'scenario': config.scenario,
             'sim_config': json.dumps(config.as_dict()),
             'package_version': __version__,
-            'alpha_hat_names': ','.join(PAPER_PARAM_NAMES),
-            'alpha_true': json.dumps(dict(zip(PAPER_PARAM_NAMES, true_parameters(plant)))),
+            'alpha_hat_names': ','.join(parameter_names(config.law)),
+            'alpha_true': json.dumps(dict(zip(parameter_names(config.law),
+                                              true_parameters(config.law, plant)))),
         },
         'auv_node_parameters': {node: json.dumps(values) for node, values in node_params.items()},
     }

@@ -52,6 +52,6 @@ def run_offline(config: SimConfig) -> RunLog:
     wall = time.perf_counter() - wall0
     return RunLog(t_ns=t_ns, eta=eta_log, eta_d=eta_d_log, tau_body=tau_log,
                   theta_hat=theta_log, names=ctrl.names,
-                  theta_true=true_parameters(plant),
+                  theta_true=true_parameters(config.law, plant),
                   law_frame=ctrl.law_frame,
                   info={'wall_time_s': wall, 'steps_per_s': n / wall if wall > 0 else None})

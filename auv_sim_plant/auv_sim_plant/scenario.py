@@ -7,7 +7,7 @@ from __future__ import annotations
 from dataclasses import asdict, dataclass, field
 from typing import Any
 
-from auv_adaptive_control.controller_config import CONTROLLER_PARAMETERS
+from auv_adaptive_control.controller_config import CONTROLLER_PARAMETERS, LAW_CLASSES
 from auv_adaptive_control.validation import choice, finite_scalar
 from auv_trajectory.config import TRAJECTORY_PARAMETERS
 from auv_trajectory.trajectories import SCENARIOS, sample
@@ -24,7 +24,7 @@ class SimConfig:
     scenario: str = 'paper-circle'
     plant: str = 'paper'
     law: str = 'paper'
-    gamma: str = 'paper'
+    gamma: str = 'default'
     alpha0: float = 0.5
     start: str = 'origin'
     duration: float = 700.0
@@ -65,7 +65,9 @@ class SimConfig:
         plant_cfg = PLANT_PARAMETERS.build_from(plant).plant
         controller = {'law': self.law, 'gamma_preset': self.gamma,
                       'alpha0_fraction': self.alpha0,
-                      'alpha_nominal': true_parameters(plant_cfg),
+                      'nominal_mass': list(plant_cfg.mass),
+                      'nominal_damping_linear': list(plant_cfg.damping_linear),
+                      'nominal_damping_quadratic': list(plant_cfg.damping_quadratic),
                       **self.overrides.get('controller', {})}
         params = {'trajectory': traj, 'plant': plant, 'controller': controller}
         for spec, node in ((TRAJECTORY_PARAMETERS, 'trajectory'), (PLANT_PARAMETERS, 'plant'),
@@ -74,10 +76,10 @@ class SimConfig:
         return params
 
 
-def true_parameters(plant) -> list[float]:
-    """The paper law's alpha of a plant: masses and quadratic damping, interleaved."""
-    out: list[float] = []
-    for m, d in zip(plant.mass, plant.damping_quadratic):
-        out += [m, d]
-    return out
+def true_parameters(law: str, plant) -> list[float]:
+    """The parameter vector of ``law`` for a vehicle with ``plant``'s parameters."""
+    return LAW_CLASSES[law].theta_of(plant.mass, plant.damping_linear, plant.damping_quadratic)
 
+
+def parameter_names(law: str) -> tuple[str, ...]:
+    return tuple(LAW_CLASSES[law].names)

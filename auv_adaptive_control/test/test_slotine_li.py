@@ -1,0 +1,144 @@
+"""Slotine-Li law: regressor identity, Lyapunov function, baselines, robust adaptation."""
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given, settings, strategies as st
+
+from auv_adaptive_control.adaptation import AdaptationParams, projection_bounds
+from auv_adaptive_control.frames import body_to_world, world_to_body
+from auv_adaptive_control.law import AdaptiveController
+from auv_adaptive_control.reference import ReferenceSample
+from auv_adaptive_control.slotine_li import (SlotineLiParams, reference_velocities,
+                                             slotine_li_regressor)
+from auv_sim_plant.dynamics import PlantParams, rk4_step
+
+PLANT = PlantParams(model='body')
+THETA = np.array(SlotineLiParams.theta_of(PLANT.mass, PLANT.damping_linear,
+                                          PLANT.damping_quadratic))
+M = np.array(PLANT.mass)
+
+
+def plant_side(nu, nu_r, nu_r_dot):
+    """M nu_r' + C(nu) nu_r + D(nu) nu_r written out from CONTROL.md section 3."""
+    u, v, w, r = nu
+    c = np.array([[0, 0, 0, -M[1] * v], [0, 0, 0, M[0] * u], [0, 0, 0, 0],
+                  [M[1] * v, -M[0] * u, 0, 0]])
+    d = np.diag(np.array(PLANT.damping_linear) + np.array(PLANT.damping_quadratic) * np.abs(nu))
+    return M * nu_r_dot + c @ nu_r + d @ nu_r
+
+
+vec = st.lists(st.floats(-2, 2), min_size=4, max_size=4).map(np.array)
+
+
+@given(vec, vec, vec)
+def test_regressor_times_theta_is_the_model(nu, nu_r, nu_r_dot):
+    y = slotine_li_regressor(nu, nu_r, nu_r_dot)
+    np.testing.assert_allclose(y @ THETA, plant_side(nu, nu_r, nu_r_dot), atol=1e-9)
+
+
+@given(vec)
+def test_coriolis_does_no_work(nu):
+    # nu^T C(nu) nu = 0: with nu_r = nu, no acceleration and no damping, Y theta = C nu
+    masses_only = np.r_[THETA[:4], np.zeros(8)]
+    assert abs(nu @ (slotine_li_regressor(nu, nu, np.zeros(4)) @ masses_only)) < 1e-9
+
+
+def test_reference_velocity_derivative_is_exact():
+    # nu_r(t) along a motion; compare its finite difference with the analytic nu_r'
+    ref = lambda t: ReferenceSample(np.array([math.sin(t), math.cos(2 * t), 0.3 * t, 0.5 * t]),
+                                    np.array([math.cos(t), -2 * math.sin(2 * t), 0.3, 0.5]),
+                                    np.array([-math.sin(t), -4 * math.cos(2 * t), 0.0, 0.0]))
+    lam = np.array([1.0, 2.0, 3.0, 4.0])
+    eta = lambda t: np.array([0.1 * t, 0.2 * t * t, 0.0, 0.8 * t])
+    eta_dot = lambda t: np.array([0.1, 0.4 * t, 0.0, 0.8])
+    t, h = 0.7, 1e-6
+    _, _, a, _ = reference_velocities(eta(t - h), eta_dot(t - h), ref(t - h), lam)
+    _, _, b, _ = reference_velocities(eta(t + h), eta_dot(t + h), ref(t + h), lam)
+    _, _, _, nr_dot = reference_velocities(eta(t), eta_dot(t), ref(t), lam)
+    np.testing.assert_allclose((b - a) / (2 * h), nr_dot, atol=1e-5)
+
+
+def lyapunov(params, theta_hat, eta, eta_dot, ref):
+    s, *_ = reference_velocities(eta, eta_dot, ref, np.asarray(params.lam))
+    s_b = world_to_body(eta[3], s)
+    err = theta_hat - THETA
+    g = np.asarray(params.gamma)
+    return 0.5 * s_b @ (M * s_b) + 0.5 * np.sum(err[g > 0] ** 2 / g[g > 0])
+
+
+@settings(max_examples=15, deadline=None)
+@given(k_d=st.lists(st.floats(5, 60), min_size=4, max_size=4),
+       lam=st.lists(st.floats(0.5, 5), min_size=4, max_size=4),
+       gamma=st.floats(1.0, 100.0),
+       start=st.lists(st.floats(-0.5, 0.5), min_size=8, max_size=8),
+       frac=st.floats(0.3, 1.5))
+def test_lyapunov_function_never_increases_in_the_nominal_case(k_d, lam, gamma, start, frac):
+    params = SlotineLiParams(k_d=tuple(k_d), lam=tuple(lam), gamma=(gamma,) * 12,
+                             theta0=tuple(frac * THETA))
+    ctrl = AdaptiveController(params)
+    dt_ns, dt = 1_000_000, 1e-3
+    x = np.array(start)
+    ref = lambda t: ReferenceSample(np.array([math.sin(0.3 * t), math.cos(0.2 * t), 0.1 * t, 0.2 * t]),
+                                    np.array([0.3 * math.cos(0.3 * t), -0.2 * math.sin(0.2 * t), 0.1, 0.2]),
+                                    np.array([-0.09 * math.sin(0.3 * t), -0.04 * math.cos(0.2 * t), 0, 0]))
+    v_prev = v0 = None
+    for k in range(1500):
+        t = k * dt
+        eta, nu = x[:4], x[4:]
+        eta_dot = body_to_world(eta[3], nu)
+        out = ctrl.update(k * dt_ns, eta, eta_dot, ref(t))
+        v = lyapunov(params, ctrl.theta_hat, eta, eta_dot, ref(t))
+        if v_prev is None:
+            v0 = v
+        else:
+            # V' = -s^T (K_D + D) s <= 0 in continuous time; the zero-order hold and the
+            # Euler update add O(dt^2) per step (measured: 10x smaller dt, ~100x smaller)
+            assert v <= v_prev + 100 * dt ** 2 * v0 + 1e-12, (k, v, v_prev)
+        v_prev = v
+        x = rk4_step(x, out.tau, PLANT, dt)
+    assert v_prev <= v0
+
+
+def test_computed_torque_and_pd_do_not_adapt():
+    ct = AdaptiveController(SlotineLiParams(gamma=(0.0,) * 12))
+    r = ReferenceSample(np.array([1.0, 0, 0, 0]), np.array([0.5, 0, 0, 0]), np.zeros(4))
+    theta0 = ct.theta_hat.copy()
+    for k in range(10):
+        ct.update(k * 10_000_000, np.zeros(4), np.zeros(4), r)
+    np.testing.assert_array_equal(ct.theta_hat, theta0)
+
+
+def test_projection_keeps_estimates_in_bounds_and_masses_positive():
+    low, high = projection_bounds(THETA, (0.25, 2.0))
+    assert all(lo > 0 for lo in low[:4])
+    assert high[5] == math.inf and low[5] == 0.0       # Yv nominal 0: only kept >= 0
+    a = AdaptationParams(mode='projection', low=low, high=high)
+    wild = THETA * np.linspace(-5, 5, 12)
+    p = a.project(wild)
+    assert np.all(p >= np.array(low)) and np.all(p <= np.array(high))
+
+
+def test_leakage_pulls_towards_prior_and_deadzone_stops_adaptation():
+    params = SlotineLiParams(gamma=(10.0,) * 12)
+    r = ReferenceSample(np.zeros(4), np.zeros(4), np.zeros(4))
+    leak = AdaptiveController(params, AdaptationParams(mode='leakage', sigma=1.0))
+    leak.theta_hat = leak.theta_prior + 1.0            # displaced, with zero error
+    leak.update(0, np.zeros(4), np.zeros(4), r)
+    leak.update(10_000_000, np.zeros(4), np.zeros(4), r)
+    assert np.all(leak.theta_hat < leak.theta_prior + 1.0)
+    dz = AdaptiveController(params, AdaptationParams(mode='deadzone', deadzone=1.0))
+    eta = np.array([0.001, 0, 0, 0])                   # |s| = 0.05 < 1
+    dz.update(0, eta, np.zeros(4), r)
+    dz.update(10_000_000, eta, np.zeros(4), r)
+    np.testing.assert_array_equal(dz.theta_hat, dz.theta_prior)
+
+
+@pytest.mark.parametrize('kwargs,match', [
+    (dict(gamma=(1.0,) * 11), 'gamma must have 12'),
+    (dict(theta0=(1.0,) * 12 + (2.0,)), 'theta0 must have 12'),
+    (dict(k_d=(1.0, 1.0, 1.0, -1.0)), r'k_d\[3\] must be > 0'),
+])
+def test_invalid_slotine_li_parameters_are_refused(kwargs, match):
+    with pytest.raises(ValueError, match=match):
+        SlotineLiParams(**kwargs)
