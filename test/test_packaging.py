@@ -66,9 +66,10 @@ def test_installed_yaml_declares_exactly_the_node_defaults(package, filename, sp
     (key, section), = doc.items()
     assert key == f'/**/{spec.node_name}'
     values = section['ros__parameters']
-    assert values == spec.defaults()
+    defaults = {k: list(v) if isinstance(v, tuple) else v for k, v in spec.defaults().items()}
+    assert values == defaults
     for name, value in values.items():        # floats written as floats, for ROS typing
-        assert type(value) is type(spec.defaults()[name]), name
+        assert type(value) is type(defaults[name]), name
     spec.build(values)                         # and they are valid
 
 

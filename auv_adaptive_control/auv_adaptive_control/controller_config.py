@@ -18,6 +18,7 @@ NOMINAL_DAMPING_LINEAR = (10.0, 0.0, 10.0, 1.8)
 NOMINAL_DAMPING_QUADRATIC = (222.15, 400.18, 225.76, 11.78)
 
 LAWS = ('paper', 'slotine-li', 'pd', 'computed-torque')
+WATCHDOG_ACTIONS = ('zero', 'hold')
 LAW_CLASSES = {'paper': PaperLawParams, 'slotine-li': SlotineLiParams, 'pd': PDParams,
                'computed-torque': SlotineLiParams}
 GAMMA_CHOICES = ('default', 'paper', 'recommended', 'custom')
@@ -37,6 +38,10 @@ class ControllerNodeConfig:
     saturation: tuple[float, ...]    # body-frame |X|, |Y|, |Z|, |N| limits; 0 = none
     stale_timeout_ns: int
     inertial_to_body: bool
+    watchdog_timeout: float = 0.5
+    watchdog_action: str = 'zero'
+    max_speed: float = 10.0
+    odom_frame_ids: tuple[str, ...] = ('odom_ned', 'odom')
 
 
 def nominal_theta(law_name: str, v: Mapping[str, Any]) -> list[float]:
@@ -81,9 +86,17 @@ def _build(v: Mapping[str, Any]) -> ControllerNodeConfig:
                                   deadzone=v['deadzone'])
     saturation = finite_vector('saturation', v['saturation'], 4, nonnegative=True)
     timeout = finite_scalar('stale_timeout', v['stale_timeout'], low=0.0, low_open=True)
-    return ControllerNodeConfig(law_name=law_name, law=law, adaptation=adaptation,
-                                saturation=saturation, stale_timeout_ns=to_ns(timeout),
-                                inertial_to_body=bool(v['inertial_to_body']))
+    frame_ids = tuple(str(f) for f in v['odom_frame_ids'])
+    if not frame_ids or not all(frame_ids):
+        raise ValueError(f'odom_frame_ids must list non-empty frame ids, got {list(frame_ids)}')
+    return ControllerNodeConfig(
+        law_name=law_name, law=law, adaptation=adaptation, saturation=saturation,
+        stale_timeout_ns=to_ns(timeout), inertial_to_body=bool(v['inertial_to_body']),
+        watchdog_timeout=finite_scalar('watchdog_timeout', v['watchdog_timeout'], low=0.0,
+                                       low_open=True),
+        watchdog_action=choice('watchdog_action', v['watchdog_action'], WATCHDOG_ACTIONS),
+        max_speed=finite_scalar('max_speed', v['max_speed'], low=0.0),
+        odom_frame_ids=frame_ids)
 
 
 CONTROLLER_PARAMETERS: NodeParameters[ControllerNodeConfig] = NodeParameters(
@@ -123,6 +136,19 @@ CONTROLLER_PARAMETERS: NodeParameters[ControllerNodeConfig] = NodeParameters(
         ParamSpec('stale_timeout', 0.5, 'odometry or reference older than this (s, node '
                   'clock) is not used: no command is published from it', low=1e-4,
                   high=60.0),
+        ParamSpec('watchdog_timeout', 0.5, 'wall seconds without odometry or reference after '
+                  'which the watchdog trips: adaptation frozen, watchdog_action commanded',
+                  low=1e-3, high=60.0),
+        ParamSpec('watchdog_action', 'zero', 'while tripped or e-stopped: zero (publish a '
+                  'zero wrench) or hold (publish nothing: the driver keeps its last command)',
+                  choices=WATCHDOG_ACTIONS),
+        ParamSpec('max_speed', 10.0, 'odometry whose position moves faster than this (m/s) '
+                  'plus 1 m between samples is rejected as a jump; 0 disables the check',
+                  low=0.0, high=1000.0),
+        ParamSpec('odom_frame_ids', ('odom_ned', 'odom'), 'accepted world frame ids of '
+                  'odometry; *_ned is NED, any other ENU (REP-103), converted on input; the '
+                  'child frame *_frd is FRD, any other FLU, and the wrench is published in '
+                  'the child frame\'s convention'),
         ParamSpec('inertial_to_body', True, 'rotate a world-frame law\'s force (paper, pd) '
                   'into the body frame before publishing (false: publish it as if it were '
                   'body-frame, the paper taken literally)'),

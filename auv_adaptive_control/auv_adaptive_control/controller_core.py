@@ -43,6 +43,29 @@ class ControllerCore:
         self._ctrl.params = config.law
         self._ctrl.adaptation = config.adaptation
 
+    @property
+    def frozen(self) -> bool:
+        return self._ctrl.frozen
+
+    @frozen.setter
+    def frozen(self, value: bool) -> None:
+        self._ctrl.frozen = bool(value)
+
+    def reset_estimates(self) -> None:
+        """theta_hat back to its initial value; the next sample starts a new history."""
+        self._ctrl.reset()
+
+    def restart_time(self) -> None:
+        """Forget the last sample time (its source restarted): the estimate is kept."""
+        self._ctrl.forget_time()
+
+    def estimates_in_bounds(self) -> bool:
+        a = self.config.adaptation
+        if not a.low:
+            return True
+        return bool(np.all(self.theta_hat >= np.array(a.low)) and
+                    np.all(self.theta_hat <= np.array(a.high)))
+
     def _body(self, tau: np.ndarray) -> np.ndarray:
         return world_to_body(self._psi, tau) if self.rotates else tau
 

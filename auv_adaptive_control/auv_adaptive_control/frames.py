@@ -99,3 +99,34 @@ def reference_from_fields(translation, rotation, lin_vel, ang_vel, lin_acc,
                     quaternion_to_yaw(*rotation)], dtype=float)
     return (eta, np.array([lin_vel[0], lin_vel[1], lin_vel[2], ang_vel[2]], dtype=float),
             np.array([lin_acc[0], lin_acc[1], lin_acc[2], ang_acc[2]], dtype=float))
+
+
+# --- ROS (REP-103) ENU/FLU at the boundary ------------------------------------------
+# A frame id ending in _ned (world) or _frd (body) is in the marine convention this
+# project computes in; any other is taken as REP-103 (ENU world, FLU body) and
+# converted here, on the way in and on the way out.
+
+def is_ned(world_frame_id: str) -> bool:
+    return world_frame_id.endswith('_ned')
+
+
+def is_frd(body_frame_id: str) -> bool:
+    return body_frame_id.endswith('_frd')
+
+
+def enu_to_ned_pose(position, orientation) -> tuple[tuple[float, ...], tuple[float, ...]]:
+    """ENU position and a yaw-only ENU/FLU quaternion -> NED position and NED/FRD
+    quaternion: x_n = y_e, y_n = x_e, z_n = -z_e, psi_ned = pi/2 - psi_enu."""
+    x, y, z = position
+    psi = math.pi / 2.0 - quaternion_to_yaw(*orientation)
+    return (y, x, -z), yaw_to_quaternion(psi)
+
+
+def ned_to_enu_pose(position, orientation) -> tuple[tuple[float, ...], tuple[float, ...]]:
+    """Inverse of :func:`enu_to_ned_pose` (the map is its own inverse)."""
+    return enu_to_ned_pose(position, orientation)
+
+
+def flu_to_frd(linear, angular) -> tuple[tuple[float, ...], tuple[float, ...]]:
+    """Body vectors FLU <-> FRD (a rotation by pi about x: y and z change sign)."""
+    return ((linear[0], -linear[1], -linear[2]), (angular[0], -angular[1], -angular[2]))

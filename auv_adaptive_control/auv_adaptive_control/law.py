@@ -123,13 +123,24 @@ class AdaptiveController:
     params: Any
     adaptation: Any = None
     max_gap_ns: int = 500_000_000
+    frozen: bool = False                 # e-stop, watchdog or by request: theta held
     theta_hat: np.ndarray = field(init=False)
     _last_t_ns: int | None = field(init=False, default=None)
     _last_rate: np.ndarray | None = field(init=False, default=None)
 
     def __post_init__(self) -> None:
+        self.reset()
+
+    def reset(self) -> None:
+        """Back to the initial estimate, with no time history."""
         self.theta_hat = np.array(self.params.theta0, dtype=float)
         self.theta_prior = self.theta_hat.copy()
+        self.forget_time()
+
+    def forget_time(self) -> None:
+        """The next sample starts a new time history (its source restarted)."""
+        self._last_t_ns = None
+        self._last_rate = None
 
     @property
     def names(self) -> tuple[str, ...]:
@@ -147,7 +158,7 @@ class AdaptiveController:
             if gap <= 0:
                 raise ValueError(f'sample time {t_ns} ns not after the last one '
                                  f'{self._last_t_ns} ns')
-            if gap <= self.max_gap_ns:
+            if gap <= self.max_gap_ns and not self.frozen:
                 self.theta_hat = self.theta_hat + (gap / 1e9) * self._last_rate
                 if self.adaptation is not None:
                     self.theta_hat = self.adaptation.project(self.theta_hat)

@@ -36,12 +36,23 @@ def fill_odometry(msg: Odometry, t_ns: int, eta: np.ndarray, nu: np.ndarray) -> 
     return msg
 
 
-def odometry_state(msg: Odometry) -> tuple[int, np.ndarray, np.ndarray]:
-    """(t_ns, eta, eta') in the world frame."""
+def odometry_fields_ned(msg: Odometry) -> tuple[tuple[float, ...], ...]:
+    """(position, orientation, linear, angular) of ``msg`` in NED world / FRD body,
+    converted from REP-103 ENU/FLU if its frame ids are not *_ned / *_frd."""
     p, q = msg.pose.pose.position, msg.pose.pose.orientation
     lin, ang = msg.twist.twist.linear, msg.twist.twist.angular
-    eta, eta_dot = frames.state_from_odometry((p.x, p.y, p.z), (q.x, q.y, q.z, q.w),
-                                              (lin.x, lin.y, lin.z), (ang.x, ang.y, ang.z))
+    position, orientation = (p.x, p.y, p.z), (q.x, q.y, q.z, q.w)
+    linear, angular = (lin.x, lin.y, lin.z), (ang.x, ang.y, ang.z)
+    if not frames.is_ned(msg.header.frame_id):
+        position, orientation = frames.enu_to_ned_pose(position, orientation)
+    if not frames.is_frd(msg.child_frame_id):
+        linear, angular = frames.flu_to_frd(linear, angular)
+    return position, orientation, linear, angular
+
+
+def odometry_state(msg: Odometry) -> tuple[int, np.ndarray, np.ndarray]:
+    """(t_ns, eta, eta') in the NED world frame (whatever convention ``msg`` is in)."""
+    eta, eta_dot = frames.state_from_odometry(*odometry_fields_ned(msg))
     return stamp_to_ns(msg.header.stamp), eta, eta_dot
 
 
@@ -100,16 +111,26 @@ def fill_pose(msg: PoseStamped, t_ns: int, eta: np.ndarray) -> PoseStamped:
 
 
 def fill_wrench(msg: WrenchStamped, t_ns: int, tau_body: np.ndarray) -> WrenchStamped:
-    """Body-frame [X, Y, Z, N] into a wrench (roll and pitch moments zero)."""
+    """FRD body [X, Y, Z, N] into a wrench (roll and pitch moments zero), converted to
+    FLU if ``msg.header.frame_id`` (set by the caller) is not an *_frd frame."""
     ns_to_stamp(t_ns, msg.header.stamp)
-    _xyz(msg.wrench.force, (float(tau_body[0]), float(tau_body[1]), float(tau_body[2])))
-    _xyz(msg.wrench.torque, (0.0, 0.0, float(tau_body[3])))
+    force = (float(tau_body[0]), float(tau_body[1]), float(tau_body[2]))
+    torque = (0.0, 0.0, float(tau_body[3]))
+    if not frames.is_frd(msg.header.frame_id):
+        force, torque = frames.flu_to_frd(force, torque)
+    _xyz(msg.wrench.force, force)
+    _xyz(msg.wrench.torque, torque)
     return msg
 
 
 def wrench_vector(msg: WrenchStamped) -> tuple[int, np.ndarray]:
+    """(t_ns, FRD body [X, Y, Z, N]) of a wrench in an FRD or (else) FLU frame."""
     f, m = msg.wrench.force, msg.wrench.torque
-    return stamp_to_ns(msg.header.stamp), np.array([f.x, f.y, f.z, m.z], dtype=float)
+    force, torque = (f.x, f.y, f.z), (m.x, m.y, m.z)
+    if not frames.is_frd(msg.header.frame_id):
+        force, torque = frames.flu_to_frd(force, torque)
+    return stamp_to_ns(msg.header.stamp), np.array([force[0], force[1], force[2], torque[2]],
+                                                   dtype=float)
 
 
 def alpha_hat_message(names: Sequence[str], values: np.ndarray) -> Float64MultiArray:

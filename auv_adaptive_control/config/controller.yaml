@@ -32,5 +32,13 @@
     saturation: [0.0, 0.0, 0.0, 0.0]
     # odometry or reference older than this (s, node clock) is not used: no command is published from it
     stale_timeout: 0.5
+    # wall seconds without odometry or reference after which the watchdog trips: adaptation frozen, watchdog_action commanded
+    watchdog_timeout: 0.5
+    # while tripped or e-stopped: zero (publish a zero wrench) or hold (publish nothing: the driver keeps its last command)
+    watchdog_action: 'zero'
+    # odometry whose position moves faster than this (m/s) plus 1 m between samples is rejected as a jump; 0 disables the check
+    max_speed: 10.0
+    # accepted world frame ids of odometry; *_ned is NED, any other ENU (REP-103), converted on input; the child frame *_frd is FRD, any other FLU, and the wrench is published in the child frame's convention
+    odom_frame_ids: ['odom_ned', 'odom']
     # rotate a world-frame law's force (paper, pd) into the body frame before publishing (false: publish it as if it were body-frame, the paper taken literally)
     inertial_to_body: true

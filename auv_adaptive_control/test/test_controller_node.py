@@ -28,7 +28,9 @@ def samples(n, psi=math.pi / 3):
 
 
 def odom(t_ns, eta=(0.0, 9.0, 9.0, 1.0), nu=(0.0, 0.0, 0.0, 0.0)):
-    return fill_odometry(Odometry(), t_ns, np.array(eta, float), np.array(nu, float))
+    msg = Odometry()
+    msg.header.frame_id, msg.child_frame_id = frames.WORLD_FRAME, frames.BODY_FRAME
+    return fill_odometry(msg, t_ns, np.array(eta, float), np.array(nu, float))
 
 
 @pytest.fixture
@@ -93,7 +95,7 @@ def test_non_finite_odometry_is_rejected(node, bad):
     set_clock(node, 0)
     node._on_reference(reference_message(0, DT, samples(10), frames.WORLD_FRAME))
     node._on_odom(odom(0, **bad))
-    assert node._cmd_pub.messages == [] and node.rejected['odom_nonfinite'] == 1
+    assert node._cmd_pub.messages == [] and node.rejected['odom_invalid'] == 1
 
 
 def test_non_finite_reference_is_rejected(node):
@@ -157,3 +159,128 @@ def test_round_trip_over_dds_in_process(ros_context):
         ex.shutdown()
         ctrl.destroy_node()
         peer.destroy_node()
+
+
+# --- safety (issue: ready for a real vehicle) -------------------------------------------
+
+def test_wrong_frame_and_bad_quaternion_and_jump_are_rejected(node):
+    set_clock(node, 0)
+    node._on_reference(reference_message(0, DT, samples(50), frames.WORLD_FRAME))
+    wrong = odom(0)
+    wrong.header.frame_id = 'map_of_somewhere_else'
+    node._on_odom(wrong)
+    bad_q = odom(0)
+    bad_q.pose.pose.orientation.w = 2.0
+    node._on_odom(bad_q)
+    zero_q = odom(0)
+    zero_q.pose.pose.orientation.z = zero_q.pose.pose.orientation.w = 0.0
+    node._on_odom(zero_q)
+    assert node._cmd_pub.messages == []
+    assert node.rejected['odom_frame'] == 1 and node.rejected['odom_invalid'] == 2
+    node._on_odom(odom(0))
+    node._on_odom(odom(DT, eta=(50.0, 9.0, 9.0, 1.0)))     # 50 m in 10 ms
+    assert len(node._cmd_pub.messages) == 1 and node.rejected['odom_jump'] == 1
+
+
+def test_estop_zeroes_output_and_freezes_adaptation_until_released(node):
+    from std_msgs.msg import Bool
+    set_clock(node, 0)
+    node._on_reference(reference_message(0, DT, samples(50), frames.WORLD_FRAME))
+    node._on_odom(odom(0))
+    node._on_odom(odom(DT))
+    theta = node.theta_hat.copy()
+    node._on_estop(Bool(data=True))
+    zero = node._cmd_pub.messages[-1]
+    assert wrench_vector(zero)[1].tolist() == [0.0, 0.0, 0.0, 0.0]
+    n = len(node._cmd_pub.messages)
+    node._on_odom(odom(2 * DT))
+    node._on_odom(odom(3 * DT))
+    assert len(node._cmd_pub.messages) == n                 # nothing computed while stopped
+    np.testing.assert_array_equal(node.theta_hat, theta)
+    node._on_estop(Bool(data=False))
+    node._on_odom(odom(4 * DT))
+    assert len(node._cmd_pub.messages) == n + 1 and node.mode == 'running'
+
+
+def test_watchdog_trips_zeroes_and_recovers_when_source_restarts(node):
+    set_clock(node, 0)
+    node._on_reference(reference_message(0, DT, samples(50), frames.WORLD_FRAME))
+    node._on_odom(odom(0))
+    node._on_odom(odom(DT))
+    node._watchdog.last_odom -= 10.0                        # 10 s without odometry
+    node._on_watchdog_tick()
+    assert node.mode == 'watchdog' and node._ctrl.frozen
+    assert wrench_vector(node._cmd_pub.messages[-1])[1].tolist() == [0.0] * 4
+    # the plant restarted at t = 0: a new time history, commands resume
+    node._on_reference(reference_message(0, DT, samples(50), frames.WORLD_FRAME))
+    n = len(node._cmd_pub.messages)
+    node._on_odom(odom(0))
+    node._on_watchdog_tick()
+    assert node.mode == 'running' and not node._ctrl.frozen
+    assert wrench_vector(node._cmd_pub.messages[n])[0] == 0 and len(node._cmd_pub.messages) > n
+
+
+def test_reset_and_freeze_services(node):
+    from std_srvs.srv import SetBool, Trigger
+    set_clock(node, 0)
+    node._on_reference(reference_message(0, DT, samples(50), frames.WORLD_FRAME))
+    for k in range(5):
+        node._on_odom(odom(k * DT))
+    theta0 = np.array(node.config.law.theta0)
+    assert not np.array_equal(node.theta_hat, theta0)
+    node._on_freeze(SetBool.Request(data=True), SetBool.Response())
+    frozen = node.theta_hat.copy()
+    node._on_odom(odom(5 * DT))
+    node._on_odom(odom(6 * DT))
+    np.testing.assert_array_equal(node.theta_hat, frozen)
+    res = node._on_reset(Trigger.Request(), Trigger.Response())
+    assert res.success
+    np.testing.assert_array_equal(node.theta_hat, theta0)
+
+
+def test_enu_flu_odometry_gives_the_same_physical_command():
+    """The same vehicle state in NED/FRD and in REP-103 ENU/FLU: the controller computes
+    the same physical wrench, published in each vehicle's own body convention."""
+    ctx_results = []
+    for world, body in ((frames.WORLD_FRAME, frames.BODY_FRAME), ('odom', 'base_link')):
+        ctx = rclpy.Context()
+        rclpy.init(context=ctx, domain_id=32)
+        try:
+            n = ControllerNode(context=ctx,
+                               parameter_overrides=[Parameter('use_sim_time', value=True)])
+            n._cmd_pub, n._alpha_pub = CapturePublisher(), CapturePublisher()
+            set_clock(n, 0)
+            n._on_reference(reference_message(0, DT, samples(10), frames.WORLD_FRAME))
+            eta_ned, nu_frd = np.array([1.0, 9.0, 9.5, 0.7]), np.array([0.2, 0.1, -0.1, 0.05])
+            msg = odom(0, eta_ned, nu_frd)
+            if world == 'odom':      # express the same state in ENU / FLU
+                p, q = frames.ned_to_enu_pose(
+                    (msg.pose.pose.position.x, msg.pose.pose.position.y,
+                     msg.pose.pose.position.z),
+                    (msg.pose.pose.orientation.x, msg.pose.pose.orientation.y,
+                     msg.pose.pose.orientation.z, msg.pose.pose.orientation.w))
+                lin, ang = frames.flu_to_frd(tuple(nu_frd[:3]), (0.0, 0.0, nu_frd[3]))
+                msg.pose.pose.position.x, msg.pose.pose.position.y, msg.pose.pose.position.z = p
+                (msg.pose.pose.orientation.x, msg.pose.pose.orientation.y,
+                 msg.pose.pose.orientation.z, msg.pose.pose.orientation.w) = q
+                t = msg.twist.twist
+                t.linear.x, t.linear.y, t.linear.z = lin
+                t.angular.x, t.angular.y, t.angular.z = ang
+            msg.header.frame_id, msg.child_frame_id = world, body
+            n._on_odom(msg)
+            out = n._cmd_pub.messages[0]
+            assert out.header.frame_id == body
+            ctx_results.append(wrench_vector(out)[1])    # read back as FRD
+            n.destroy_node()
+        finally:
+            rclpy.try_shutdown(context=ctx)
+    np.testing.assert_allclose(ctx_results[0], ctx_results[1], atol=1e-9)
+
+
+def test_diagnostics_report_mode_and_rejections(node):
+    got = []
+    node._diag_pub = type('P', (), {'publish': lambda self, m: got.append(m)})()
+    node._publish_diagnostics()
+    values = {kv.key: kv.value for kv in got[0].status[0].values}
+    assert values['mode'] == 'waiting' and values['rejected_odom_invalid'] == '0'
+    assert 'estimates_in_bounds' in values and 'saturated_axes' in values
