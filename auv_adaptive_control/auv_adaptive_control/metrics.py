@@ -41,6 +41,10 @@ class RunLog:
     theta_true: Sequence[float]
     law_frame: str = 'world'
     info: dict[str, Any] = field(default_factory=dict)
+    # optional (the offline run has them): measured world rate, desired rate and acceleration
+    eta_dot: np.ndarray | None = None
+    eta_d_dot: np.ndarray | None = None
+    eta_d_ddot: np.ndarray | None = None
 
     def errors(self) -> np.ndarray:
         e = self.eta - self.eta_d
