@@ -70,7 +70,7 @@ class ControllerNode(Node):
         self.estop = False
         self.freeze_requested = False
         self._watchdog = Watchdog(self.config.watchdog_timeout)
-        self._watchdog_reason = 'waiting for odometry'
+        self._watchdog_reason = 'waiting for the first command'
         self._cmd_pub = self.create_publisher(WrenchStamped, topics.CMD_WRENCH, qos.COMMAND)
         self._alpha_pub = self.create_publisher(Float64MultiArray, topics.ALPHA_HAT,
                                                 qos.ESTIMATE)
@@ -213,14 +213,18 @@ class ControllerNode(Node):
             self._reject('command_nonfinite', f'law gave {tau.tolist()} at {t_ns} ns')
             return
         self._cmd_pub.publish(fill_wrench(self._wrench, t_ns, tau))
+        self._watchdog.armed = True
         self._alpha_pub.publish(alpha_hat_message(self._ctrl.names, self._ctrl.theta_hat))
 
     # --- watchdog, safe output, diagnostics -------------------------------------------
     def _safe_output(self) -> None:
-        if self.config.watchdog_action == 'zero':
+        """Zero wrench (watchdog_action zero), stamped with the last answered state: it
+        is no answer to a new state, so a lockstep plant waiting for one ignores it,
+        while a vehicle driver applies the newest command it receives."""
+        if self.config.watchdog_action == 'zero' and self._last_t_ns is not None:
             zero = WrenchStamped()
             zero.header.frame_id = self._wrench.header.frame_id
-            self._cmd_pub.publish(fill_wrench(zero, self._now_ns(), np.zeros(4)))
+            self._cmd_pub.publish(fill_wrench(zero, self._last_t_ns, np.zeros(4)))
 
     def _on_watchdog_tick(self) -> None:
         was = self._watchdog.tripped

@@ -35,12 +35,14 @@ def jump_problem(previous, position, dt_s: float, max_speed: float) -> str | Non
 @dataclass
 class Watchdog:
     """Trips when either input has not arrived for ``timeout_s`` (wall clock), but only
-    once the loop has run: before the first odometry nothing is commanded anyway."""
+    once armed (the node arms it with its first command): before that nothing has been
+    commanded, so there is nothing to stop, and discovery may take a while."""
 
     timeout_s: float
     last_odom: float | None = None
     last_reference: float | None = None
     tripped: bool = False
+    armed: bool = False
 
     def feed_odom(self, now: float) -> None:
         self.last_odom = now
@@ -50,8 +52,8 @@ class Watchdog:
 
     def check(self, now: float) -> tuple[bool, str]:
         """(tripped, reason); updates ``tripped``."""
-        if self.last_odom is None:
-            return False, 'waiting for odometry'
+        if not self.armed or self.last_odom is None:
+            return False, 'waiting for the first command'
         late = []
         if now - self.last_odom > self.timeout_s:
             late.append(f'odometry {now - self.last_odom:.2f} s old')
