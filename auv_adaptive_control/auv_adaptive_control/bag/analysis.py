@@ -4,9 +4,11 @@ layout, true parameters and the law's frame from the bag's run metadata.
 """
 from __future__ import annotations
 
+import bisect
 import json
+from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Iterable, Mapping
+from typing import Any, Callable, Iterable, Iterator, Mapping, Sequence
 
 import numpy as np
 from geometry_msgs.msg import WrenchStamped
@@ -65,9 +67,10 @@ def run_log_from_messages(messages: Iterable[tuple[str, bytes]],
     if not stamps:
         raise ValueError('no odometry sample with its command in the bag')
     windows.sort(key=lambda w: w.start_ns)
+    starts = [w.start_ns for w in windows]
     eta_d = []
     for t in stamps:
-        window = next((w for w in reversed(windows) if w.covers(t)), None)
+        window = covering_window(windows, starts, t)    # the last-starting one covering t
         if window is None:
             raise ValueError(f'no recorded reference covers t = {t / 1e9} s')
         eta_d.append(window.sample_at(t).eta)
@@ -92,3 +95,101 @@ def run_log_from_bag(bag: Path) -> RunLog:
 
 def config_of(metadata: Mapping[str, Mapping[str, str]]) -> dict[str, Any]:
     return json.loads(metadata.get('auv_run', {}).get('sim_config', '{}'))
+
+
+def covering_window(windows: Sequence[ReferenceWindow], starts: Sequence[int],
+                    t_ns: int) -> ReferenceWindow | None:
+    """The last-starting window covering ``t_ns`` of ``windows`` sorted by start
+    (``starts`` their start times): the choice ``run_log_from_messages`` makes, found by
+    bisection instead of a scan from the end, so long bags stay linear in time."""
+    for j in range(bisect.bisect_right(starts, t_ns) - 1, -1, -1):   # later ones start after
+        if windows[j].covers(t_ns):
+            return windows[j]
+    return None
+
+
+# --- for the figures: the same RunLog plus measured and desired rates ---------------------
+RUN_TOPICS = (topics.ODOM, topics.REFERENCE, topics.CMD_WRENCH, topics.ALPHA_HAT)
+
+
+@dataclass
+class RunData:
+    """A run as recorded: its RunLog and, on the same stamps, the rates the figures need.
+
+    Kept apart from RunLog so the summary code (shared with the offline and DDS runs)
+    stays exactly as it is; ``log`` is what ``run_log_from_messages`` returns.
+    """
+
+    log: RunLog
+    eta_dot: np.ndarray              # (N, 4) measured world-frame rate
+    eta_d_dot: np.ndarray            # (N, 4) desired rate
+    metadata: dict[str, dict[str, str]]
+
+    @property
+    def scenario(self) -> str:
+        return str(config_of(self.metadata).get('scenario', ''))
+
+
+def run_data_from_messages(messages: Iterable[tuple[str, bytes]],
+                           metadata: Mapping[str, Mapping[str, str]]) -> RunData:
+    """``run_log_from_messages`` plus rates, in one pass over the messages.
+
+    The stream is tapped on its way into ``run_log_from_messages``, so the RunLog is
+    bit-identical to the one the summary of a DDS run is computed from; odometry and
+    reference windows are decoded a second time for their rates (one extra decode each,
+    cheaper than a second pass over the file).
+    """
+    rates: dict[int, np.ndarray] = {}
+    windows: list[ReferenceWindow] = []
+
+    def tap() -> Iterator[tuple[str, bytes]]:
+        for topic, raw in messages:
+            leaf = _leaf(topic)
+            if leaf == topics.ODOM:
+                t_ns, _, eta_dot = odometry_state(deserialize_message(raw, Odometry))
+                rates.setdefault(t_ns, eta_dot)
+            elif leaf == topics.REFERENCE:
+                windows.append(reference_window(deserialize_message(raw,
+                                                                    MultiDOFJointTrajectory)))
+            yield topic, raw
+
+    log = run_log_from_messages(tap(), metadata)
+    windows.sort(key=lambda w: w.start_ns)          # the same choice of window as the log
+    starts = [w.start_ns for w in windows]
+    eta_d_dot = []
+    for t in log.t_ns.tolist():
+        window = covering_window(windows, starts, t)
+        assert window is not None                   # the log has a window for every stamp
+        eta_d_dot.append(window.sample_at(t).eta_dot)
+    return RunData(log=log, eta_dot=np.array([rates[t] for t in log.t_ns.tolist()]),
+                   eta_d_dot=np.array(eta_d_dot),
+                   metadata={k: dict(v) for k, v in metadata.items()})
+
+
+def run_data_from_bag(bag: Path,
+                      progress: Callable[[int, int], None] | None = None) -> RunData:
+    """RunData of a bag; ``progress(done, total)`` is called as messages are read.
+
+    Raises BagError for a bag that cannot be read or does not hold a run of this project
+    (no odometry answered by commands, no covering reference, estimates missing).
+    """
+    from .reader import BagError, BagReader
+    with BagReader(Path(bag)) as reader:
+        recorded = list(reader.topics())
+        missing = [leaf for leaf in RUN_TOPICS if not any(_leaf(t) == leaf for t in recorded)]
+        if missing:
+            raise BagError(f'{bag}: not a run of this project: no {", ".join(missing)} topic '
+                           f'(it has {", ".join(recorded) or "no topics"})')
+        total = reader.message_count
+        metadata = reader.metadata()
+
+        def stream() -> Iterator[tuple[str, bytes]]:
+            for i, m in enumerate(reader.messages(), 1):
+                if progress is not None:
+                    progress(i, total)
+                yield m.topic, m.data
+
+        try:
+            return run_data_from_messages(stream(), metadata)
+        except ValueError as exc:
+            raise BagError(f'{bag}: not a complete run of this project: {exc}') from None

@@ -1,21 +1,27 @@
-"""``auv-bag``: look at and fix the project's bags from the command line.
+"""``auv-bag``: look at, fix, analyze, replay and re-evaluate the project's bags.
 
-Each subcommand is one ``_add_<name>(subparsers)`` function that sets ``func``; more
-(analyze, play, rerun-controller) are added the same way. A user error (missing,
-truncated or foreign bag) prints one line and exits 2, never a traceback.
+Each subcommand is one ``_add_<name>(subparsers)`` function that sets ``func``. A user
+error (missing, truncated or foreign bag, an invalid parameter) prints one line and exits
+2, never a traceback. Long bags show their progress on stderr (``--quiet`` hides it).
+The tools that need ROS messages (analyze, play, rerun-controller) import them only when
+they run, so ``info`` and ``repair`` stay light.
 """
 from __future__ import annotations
 
 import argparse
 import datetime as _dt
+import json
 import sys
-from typing import Callable, Sequence
+import time
+from pathlib import Path
+from typing import Any, Callable, Sequence, TextIO
 
 from .reader import BagError, BagReader
 from .repair import repair
 
 EXIT_OK = 0
 EXIT_USAGE = 2
+PROGRESS_MIN_MESSAGES = 20_000      # smaller bags are read in a moment: no progress shown
 
 
 def _fmt_time(ns: int) -> str:
@@ -75,7 +81,246 @@ def _add_repair(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(func=_repair)
 
 
-SUBCOMMANDS: list[Callable[[argparse._SubParsersAction], None]] = [_add_info, _add_repair]
+class Progress:
+    """Progress of a long read on stderr: a live line on a terminal, else every 10 %."""
+
+    def __init__(self, what: str, quiet: bool = False, stream: TextIO | None = None,
+                 min_total: int = PROGRESS_MIN_MESSAGES) -> None:
+        self._what, self._quiet, self._min = what, quiet, min_total
+        self._stream = stream if stream is not None else sys.stderr
+        self._tty = bool(getattr(self._stream, 'isatty', lambda: False)())
+        self._next = 0.0
+        self._last_pct = -1
+        self._open = False
+
+    def update(self, done: int, total: int) -> None:
+        if self._quiet or total < self._min:
+            return
+        pct = min(100, 100 * done // max(total, 1))
+        if self._tty:
+            now = time.monotonic()
+            if now < self._next and done < total:
+                return
+            self._next = now + 0.2
+            self._stream.write(f'\r{self._what}: {pct:3d}% ({done}/{total} messages)')
+            self._open = done < total
+            if not self._open:
+                self._stream.write('\n')
+        elif pct // 10 > self._last_pct // 10 or (done == total and pct != self._last_pct):
+            self._last_pct = pct
+            self._stream.write(f'{self._what}: {pct}% ({done}/{total} messages)\n')
+        self._stream.flush()
+
+    def close(self) -> None:
+        if self._open:
+            self._stream.write('\n')
+            self._open = False
+
+
+def _write_json(path: Path, doc: dict[str, Any]) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(json.dumps(doc, indent=2) + '\n')
+
+
+def _fmt_num(v: Any) -> str:
+    if v is None:
+        return 'none'
+    return f'{v:.4g}' if isinstance(v, float) else str(v)
+
+
+def summary_table(summary: dict[str, Any]) -> str:
+    """The per-axis numbers of a run summary as a few readable lines."""
+    from ..metrics import AXES
+    rows = [('settle 0.1 m / 0.01 rad (s)', summary['settle_time_s']['0.1']),
+            ('settle 1 cm / 1 mrad (s)', summary['settle_time_s']['0.01']),
+            ('RMS error after 50 s', summary['rms_error_after_50s']),
+            ('max |error| after 50 s', summary['max_abs_error_after_50s']),
+            ('final |error|', summary['final_abs_error']),
+            (f'peak |tau| ({summary["tau_frame"]} frame)', summary['peak_abs_tau']),
+            ('tau at 20 s', summary['tau_at_20s']),
+            ('tau final', summary['tau_final'])]
+    width = max(len(r[0]) for r in rows)
+    lines = [f'{summary["samples"]} samples over {summary["duration_s"]:.6g} s '
+             '(none: not settled by the end, or the run is too short)',
+             f'{"":<{width}}  ' + ''.join(f'{a:>11}' for a in AXES)]
+    for label, values in rows:
+        lines.append(f'{label:<{width}}  ' + ''.join(f'{_fmt_num(values[a]):>11}' for a in AXES))
+    names = list(summary['alpha_hat_final'])
+    lines.append(f'{"parameter":<{width}}  ' + ''.join(f'{n:>11}' for n in names))
+    for label, key in (('alpha_hat final', 'alpha_hat_final'), ('alpha true', 'alpha_true')):
+        lines.append(f'{label:<{width}}  ' + ''.join(
+            f'{_fmt_num(summary[key].get(n)):>11}' for n in names))
+    return '\n'.join(lines)
+
+
+def _analyze(args: argparse.Namespace) -> int:
+    from ..metrics import summarize
+    from .analysis import config_of, run_data_from_bag
+    progress = Progress('auv-bag analyze', args.quiet)
+    try:
+        data = run_data_from_bag(Path(args.bag), progress.update)
+    finally:
+        progress.close()
+    summary = summarize(data.log)
+    config = config_of(data.metadata)
+    if config:                          # as auv-sim writes it; the bag knows its transport
+        summary['config'] = {**config, 'transport': 'dds'}
+    summary['run'] = {'bag': str(args.bag)}
+    if args.summary:
+        _write_json(args.summary, summary)
+    if args.json:
+        print(json.dumps(summary, indent=2))
+    else:
+        print(summary_table(summary))
+    if args.plots:
+        from .plots import MissingMatplotlib, run_figures
+        try:
+            files = run_figures(data, args.plots)
+        except MissingMatplotlib as exc:
+            print(f'auv-bag analyze: no figures written: {exc}', file=sys.stderr)
+            return EXIT_OK
+        print(f'figures: {len(files)} PNG files in {args.plots} '
+              f'({", ".join(f.name for f in files)})')
+    elif not args.json:
+        print('figures: add --plots DIR (needs matplotlib: '
+              "pip install 'auv_adaptive_control[plots]')")
+    return EXIT_OK
+
+
+def _play(args: argparse.Namespace) -> int:
+    from .play import PlayOptions, describe, play
+    try:
+        options = PlayOptions(rate=args.rate, topics=tuple(args.topics or ()), loop=args.loop,
+                              clock=args.clock, wait_for_subscribers=args.wait_for_subscribers,
+                              wait_timeout=args.wait_timeout, domain_id=args.domain_id)
+    except ValueError as exc:
+        print(f'auv-bag play: error: {exc}', file=sys.stderr)
+        return EXIT_USAGE
+    progress = Progress('auv-bag play', args.quiet, min_total=0 if args.progress else
+                        PROGRESS_MIN_MESSAGES)
+    log = (lambda s: None) if args.quiet else (lambda s: print(f'auv-bag play: {s}',
+                                                               file=sys.stderr))
+    try:
+        report = play(args.bag, options, progress.update, log)
+    finally:
+        progress.close()
+    if not args.quiet:
+        print(describe(report))
+    return EXIT_OK
+
+
+def _rerun_controller(args: argparse.Namespace) -> int:
+    from .rerun import format_result, parse_param, rerun_controller
+    overrides: dict[str, Any] = {}
+    try:
+        for text in args.param:
+            name, value = parse_param(text)
+            overrides[name] = value
+    except ValueError as exc:
+        print(f'auv-bag rerun-controller: error: {exc}', file=sys.stderr)
+        return EXIT_USAGE
+    if args.law is not None:
+        overrides['law'] = args.law
+    progress = Progress('auv-bag rerun-controller', args.quiet)
+    try:
+        result = rerun_controller(args.bag, overrides, namespace=args.namespace,
+                                  every_sample=args.every_sample, progress=progress.update)
+    except ValueError as exc:           # the core refused the parameters: say why
+        print(f'auv-bag rerun-controller: error: invalid controller parameters: {exc}',
+              file=sys.stderr)
+        return EXIT_USAGE
+    finally:
+        progress.close()
+    if len(result.t_ns) == 0:
+        print('auv-bag rerun-controller: error: no recorded command matches a rerun sample '
+              '(no cmd_wrench stamped with an odometry stamp)', file=sys.stderr)
+        return EXIT_USAGE
+    print(format_result(result))
+    if args.summary:
+        _write_json(args.summary, result.summary(str(args.bag)))
+    if args.plot:
+        from .plots import MissingMatplotlib, rerun_figure
+        title = 'recorded against rerun commands (body frame)' + (
+            ': ' + ', '.join(f'{k}={json.dumps(v)}' for k, v in result.overrides.items())
+            if result.overrides else ', recorded parameters')
+        try:
+            print(f'figure: {rerun_figure(result.t_ns, result.recorded, result.rerun, args.plot, title)}')
+        except MissingMatplotlib as exc:
+            print(f'auv-bag rerun-controller: no figure written: {exc}', file=sys.stderr)
+    return EXIT_OK
+
+
+def _add_analyze(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser('analyze', help='summary of a recorded run, and its figures',
+                       description='Compute the run summary of auv-sim --summary from the '
+                                   'recorded topics alone, and (with --plots) PNG figures '
+                                   "laid out as the paper's Figs. 3-14.")
+    p.add_argument('bag', help='bag directory (or a lone .mcap file)')
+    p.add_argument('--plots', type=Path, metavar='DIR',
+                   help="write the figures here (needs matplotlib: pip install "
+                        "'auv_adaptive_control[plots]')")
+    p.add_argument('--summary', type=Path, metavar='FILE.json', help='write the summary JSON')
+    p.add_argument('--json', action='store_true', help='print the summary as JSON')
+    p.add_argument('--quiet', action='store_true', help='no progress on stderr')
+    p.set_defaults(func=_analyze)
+
+
+def _add_play(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser('play', help='republish a bag over DDS with its recorded timing',
+                       description='Publish the recorded messages over DDS at their recorded '
+                                   'spacing (divided by --rate), like ros2 bag play. Uses '
+                                   '$ROS_DOMAIN_ID and $ROS_AUTOMATIC_DISCOVERY_RANGE.')
+    p.add_argument('bag', help='bag directory (or a lone .mcap file)')
+    p.add_argument('--rate', type=float, default=1.0, help='speed factor (default 1.0)')
+    p.add_argument('--topics', nargs='+', metavar='TOPIC',
+                   help='play only these recorded topics (absolute names, e.g. /auv/odom)')
+    p.add_argument('--loop', action='store_true', help='start again at the end, until stopped')
+    p.add_argument('--clock', choices=('recorded', 'none', 'log-time'), default='recorded',
+                   help='recorded: publish /clock as recorded (default); none: leave it '
+                        'out; log-time: publish /clock from the recorded log times (a '
+                        'vehicle log without /clock, to nodes with use_sim_time)')
+    p.add_argument('--wait-for-subscribers', type=int, default=0, metavar='N',
+                   help='before the first message, wait until every played topic has N '
+                        'subscribers (default 0: start at once)')
+    p.add_argument('--wait-timeout', type=float, default=30.0, metavar='SECONDS',
+                   help='give up waiting for subscribers after this long (default 30)')
+    p.add_argument('--domain-id', type=int, default=None,
+                   help='ROS domain id (default: $ROS_DOMAIN_ID or 0)')
+    p.add_argument('--progress', action='store_true',
+                   help='show progress even for a short bag')
+    p.add_argument('--quiet', action='store_true', help='print nothing but errors')
+    p.set_defaults(func=_play)
+
+
+def _add_rerun_controller(sub: argparse._SubParsersAction) -> None:
+    from ..controller_config import LAWS
+    p = sub.add_parser('rerun-controller',
+                       help='run the controller offline on recorded odometry and reference',
+                       description='Feed the recorded odometry and reference through the '
+                                   'controller core with the recorded parameters, changed '
+                                   'by --law/--param, and compare its commands with the '
+                                   'recorded cmd_wrench (max and RMS difference per axis).')
+    p.add_argument('bag', help='bag directory (or a lone .mcap file)')
+    p.add_argument('--law', choices=LAWS, help='adaptive law (default: as recorded)')
+    p.add_argument('--param', action='append', default=[], metavar='NAME=VALUE',
+                   help='controller parameter, value as JSON, e.g. '
+                        "k_d='[20.0, 20.0, 50.0, 10.0]' or gamma_preset=recommended "
+                        '(repeatable)')
+    p.add_argument('--namespace', default=None,
+                   help='namespace of the topics if the bag has several (e.g. auv)')
+    p.add_argument('--every-sample', action='store_true',
+                   help='step on every odometry sample with a reference, also those the '
+                        'recorded controller did not answer (default: only those it did)')
+    p.add_argument('--summary', type=Path, metavar='FILE.json',
+                   help='write the comparison as JSON')
+    p.add_argument('--plot', type=Path, metavar='FILE.png',
+                   help='figure of recorded against rerun commands (needs matplotlib)')
+    p.add_argument('--quiet', action='store_true', help='no progress on stderr')
+    p.set_defaults(func=_rerun_controller)
+
+
+SUBCOMMANDS: list[Callable[[argparse._SubParsersAction], None]] = [
+    _add_info, _add_repair, _add_analyze, _add_play, _add_rerun_controller]
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -95,11 +340,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     except BagError as exc:
         print(f'auv-bag {args.command}: error: {exc}', file=sys.stderr)
         return EXIT_USAGE
+    except (BrokenPipeError, KeyboardInterrupt):    # before OSError: `| head` is no error
+        return 1
     except OSError as exc:              # e.g. permission denied while repairing
         print(f'auv-bag {args.command}: error: {exc}', file=sys.stderr)
         return EXIT_USAGE
-    except (BrokenPipeError, KeyboardInterrupt):
-        return 1
 
 
 if __name__ == '__main__':

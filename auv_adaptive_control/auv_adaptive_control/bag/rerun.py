@@ -1,0 +1,248 @@
+"""Replays a bag's odometry and reference through the controller core, offline, and compares
+the commands it computes with the recorded ones.
+
+This is how a new gain set or law is judged on a log from the real vehicle before it goes
+to sea: same inputs, same code as controller_node (``ControllerCore``), only the
+parameters differ. With the recorded parameters the rerun reproduces the recorded
+commands exactly (a check that the log and the code agree).
+"""
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Callable, Mapping, Sequence
+
+import numpy as np
+from geometry_msgs.msg import WrenchStamped
+from nav_msgs.msg import Odometry
+from rclpy.serialization import deserialize_message
+from trajectory_msgs.msg import MultiDOFJointTrajectory
+
+from .. import topics
+from ..controller_config import CONTROLLER_PARAMETERS, ControllerNodeConfig
+from ..controller_core import ControllerCore
+from ..messages import odometry_state, reference_window, wrench_vector
+from ..metrics import AXES
+from ..reference import ReferenceWindow
+from .analysis import _leaf, covering_window
+from .reader import BagError, BagReader
+
+INPUTS = (topics.ODOM, topics.REFERENCE, topics.CMD_WRENCH)
+
+
+@dataclass
+class RerunResult:
+    """Recorded and rerun commands on the stamps that have both, plus what was skipped."""
+
+    t_ns: np.ndarray                 # (N,) compared stamps
+    recorded: np.ndarray             # (N, 4) body-frame [X, Y, Z, N] as recorded
+    rerun: np.ndarray                # (N, 4) as the core computes it now
+    parameters: dict[str, Any]       # every controller parameter of the rerun
+    overrides: dict[str, Any]        # what differs from the recorded parameters
+    steps: int = 0                   # odometry samples the core was stepped on
+    skipped: dict[str, int] = field(default_factory=dict)
+    ignored_recorded: list[str] = field(default_factory=list)   # unknown to this version
+
+    def differences(self) -> dict[str, dict[str, float | None]]:
+        """Per axis max |rerun - recorded| and its RMS (None without compared samples)."""
+        if len(self.t_ns) == 0:
+            empty = {a: None for a in AXES}
+            return {'max_abs': dict(empty), 'rms': dict(empty)}
+        d = self.rerun - self.recorded
+        return {'max_abs': {a: float(v) for a, v in zip(AXES, np.max(np.abs(d), axis=0))},
+                'rms': {a: float(v) for a, v in zip(AXES, np.sqrt(np.mean(d ** 2, axis=0)))}}
+
+    def summary(self, bag: str) -> dict[str, Any]:
+        return {'bag': bag, 'law': self.parameters.get('law'), 'overrides': self.overrides,
+                'parameters': self.parameters, 'samples_compared': int(len(self.t_ns)),
+                'steps': self.steps, 'skipped': dict(self.skipped),
+                'ignored_recorded_parameters': list(self.ignored_recorded),
+                'difference': self.differences(),
+                'units': {'x': 'N', 'y': 'N', 'z': 'N', 'psi': 'N m'}}
+
+
+def parse_param(text: str) -> tuple[str, Any]:
+    """'name=value', value parsed as JSON (numbers, lists, true/false), else as text."""
+    name, sep, raw = text.partition('=')
+    if not sep or not name.strip():
+        raise ValueError(f'--param expects NAME=VALUE, got {text!r}')
+    try:
+        value = json.loads(raw)
+    except json.JSONDecodeError:
+        value = raw
+    return name.strip(), value
+
+
+def recorded_parameters(metadata: Mapping[str, Mapping[str, str]]) -> dict[str, Any] | None:
+    """The controller's parameters as recorded in the bag (None if not recorded)."""
+    text = metadata.get('auv_node_parameters', {}).get('controller')
+    if text is None:
+        return None
+    try:
+        values = json.loads(text)
+    except json.JSONDecodeError as exc:
+        raise BagError(f'recorded controller parameters are not JSON: {exc}') from None
+    if not isinstance(values, dict):
+        raise BagError(f'recorded controller parameters are not a JSON object: {text!r}')
+    return values
+
+
+def build_config(recorded: Mapping[str, Any], overrides: Mapping[str, Any]
+                 ) -> tuple[ControllerNodeConfig, dict[str, Any], list[str]]:
+    """Config and full parameter values of recorded + overrides, and the recorded names
+    this controller no longer has (a bag from an older version: they are left out and
+    reported). ValueError if a value is invalid or an override is unknown."""
+    known = {s.name for s in CONTROLLER_PARAMETERS.specs}
+    ignored = sorted(k for k in recorded if k not in known and k not in overrides)
+    merged = {**{k: v for k, v in recorded.items() if k in known}, **overrides}
+    values = CONTROLLER_PARAMETERS.values(merged)
+    return CONTROLLER_PARAMETERS.build(values), values, ignored
+
+
+def select_topics(available: Sequence[str], namespace: str | None) -> dict[str, str]:
+    """Leaf (odom, reference, cmd_wrench) -> recorded topic; BagError if missing/ambiguous."""
+    out: dict[str, str] = {}
+    for leaf in INPUTS:
+        if namespace is not None:
+            wanted = topics.resolve(leaf, namespace)
+            found = [t for t in available if t == wanted]
+        else:
+            found = [t for t in available if _leaf(t) == leaf]
+        if not found:
+            where = f' under namespace {namespace!r}' if namespace is not None else ''
+            raise BagError(f'no {leaf} topic{where} in the bag (topics: '
+                           f'{", ".join(available) or "none"}): not a controller log')
+        if len(found) > 1:
+            raise BagError(f'several {leaf} topics ({", ".join(found)}): choose one '
+                           'with --namespace')
+        out[leaf] = found[0]
+    return out
+
+
+def _read(reader: BagReader, names: dict[str, str],
+          progress: Callable[[int, int], None] | None
+          ) -> tuple[list[tuple[int, np.ndarray, np.ndarray]], list[ReferenceWindow],
+                     dict[int, np.ndarray], int]:
+    """Odometry in recorded order, reference windows, first command per stamp."""
+    info = reader.topics()
+    total = sum(info[t].count for t in names.values())
+    by_topic = {t: leaf for leaf, t in names.items()}
+    states: list[tuple[int, np.ndarray, np.ndarray]] = []
+    windows: list[ReferenceWindow] = []
+    commands: dict[int, np.ndarray] = {}
+    invalid_windows = 0
+    for i, m in enumerate(reader.messages(topics=list(names.values())), 1):
+        if progress is not None:
+            progress(i, total)
+        leaf = by_topic[m.topic]
+        if leaf == topics.ODOM:
+            states.append(odometry_state(deserialize_message(m.data, Odometry)))
+        elif leaf == topics.REFERENCE:
+            try:
+                windows.append(reference_window(deserialize_message(m.data,
+                                                                    MultiDOFJointTrajectory)))
+            except ValueError:
+                invalid_windows += 1     # the node refuses it too
+        else:
+            t_ns, tau = wrench_vector(deserialize_message(m.data, WrenchStamped))
+            commands.setdefault(t_ns, tau)
+    windows.sort(key=lambda w: w.start_ns)
+    return states, windows, commands, invalid_windows
+
+
+def rerun_controller(bag: str | Path, overrides: Mapping[str, Any], *,
+                     namespace: str | None = None, every_sample: bool = False,
+                     progress: Callable[[int, int], None] | None = None) -> RerunResult:
+    """Step a fresh ControllerCore on the bag's odometry and compare with its commands.
+
+    As controller_node does: each odometry stamp is used once, in recorded order, only
+    if it is finite, newer than the last one used, and a recorded reference window
+    covers it (the last-starting such window, as the bag analysis takes it). By default
+    only the samples the recorded controller answered (a recorded command has their
+    stamp) are used: the estimate then integrates over the same steps as it did live
+    (in realtime the node skips a sample that came before its reference, or a stale
+    one). ``every_sample`` uses all of them, e.g. for a log of another controller.
+    Raises BagError for an unreadable or foreign bag, ValueError for invalid parameters.
+    """
+    with BagReader(Path(bag)) as reader:
+        names = select_topics(list(reader.topics()), namespace)
+        recorded = recorded_parameters(reader.metadata())
+        config, values, ignored = build_config(recorded or {}, overrides)
+        states, windows, commands, invalid_windows = _read(reader, names, progress)
+    if not states:
+        raise BagError(f'{bag}: no odometry messages recorded')
+    core = ControllerCore(config)
+    skipped = {'no_reference': 0, 'non_finite': 0, 'repeated_or_older': 0,
+               'not_answered_when_recorded': 0, 'no_recorded_command': 0,
+               'invalid_reference': invalid_windows}
+    t_out: list[int] = []
+    rec_out: list[np.ndarray] = []
+    new_out: list[np.ndarray] = []
+    last: int | None = None
+    steps = 0
+    starts = [w.start_ns for w in windows]
+    for t_ns, eta, eta_dot in states:
+        if not (np.all(np.isfinite(eta)) and np.all(np.isfinite(eta_dot))):
+            skipped['non_finite'] += 1
+            continue
+        if last is not None and t_ns <= last:
+            skipped['repeated_or_older'] += 1
+            continue
+        recorded_tau = commands.get(t_ns)
+        if recorded_tau is None and not every_sample:
+            skipped['not_answered_when_recorded'] += 1
+            continue
+        window = covering_window(windows, starts, t_ns)
+        if window is None:
+            skipped['no_reference'] += 1
+            continue
+        tau = core.step(t_ns, eta, eta_dot, window.sample_at(t_ns))
+        last = t_ns
+        steps += 1
+        if recorded_tau is None:
+            skipped['no_recorded_command'] += 1
+            continue
+        t_out.append(t_ns)
+        rec_out.append(recorded_tau)
+        new_out.append(tau)
+    known = {s.name for s in CONTROLLER_PARAMETERS.specs}
+    base = CONTROLLER_PARAMETERS.values({k: v for k, v in (recorded or {}).items()
+                                         if k in known})
+    changed = {k: v for k, v in values.items() if base.get(k) != v}
+    return RerunResult(t_ns=np.array(t_out, dtype=np.int64),
+                       recorded=np.array(rec_out).reshape(-1, 4),
+                       rerun=np.array(new_out).reshape(-1, 4),
+                       parameters=values, overrides=changed, steps=steps, skipped=skipped,
+                       ignored_recorded=ignored)
+
+
+def format_result(result: RerunResult) -> str:
+    """A short table for the terminal."""
+    d = result.differences()
+    lines = [f'controller rerun: law {result.parameters.get("law")}, '
+             f'{result.steps} samples stepped, {len(result.t_ns)} compared with the '
+             'recorded commands']
+    if result.overrides:
+        lines.append('  changed parameters: ' + ', '.join(
+            f'{k}={json.dumps(v)}' for k, v in result.overrides.items()))
+    else:
+        lines.append('  parameters: as recorded')
+    if result.ignored_recorded:
+        lines.append('  recorded parameters unknown to this controller, left out: '
+                     + ', '.join(result.ignored_recorded))
+    skipped = {k: v for k, v in result.skipped.items() if v}
+    if skipped:
+        lines.append('  skipped: ' + ', '.join(f'{k} {v}' for k, v in skipped.items()))
+    lines.append(f'  {"axis":<5} {"max |diff|":>12} {"RMS diff":>12}  unit')
+    units = {'x': 'N', 'y': 'N', 'z': 'N', 'psi': 'N m'}
+    for a in AXES:
+        mx, rms = d['max_abs'][a], d['rms'][a]
+        fmt = (lambda v: f'{v:12.4g}' if v is not None and math.isfinite(v) else f'{"-":>12}')
+        lines.append(f'  {a:<5} {fmt(mx)} {fmt(rms)}  {units[a]}')
+    return '\n'.join(lines)
+
+
+__all__ = ['RerunResult', 'build_config', 'format_result', 'parse_param',
+           'recorded_parameters', 'rerun_controller', 'select_topics']

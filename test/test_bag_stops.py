@@ -1,0 +1,200 @@
+"""Stopping the recorder in the middle of a realtime run over DDS: the bag must survive.
+
+The plant, controller and trajectory run as real processes in realtime (60 s run); the
+recorder is stopped after about 3 s of stepping. SIGINT and SIGTERM must leave a complete
+bag (metadata.yaml agrees with the MCAP summary, two independent readers decode every
+message); SIGKILL leaves a cut-off file that ``auv-bag repair`` makes readable with every
+complete chunk. ROS_DOMAIN_ID 91-93, localhost discovery; every process is ended by pid.
+"""
+from __future__ import annotations
+
+import json
+import os
+import signal
+import time
+from pathlib import Path
+from typing import Callable, Iterator
+
+import pytest
+import yaml
+from mcap.reader import make_reader
+from mcap.records import Message
+from mcap.stream_reader import StreamReader
+from mcap_ros2.decoder import DecoderFactory
+from rosbags.rosbag2 import Reader as RosbagsReader
+from rosbags.typesys import Stores, get_types_from_msg, get_typestore
+
+from auv_adaptive_control.bag import BagError, BagReader
+from auv_adaptive_control.bag.cli import main as bag_cli
+from auv_sim_plant.dds_run import run_metadata
+from auv_sim_plant.processes import NodeProcess, parameters_yaml, ros_environment, start_node
+from auv_sim_plant.scenario import SimConfig
+
+pytestmark = pytest.mark.dds
+
+REPO = Path(__file__).resolve().parents[1]
+SOURCES = [REPO / 'auv_adaptive_control', REPO / 'auv_sim_plant', REPO / 'auv_trajectory']
+RUN_S = 3.0                 # wall seconds of stepping before the recorder is stopped
+PROJECT_TOPICS = {'/clock', '/auv/odom', '/auv/reference', '/auv/reference/pose',
+                  '/auv/cmd_wrench', '/auv/alpha_hat'}
+
+
+def _wait_for(predicate: Callable[[], bool], timeout: float, what: str,
+              procs: dict[str, NodeProcess]) -> None:
+    deadline = time.monotonic() + timeout
+    while not predicate():
+        dead = {n: p.poll() for n, p in procs.items() if p.poll() is not None}
+        if dead or time.monotonic() > deadline:
+            logs = '\n'.join(f'--- {n}\n{p.log_tail()}' for n, p in procs.items())
+            raise AssertionError(f'{"exited: " + str(dead) if dead else "timed out"} '
+                                 f'waiting for {what}\n{logs}')
+        time.sleep(0.05)
+
+
+@pytest.fixture
+def realtime_run(tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+                 ) -> Iterator[Callable[[int], tuple[dict[str, NodeProcess], Path]]]:
+    """Starts recorder + controller + trajectory + realtime plant on a domain, waits until
+    the plant has stepped for RUN_S; ends every process in the end, whatever happened."""
+    monkeypatch.setenv('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+    procs: dict[str, NodeProcess] = {}
+
+    def start(domain: int) -> tuple[dict[str, NodeProcess], Path]:
+        assert 91 <= domain <= 93                  # this module's domains
+        cfg = SimConfig(scenario='paper-circle', start='reference', duration=60.0,
+                        clock='realtime')
+        params = cfg.node_parameters()
+        params['plant']['min_odom_subscribers'] = 2            # controller + recorder
+        bag = tmp_path / 'bag'
+        params_file = tmp_path / 'params.yaml'
+        params_file.write_text(parameters_yaml({**params, 'recorder': {
+            'bag_dir': str(bag), 'run_metadata': json.dumps(run_metadata(cfg, params))}}))
+        env = ros_environment(domain, 'LOCALHOST')
+        env['PYTHONPATH'] = os.pathsep.join(
+            [*map(str, SOURCES), *filter(None, [os.environ.get('PYTHONPATH')])])
+        sim_time = ('-p', 'use_sim_time:=true')
+        logs = tmp_path / 'logs'
+        for name, extra in (('recorder', sim_time), ('controller', sim_time),
+                            ('trajectory', sim_time), ('plant', ())):
+            procs[name] = start_node(name, params_file, env, logs, 'auv', extra)
+        _wait_for(lambda: 'starting:' in procs['plant'].log_path.read_text(), 60,
+                  'the plant to start stepping', procs)
+        time.sleep(RUN_S)
+        alive = {n: p.poll() for n, p in procs.items()}
+        assert all(c is None for c in alive.values()), alive
+        return procs, bag
+
+    try:
+        yield start
+    finally:
+        for name in ('plant', 'trajectory', 'controller', 'recorder'):
+            if name in procs:
+                procs[name].stop(grace=10.0)
+
+
+# --- checks -------------------------------------------------------------------------------
+def _counts_mcap(mcap_path: Path) -> dict[str, int]:
+    """Messages per topic, each decoded by mcap-ros2-support."""
+    out: dict[str, int] = {}
+    with mcap_path.open('rb') as f:
+        reader = make_reader(f, decoder_factories=[DecoderFactory()])
+        for _s, channel, _m, decoded in reader.iter_decoded_messages(log_time_order=True):
+            assert decoded is not None
+            out[channel.topic] = out.get(channel.topic, 0) + 1
+    return out
+
+
+def _counts_rosbags(bag: Path) -> dict[str, int]:
+    """Messages per topic, each decoded by rosbags (from the definitions in the bag)."""
+    store = get_typestore(Stores.EMPTY)
+    out: dict[str, int] = {}
+    with RosbagsReader(bag) as reader:
+        for conn in reader.connections:
+            store.register(get_types_from_msg(conn.msgdef.data, conn.msgtype))
+        for conn, _t, raw in reader.messages():
+            store.deserialize_cdr(raw, conn.msgtype)
+            out[conn.topic] = out.get(conn.topic, 0) + 1
+    return out
+
+
+def check_readable(bag: Path) -> dict[str, int]:
+    """metadata.yaml = MCAP summary = what both readers decode; returns counts per topic."""
+    with BagReader(bag) as r:
+        own = {t: i.count for t, i in r.topics().items()}
+        total = r.message_count
+        mcap_path = r.mcap_path
+        assert sum(1 for _ in r.messages()) == total
+    info = yaml.safe_load((bag / 'metadata.yaml').read_text())['rosbag2_bagfile_information']
+    assert info['message_count'] == total
+    assert {e['topic_metadata']['name']: e['message_count']
+            for e in info['topics_with_message_count']} == own
+    assert info['files'][0]['message_count'] == total
+    assert {t: n for t, n in own.items() if n} == _counts_mcap(mcap_path)
+    assert {t: n for t, n in own.items() if n} == _counts_rosbags(bag)
+    assert set(own) == PROJECT_TOPICS
+    return own
+
+
+def messages_in_complete_chunks(path: Path) -> int:
+    """Messages a reader that scans from the start finds before the cut (independent of
+    repair: mcap's own stream reader, with CRC checks)."""
+    n = 0
+    with path.open('rb') as f:
+        try:
+            for record in StreamReader(f, validate_crcs=True).records:
+                if isinstance(record, Message):
+                    n += 1
+        except Exception:        # the cut-off record at the end: stop there
+            pass
+    return n
+
+
+# --- tests --------------------------------------------------------------------------------
+@pytest.mark.parametrize('sig, domain', [(signal.SIGINT, 91), (signal.SIGTERM, 92)],
+                         ids=['SIGINT', 'SIGTERM'])
+def test_stop_signal_mid_run_leaves_a_complete_bag(realtime_run: Callable, sig: int,
+                                                   domain: int) -> None:
+    procs, bag = realtime_run(domain)
+    rec = procs['recorder']
+    os.kill(rec.pid, sig)
+    code = rec.popen.wait(timeout=30)
+    assert code == 0, rec.log_tail()
+    assert f'stopping on {signal.Signals(sig).name}' in rec.log_path.read_text()
+    counts = check_readable(bag)
+    # about RUN_S s at 100 Hz (a realtime loop on a busy machine may lag: be generous)
+    assert counts['/auv/odom'] >= 0.3 * RUN_S * 100, counts
+    assert all(n >= 1 for n in counts.values()), counts
+    assert bag_cli(['info', str(bag)]) == 0
+    assert procs['plant'].poll() is None        # the loop went on without the recorder
+    # a realtime log: the controller rerun with the recorded parameters reproduces it
+    out = bag.parent / 'rerun.json'
+    assert bag_cli(['rerun-controller', str(bag), '--summary', str(out), '--quiet']) == 0
+    doc = json.loads(out.read_text())
+    assert doc['samples_compared'] >= 0.3 * RUN_S * 100, doc
+    assert max(doc['difference']['max_abs'].values()) <= 1e-9, doc['difference']
+
+
+def test_sigkill_mid_run_then_repair_recovers_every_complete_chunk(
+        realtime_run: Callable, capsys: pytest.CaptureFixture[str]) -> None:
+    procs, bag = realtime_run(93)
+    rec = procs['recorder']
+    os.kill(rec.pid, signal.SIGKILL)
+    assert rec.popen.wait(timeout=30) == -signal.SIGKILL
+    assert not (bag / 'metadata.yaml').exists()
+    with pytest.raises(BagError, match='repair'):
+        BagReader(bag)
+    for tool in ('info', 'analyze', 'rerun-controller', 'play'):
+        assert bag_cli([tool, str(bag)]) == 2, tool
+    capsys.readouterr()
+
+    assert bag_cli(['repair', str(bag)]) == 0
+    assert 'recovered' in capsys.readouterr().out
+    corrupt = bag / 'bag_0.mcap.corrupt'
+    assert corrupt.exists()
+    counts = check_readable(bag)
+    assert all(n >= 1 for n in counts.values()), counts
+    assert sum(counts.values()) == messages_in_complete_chunks(corrupt) > 0
+    with BagReader(bag) as r:
+        assert set(r.metadata()) == {'auv_run', 'auv_node_parameters'}
+    assert bag_cli(['repair', str(bag)]) == 0      # a second repair changes nothing
+    assert 'nothing to repair' in capsys.readouterr().out
