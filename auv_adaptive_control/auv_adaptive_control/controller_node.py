@@ -14,8 +14,10 @@ when the window arrives, if still fresh. Nothing derived from stale, missing or 
 data reaches the actuators, and never NaN or inf; a law output beyond the saturation
 limits is clipped.
 
-Safety: a watchdog (wall clock) trips when odometry or reference stop arriving for
-``watchdog_timeout``; while tripped, or while ``estop`` (std_msgs/Bool, latched) is
+Safety: a watchdog trips when odometry or reference stop arriving for
+``watchdog_timeout`` on the node's clock (ROS time: the wall clock on a vehicle, sim
+time in simulation, so a stalled lockstep simulation is not mistaken for lost data and
+stays deterministic; it is checked at 10 Hz on a steady timer); while tripped, or while ``estop`` (std_msgs/Bool, latched) is
 true, adaptation is frozen and ``watchdog_action`` applies (zero wrench at 10 Hz, or
 nothing). Services ``~/reset_estimates`` (Trigger) and ``~/freeze_adaptation``
 (SetBool). Status on ``/diagnostics`` at 1 Hz. Frames: odometry in NED/FRD or REP-103
@@ -23,8 +25,6 @@ ENU/FLU, converted at the boundary (frames.py); the wrench goes out in the body 
 convention of the odometry's child frame.
 """
 from __future__ import annotations
-
-import time
 
 import rclpy
 
@@ -82,7 +82,7 @@ class ControllerNode(Node):
         self._estop_sub = self.create_subscription(Bool, 'estop', self._on_estop, ESTOP_QOS)
         self.create_service(Trigger, '~/reset_estimates', self._on_reset)
         self.create_service(SetBool, '~/freeze_adaptation', self._on_freeze)
-        # wall-clock timers: the watchdog must act when sim time stops with its source
+        # steady timers: they must fire even when sim time stands still
         self._wall = rclpy.clock.Clock(clock_type=rclpy.clock.ClockType.STEADY_TIME)
         self.create_timer(0.1, self._on_watchdog_tick, clock=self._wall)
         self.create_timer(1.0, self._publish_diagnostics, clock=self._wall)
@@ -151,7 +151,7 @@ class ControllerNode(Node):
         except ValueError as exc:
             self._reject('reference_invalid', str(exc))
             return
-        self._watchdog.feed_reference(time.monotonic())
+        self._watchdog.feed_reference(self._now_ns() / 1e9)
         self._windows = [(self._now_ns(), window)] + self._windows[:1]
         if self._pending is not None and window.covers(self._pending[0]):
             pending, self._pending = self._pending, None
@@ -186,7 +186,7 @@ class ControllerNode(Node):
         if jump:
             self._reject('odom_jump', jump)
             return
-        self._watchdog.feed_odom(time.monotonic())
+        self._watchdog.feed_odom(self._now_ns() / 1e9)
         self._wrench.header.frame_id = msg.child_frame_id or frames.BODY_FRAME
         eta, eta_dot = frames.state_from_odometry(position, orientation, linear, angular)
         self._pending = None
@@ -228,7 +228,7 @@ class ControllerNode(Node):
 
     def _on_watchdog_tick(self) -> None:
         was = self._watchdog.tripped
-        tripped, reason = self._watchdog.check(time.monotonic())
+        tripped, reason = self._watchdog.check(self._now_ns() / 1e9)
         self._watchdog_reason = reason
         if tripped != was:
             if tripped:     # rclpy wants one severity per call site

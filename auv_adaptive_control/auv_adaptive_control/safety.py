@@ -34,7 +34,7 @@ def jump_problem(previous, position, dt_s: float, max_speed: float) -> str | Non
 
 @dataclass
 class Watchdog:
-    """Trips when either input has not arrived for ``timeout_s`` (wall clock), but only
+    """Trips when either input has not arrived for ``timeout_s`` (node clock), but only
     once armed (the node arms it with its first command): before that nothing has been
     commanded, so there is nothing to stop, and discovery may take a while."""
 

@@ -32,7 +32,7 @@
     saturation: [0.0, 0.0, 0.0, 0.0]
     # odometry or reference older than this (s, node clock) is not used: no command is published from it
     stale_timeout: 0.5
-    # wall seconds without odometry or reference after which the watchdog trips: adaptation frozen, watchdog_action commanded
+    # seconds (node clock: sim time in simulation) without odometry or reference after which the watchdog trips: adaptation frozen, watchdog_action commanded
     watchdog_timeout: 0.5
     # while tripped or e-stopped: zero (publish a zero wrench) or hold (publish nothing: the driver keeps its last command)
     watchdog_action: 'zero'
