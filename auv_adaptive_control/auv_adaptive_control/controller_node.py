@@ -32,6 +32,7 @@ import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import WrenchStamped
 from nav_msgs.msg import Odometry
+from rclpy.duration import Duration
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from std_msgs.msg import Bool, Float64MultiArray
@@ -257,6 +258,16 @@ class ControllerNode(Node):
         diag = DiagnosticArray(status=[status])
         diag.header.stamp = self.get_clock().now().to_msg()
         self._diag_pub.publish(diag)
+
+
+    def close(self) -> None:
+        """Before exiting, wait (up to 2 s) until every reliable subscriber, the recorder
+        included, has acknowledged the last messages: a normal stop loses nothing."""
+        for pub in (self._cmd_pub, self._alpha_pub):
+            try:
+                pub.wait_for_all_acked(Duration(seconds=2.0))
+            except Exception:       # context already shut down by a signal: nothing to wait for
+                return
 
 
 def main(args=None) -> None:

@@ -1,23 +1,88 @@
-"""auv-sim: run a scenario offline or over DDS, record it, print and save its summary."""
+"""auv-sim: run a scenario offline or over DDS, record it, print and save its summary.
+
+Disturbances (all off by default, all seeded by --seed): --current (mean ocean current),
+--current-gm (Gauss-Markov current around it), --noise / --noise-pose / --noise-twist
+(white noise on the published odometry), --mismatch (true plant = nominal x factors).
+Controller robustness: --saturation, --adaptation. A --param for the same node parameter
+wins over these flags.
+"""
 from __future__ import annotations
 
 import argparse
 import datetime as _dt
 import json
+import math
 import os
+import re
 import sys
 from pathlib import Path
 from typing import Any, Sequence
 
+from auv_adaptive_control.adaptation import MODES as ADAPTATION_MODES
 from auv_adaptive_control.controller_config import LAWS
 from auv_adaptive_control.metrics import summarize
+from auv_adaptive_control.timebase import to_ns
+from auv_trajectory.config import TRAJECTORY_PARAMETERS
 from auv_trajectory.trajectories import SCENARIOS
 
 from .config import CLOCK_MODES
 from .dynamics import PLANT_MODELS
 from .scenario import NODES, STARTS, SimConfig
 
-DEFAULT_DURATION = {'paper-circle': 700.0, 'paper-spiral': 1500.0}
+# simulated seconds of a scenario when --duration is not given; None: until the path
+# ends (the last waypoint's time, the end of the last lawnmower leg), on the dt grid
+DEFAULT_DURATION: dict[str, float | None] = {
+    'paper-circle': 700.0, 'paper-spiral': 1500.0, 'helix': 700.0, 'waypoints': None,
+    'lawnmower': None, 'excite': 600.0}
+# --noise POSE,TWIST: the std of x, y, z (m) and u, v, w (m/s); psi and r get 1/10 of it
+NOISE_ANGLE_FACTOR = 0.1
+
+
+def default_duration(scenario: str, trajectory: dict[str, Any], dt: float) -> float:
+    """DEFAULT_DURATION of ``scenario``, or the end of its path rounded up to the dt grid."""
+    fixed = DEFAULT_DURATION[scenario]
+    if fixed is not None:
+        return fixed
+    traj = TRAJECTORY_PARAMETERS.build_from({**trajectory, 'scenario': scenario}).trajectory
+    dt_ns = to_ns(dt)
+    if dt_ns <= 0:
+        raise ValueError(f'dt must be > 0, got {dt}')
+    return math.ceil(to_ns(traj.end_time) / dt_ns) * dt_ns / 1e9
+
+
+# flags whose value is a comma-separated list that may start with a minus sign
+LIST_FLAGS = ('--current', '--current-gm', '--noise', '--noise-pose', '--noise-twist',
+              '--mismatch', '--saturation')
+
+
+def attach_negative_values(argv: Sequence[str]) -> list[str]:
+    """``--current -0.1,0,0`` as ``--current=-0.1,0,0``: argparse would take a value that
+    starts with a minus and is not a plain number for an option."""
+    out: list[str] = []
+    i = 0
+    while i < len(argv):
+        if argv[i] in LIST_FLAGS and i + 1 < len(argv) and re.match(r'-\.?\d', argv[i + 1]):
+            out.append(f'{argv[i]}={argv[i + 1]}')
+            i += 2
+        else:
+            out.append(argv[i])
+            i += 1
+    return out
+
+
+def _floats(*sizes: int):
+    """argparse type: comma-separated numbers, as many as one of ``sizes``."""
+    def parse(text: str) -> list[float]:
+        try:
+            values = [float(v) for v in text.split(',')]
+        except ValueError:
+            values = []
+        if len(values) not in sizes or not all(math.isfinite(v) for v in values):
+            raise argparse.ArgumentTypeError(
+                f'expected {" or ".join(map(str, sizes))} comma-separated finite numbers, '
+                f'got {text!r}')
+        return values
+    return parse
 
 
 def _param(text: str) -> tuple[str, str, Any]:
@@ -49,10 +114,36 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument('--start', choices=STARTS, default='origin',
                    help='origin: at rest at eta = 0; reference: at rest at eta_d(0)')
     p.add_argument('--duration', type=float, metavar='SECONDS',
-                   help='simulated time (default: the paper\'s, 700 s circle, 1500 s spiral)')
+                   help='simulated time (default: the paper\'s, 700 s circle, 1500 s spiral; '
+                   'helix 700 s, excite 600 s, waypoints and lawnmower: until the path ends)')
     p.add_argument('--dt', type=float, default=0.01, help='plant step and sample time, s')
     p.add_argument('--blend-time', type=float, default=0.0, metavar='SECONDS',
                    help='quintic blend-in of the reference from the start pose (0: off)')
+    dist = p.add_argument_group('disturbances (plant; all off by default)')
+    dist.add_argument('--current', type=_floats(3), metavar='VX,VY,VZ',
+                      help='ocean current, world frame NED, m/s (body plant only); the mean '
+                      'of the Gauss-Markov current if --current-gm is given')
+    dist.add_argument('--current-gm', type=_floats(2), metavar='TAU,SIGMA',
+                      help='first-order Gauss-Markov current: time constant (s) and '
+                      'stationary std per axis (m/s)')
+    dist.add_argument('--noise', type=_floats(2), metavar='POSE_STD,TWIST_STD',
+                      help='white noise on the odometry: std of x, y, z (m) and of u, v, w '
+                      '(m/s); psi and r get a tenth of it (rad, rad/s)')
+    dist.add_argument('--noise-pose', type=_floats(4), metavar='X,Y,Z,PSI',
+                      help='pose noise std per axis (m, rad); overrides --noise\'s pose part')
+    dist.add_argument('--noise-twist', type=_floats(4), metavar='U,V,W,R',
+                      help='twist noise std per axis (m/s, rad/s); overrides --noise\'s '
+                      'twist part')
+    dist.add_argument('--mismatch', type=_floats(1, 12), metavar='F|F1,...,F12',
+                      help='true plant = nominal x factors on mass (4), linear (4) and '
+                      'quadratic damping (4); one number scales all 12')
+    dist.add_argument('--seed', type=int, default=0,
+                      help='seed of the current process and the noise (default 0)')
+    ctrl = p.add_argument_group('controller robustness')
+    ctrl.add_argument('--saturation', type=_floats(4), metavar='X,Y,Z,N',
+                      help='body-frame wrench limits (N, N m); 0 = no limit on that axis')
+    ctrl.add_argument('--adaptation', choices=ADAPTATION_MODES,
+                      help='robust modification of the adaptation (controller default: none)')
     p.add_argument('--transport', choices=('offline', 'dds'), default='offline')
     p.add_argument('--clock', choices=CLOCK_MODES, default='lockstep')
     p.add_argument('--bag', type=Path, metavar='DIR',
@@ -71,14 +162,40 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
+def _disturbances(args: argparse.Namespace) -> dict[str, Any]:
+    """SimConfig fields of the disturbance flags that were given."""
+    out: dict[str, Any] = {'seed': args.seed}
+    if args.current is not None:
+        out['current'] = tuple(args.current)
+    if args.current_gm is not None:
+        out['current_gm_time_constant'], out['current_gm_sigma'] = args.current_gm
+    if args.noise is not None:
+        pose, twist = args.noise
+        out['noise_pose_std'] = (pose, pose, pose, NOISE_ANGLE_FACTOR * pose)
+        out['noise_twist_std'] = (twist, twist, twist, NOISE_ANGLE_FACTOR * twist)
+    if args.noise_pose is not None:
+        out['noise_pose_std'] = tuple(args.noise_pose)
+    if args.noise_twist is not None:
+        out['noise_twist_std'] = tuple(args.noise_twist)
+    if args.mismatch is not None:
+        out['mismatch'] = tuple(args.mismatch * 12 if len(args.mismatch) == 1 else args.mismatch)
+    return out
+
+
 def config_from_args(args: argparse.Namespace) -> SimConfig:
     overrides: dict[str, dict[str, Any]] = {}
+    if args.saturation is not None:
+        overrides.setdefault('controller', {})['saturation'] = list(args.saturation)
+    if args.adaptation is not None:
+        overrides.setdefault('controller', {})['adaptation'] = args.adaptation
     for node, name, value in args.param:
         overrides.setdefault(node, {})[name] = value
-    duration = args.duration if args.duration is not None else DEFAULT_DURATION[args.scenario]
+    duration = (args.duration if args.duration is not None else
+                default_duration(args.scenario, overrides.get('trajectory', {}), args.dt))
     return SimConfig(scenario=args.scenario, plant=args.plant, law=args.law, gamma=args.gamma,
                      alpha0=args.alpha0, start=args.start, duration=duration, dt=args.dt,
-                     clock=args.clock, blend_time=args.blend_time, overrides=overrides)
+                     clock=args.clock, blend_time=args.blend_time, overrides=overrides,
+                     **_disturbances(args))
 
 
 def default_bag_dir(scenario: str) -> Path:
@@ -88,7 +205,8 @@ def default_bag_dir(scenario: str) -> Path:
 
 def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
-    args = parser.parse_args(argv)
+    args = parser.parse_args(attach_negative_values(sys.argv[1:] if argv is None
+                                                    else list(argv)))
     try:
         config = config_from_args(args)
     except ValueError as exc:

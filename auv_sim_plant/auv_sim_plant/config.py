@@ -7,9 +7,11 @@ from typing import Any, Mapping
 import numpy as np
 
 from auv_adaptive_control.parameters import NodeParameters, ParamSpec
-from auv_adaptive_control.timebase import to_ns
+from auv_adaptive_control.timebase import seconds, to_ns
 from auv_adaptive_control.validation import choice, finite_scalar, finite_vector
 
+from .disturbances import (MAX_SEED, NO_MISMATCH, DisturbanceParams, Disturbances,
+                           apply_mismatch, mismatch_factors)
 from .dynamics import DAMPING_LINEAR, DAMPING_QUADRATIC, MASS, PLANT_MODELS, PlantParams
 
 CLOCK_MODES = ('lockstep', 'realtime')
@@ -17,7 +19,11 @@ CLOCK_MODES = ('lockstep', 'realtime')
 
 @dataclass(frozen=True)
 class PlantNodeConfig:
-    """Everything plant_node needs, validated."""
+    """Everything plant_node needs, validated.
+
+    ``plant`` is the NOMINAL vehicle (the parameters as given); the one integrated is
+    :func:`true_plant`, the nominal one scaled by ``mismatch``.
+    """
 
     plant: PlantParams
     dt_ns: int
@@ -28,6 +34,8 @@ class PlantNodeConfig:
     min_odom_subscribers: int
     resend_period: float
     command_timeout: float
+    disturbances: DisturbanceParams = DisturbanceParams()
+    mismatch: tuple[float, ...] = NO_MISMATCH
 
     @property
     def steps(self) -> int | None:
@@ -52,6 +60,13 @@ def _build(v: Mapping[str, Any]) -> PlantNodeConfig:
                          f'dt ({v["dt"]} s)')
     if int(v['min_odom_subscribers']) < 0:
         raise ValueError(f'min_odom_subscribers must be >= 0, got {v["min_odom_subscribers"]}')
+    disturbances = DisturbanceParams(
+        current_gm_time_constant=v['current_gm_time_constant'],
+        current_gm_sigma=v['current_gm_sigma'], noise_pose_std=tuple(v['noise_pose_std']),
+        noise_twist_std=tuple(v['noise_twist_std']), seed=v['seed'])
+    if plant.model == 'paper' and disturbances.gauss_markov:
+        raise ValueError('current_gm_sigma must be 0 for the paper model, which has no '
+                         f'relative velocity; got {disturbances.current_gm_sigma}')
     return PlantNodeConfig(
         plant=plant, dt_ns=dt_ns, clock_mode=choice('clock_mode', v['clock_mode'], CLOCK_MODES),
         initial_pose=finite_vector('initial_pose', v['initial_pose'], 4),
@@ -60,7 +75,18 @@ def _build(v: Mapping[str, Any]) -> PlantNodeConfig:
         resend_period=finite_scalar('resend_period', v['resend_period'], low=0.0,
                                     low_open=True),
         command_timeout=finite_scalar('command_timeout', v['command_timeout'], low=0.0,
-                                      low_open=True))
+                                      low_open=True),
+        disturbances=disturbances, mismatch=mismatch_factors(v['mismatch']))
+
+
+def true_plant(cfg: PlantNodeConfig) -> PlantParams:
+    """The vehicle actually simulated: the nominal plant scaled by the mismatch factors."""
+    return apply_mismatch(cfg.plant, cfg.mismatch)
+
+
+def make_disturbances(cfg: PlantNodeConfig) -> Disturbances:
+    """A fresh disturbance state (current process, noise generator) for one run."""
+    return Disturbances(cfg.disturbances, cfg.plant.current, seconds(cfg.dt_ns))
 
 
 PLANT_PARAMETERS: NodeParameters[PlantNodeConfig] = NodeParameters(
@@ -74,7 +100,22 @@ PLANT_PARAMETERS: NodeParameters[PlantNodeConfig] = NodeParameters(
         ParamSpec('damping_quadratic', list(DAMPING_QUADRATIC),
                   'quadratic damping Xuu, Yvv, Zww, Nrr'),
         ParamSpec('current', [0.0, 0.0, 0.0], 'ocean current, world frame (NED), m/s; body '
-                  'model only'),
+                  'model only; the mean of the Gauss-Markov current if that is on'),
+        ParamSpec('current_gm_time_constant', 0.0, 'time constant T of the first-order '
+                  'Gauss-Markov current around current, s; 0: constant current',
+                  read_only=True, low=0.0, high=1e6),
+        ParamSpec('current_gm_sigma', 0.0, 'stationary standard deviation of the '
+                  'Gauss-Markov current per world axis, m/s (needs T > 0; body model only)',
+                  read_only=True, low=0.0, high=10.0),
+        ParamSpec('noise_pose_std', [0.0, 0.0, 0.0, 0.0], 'std of the white noise on the '
+                  'published pose x, y, z (m), psi (rad); 0: none', read_only=True),
+        ParamSpec('noise_twist_std', [0.0, 0.0, 0.0, 0.0], 'std of the white noise on the '
+                  'published body twist u, v, w (m/s), r (rad/s); 0: none', read_only=True),
+        ParamSpec('seed', 0, 'seed of the current process and the measurement noise '
+                  '(separate streams)', read_only=True, low=0, high=MAX_SEED),
+        ParamSpec('mismatch', list(NO_MISMATCH), 'scale factors (> 0) of the true plant on '
+                  'mass (4), damping_linear (4), damping_quadratic (4); the controller is '
+                  'told the unscaled (nominal) ones'),
         ParamSpec('dt', 0.01, 'integration step (fixed-step RK4), s', read_only=True,
                   low=1e-4, high=1.0),
         ParamSpec('clock_mode', 'lockstep', 'lockstep: step when the command for the current '

@@ -19,7 +19,7 @@ from auv_adaptive_control.metrics import RunLog
 
 from .processes import NodeProcess, parameters_yaml, ros_environment, start_node, wait_any_exit
 from .scenario import SimConfig, parameter_names, true_parameters
-from .config import PLANT_PARAMETERS
+from .config import PLANT_PARAMETERS, true_plant
 
 
 @dataclass
@@ -38,7 +38,7 @@ class DdsResult:
 
 def run_metadata(config: SimConfig, node_params: dict) -> dict[str, dict[str, str]]:
     """MCAP metadata records that make a bag self-describing for analysis."""
-    plant = PLANT_PARAMETERS.build_from(node_params['plant']).plant
+    plant = true_plant(PLANT_PARAMETERS.build_from(node_params['plant']))   # with mismatch
     return {
         'auv_run': {
             'scenario': config.scenario,
@@ -90,7 +90,7 @@ def run_dds(config: SimConfig, bag_dir: Path | None, *, domain_id: int,
         procs['plant'] = start_node('plant', params_file, env, logs, namespace)
         result.status = wait_any_exit(list(procs.values()), procs['plant'],
                                       timeout if timeout is not None else default_timeout(config))
-        time.sleep(0.5)      # let the last command and estimate reach the recorder
+        time.sleep(1.0)      # let the last command and estimate reach the recorder
     finally:
         for name in ('plant', 'trajectory', 'controller', 'recorder'):
             if name in procs:

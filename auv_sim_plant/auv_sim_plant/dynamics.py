@@ -56,28 +56,61 @@ def _damping(params: PlantParams, vel: np.ndarray) -> np.ndarray:
             + np.asarray(params.damping_quadratic) * np.abs(vel)) * vel
 
 
-def derivative(x: np.ndarray, tau_body: np.ndarray, params: PlantParams) -> np.ndarray:
-    """x' for state ``x`` (8,) under the body-frame wrench ``tau_body`` (4,)."""
+def derivative(x: np.ndarray, tau_body: np.ndarray, params: PlantParams,
+               current=None) -> np.ndarray:
+    """x' for state ``x`` (8,) under the body-frame wrench ``tau_body`` (4,).
+
+    ``current``: the world-frame current (3,) to use instead of ``params.current`` (a
+    time-varying current, held by the caller over a step); body model only.
+    """
     eta, vel = x[:4], x[4:]
     m = np.asarray(params.mass)
     if params.model == 'paper':
+        if current is not None and np.any(current):
+            raise ValueError('current must be [0, 0, 0] for the paper model, which has no '
+                             f'relative velocity; got {list(current)}')
         tau = body_to_world(eta[3], tau_body)
         return np.concatenate((vel, (tau - _damping(params, vel)) / m))
     u, v, _, r = vel
     coriolis = np.array([-m[1] * v * r, m[0] * u * r, 0.0, (m[1] - m[0]) * u * v])
-    current_body = world_to_body(eta[3], np.array([*params.current, 0.0]))
+    vc = params.current if current is None else current
+    current_body = world_to_body(eta[3], np.array([vc[0], vc[1], vc[2], 0.0]))
     nu_r = vel - current_body
     nu_dot = (tau_body - coriolis - _damping(params, nu_r)) / m
     return np.concatenate((body_to_world(eta[3], vel), nu_dot))
 
 
-def rk4_step(x: np.ndarray, tau_body: np.ndarray, params: PlantParams, dt: float) -> np.ndarray:
-    """One fixed RK4 step of length ``dt`` with the wrench held constant (ZOH)."""
-    k1 = derivative(x, tau_body, params)
-    k2 = derivative(x + 0.5 * dt * k1, tau_body, params)
-    k3 = derivative(x + 0.5 * dt * k2, tau_body, params)
-    k4 = derivative(x + dt * k3, tau_body, params)
+def rk4_step(x: np.ndarray, tau_body: np.ndarray, params: PlantParams, dt: float,
+             current=None) -> np.ndarray:
+    """One fixed RK4 step of length ``dt`` with the wrench (and ``current``, if given,
+    else ``params.current``) held constant over the step (ZOH)."""
+    k1 = derivative(x, tau_body, params, current)
+    k2 = derivative(x + 0.5 * dt * k1, tau_body, params, current)
+    k3 = derivative(x + 0.5 * dt * k2, tau_body, params, current)
+    k4 = derivative(x + dt * k3, tau_body, params, current)
     return x + (dt / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+
+
+def inverse_dynamics(eta: np.ndarray, eta_dot: np.ndarray, eta_ddot: np.ndarray,
+                     params: PlantParams, current=None) -> np.ndarray:
+    """The body-frame wrench that makes the plant follow the world-frame motion
+    (eta, eta', eta''): M nu' + C(nu) nu + D(nu_r) nu_r for the body model, J^T of
+    M eta'' + D(eta') eta' for the paper model.
+
+    Uses that ``derivative`` is affine in the wrench: tau = M (vel' - vel'(tau = 0)).
+    """
+    eta, eta_dot, eta_ddot = (np.asarray(a, dtype=float) for a in (eta, eta_dot, eta_ddot))
+    m = np.asarray(params.mass)
+    if params.model == 'paper':
+        x = np.concatenate((eta, eta_dot))
+        free = derivative(x, np.zeros(4), params, current)[4:]
+        return world_to_body(eta[3], m * (eta_ddot - free))
+    nu = world_to_body(eta[3], eta_dot)
+    r = eta_dot[3]
+    # nu' = J^T eta'' + (d/dt J^T) eta' = J^T eta'' + [r v, -r u, 0, 0]
+    nu_dot = world_to_body(eta[3], eta_ddot) + np.array([r * nu[1], -r * nu[0], 0.0, 0.0])
+    free = derivative(np.concatenate((eta, nu)), np.zeros(4), params, current)[4:]
+    return m * (nu_dot - free)
 
 
 def initial_state(params: PlantParams, eta0, nu0=(0.0, 0.0, 0.0, 0.0)) -> np.ndarray:

@@ -1,5 +1,9 @@
 """The three cores in one process, no DDS: the same step-by-step exchange as a lockstep
-run over DDS, through the same wire conversions, hence the same numbers."""
+run over DDS, through the same wire conversions, hence the same numbers.
+
+Disturbances are applied as plant_node applies them: the mismatched true plant is
+integrated, the current over step k is ``current(k)``, and one measurement is drawn per
+state (the logged pose is the measured one)."""
 from __future__ import annotations
 
 import time
@@ -14,7 +18,7 @@ from auv_adaptive_control.timebase import seconds
 from auv_trajectory.config import TRAJECTORY_PARAMETERS
 from auv_trajectory.trajectories import sample
 
-from .config import PLANT_PARAMETERS
+from .config import PLANT_PARAMETERS, make_disturbances, true_plant
 from .dynamics import initial_state, pose_and_body_twist, rk4_step
 from .scenario import SimConfig, true_parameters
 
@@ -25,7 +29,8 @@ def run_offline(config: SimConfig) -> RunLog:
     traj = TRAJECTORY_PARAMETERS.build_from(params['trajectory'])
     plant_cfg = PLANT_PARAMETERS.build_from(params['plant'])
     ctrl_cfg = CONTROLLER_PARAMETERS.build_from(params['controller'])
-    plant, dt_ns = plant_cfg.plant, plant_cfg.dt_ns
+    plant, dt_ns = true_plant(plant_cfg), plant_cfg.dt_ns
+    disturbances = make_disturbances(plant_cfg)
     if traj.dt_ns != dt_ns:
         raise ValueError(f'trajectory dt ({traj.dt_ns} ns) must equal the plant dt '
                          f'({dt_ns} ns) for the offline run')
@@ -39,7 +44,7 @@ def run_offline(config: SimConfig) -> RunLog:
     h = seconds(dt_ns)
     wall0 = time.perf_counter()
     for k in range(n):
-        eta, nu = pose_and_body_twist(x, plant)
+        eta, nu = disturbances.measure(*pose_and_body_twist(x, plant))
         eta_m, eta_dot_m = frames.state_from_odometry(*frames.odometry_fields(eta, nu))
         s = sample(traj.trajectory, seconds(k * dt_ns))
         eta_d, eta_d_dot, eta_d_ddot = frames.reference_from_fields(
@@ -48,7 +53,7 @@ def run_offline(config: SimConfig) -> RunLog:
         tau = ctrl.step(k * dt_ns, eta_m, eta_dot_m, ref)
         eta_log[k], eta_d_log[k], tau_log[k], theta_log[k] = eta_m, eta_d, tau, ctrl.theta_hat
         if k < steps:
-            x = rk4_step(x, tau, plant, h)
+            x = rk4_step(x, tau, plant, h, current=disturbances.current(k))
     wall = time.perf_counter() - wall0
     return RunLog(t_ns=t_ns, eta=eta_log, eta_d=eta_d_log, tau_body=tau_log,
                   theta_hat=theta_log, names=ctrl.names,

@@ -11,6 +11,12 @@ realtime: a wall timer steps every dt with the latest command (zero if older tha
 ``command_timeout``), as a vehicle would.
 
 A command with a non-finite value is refused (counted, logged, zero wrench instead).
+
+Disturbances (``disturbances``): the true plant is the nominal one scaled by
+``mismatch``; the current over each step comes from the (seeded) current process; the
+measurement noise is drawn once per state and applied to the published odometry only, so
+a lockstep resend repeats the very same measurement. The offline run makes the same calls
+in the same order, hence the same numbers.
 """
 from __future__ import annotations
 
@@ -20,6 +26,7 @@ import time
 import numpy as np
 from geometry_msgs.msg import WrenchStamped
 from nav_msgs.msg import Odometry
+from rclpy.duration import Duration
 from rclpy.node import Node
 from rclpy.task import Future
 from rosgraph_msgs.msg import Clock
@@ -30,18 +37,21 @@ from auv_adaptive_control.node_main import run_node
 from auv_adaptive_control.ros_parameters import declare
 from auv_adaptive_control.timebase import ns_to_stamp, seconds
 
-from .config import PLANT_PARAMETERS, PlantNodeConfig
+from .config import PLANT_PARAMETERS, PlantNodeConfig, make_disturbances, true_plant
 from .dynamics import initial_state, pose_and_body_twist, rk4_step
 
 
 class PlantNode(Node):
     def __init__(self, **kwargs) -> None:
         super().__init__('plant', **kwargs)
-        self._params = declare(self, PLANT_PARAMETERS)
+        self._params = declare(self, PLANT_PARAMETERS, self._on_config)
         cfg = self.config
         self.done = Future()
-        self._x = initial_state(cfg.plant, cfg.initial_pose, cfg.initial_twist)
+        self._true_plant = true_plant(cfg)
+        self._disturbances = make_disturbances(cfg)
+        self._x = initial_state(self._true_plant, cfg.initial_pose, cfg.initial_twist)
         self._k = 0
+        self._measure()
         self._tau = np.zeros(4)
         self._tau_wall = -math.inf
         self.rejected_commands = 0
@@ -65,6 +75,10 @@ class PlantNode(Node):
     @property
     def t_ns(self) -> int:
         return self._k * self.config.dt_ns
+
+    def _on_config(self, cfg: PlantNodeConfig) -> None:
+        self._true_plant = true_plant(cfg)          # mass, damping, mismatch may change
+        self._disturbances.set_mean_current(cfg.plant.current)
 
     # --- start ---------------------------------------------------------------------
     def _try_start(self) -> None:
@@ -116,16 +130,33 @@ class PlantNode(Node):
                 self.get_logger().info(f'run complete at t = {seconds(self.t_ns):.3f} s')
                 self.done.set_result(True)
             return
-        self._x = rk4_step(self._x, tau, self.config.plant, seconds(self.config.dt_ns))
+        self._x = rk4_step(self._x, tau, self._true_plant, seconds(self.config.dt_ns),
+                           current=self._disturbances.current(self._k))
         self._k += 1
+        self._measure()
         self._publish_state()
 
+    def _measure(self) -> None:
+        """The measurement of the current state, drawn once (resends repeat it)."""
+        self._measured = self._disturbances.measure(
+            *pose_and_body_twist(self._x, self._true_plant))
+
     def _publish_state(self) -> None:
-        eta, nu = pose_and_body_twist(self._x, self.config.plant)
+        eta, nu = self._measured
         ns_to_stamp(self.t_ns, self._clock_msg.clock)
         self._clock_pub.publish(self._clock_msg)
         self._odom_pub.publish(fill_odometry(self._odom_msg, self.t_ns, eta, nu))
         self._last_sent_wall = time.monotonic()
+
+
+    def close(self) -> None:
+        """Before exiting, wait (up to 2 s) until every reliable subscriber, the recorder
+        included, has acknowledged the last messages: a normal stop loses nothing."""
+        for pub in (self._odom_pub, self._clock_pub):
+            try:
+                pub.wait_for_all_acked(Duration(seconds=2.0))
+            except Exception:       # context already shut down by a signal: nothing to wait for
+                return
 
 
 def main(args=None) -> None:

@@ -8,11 +8,12 @@ from dataclasses import asdict, dataclass, field
 from typing import Any
 
 from auv_adaptive_control.controller_config import CONTROLLER_PARAMETERS, LAW_CLASSES
-from auv_adaptive_control.validation import choice, finite_scalar
+from auv_adaptive_control.validation import choice, finite_scalar, finite_vector
 from auv_trajectory.config import TRAJECTORY_PARAMETERS
 from auv_trajectory.trajectories import SCENARIOS, sample
 
-from .config import CLOCK_MODES, PLANT_PARAMETERS
+from .config import CLOCK_MODES, PLANT_PARAMETERS, true_plant  # noqa: F401 (re-exported)
+from .disturbances import NO_MISMATCH, mismatch_factors
 from .dynamics import PLANT_MODELS
 
 STARTS = ('origin', 'reference')
@@ -31,6 +32,14 @@ class SimConfig:
     dt: float = 0.01
     clock: str = 'lockstep'
     blend_time: float = 0.0
+    # disturbances (plant parameters of the same names; all off by default)
+    current: tuple[float, ...] = (0.0, 0.0, 0.0)        # world (NED), m/s: mean current
+    current_gm_time_constant: float = 0.0               # s; 0: constant current
+    current_gm_sigma: float = 0.0                       # m/s per axis
+    noise_pose_std: tuple[float, ...] = (0.0, 0.0, 0.0, 0.0)
+    noise_twist_std: tuple[float, ...] = (0.0, 0.0, 0.0, 0.0)
+    mismatch: tuple[float, ...] = NO_MISMATCH           # true = nominal x factor
+    seed: int = 0
     # extra node parameters: {'plant': {'current': [...]}, ...}
     overrides: dict[str, dict[str, Any]] = field(default_factory=dict)
 
@@ -43,6 +52,9 @@ class SimConfig:
         finite_scalar('duration', self.duration, low=0.0, low_open=True)
         finite_scalar('dt', self.dt, low=0.0, low_open=True)
         finite_scalar('blend_time', self.blend_time, low=0.0)
+        for name, size in (('current', 3), ('noise_pose_std', 4), ('noise_twist_std', 4)):
+            object.__setattr__(self, name, finite_vector(name, getattr(self, name), size))
+        object.__setattr__(self, 'mismatch', mismatch_factors(self.mismatch))
         for node in self.overrides:
             choice('override node', node, NODES)
         self.node_parameters()      # every node refuses what it would refuse at start
@@ -61,7 +73,7 @@ class SimConfig:
         traj.setdefault('blend_from', pose0)
         plant = {'model': self.plant, 'dt': self.dt, 'duration': self.duration,
                  'clock_mode': self.clock, 'initial_pose': pose0,
-                 **self.overrides.get('plant', {})}
+                 **self._disturbance_parameters(), **self.overrides.get('plant', {})}
         plant_cfg = PLANT_PARAMETERS.build_from(plant).plant
         controller = {'law': self.law, 'gamma_preset': self.gamma,
                       'alpha0_fraction': self.alpha0,
@@ -74,6 +86,18 @@ class SimConfig:
                            (CONTROLLER_PARAMETERS, 'controller')):
             spec.build_from(params[node])
         return params
+
+    def _disturbance_parameters(self) -> dict[str, Any]:
+        """The plant parameters of the disturbances that are not at their defaults (so a
+        configuration without disturbances gives the node parameters it always gave)."""
+        values = {'current': list(self.current),
+                  'current_gm_time_constant': self.current_gm_time_constant,
+                  'current_gm_sigma': self.current_gm_sigma,
+                  'noise_pose_std': list(self.noise_pose_std),
+                  'noise_twist_std': list(self.noise_twist_std),
+                  'mismatch': list(self.mismatch), 'seed': self.seed}
+        defaults = PLANT_PARAMETERS.defaults()
+        return {k: v for k, v in values.items() if v != defaults[k]}
 
 
 def true_parameters(law: str, plant) -> list[float]:

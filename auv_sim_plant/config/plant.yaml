@@ -10,8 +10,20 @@
     damping_linear: [10.0, 0.0, 10.0, 1.8]
     # quadratic damping Xuu, Yvv, Zww, Nrr
     damping_quadratic: [222.15, 400.18, 225.76, 11.78]
-    # ocean current, world frame (NED), m/s; body model only
+    # ocean current, world frame (NED), m/s; body model only; the mean of the Gauss-Markov current if that is on
     current: [0.0, 0.0, 0.0]
+    # time constant T of the first-order Gauss-Markov current around current, s; 0: constant current [read-only]
+    current_gm_time_constant: 0.0
+    # stationary standard deviation of the Gauss-Markov current per world axis, m/s (needs T > 0; body model only) [read-only]
+    current_gm_sigma: 0.0
+    # std of the white noise on the published pose x, y, z (m), psi (rad); 0: none [read-only]
+    noise_pose_std: [0.0, 0.0, 0.0, 0.0]
+    # std of the white noise on the published body twist u, v, w (m/s), r (rad/s); 0: none [read-only]
+    noise_twist_std: [0.0, 0.0, 0.0, 0.0]
+    # seed of the current process and the measurement noise (separate streams) [read-only]
+    seed: 0
+    # scale factors (> 0) of the true plant on mass (4), damping_linear (4), damping_quadratic (4); the controller is told the unscaled (nominal) ones
+    mismatch: [1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0]
     # integration step (fixed-step RK4), s [read-only]
     dt: 0.01
     # lockstep: step when the command for the current step has arrived; realtime: step on the wall clock with the latest command [read-only]

@@ -1,12 +1,14 @@
-"""Desired trajectories (pure numpy): the paper's circle and spiral, and a quintic blend-in.
+"""Desired trajectories (pure numpy): the paper's circle and spiral, the scenarios beyond
+the paper (``paths``: helix, waypoints, lawnmower; ``excite``), and a quintic blend-in.
 
 A trajectory maps time t (s, from its start) to a ReferenceSample: pose, rate and
-acceleration in the world frame (NED), all analytic.
+acceleration in the world frame (NED), all analytic and C2.
 """
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -14,17 +16,28 @@ from auv_adaptive_control.frames import wrap_angle
 from auv_adaptive_control.reference import ReferenceSample
 from auv_adaptive_control.validation import choice, finite_scalar, finite_vector
 
-SCENARIOS = ('paper-circle', 'paper-spiral')
+from .excite import Excite
+from .paths import Helix, Lawnmower, WaypointPath
+from .profiles import smoothstep5
+
+SCENARIOS = ('paper-circle', 'paper-spiral', 'helix', 'waypoints', 'lawnmower', 'excite')
+# a square at 2 m depth and back, 40 s per side: [t, x, y, z] per waypoint
+DEFAULT_WAYPOINTS = (0.0, 0.0, 0.0, 0.0, 40.0, 10.0, 0.0, 2.0, 80.0, 10.0, 10.0, 2.0,
+                     120.0, 0.0, 10.0, 2.0, 160.0, 0.0, 0.0, 0.0)
 
 
 @dataclass(frozen=True)
 class TrajectoryParams:
-    """The paper's Case 1 / Case 2 family, optionally blended in from a start pose.
+    """Every scenario's parameters, optionally blended in from a start pose.
 
     circle:  x = R sin(w t), y = R cos(w t), z = depth,               psi = heading
     spiral:  x = R sin(w t), y = R cos(w t), z = depth0 + rate * t,   psi = heading
     The paper's values: R = 10 m, w = 0.01 rad/s, depth 10 m (circle), z = t (spiral),
     psi = pi/3.
+    helix: the spiral with the yaw along the horizontal tangent (paths.Helix);
+    waypoints, lawnmower: paths.WaypointPath, paths.Lawnmower; excite: excite.Excite.
+    The parameters of every scenario are validated whatever the scenario (the node may
+    switch scenario at run time); ``path`` is the built path of the chosen one.
     """
 
     scenario: str = 'paper-circle'
@@ -36,6 +49,20 @@ class TrajectoryParams:
     heading: float = math.pi / 3.0
     blend_time: float = 0.0                       # 0: no blend-in
     blend_from: tuple[float, ...] = (0.0, 0.0, 0.0, 0.0)
+    waypoints: tuple[float, ...] = DEFAULT_WAYPOINTS
+    waypoint_turn_fraction: float = 0.25
+    lawnmower_start: tuple[float, ...] = (0.0, 0.0, 0.0)
+    lawnmower_heading: float = 0.0
+    lawnmower_leg_length: float = 40.0
+    lawnmower_spacing: float = 10.0
+    lawnmower_legs: int = 4
+    lawnmower_speed: float = 0.5
+    excite_center: tuple[float, ...] = (0.0, 0.0, 0.0, 0.0)
+    excite_amplitude: tuple[float, ...] = (1.0, 1.0, 1.0, 1.0)
+    excite_frequency: float = 0.1
+    ramp_time: float = 20.0                       # lawnmower and excite: ramp from rest
+    path: Any = field(init=False, repr=False, compare=False)
+    blend_psi_offset: float = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         choice('scenario', self.scenario, SCENARIOS)
@@ -47,6 +74,39 @@ class TrajectoryParams:
         finite_scalar('heading', self.heading)
         finite_scalar('blend_time', self.blend_time, low=0.0)
         object.__setattr__(self, 'blend_from', finite_vector('blend_from', self.blend_from, 4))
+        paths = {
+            'helix': Helix(radius=self.radius, angular_rate=self.angular_rate,
+                           start_depth=self.spiral_start_depth,
+                           descent_rate=self.descent_rate, heading=self.heading),
+            'waypoints': WaypointPath(waypoints=tuple(self.waypoints),
+                                      turn_fraction=self.waypoint_turn_fraction,
+                                      heading=self.heading),
+            'lawnmower': Lawnmower(start=tuple(self.lawnmower_start),
+                                   heading=self.lawnmower_heading,
+                                   leg_length=self.lawnmower_leg_length,
+                                   spacing=self.lawnmower_spacing, legs=self.lawnmower_legs,
+                                   speed=self.lawnmower_speed, ramp_time=self.ramp_time),
+            'excite': Excite(center=tuple(self.excite_center),
+                             amplitude=tuple(self.excite_amplitude),
+                             frequency=self.excite_frequency, ramp_time=self.ramp_time),
+        }
+        object.__setattr__(self, 'waypoints', paths['waypoints'].waypoints)
+        object.__setattr__(self, 'lawnmower_start', paths['lawnmower'].start)
+        object.__setattr__(self, 'excite_center', paths['excite'].center)
+        object.__setattr__(self, 'excite_amplitude', paths['excite'].amplitude)
+        object.__setattr__(self, 'path', paths.get(self.scenario))
+        # the blend turns the shortest way from blend_from's yaw to the path's at t = 0; the
+        # path's yaw is then offset by the whole turns (2 pi k) that makes it continuous
+        d = _path_sample(self, 0.0).eta[3] - self.blend_from[3]
+        object.__setattr__(self, 'blend_psi_offset',
+                           2.0 * math.pi * round((d - wrap_angle(d)) / (2.0 * math.pi))
+                           if self.blend_time > 0.0 else 0.0)
+
+    @property
+    def end_time(self) -> float | None:
+        """When a path with an end (waypoints, lawnmower) comes to rest for good; None for
+        the unbounded ones."""
+        return getattr(self.path, 'end_time', None)
 
 
 def _paper_path(p: TrajectoryParams, t: float) -> ReferenceSample:
@@ -61,32 +121,35 @@ def _paper_path(p: TrajectoryParams, t: float) -> ReferenceSample:
                            eta_ddot=np.array([-r * w * w * sn, -r * w * w * cs, 0.0, 0.0]))
 
 
-def smoothstep5(u: float) -> tuple[float, float, float]:
-    """Quintic 10u^3 - 15u^4 + 6u^5 on [0, 1] and its first two derivatives in u."""
-    if u <= 0.0:
-        return 0.0, 0.0, 0.0
-    if u >= 1.0:
-        return 1.0, 0.0, 0.0
-    return (u ** 3 * (10.0 - 15.0 * u + 6.0 * u * u),
-            30.0 * u * u * (1.0 - u) ** 2,
-            60.0 * u * (1.0 - u) * (1.0 - 2.0 * u))
+def _path_sample(p: TrajectoryParams, t: float) -> ReferenceSample:
+    return _paper_path(p, t) if p.path is None else p.path.sample(t)
 
 
 def sample(p: TrajectoryParams, t: float) -> ReferenceSample:
-    """The desired state at time ``t`` (s since the trajectory's start).
+    """The desired state at time ``t`` (s since the trajectory's start), any scenario.
 
     With a blend-in of length T from pose p0 (at rest): eta_d = p0 + b(t/T) (path - p0),
     b the quintic smoothstep, so eta_d starts at p0 with zero rate and acceleration and
-    joins the path at T with its pose, rate and acceleration (C2 throughout).
+    joins the path at T with its pose, rate and acceleration (C2 throughout). The yaw
+    turns the shortest way (at t = 0) and stays continuous: with a blend, the path's psi
+    is reported minus ``blend_psi_offset`` (a multiple of 2 pi, the same heading).
     """
-    path = _paper_path(p, t)
-    if p.blend_time <= 0.0 or t >= p.blend_time:
+    path = _path_sample(p, t)
+    if p.blend_time <= 0.0:
         return path
+    offset = p.blend_psi_offset
+    if t >= p.blend_time:
+        if offset == 0.0:
+            return path
+        eta = path.eta.copy()
+        eta[3] -= offset
+        return ReferenceSample(eta=eta, eta_dot=path.eta_dot, eta_ddot=path.eta_ddot)
     big_t = p.blend_time
     b, db, ddb = smoothstep5(t / big_t)
     p0 = np.asarray(p.blend_from)
     gap = path.eta - p0
-    gap[3] = wrap_angle(gap[3])
+    wrapped = wrap_angle(gap[3])        # + whole turns that keep it continuous in t
+    gap[3] = wrapped + 2.0 * math.pi * round((gap[3] - offset - wrapped) / (2.0 * math.pi))
     eta = p0 + b * gap
     eta_dot = (db / big_t) * gap + b * path.eta_dot
     eta_ddot = (ddb / big_t ** 2) * gap + 2.0 * (db / big_t) * path.eta_dot + b * path.eta_ddot
