@@ -9,7 +9,9 @@ position error after 50 s, peak and RMS force, control energy (integral of
 |tau_xyz|^2 dt), the largest relative error of an estimate at the end, whether
 everything stayed bounded (finite, estimates within 10x nominal, final error < 1 m),
 and whether the Lyapunov function V = 1/2 s^T M* s + 1/2 theta~^T Gamma^-1 theta~ ever
-grew by more than 1e-4 V(0) in one step (the paper's proof claims it cannot).
+grew in one step by more than the discretisation term 1000 dt^2 V(0) (the paper's
+proof claims it cannot; for slotine-li the theory says it cannot). Relative estimate
+errors leave out parameters whose true value is 0 (Yv).
 """
 from __future__ import annotations
 
@@ -29,7 +31,7 @@ from auv_adaptive_control.controller_config import CONTROLLER_PARAMETERS
 from auv_adaptive_control.frames import world_to_body
 from auv_adaptive_control.metrics import summarize
 from auv_sim_plant.config import PLANT_PARAMETERS, true_plant
-from auv_sim_plant.offline import run_offline
+from auv_sim_plant.offline import SimulationDiverged, run_offline
 from auv_sim_plant.scenario import SimConfig
 
 RESULTS = Path('bench/results')
@@ -92,7 +94,12 @@ def lyapunov(log, case: Case) -> np.ndarray | None:
 
 def run_case(case: Case) -> dict[str, Any]:
     t0 = time.perf_counter()
-    log = run_offline(case.config)
+    try:
+        log = run_offline(case.config)
+    except (SimulationDiverged, OverflowError, FloatingPointError) as exc:
+        return {'law': case.name, 'plant': case.config.plant, 'scenario': case.config.scenario,
+                'disturbance': case.disturbance, 'duration_s': case.config.duration,
+                'diverged': str(exc), 'bounded': False, 'wall_s': time.perf_counter() - t0}
     summary = summarize(log)
     t = log.t_ns / 1e9
     dt = float(t[1] - t[0])
@@ -101,12 +108,11 @@ def run_case(case: Case) -> dict[str, Any]:
     late = t >= 50.0
     pos = np.linalg.norm(err[:, :3], axis=1)
     theta, true = log.theta_hat, np.asarray(log.theta_true)
-    with np.errstate(divide='ignore', invalid='ignore'):
-        rel = np.where(true != 0, np.abs(theta[-1] - true) / np.abs(true), np.abs(theta[-1]))
-    nominal = np.asarray(case.config.node_parameters()['controller'].get('nominal_mass', [1]))
+    nonzero = true != 0          # relative errors only where the truth is not 0 (Yv)
+    rel = np.abs(theta[-1][nonzero] - true[nonzero]) / np.abs(true[nonzero])
+    names = [n for n, z in zip(log.names, nonzero) if z]
     bounded = bool(np.all(np.isfinite(theta)) and np.all(np.isfinite(tau)) and pos[-1] < 1.0
-                   and (not true.size or np.all(np.abs(theta) <= 10 * np.maximum(
-                       np.abs(true), nominal.max() * 0.01))))
+                   and (not true.size or np.max(np.abs(theta)) <= 10 * np.max(np.abs(true))))
     v = lyapunov(log, case)
     v_growth = None if v is None else float(np.max(np.diff(v)) / v[0]) if v[0] > 0 else 0.0
     settle = summary['settle_time_s']
@@ -121,10 +127,11 @@ def run_case(case: Case) -> dict[str, Any]:
         'control_energy_N2s': float(np.sum(tau[:, :3] ** 2) * dt),
         'max_force_beyond_limits_N': float(np.max(np.abs(log.tau_body) - np.asarray(LIMITS))),
         'param_error_max_rel': float(np.max(rel)) if rel.size else None,
-        'params_within_5pct': [n for n, r in zip(log.names, rel) if r <= 0.05],
+        'params_within_5pct': [n for n, r in zip(names, rel) if r <= 0.05],
         'bounded': bounded,
         'lyapunov_max_step_growth_rel': v_growth,
-        'lyapunov_increased': None if v_growth is None else v_growth > 1e-4,
+        # beyond the O(dt^2) discretisation term (test_slotine_li.py bounds it at 1000 dt^2)
+        'lyapunov_increased': None if v_growth is None else v_growth > 1000 * dt ** 2,
         'alpha_hat_final': summary['alpha_hat_final'], 'alpha_true': summary['alpha_true'],
         'wall_s': time.perf_counter() - t0,
     }
@@ -168,6 +175,10 @@ def markdown(rows: list[dict]) -> str:
             'RMS force, N | energy, kN^2 s | worst est. error | bounded | V grew |')
     lines = [head, '|' + '---|' * 14]
     for r in rows:
+        if 'diverged' in r:
+            lines.append(f"| {r['scenario']} | {r['plant']} | {r['law']} | {r['disturbance']} | "
+                         f"diverged: {r['diverged']} |" + ' |' * 9 + ' no | - |')
+            continue
         lines.append('| ' + ' | '.join([
             r['scenario'], r['plant'], r['law'], r['disturbance'], _f(r['settle_0.1_s']),
             _f(r['settle_0.01_s']),

@@ -55,9 +55,12 @@ class AdaptationParams:
 
 def projection_bounds(nominal, factors) -> tuple[tuple[float, ...], tuple[float, ...]]:
     """([low] x nominal, [high] x nominal); a parameter whose nominal value is 0 (e.g.
-    the paper's zero linear sway damping) is only kept >= 0."""
+    the paper's zero linear sway damping Yv) gets [0, high x the mean nonzero nominal],
+    so it too stays bounded."""
     lo, hi = finite_vector('projection_bounds', factors, 2, positive=True)
     if lo > hi:
         raise ValueError(f'projection_bounds low factor {lo} > high factor {hi}')
+    nonzero = [abs(n) for n in nominal if n]
+    fallback = hi * (sum(nonzero) / len(nonzero)) if nonzero else math.inf
     return (tuple(lo * abs(n) for n in nominal),
-            tuple(hi * abs(n) if n else math.inf for n in nominal))
+            tuple(hi * abs(n) if n else fallback for n in nominal))

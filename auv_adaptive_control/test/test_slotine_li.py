@@ -113,7 +113,7 @@ def test_computed_torque_and_pd_do_not_adapt():
 def test_projection_keeps_estimates_in_bounds_and_masses_positive():
     low, high = projection_bounds(THETA, (0.25, 2.0))
     assert all(lo > 0 for lo in low[:4])
-    assert high[5] == math.inf and low[5] == 0.0       # Yv nominal 0: only kept >= 0
+    assert low[5] == 0.0 and 0.0 < high[5] < math.inf   # Yv nominal 0: bounded all the same
     a = AdaptationParams(mode='projection', low=low, high=high)
     wild = THETA * np.linspace(-5, 5, 12)
     p = a.project(wild)

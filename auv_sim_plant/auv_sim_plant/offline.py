@@ -40,6 +40,7 @@ def run_offline(config: SimConfig) -> RunLog:
     n = steps + 1
     t_ns = np.arange(n, dtype=np.int64) * dt_ns
     eta_log, eta_d_log = np.zeros((n, 4)), np.zeros((n, 4))
+    eta_dot_log, eta_d_dot_log, eta_d_ddot_log = np.zeros((n, 4)), np.zeros((n, 4)), np.zeros((n, 4))
     tau_log, theta_log = np.zeros((n, 4)), np.zeros((n, len(ctrl.names)))
     h = seconds(dt_ns)
     wall0 = time.perf_counter()
@@ -52,11 +53,21 @@ def run_offline(config: SimConfig) -> RunLog:
         ref = type(s)(eta_d, eta_d_dot, eta_d_ddot)
         tau = ctrl.step(k * dt_ns, eta_m, eta_dot_m, ref)
         eta_log[k], eta_d_log[k], tau_log[k], theta_log[k] = eta_m, eta_d, tau, ctrl.theta_hat
+        eta_dot_log[k], eta_d_dot_log[k], eta_d_ddot_log[k] = eta_dot_m, eta_d_dot, eta_d_ddot
         if k < steps:
             x = rk4_step(x, tau, plant, h, current=disturbances.current(k))
+            if not np.all(np.isfinite(x)):
+                raise SimulationDiverged(f'the state became non-finite at t = '
+                                         f'{seconds((k + 1) * dt_ns):.2f} s ({config.law} law)')
     wall = time.perf_counter() - wall0
     return RunLog(t_ns=t_ns, eta=eta_log, eta_d=eta_d_log, tau_body=tau_log,
                   theta_hat=theta_log, names=ctrl.names,
                   theta_true=true_parameters(config.law, plant),
                   law_frame=ctrl.law_frame,
-                  info={'wall_time_s': wall, 'steps_per_s': n / wall if wall > 0 else None})
+                  info={'wall_time_s': wall, 'steps_per_s': n / wall if wall > 0 else None},
+                  eta_dot=eta_dot_log, eta_d_dot=eta_d_dot_log, eta_d_ddot=eta_d_ddot_log)
+
+
+class SimulationDiverged(ValueError):
+    """The closed loop blew up (e.g. unmodified adaptation under noise): a result, said
+    plainly, not a crash inside the maths."""
