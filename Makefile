@@ -9,7 +9,7 @@ export AMENT_PREFIX_PATH := $(abspath $(VENV))
 export ROS_AUTOMATIC_DISCOVERY_RANGE ?= LOCALHOST
 DEMO_DOMAIN ?= 42
 
-.PHONY: venv install demo test bench lint clean paper-table config
+.PHONY: venv install demo test bench lint clean paper-table config matrix
 
 $(VENV)/.deps: requirements.txt requirements-test.txt
 	$(PYTHON) -m venv $(VENV)
@@ -38,3 +38,9 @@ paper-table: install
 
 config: venv
 	PYTHONPATH=auv_adaptive_control:auv_sim_plant:auv_trajectory $(PY) -m auv_sim_plant.write_config
+
+bench: install
+	$(PY) bench/run_all.py
+
+matrix: install
+	$(PY) bench/matrix.py

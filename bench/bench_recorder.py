@@ -11,7 +11,7 @@ at high rates the Python publisher, not the recorder, is what limits the step ra
 
     python bench/bench_recorder.py [--rates 100 200 500 1000] [--seconds 5]
 
-ROS_DOMAIN_ID 99, localhost discovery; the recorder is ended by its pid. Writes
+ROS_DOMAIN_ID 109, localhost discovery; the recorder is ended by its pid. Writes
 bench/results/recorder.json.
 """
 from __future__ import annotations
@@ -44,7 +44,7 @@ from auv_adaptive_control.messages import alpha_hat_message
 from auv_adaptive_control.timebase import ns_to_stamp
 from auv_sim_plant.processes import parameters_yaml, ros_environment, start_node
 
-DOMAIN = 99
+DOMAIN = 109                   # benchmarks use 100-109 (bench/common.py)
 NAMESPACE = 'auv'
 RESULTS = Path(__file__).resolve().parent / 'results' / 'recorder.json'
 TOPICS = (topics.ODOM, topics.CMD_WRENCH, topics.ALPHA_HAT, topics.CLOCK)

@@ -1,0 +1,101 @@
+"""Benchmark 2: lockstep simulation over DDS (the plant steps when the command for the
+current step has arrived). Simulated steps per wall second from a short run, CPU per
+process, and the paper's Case 1 (700 s at dt = 0.01 s, 70,000 steps) end to end: measured
+with --case1, otherwise extrapolated from the short run (and labelled so).
+
+    python bench/lockstep.py [--duration 20] [--case1] [--json FILE]
+"""
+from __future__ import annotations
+
+import argparse
+import shutil
+import sys
+import tempfile
+from pathlib import Path
+
+from common import DOMAIN, RESULTS, loadavg, setup_paths, write_json
+
+setup_paths()
+
+from dds_loop import loop_timing, process_table, run_loop   # noqa: E402
+
+CASE1_DURATION = 700.0
+CASE1_DT = 0.01
+
+
+def bench_lockstep(duration: float, domain_id: int, label: str) -> dict:
+    from auv_sim_plant.scenario import SimConfig
+    config = SimConfig(clock='lockstep', dt=CASE1_DT, duration=duration)   # Case 1 set-up
+    work = Path(tempfile.mkdtemp(prefix='auv-bench-ls-'))
+    bag = work / 'bag'
+    result: dict = {'label': label, 'duration_s': duration, 'dt_s': CASE1_DT,
+                    'steps': round(duration / CASE1_DT), 'domain_id': domain_id,
+                    'loadavg_before': loadavg()}
+    try:
+        run = run_loop(config, bag, domain_id=domain_id, sample_period=0.05)
+        result.update(status=run.status, exit_codes=run.exit_codes,
+                      end_to_end_wall_s=run.wall_time_s)
+        if run.status != 'done':
+            result['error'] = f'run {run.status}'
+            result['logs'] = run.logs
+        if (bag / 'metadata.yaml').exists():
+            t = loop_timing(bag)
+            keep = ('topic_counts', 'odom_samples', 'odom_repeats', 'commands',
+                    'missing_commands', 'odom_span_s', 'latency_ms', 'odom_period_ms',
+                    'odom_to_recorder_ms')
+            result.update({k: t[k] for k in keep if k in t})
+            if t.get('odom_span_s'):
+                result['steps_per_wall_s'] = (t['odom_samples'] - 1) / t['odom_span_s']
+                # everything that is not stepping: process start, discovery, the
+                # recorder's gate, the stop and the bag's close
+                result['fixed_overhead_s'] = run.wall_time_s - t['odom_span_s']
+                result.update(process_table(run, t['first_odom_wall_ns'],
+                                            t['last_odom_wall_ns']))
+        else:
+            result.setdefault('error', 'no bag written')
+            result['logs'] = run.logs
+    except Exception as exc:
+        result['error'] = f'{type(exc).__name__}: {exc}'
+    finally:
+        shutil.rmtree(work, ignore_errors=True)
+    return result
+
+
+def case1_extrapolation(short: dict) -> dict | None:
+    rate, overhead = short.get('steps_per_wall_s'), short.get('fixed_overhead_s')
+    if not rate or overhead is None:
+        return None
+    steps = round(CASE1_DURATION / CASE1_DT)
+    return {'end_to_end_wall_s': overhead + steps / rate, 'steps': steps,
+            'from': f'{short["steps"]} steps at {rate:.0f} steps/s + {overhead:.1f} s fixed',
+            'extrapolated': True}
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument('--duration', type=float, default=20.0, help='simulated s of the short run')
+    ap.add_argument('--case1', action='store_true', help='also run the full Case 1 (700 s)')
+    ap.add_argument('--no-short', action='store_true', help='only the full Case 1')
+    ap.add_argument('--json', type=Path, default=RESULTS / 'lockstep.json')
+    args = ap.parse_args(argv)
+    doc: dict = {}
+    short: dict = {}
+    if not args.no_short:
+        short = bench_lockstep(args.duration, DOMAIN['lockstep'], 'short')
+        print(f'lockstep {args.duration:.0f} s: {short.get("steps_per_wall_s") or 0:.0f} '
+              f'steps/s, {short.get("end_to_end_wall_s") or 0:.1f} s end to end'
+              f'{"  ERROR " + short["error"] if "error" in short else ""}', flush=True)
+        doc = {'short': short, 'case1_extrapolated': case1_extrapolation(short)}
+    if args.case1:
+        case1 = bench_lockstep(CASE1_DURATION, DOMAIN['case1'], 'case1')
+        case1['extrapolated'] = False
+        doc['case1'] = case1
+        print(f'lockstep Case 1: {case1.get("end_to_end_wall_s") or 0:.1f} s end to end, '
+              f'{case1.get("steps_per_wall_s") or 0:.0f} steps/s'
+              f'{"  ERROR " + case1["error"] if "error" in case1 else ""}', flush=True)
+    write_json(args.json, doc)
+    return 0 if all('error' not in d for d in (short, doc.get('case1') or {})) else 1
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -1,0 +1,415 @@
+"""The benchmark suite in one command: real-time loop over DDS, lockstep over DDS, offline
+single and batch runs, the recorder (bench/bench_recorder.py, if present) and the
+ping-pong floor, on the machine at hand. Prints Markdown tables (machine, results, each
+target met or not) and writes everything to bench/results/bench.json.
+
+    python bench/run_all.py            # full: a few minutes (the full Case 1 over DDS
+                                       #   when the short run predicts < 10 min)
+    python bench/run_all.py --quick    # shorter runs, Case 1 over DDS extrapolated
+    python bench/run_all.py --full     # always run the full Case 1 over DDS
+
+Each part runs in its own process with a hard timeout; a part that fails is reported as
+such and the others still run. These are benchmarks, not tests: nothing here fails on
+speed. Every DDS process uses ROS_DOMAIN_ID 100-109 and LOCALHOST discovery.
+"""
+from __future__ import annotations
+
+import argparse
+import datetime as dt
+import json
+import subprocess
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+from common import (BENCH, RESULTS, loadavg, machine_info, run_json_script, setup_paths,
+                    stop_pid, write_json)
+
+setup_paths()
+
+CASE1_AUTO_LIMIT_S = 600.0
+NODES = ('plant', 'controller', 'trajectory', 'recorder')
+
+
+# --- running the parts ---------------------------------------------------------------------------
+def _part(script: str, args: list[str], name: str, timeout: float) -> dict[str, Any]:
+    out = RESULTS / f'{name}.json'
+    t = time.monotonic()
+    print(f'--- {name}: {script} {" ".join(args)}', flush=True)
+    doc = run_json_script([str(BENCH / script), *args, '--json', str(out)], out, timeout,
+                          log=RESULTS / f'{name}.log')
+    doc['part_wall_s'] = time.monotonic() - t
+    if 'error' in doc:
+        print(f'    {name}: {doc["error"]} (log: {RESULTS / f"{name}.log"})', flush=True)
+    else:
+        log = (RESULTS / f'{name}.log').read_text(errors='replace').strip()
+        if log:
+            print('    ' + log.replace('\n', '\n    '), flush=True)
+    return doc
+
+
+def run_recorder(quick: bool, timeout: float) -> dict[str, Any] | None:
+    """bench/bench_recorder.py (written separately) and its bench/results/recorder.json."""
+    script = BENCH / 'bench_recorder.py'
+    if not script.exists():
+        return None
+    out = RESULTS / 'recorder.json'
+    args = []
+    if quick:
+        try:
+            helptext = subprocess.run([sys.executable, str(script), '--help'], timeout=60,
+                                      capture_output=True, text=True).stdout
+        except subprocess.TimeoutExpired:
+            helptext = ''
+        if '--quick' in helptext:
+            args.append('--quick')
+    print(f'--- recorder: bench_recorder.py {" ".join(args)}', flush=True)
+    if out.exists():
+        out.unlink()
+    log = RESULTS / 'recorder.log'
+    t = time.monotonic()
+    with open(log, 'w') as logf:
+        p = subprocess.Popen([sys.executable, str(script), *args], stdout=logf,
+                             stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
+                             cwd=BENCH.parent)
+        try:
+            rc = p.wait(timeout)
+        except subprocess.TimeoutExpired:
+            stop_pid(p, grace=20.0)
+            return {'error': f'timeout after {timeout:.0f} s', 'part_wall_s': time.monotonic() - t}
+    try:
+        doc = json.loads(out.read_text())
+    except (OSError, ValueError) as exc:
+        return {'error': f'exit status {rc}, no {out.name}: {exc}',
+                'part_wall_s': time.monotonic() - t}
+    if not isinstance(doc, dict):
+        doc = {'result': doc}
+    if rc != 0:
+        doc.setdefault('error', f'exit status {rc}')
+    doc['part_wall_s'] = time.monotonic() - t
+    return doc
+
+
+# --- formatting ----------------------------------------------------------------------------------
+def f(v: Any, fmt: str = '.3g', unit: str = '') -> str:
+    if v is None:
+        return '-'
+    if isinstance(v, (int, float)):
+        return f'{v:{fmt}}{unit}'
+    return str(v)
+
+
+def pct(v: float | None) -> str:
+    return '-' if v is None else f'{100 * v:.1f} %'
+
+
+def table(head: list[str], rows: list[list[str]]) -> str:
+    lines = ['| ' + ' | '.join(head) + ' |', '|' + '---|' * len(head)]
+    lines += ['| ' + ' | '.join(r) + ' |' for r in rows]
+    return '\n'.join(lines)
+
+
+def get(d: Any, *path: str) -> Any:
+    for p in path:
+        if not isinstance(d, dict):
+            return None
+        d = d.get(p)
+    return d
+
+
+def _flatten(d: Any, prefix: str = '') -> list[tuple[str, Any]]:
+    out = []
+    if isinstance(d, dict):
+        for k, v in d.items():
+            out += _flatten(v, f'{prefix}.{k}' if prefix else str(k))
+    elif isinstance(d, (int, float)) and not isinstance(d, bool):
+        out.append((prefix, d))
+    return out
+
+
+# --- targets -------------------------------------------------------------------------------------
+def _rt(results: dict, rate: int) -> dict | None:
+    for r in get(results, 'realtime', 'runs') or []:
+        if r.get('rate_hz') == rate and r.get('executor', 'single') == 'single':
+            return r
+    return None
+
+
+def targets(res: dict) -> list[dict[str, Any]]:
+    t: list[dict[str, Any]] = []
+
+    def add(name: str, value: str, ok: bool | None, note: str = '') -> None:
+        t.append({'target': name, 'measured': value,
+                  'status': 'n/a' if ok is None else ('met' if ok else 'not met'), 'note': note})
+
+    r500, r1k = _rt(res, 500), _rt(res, 1000)
+    ot, p99 = get(r500, 'on_time_share'), get(r500, 'latency_ms', 'p99')
+    add('real time 500 Hz: >= 99 % of cycles on time, latency p99 <= 2 ms',
+        f'{pct(ot)}, p99 {f(p99, ".2f", " ms")}',
+        None if ot is None or p99 is None else (ot >= 0.99 and p99 <= 2.0))
+    ot = get(r1k, 'on_time_share')
+    add('real time 1 kHz: >= 95 % of cycles on time', pct(ot), None if ot is None else ot >= 0.95)
+    cpu = get(r500, 'cpu_cores_total')
+    add('real time 500 Hz: total CPU under one core', f(cpu, '.2f', ' cores'),
+        None if cpu is None else cpu < 1.0)
+    ls = get(res, 'lockstep', 'short', 'steps_per_wall_s')
+    add('lockstep: >= 2000 steps/s', f(ls, '.0f', ' steps/s'), None if ls is None else ls >= 2000)
+    c1 = get(res, 'lockstep', 'case1')
+    if c1 and 'error' not in c1 and c1.get('end_to_end_wall_s'):
+        v, note = c1['end_to_end_wall_s'], 'measured'
+    else:
+        v = get(res, 'lockstep', 'case1_extrapolated', 'end_to_end_wall_s')
+        note = 'extrapolated from the short run'
+    add('lockstep: Case 1 (70,000 steps) end to end in under 40 s', f(v, '.1f', ' s'),
+        None if v is None else v < 40.0, note)
+    off = get(res, 'offline', 'single', 'wall_s_median')
+    add('offline: Case 1 (70,000 steps) in under 2 s, one run', f(off, '.2f', ' s'),
+        None if off is None else off < 2.0)
+    b = next((s for s in get(res, 'offline', 'batch', 'sizes') or [] if s['n'] == 1000), None)
+    v = get(b, 'run_steps_per_s')
+    add('offline: batch of 1000 runs >= 2 million run-steps/s', f(v, '.3g', ' run-steps/s'),
+        None if v is None else v >= 2e6, 'process-parallel (no numpy-vectorised batch simulator)')
+    loop = get(r500, 'latency_ms', 'p50')
+    rtt = get(res, 'pingpong', 'executors', 'single', 'rtt_ms', 'p50')
+    ratio = loop / rtt if loop and rtt else None
+    add('loop latency within 1.5 x the ping-pong floor (500 Hz loop p50 / ping-pong RTT p50, '
+        'SingleThreadedExecutor)', f'{f(loop, ".3f")} / {f(rtt, ".3f")} ms = {f(ratio, ".2f")}',
+        None if ratio is None else ratio <= 1.5)
+    return t
+
+
+RECORDER_KEYS = ('rate_hz', 'achieved_step_rate_hz', 'sent', 'recorded', 'lost',
+                 'written_msgs_per_s', 'recorder_cpu_percent', 'recorder_cpu_ms_per_1000_msgs',
+                 'publisher_cpu_percent')
+
+
+def recorder_section(rec: dict) -> str:
+    """A table of recorder.json: its list of per-rate results (known columns first), or
+    its numbers flattened; the best loss-free write rate and its CPU per 1000 messages."""
+    rows_src = next((v for v in rec.values() if isinstance(v, list) and v
+                     and all(isinstance(x, dict) for x in v)), None)
+    lines = []
+    if rows_src:
+        cols = [k for k in RECORDER_KEYS if k in rows_src[0]] or \
+            [k for k, v in rows_src[0].items() if isinstance(v, (int, float))][:10]
+        lines.append(table(cols, [[str(r[c]) if isinstance(r.get(c), int) else f(r.get(c), '.4g')
+                                   for c in cols] for r in rows_src]))
+        clean = [r for r in rows_src if r.get('lost') == 0 and r.get('written_msgs_per_s')]
+        if clean:
+            best = max(clean, key=lambda r: r['written_msgs_per_s'])
+            lines += ['', f'Written without loss: up to {best["written_msgs_per_s"]:.0f} msg/s '
+                          f'(at {f(best.get("rate_hz"), "g")} Hz steps), recorder CPU '
+                          f'{f(best.get("recorder_cpu_ms_per_1000_msgs"), ".0f")} ms per 1000 '
+                          'messages.']
+    else:
+        flat = [(k, v) for k, v in _flatten(rec) if k != 'part_wall_s']
+        lines.append(table(['result', 'value'], [[k, f(v, '.4g')] for k, v in flat[:24]])
+                     if flat else '-')
+    if 'error' in rec:
+        lines += ['', f'ERROR {rec["error"]}']
+    return '\n'.join(lines)
+
+
+# --- report --------------------------------------------------------------------------------------
+def report(doc: dict) -> str:
+    m, res = doc['machine'], doc['results']
+    skipped = set(doc.get('skipped') or ())
+
+    def not_run(part: str, d: dict) -> str:
+        return 'skipped (--skip)' if part in skipped else f'not run: {d.get("error", "-")}'
+
+    out = ['# AUV benchmark', '',
+           table(['machine', ''], [
+               ['CPU', f'{m["nproc"]} x {m["cpu_model"]}'],
+               ['memory', f(m.get('mem_total_mib'), 'd', ' MiB')],
+               ['Python / numpy', f'{m["python"]} / {m.get("numpy")}'],
+               ['rclpy / RMW', f'{m.get("rclpy")} / {m.get("rmw")}'],
+               ['kernel', m.get('kernel', '-')],
+               ['load average start / end', f'{m.get("loadavg_at_start")} / '
+                                            f'{doc.get("loadavg_at_end")}'],
+               ['mode', doc['mode']], ['suite wall time', f(doc.get('wall_s'), '.0f', ' s')],
+               ['date (UTC)', doc['started_utc']]]), '']
+
+    rt = res.get('realtime') or {}
+    rows = []
+    for r in rt.get('runs') or []:
+        per = r.get('per_process') or {}
+        rows.append([
+            f'{r["rate_hz"]} Hz' + ('' if r.get('executor', 'single') == 'single'
+                                    else f' ({r["executor"]})'),
+            f(r.get('achieved_rate_hz'), '.1f', ' Hz'),
+            pct(r.get('on_time_share')), pct(r.get('within_dt_share')),
+            f(get(r, 'latency_ms', 'p50'), '.3f'), f(get(r, 'latency_ms', 'p99'), '.2f'),
+            ' / '.join(f(get(per, n, 'cpu_cores'), '.2f') for n in NODES),
+            f(r.get('cpu_cores_total'), '.2f'),
+            ' / '.join(f(get(per, n, 'rss_mib_max'), '.0f') for n in NODES),
+            f(r.get('other_busy_cores'), '.2f'),
+            f(r.get('missing_commands'), 'd')
+            + ('' if 'error' not in r else f' ERROR {r["error"]}')])
+    out += ['## 1. Real-time loop over DDS (4 processes, plant on a wall timer)', '',
+            table(['rate', 'achieved', 'on time', 'within dt', 'latency p50 ms', 'p99 ms',
+                   'CPU cores plant / controller / trajectory / recorder', 'CPU total',
+                   'RSS MiB plant / controller / trajectory / recorder',
+                   'other load, cores', 'missing cmds'], rows) if rows
+            else not_run('realtime', rt), '',
+            'On time: the command for odometry k was published before odometry k+1; within '
+            'dt: less than one nominal period after odometry k. '
+            'Latency: DDS source timestamp of cmd_wrench - that of the odometry it answers. '
+            'CPU and RSS sampled from /proc during the loop; "other load": the rest of the '
+            'machine meanwhile.', '']
+
+    ls = res.get('lockstep') or {}
+    rows = []
+    for key, label in (('short', 'short run'), ('case1', 'Case 1, measured'),
+                       ('case1_extrapolated', 'Case 1, extrapolated')):
+        r = ls.get(key)
+        if not r:
+            continue
+        rows.append([label, f(r.get('steps'), 'd'), f(r.get('steps_per_wall_s'), '.0f'),
+                     f(r.get('end_to_end_wall_s'), '.1f'), f(r.get('fixed_overhead_s'), '.1f'),
+                     f(get(r, 'latency_ms', 'p50'), '.3f'), f(r.get('cpu_cores_total'), '.2f'),
+                     f(r.get('odom_repeats'), 'd') + (f' ERROR {r["error"]}' if 'error' in r
+                                                      else '')])
+    out += ['## 2. Lockstep over DDS (dt 0.01 s, Case 1 set-up)', '',
+            table(['run', 'steps', 'steps / wall s', 'end to end s', 'fixed overhead s',
+                   'latency p50 ms', 'CPU total', 'resends'], rows) if rows
+            else not_run('lockstep', ls), '',
+            'End to end: first process started to last process stopped (start-up, discovery, '
+            'recorder gate, run, stop, bag closed).', '']
+
+    off = res.get('offline') or {}
+    s = off.get('single') or {}
+    rows = [['Case 1, one run', f(s.get('samples'), 'd'), f(s.get('wall_s_median'), '.2f'),
+             f(s.get('steps_per_s_median'), '.0f'), f(s.get('real_time_factor_median'), '.0f'),
+             '-', '-']]
+    b = off.get('batch') or {}
+    for r in b.get('sizes') or []:
+        rows.append([f'batch N = {r["n"]}', f(r['run_steps'], 'd'), f(r['wall_s'], '.2f'),
+                     f(r['run_steps_per_s'], '.0f'),
+                     f(r['run_steps'] / (r['wall_s'] or 1) * 0.01, '.0f'),
+                     f(r.get('workers_cpu_cores'), '.2f'), f(r.get('machine_busy_cores'), '.2f')])
+    out += ['## 3. Offline (no DDS)', '',
+            table(['run', 'run-steps', 'wall s', 'run-steps / s', 'real-time factor',
+                   'workers CPU, cores', 'machine busy, cores'], rows)
+            if s else not_run('offline', off),
+            '', f'Batch: {b.get("sweep", "-")}, {f(b.get("run_duration_s"), "g")} s per run, '
+                f'{b.get("workers", "-")} worker processes (concurrent.futures; '
+                f'pool start {f(b.get("pool_start_s"), ".2f")} s, not timed). '
+                'Single run: median of the repeats, the loop of run_offline only.', '']
+
+    rec = res.get('recorder')
+    out += ['## 4. Recorder (bench/bench_recorder.py, bench/results/recorder.json)', '']
+    if 'recorder' in skipped:
+        out += ['skipped (--skip)', '']
+    elif rec is None:
+        out += ['not run: bench/bench_recorder.py is not there', '']
+    else:
+        out += [recorder_section(rec), '']
+
+    pp = res.get('pingpong') or {}
+    rows = []
+    for kind, r in (pp.get('executors') or {}).items():
+        rows.append([kind, f(r.get('round_trips'), 'd'), f(get(r, 'rtt_ms', 'p50'), '.3f'),
+                     f(get(r, 'rtt_ms', 'p99'), '.2f'), f(get(r, 'answer_ms', 'p50'), '.3f'),
+                     f(get(r, 'answer_ms', 'p99'), '.2f'),
+                     f(get(r, 'cpu_cores', 'ping'), '.2f') + ' / ' +
+                     f(get(r, 'cpu_cores', 'pong'), '.2f'),
+                     '-' if 'error' not in r else f'ERROR {r["error"]}'])
+    loop500 = get(_rt(res, 500), 'latency_ms')
+    rtt = get(pp, 'executors', 'single', 'rtt_ms')
+    ans = get(pp, 'executors', 'single', 'answer_ms')
+    ratio = lambda a, b: f(a / b, '.2f') if a and b else '-'      # noqa: E731
+    out += ['## 5. Floor: rclpy ping-pong (Odometry -> WrenchStamped, LOOP QoS, two processes)',
+            '', table(['executor', 'round trips', 'RTT p50 ms', 'RTT p99 ms', 'answer p50 ms',
+                       'answer p99 ms', 'CPU ping / pong', 'error'], rows) if rows
+            else not_run('pingpong', pp), '',
+            f'Paced at {f(pp.get("rate_hz"), "g")} Hz. Answer: the loop\'s latency definition '
+            'without the law. Loop (500 Hz, SingleThreadedExecutor) over the floor: '
+            f'p50 latency / RTT p50 = {ratio(get(loop500, "p50"), get(rtt, "p50"))}, '
+            f'p50 latency / answer p50 = {ratio(get(loop500, "p50"), get(ans, "p50"))}, '
+            f'p99 latency / answer p99 = {ratio(get(loop500, "p99"), get(ans, "p99"))}.', '']
+
+    out += ['## Targets (2-core machine; benchmarks, not tests)', '',
+            table(['target', 'measured', 'status', 'note'],
+                  [[t['target'], t['measured'], t['status'], t['note']]
+                   for t in doc['targets']]), '']
+    return '\n'.join(out)
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument('--quick', action='store_true', help='short runs (about 2 minutes)')
+    ap.add_argument('--full', action='store_true',
+                    help='always run the full Case 1 over DDS (default: if predicted < 10 min)')
+    ap.add_argument('--no-case1', action='store_true', help='never run the full Case 1 over DDS')
+    ap.add_argument('--realtime-executors', default='single',
+                    help='executors of the real-time loop, e.g. single,events (events: '
+                         'rclpy.experimental.EventsExecutor in the three project nodes)')
+    ap.add_argument('--skip', default='', help='parts to skip: realtime,lockstep,offline,'
+                                               'recorder,pingpong')
+    ap.add_argument('--json', type=Path, default=RESULTS / 'bench.json')
+    args = ap.parse_args(argv)
+    skip = set(filter(None, args.skip.split(',')))
+    q = args.quick
+    t0 = time.monotonic()
+    doc: dict[str, Any] = {
+        'mode': 'quick' if q else 'full', 'machine': machine_info(),
+        'started_utc': dt.datetime.now(dt.timezone.utc).strftime('%Y-%m-%d %H:%M:%S'),
+        'argv': sys.argv[1:], 'skipped': sorted(skip), 'results': {}}
+    res = doc['results']
+    RESULTS.mkdir(parents=True, exist_ok=True)
+
+    if 'pingpong' not in skip:
+        count = 1000 if q else 3000
+        res['pingpong'] = _part('pingpong.py', ['--count', str(count), '--rate', '500'],
+                                'pingpong', 120 + 2 * 2 * count / 500)
+    if 'realtime' not in skip:
+        dur = 4.0 if q else 10.0
+        runs = []
+        for kind in filter(None, args.realtime_executors.split(',')):
+            name = 'realtime' if kind == 'single' else f'realtime-{kind}'
+            part = _part('realtime_loop.py', ['--duration', f'{dur}', '--executor', kind],
+                         name, 4 * (dur + 120))
+            runs += part.get('runs') or []
+            if 'error' in part and not part.get('runs'):
+                res.setdefault('realtime', {})['error'] = part['error']
+        res.setdefault('realtime', {})['runs'] = runs
+    if 'lockstep' not in skip:
+        dur = 10.0 if q else 20.0
+        ls = _part('lockstep.py', ['--duration', f'{dur}'], 'lockstep', 600)
+        predicted = get(ls, 'case1_extrapolated', 'end_to_end_wall_s')
+        want = args.full or (not q and not args.no_case1 and predicted is not None
+                             and predicted < CASE1_AUTO_LIMIT_S)
+        if args.no_case1:
+            want = False
+        ls['case1_decision'] = ('run' if want else 'skipped') + \
+            f' (predicted {f(predicted, ".0f", " s")}; --full forces, --quick/--no-case1 skip)'
+        if want:
+            c1 = _part('lockstep.py', ['--no-short', '--case1'], 'lockstep-case1',
+                       max(1800.0, 3 * (predicted or 600)))
+            ls['case1'] = c1.get('case1') or {'error': c1.get('error', 'no result')}
+        res['lockstep'] = ls
+    if 'offline' not in skip:
+        res['offline'] = _part('offline_batch.py',
+                               ['--repeats', '1' if q else '3',
+                                '--run-duration', '2' if q else '5'], 'offline', 1800)
+    if 'recorder' not in skip:
+        rec = run_recorder(q, 900)
+        if rec is not None:
+            res['recorder'] = rec
+
+    doc['wall_s'] = time.monotonic() - t0
+    doc['loadavg_at_end'] = loadavg()
+    doc['targets'] = targets(res)
+    text = report(doc)
+    doc['report_markdown'] = text
+    write_json(args.json, doc)
+    print()
+    print(text)
+    print(f'JSON: {args.json}')
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())
