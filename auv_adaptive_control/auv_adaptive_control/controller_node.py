@@ -79,7 +79,7 @@ class ControllerNode(Node):
         self._ref_sub = self.create_subscription(MultiDOFJointTrajectory, topics.REFERENCE,
                                                  self._on_reference, qos.REFERENCE)
         self._odom_sub = self.create_subscription(Odometry, topics.ODOM, self._on_odom,
-                                                  qos.STATE)
+                                                  qos.STATE_NEWEST)
         self._estop_sub = self.create_subscription(Bool, 'estop', self._on_estop, ESTOP_QOS)
         self.create_service(Trigger, '~/reset_estimates', self._on_reset)
         self.create_service(SetBool, '~/freeze_adaptation', self._on_freeze)

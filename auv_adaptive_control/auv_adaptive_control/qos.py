@@ -17,3 +17,10 @@ COMMAND = LOOP        # cmd_wrench
 REFERENCE = LOOP      # reference (MultiDOFJointTrajectory), reference/pose
 ESTIMATE = LOOP       # alpha_hat
 CLOCK = LOOP          # /clock, published by the plant
+# The controller's own odometry subscription keeps only the newest sample: after a stall
+# it answers the present state instead of working through a backlog (measured at 500 Hz:
+# p99 odom->command latency 5-7 ms instead of 30 ms). Reliable still: lockstep has one
+# sample in flight at a time, so nothing it needs is overwritten.
+STATE_NEWEST = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
+                          reliability=ReliabilityPolicy.RELIABLE,
+                          durability=DurabilityPolicy.VOLATILE)
