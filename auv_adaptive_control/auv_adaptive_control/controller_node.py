@@ -32,7 +32,6 @@ import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import WrenchStamped
 from nav_msgs.msg import Odometry
-from rclpy.duration import Duration
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from std_msgs.msg import Bool, Float64MultiArray
@@ -43,7 +42,7 @@ from . import frames, qos, topics
 from .controller_config import CONTROLLER_PARAMETERS, ControllerNodeConfig
 from .controller_core import ControllerCore
 from .messages import (alpha_hat_message, fill_wrench, odometry_fields_ned, reference_window)
-from .node_main import run_node
+from .node_main import run_node, wait_for_acks
 from .reference import ReferenceWindow
 from .ros_parameters import declare
 from .safety import Watchdog, jump_problem, odometry_problem
@@ -261,14 +260,7 @@ class ControllerNode(Node):
 
 
     def close(self) -> None:
-        """Before exiting, wait (up to 2 s) until every reliable subscriber, the recorder
-        included, has acknowledged the last messages: a normal stop loses nothing."""
-        for pub in (self._cmd_pub, self._alpha_pub):
-            try:
-                pub.wait_for_all_acked(Duration(seconds=2.0))
-            except Exception:       # context already shut down by a signal: nothing to wait for
-                return
-
+        wait_for_acks(self._cmd_pub, self._alpha_pub)
 
 def main(args=None) -> None:
     run_node(ControllerNode, args)

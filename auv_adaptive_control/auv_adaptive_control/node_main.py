@@ -30,6 +30,18 @@ def make_executor(kind: str | None = None) -> Executor:
     return SingleThreadedExecutor()
 
 
+def wait_for_acks(*publishers, timeout_s: float = 2.0) -> None:
+    """Before a node exits: wait (up to ``timeout_s`` each) until every reliable
+    subscriber, the recorder included, has acknowledged the last messages, so a normal
+    stop loses nothing. A context already shut down by a signal has nothing to wait for."""
+    from rclpy.duration import Duration
+    for pub in publishers:
+        try:
+            pub.wait_for_all_acked(Duration(seconds=timeout_s))
+        except Exception:       # noqa: BLE001 - rclpy raises various types once shut down
+            return
+
+
 def run_node(factory: Callable[[], Node], args=None) -> None:
     rclpy.init(args=args)
     node: Node | None = None

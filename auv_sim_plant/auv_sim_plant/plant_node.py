@@ -10,7 +10,10 @@ discovery cannot stall the run; the controller answers a repeat with the same co
 realtime: a wall timer steps every dt with the latest command (zero if older than
 ``command_timeout``), as a vehicle would.
 
-A command with a non-finite value is refused (counted, logged, zero wrench instead).
+A command is refused (counted in ``rejected_commands``, a throttled error logged, zero
+wrench applied in its place, so a lockstep run still steps) if it has a non-finite value,
+a component beyond ``max_wrench`` in magnitude, or an empty frame_id (its convention,
+FRD or FLU, would be a guess). Any other frame id is fine: *_frd is FRD, the rest FLU.
 
 Disturbances (``disturbances``): the true plant is the nominal one scaled by
 ``mismatch``; the current over each step comes from the (seeded) current process; the
@@ -26,14 +29,13 @@ import time
 import numpy as np
 from geometry_msgs.msg import WrenchStamped
 from nav_msgs.msg import Odometry
-from rclpy.duration import Duration
 from rclpy.node import Node
 from rclpy.task import Future
 from rosgraph_msgs.msg import Clock
 
 from auv_adaptive_control import frames, qos, topics
 from auv_adaptive_control.messages import fill_odometry, wrench_vector
-from auv_adaptive_control.node_main import run_node
+from auv_adaptive_control.node_main import run_node, wait_for_acks
 from auv_adaptive_control.ros_parameters import declare
 from auv_adaptive_control.timebase import ns_to_stamp, seconds
 
@@ -104,13 +106,23 @@ class PlantNode(Node):
         return self.count_publishers(self._cmd_sub.topic_name)
 
     # --- commands and steps ------------------------------------------------------------
+    def _command_problem(self, msg: WrenchStamped, tau: np.ndarray) -> str | None:
+        if not np.all(np.isfinite(tau)):
+            return f'a non-finite command {tau.tolist()}'
+        if np.max(np.abs(tau)) > self.config.max_wrench:
+            return (f'a command {tau.tolist()} beyond max_wrench '
+                    f'{self.config.max_wrench:g}')
+        if not msg.header.frame_id:
+            return 'a command with an empty frame_id'
+        return None
+
     def _on_cmd(self, msg: WrenchStamped) -> None:
         stamp_ns, tau = wrench_vector(msg)
-        if not np.all(np.isfinite(tau)):
+        problem = self._command_problem(msg, tau)
+        if problem:
             self.rejected_commands += 1
-            self.get_logger().error(f'refused a non-finite command {tau.tolist()} '
-                                    f'({self.rejected_commands} so far); zero wrench instead',
-                                    throttle_duration_sec=1.0)
+            self.get_logger().error(f'refused {problem} ({self.rejected_commands} so far); '
+                                    'zero wrench instead', throttle_duration_sec=1.0)
             tau = np.zeros(4)
         if self.config.clock_mode == 'realtime':
             self._tau, self._tau_wall = tau, time.monotonic()
@@ -150,14 +162,7 @@ class PlantNode(Node):
 
 
     def close(self) -> None:
-        """Before exiting, wait (up to 2 s) until every reliable subscriber, the recorder
-        included, has acknowledged the last messages: a normal stop loses nothing."""
-        for pub in (self._odom_pub, self._clock_pub):
-            try:
-                pub.wait_for_all_acked(Duration(seconds=2.0))
-            except Exception:       # context already shut down by a signal: nothing to wait for
-                return
-
+        wait_for_acks(self._odom_pub, self._clock_pub)
 
 def main(args=None) -> None:
     run_node(PlantNode, args)

@@ -48,8 +48,8 @@ def run_log_from_messages(messages: Iterable[tuple[str, bytes]],
     for topic, raw in messages:
         leaf = _leaf(topic)
         if leaf == topics.ODOM:
-            t_ns, eta, _ = odometry_state(deserialize_message(raw, Odometry))
-            states.setdefault(t_ns, eta)
+            t_ns, eta, eta_dot = odometry_state(deserialize_message(raw, Odometry))
+            states.setdefault(t_ns, (eta, eta_dot))
         elif leaf == topics.CMD_WRENCH:
             t_ns, tau = wrench_vector(deserialize_message(raw, WrenchStamped))
             commands.setdefault(t_ns, tau)
@@ -68,22 +68,25 @@ def run_log_from_messages(messages: Iterable[tuple[str, bytes]],
         raise ValueError('no odometry sample with its command in the bag')
     windows.sort(key=lambda w: w.start_ns)
     starts = [w.start_ns for w in windows]
-    eta_d = []
+    desired = []
     for t in stamps:
         window = covering_window(windows, starts, t)    # the last-starting one covering t
         if window is None:
             raise ValueError(f'no recorded reference covers t = {t / 1e9} s')
-        eta_d.append(window.sample_at(t).eta)
+        desired.append(window.sample_at(t))
     run = metadata.get('auv_run', {})
     controller = json.loads(metadata.get('auv_node_parameters', {}).get('controller', '{}'))
     alpha_true = json.loads(run.get('alpha_true', '{}'))
     return RunLog(t_ns=np.array(stamps, dtype=np.int64),
-                  eta=np.array([states[t] for t in stamps]),
-                  eta_d=np.array(eta_d),
+                  eta=np.array([states[t][0] for t in stamps]),
+                  eta_d=np.array([d.eta for d in desired]),
                   tau_body=np.array([commands[t] for t in stamps]),
                   theta_hat=np.array([theta_by_stamp[t] for t in stamps]),
                   names=names, theta_true=[alpha_true.get(n, float('nan')) for n in names],
-                  law_frame='world' if controller.get('inertial_to_body', True) else 'body')
+                  law_frame='world' if controller.get('inertial_to_body', True) else 'body',
+                  eta_dot=np.array([states[t][1] for t in stamps]),
+                  eta_d_dot=np.array([d.eta_dot for d in desired]),
+                  eta_d_ddot=np.array([d.eta_ddot for d in desired]))
 
 
 def run_log_from_bag(bag: Path) -> RunLog:
@@ -114,16 +117,21 @@ RUN_TOPICS = (topics.ODOM, topics.REFERENCE, topics.CMD_WRENCH, topics.ALPHA_HAT
 
 @dataclass
 class RunData:
-    """A run as recorded: its RunLog and, on the same stamps, the rates the figures need.
-
-    Kept apart from RunLog so the summary code (shared with the offline and DDS runs)
-    stays exactly as it is; ``log`` is what ``run_log_from_messages`` returns.
-    """
+    """A run as recorded: its RunLog (with the rates the figures need) and the bag's
+    run metadata."""
 
     log: RunLog
-    eta_dot: np.ndarray              # (N, 4) measured world-frame rate
-    eta_d_dot: np.ndarray            # (N, 4) desired rate
     metadata: dict[str, dict[str, str]]
+
+    @property
+    def eta_dot(self) -> np.ndarray:
+        """(N, 4) measured world-frame rate."""
+        return self.log.eta_dot
+
+    @property
+    def eta_d_dot(self) -> np.ndarray:
+        """(N, 4) desired rate."""
+        return self.log.eta_d_dot
 
     @property
     def scenario(self) -> str:
@@ -132,37 +140,7 @@ class RunData:
 
 def run_data_from_messages(messages: Iterable[tuple[str, bytes]],
                            metadata: Mapping[str, Mapping[str, str]]) -> RunData:
-    """``run_log_from_messages`` plus rates, in one pass over the messages.
-
-    The stream is tapped on its way into ``run_log_from_messages``, so the RunLog is
-    bit-identical to the one the summary of a DDS run is computed from; odometry and
-    reference windows are decoded a second time for their rates (one extra decode each,
-    cheaper than a second pass over the file).
-    """
-    rates: dict[int, np.ndarray] = {}
-    windows: list[ReferenceWindow] = []
-
-    def tap() -> Iterator[tuple[str, bytes]]:
-        for topic, raw in messages:
-            leaf = _leaf(topic)
-            if leaf == topics.ODOM:
-                t_ns, _, eta_dot = odometry_state(deserialize_message(raw, Odometry))
-                rates.setdefault(t_ns, eta_dot)
-            elif leaf == topics.REFERENCE:
-                windows.append(reference_window(deserialize_message(raw,
-                                                                    MultiDOFJointTrajectory)))
-            yield topic, raw
-
-    log = run_log_from_messages(tap(), metadata)
-    windows.sort(key=lambda w: w.start_ns)          # the same choice of window as the log
-    starts = [w.start_ns for w in windows]
-    eta_d_dot = []
-    for t in log.t_ns.tolist():
-        window = covering_window(windows, starts, t)
-        assert window is not None                   # the log has a window for every stamp
-        eta_d_dot.append(window.sample_at(t).eta_dot)
-    return RunData(log=log, eta_dot=np.array([rates[t] for t in log.t_ns.tolist()]),
-                   eta_d_dot=np.array(eta_d_dot),
+    return RunData(log=run_log_from_messages(messages, metadata),
                    metadata={k: dict(v) for k, v in metadata.items()})
 
 
