@@ -36,6 +36,7 @@ class PlantNodeConfig:
     command_timeout: float
     disturbances: DisturbanceParams = DisturbanceParams()
     mismatch: tuple[float, ...] = NO_MISMATCH
+    max_wrench: float = 1e5          # a command component beyond this is refused
 
     @property
     def steps(self) -> int | None:
@@ -76,7 +77,8 @@ def _build(v: Mapping[str, Any]) -> PlantNodeConfig:
                                     low_open=True),
         command_timeout=finite_scalar('command_timeout', v['command_timeout'], low=0.0,
                                       low_open=True),
-        disturbances=disturbances, mismatch=mismatch_factors(v['mismatch']))
+        disturbances=disturbances, mismatch=mismatch_factors(v['mismatch']),
+        max_wrench=finite_scalar('max_wrench', v['max_wrench'], low=0.0, low_open=True))
 
 
 def true_plant(cfg: PlantNodeConfig) -> PlantParams:
@@ -134,6 +136,9 @@ PLANT_PARAMETERS: NodeParameters[PlantNodeConfig] = NodeParameters(
                   'which the current clock and odometry are sent again', low=1e-3, high=60.0),
         ParamSpec('command_timeout', 0.5, 'realtime: a command older than this (wall s) is '
                   'replaced by zero wrench', low=1e-3, high=60.0),
+        ParamSpec('max_wrench', 1e5, 'a command with a force (N) or moment (N m) component '
+                  'beyond this in magnitude is refused as absurd: zero wrench is applied '
+                  'instead and it is counted', low=1e-3, high=1e9),
     ),
     build=_build,
 )

@@ -40,3 +40,5 @@
     resend_period: 0.25
     # realtime: a command older than this (wall s) is replaced by zero wrench
     command_timeout: 0.5
+    # a command with a force (N) or moment (N m) component beyond this in magnitude is refused as absurd: zero wrench is applied instead and it is counted
+    max_wrench: 100000.0
