@@ -9,7 +9,7 @@ position error after 50 s, peak and RMS force, control energy (integral of
 |tau_xyz|^2 dt), the largest relative error of an estimate at the end, whether
 everything stayed bounded (finite, estimates within 10x nominal, final error < 1 m),
 and whether the Lyapunov function V = 1/2 s^T M* s + 1/2 theta~^T Gamma^-1 theta~ ever
-grew in one step by more than the discretisation term 1000 dt^2 V(0) (the paper's
+grew in one step by more than the discretisation term 100 dt^2 V(0) (the paper's
 proof claims it cannot; for slotine-li the theory says it cannot). Relative estimate
 errors leave out parameters whose true value is 0 (Yv).
 """
@@ -62,10 +62,12 @@ def cases(quick: bool) -> list[Case]:
     long = 600.0 if quick else 6000.0
     for law in ('slotine-li', 'paper'):
         for mode in ('none', 'projection', 'leakage', 'deadzone'):
+            # dead zone above the noise-level |s| (~ Lambda x 1 cm + 1 cm/s = 0.5 m/s)
+            extra = {'deadzone': 1.0} if mode == 'deadzone' else {}
             out.append(Case(f'{law}/{mode}', 'noise+current+saturation', SimConfig(
                 scenario='paper-circle', plant='body', law=law, start='reference',
                 duration=long, **sea,
-                overrides={'controller': {'adaptation': mode, 'saturation': LIMITS}})))
+                overrides={'controller': {'adaptation': mode, 'saturation': LIMITS, **extra}})))
     out.append(Case('slotine-li/default', 'none (excite)', SimConfig(
         scenario='excite', plant='body', law='slotine-li', start='reference',
         duration=120.0 if quick else 600.0), tags={'identifiability': True}))
@@ -111,8 +113,11 @@ def run_case(case: Case) -> dict[str, Any]:
     nonzero = true != 0          # relative errors only where the truth is not 0 (Yv)
     rel = np.abs(theta[-1][nonzero] - true[nonzero]) / np.abs(true[nonzero])
     names = [n for n, z in zip(log.names, nonzero) if z]
+    # bounded: finite, the vehicle within 1 m, every estimate within 10 x its own scale
+    # (|true|, or the mean |true| for a parameter whose truth is 0 or tiny)
+    scale = np.maximum(np.abs(true), np.mean(np.abs(true))) if true.size else true
     bounded = bool(np.all(np.isfinite(theta)) and np.all(np.isfinite(tau)) and pos[-1] < 1.0
-                   and (not true.size or np.max(np.abs(theta)) <= 10 * np.max(np.abs(true))))
+                   and (not true.size or np.all(np.abs(theta) <= 10 * scale)))
     v = lyapunov(log, case)
     v_growth = None if v is None else float(np.max(np.diff(v)) / v[0]) if v[0] > 0 else 0.0
     settle = summary['settle_time_s']
@@ -130,8 +135,8 @@ def run_case(case: Case) -> dict[str, Any]:
         'params_within_5pct': [n for n, r in zip(names, rel) if r <= 0.05],
         'bounded': bounded,
         'lyapunov_max_step_growth_rel': v_growth,
-        # beyond the O(dt^2) discretisation term (test_slotine_li.py bounds it at 1000 dt^2)
-        'lyapunov_increased': None if v_growth is None else v_growth > 1000 * dt ** 2,
+        # beyond the O(dt^2) discretisation term (~100 dt^2 V(0) seen in test_slotine_li.py)
+        'lyapunov_increased': None if v_growth is None else v_growth > 100 * dt ** 2,
         'alpha_hat_final': summary['alpha_hat_final'], 'alpha_true': summary['alpha_true'],
         'wall_s': time.perf_counter() - t0,
     }
@@ -141,19 +146,22 @@ def run_case(case: Case) -> dict[str, Any]:
 
 
 def excitation(case: Case, log) -> dict[str, float]:
-    """Share of each parameter in the regressor energy: sum_k (Y_k,i theta_i)^2 over the
-    run, normalised; a parameter with a tiny share is not identifiable on this path."""
-    from auv_adaptive_control.controller_core import ControllerCore
+    """Identifiability on the run's path: with the information matrix
+    W = sum_k (Y_k S)^T (Y_k S) dt (S = each parameter's scale, |true| or the mean |true|),
+    sqrt((W^-1)_ii) is the relative error of parameter i that 1 N of force error would
+    leave; well below 0.05 means the path tells it apart from the others, large means it
+    is unexcited or collinear (e.g. linear vs quadratic damping at near-constant speed)."""
     from auv_adaptive_control.reference import ReferenceSample
-    ctrl = ControllerCore(CONTROLLER_PARAMETERS.build_from(case.config.node_parameters()['controller']))
+    law = CONTROLLER_PARAMETERS.build_from(case.config.node_parameters()['controller']).law
     true = np.asarray(log.theta_true)
-    energy = np.zeros(len(true))
+    scale = np.maximum(np.abs(true), np.mean(np.abs(true)))
+    dt = float(log.t_ns[1] - log.t_ns[0]) / 1e9
+    w = np.zeros((len(true), len(true)))
     for k in range(0, len(log.t_ns), 10):
         ref = ReferenceSample(log.eta_d[k], log.eta_d_dot[k], log.eta_d_ddot[k])
-        out = ctrl.config.law.evaluate(log.eta[k], log.eta_dot[k], ref, true)
-        energy += (out.regressor * true) .__pow__(2).sum(axis=0)
-    share = energy / energy.sum()
-    return {n: float(v) for n, v in zip(log.names, share)}
+        y = law.evaluate(log.eta[k], log.eta_dot[k], ref, true).regressor * scale
+        w += (y.T @ y) * (10 * dt)
+    return {n: float(v) for n, v in zip(log.names, np.sqrt(np.diag(np.linalg.pinv(w))))}
 
 
 def _worst(per_axis: dict, axes: str) -> float | None:
@@ -205,10 +213,15 @@ def main(argv=None) -> int:
     ident = [r for r in rows if 'excitation_share' in r]
     notes = []
     for r in ident:
-        notes.append('Identifiability on `excite` (slotine-li, body plant, noise-free): within 5 % '
-                     'at the end: ' + (', '.join(r['params_within_5pct']) or 'none') +
-                     '; excitation share: ' + ', '.join(f'{n} {100 * v:.2g} %' for n, v in
-                                                         r['excitation_share'].items()))
+        rel = {n: abs(r['alpha_hat_final'][n] - r['alpha_true'][n]) / abs(r['alpha_true'][n])
+               for n in r['alpha_true'] if r['alpha_true'][n]}
+        notes.append(f'Identifiability on `excite` (slotine-li, body plant, noise-free, '
+                     f'{r["duration_s"]:.0f} s): | parameter | relative error per N of force '
+                     'error (identifiable if << 0.05) | estimate error at the end |\n'
+                     '|---|---|---|\n' + '\n'.join(
+                         f'| {n} | {v:.2g} | ' + (f'{100 * rel[n]:.1f} %' if n in rel else
+                                                  f'{r["alpha_hat_final"][n]:.3g} (true 0)') + ' |'
+                         for n, v in r['excitation_share'].items()))
     text = table + '\n\n' + '\n'.join(notes) + '\n'
     (RESULTS / 'matrix.md').write_text(text)
     print(text)
