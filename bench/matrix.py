@@ -216,7 +216,7 @@ def main(argv=None) -> int:
         rel = {n: abs(r['alpha_hat_final'][n] - r['alpha_true'][n]) / abs(r['alpha_true'][n])
                for n in r['alpha_true'] if r['alpha_true'][n]}
         notes.append(f'Identifiability on `excite` (slotine-li, body plant, noise-free, '
-                     f'{r["duration_s"]:.0f} s): | parameter | relative error per N of force '
+                     f'{r["duration_s"]:.0f} s):\n\n| parameter | relative error per N of force '
                      'error (identifiable if << 0.05) | estimate error at the end |\n'
                      '|---|---|---|\n' + '\n'.join(
                          f'| {n} | {v:.2g} | ' + (f'{100 * rel[n]:.1f} %' if n in rel else
