@@ -4,8 +4,9 @@ The rule for a command (the same in lockstep and realtime): each odometry sample
 answered at most once, with a wrench stamped with that sample's time, if and only if
   - it passes the input checks (finite, unit quaternion, accepted frame id, no jump),
   - its stamp is newer than the last answered one (a repeat of the last one gets the
-    same command again; an older one is dropped, unless the watchdog had tripped: then
-    the source restarted and a new time history begins),
+    same command again; a slightly older one is dropped; one more than 2 x
+    ``stale_timeout`` older, or any after a watchdog trip, means the source restarted:
+    a new time history begins, the estimate is kept),
   - it is no older than ``stale_timeout`` on the node's clock,
   - a reference window received within ``stale_timeout`` covers its stamp, and
   - the e-stop is released.
@@ -162,14 +163,20 @@ class ControllerNode(Node):
             self._reject('odom_frame', f'frame_id {msg.header.frame_id!r} not in '
                          f'{list(self.config.odom_frame_ids)}')
             return
-        position, orientation, linear, angular = odometry_fields_ned(msg)
-        problem = odometry_problem(position, orientation, linear, angular)
-        if problem:
+        p, q = msg.pose.pose.position, msg.pose.pose.orientation
+        lin, ang = msg.twist.twist.linear, msg.twist.twist.angular
+        problem = odometry_problem((p.x, p.y, p.z), (q.x, q.y, q.z, q.w),
+                                   (lin.x, lin.y, lin.z), (ang.x, ang.y, ang.z))
+        if problem:                     # checked as sent, before any frame conversion
             self._reject('odom_invalid', problem)
             return
+        position, orientation, linear, angular = odometry_fields_ned(msg)
         t_ns = stamp_to_ns(msg.header.stamp)
         if self._last_t_ns is not None and t_ns <= self._last_t_ns:
-            if self._watchdog.tripped:          # its source restarted: a new history
+            # a source restarted (time far back: a new plant or a replayed log) or the
+            # watchdog had tripped: start a new time history, keep the estimate
+            restarted = self._last_t_ns - t_ns > 2 * self.config.stale_timeout_ns
+            if self._watchdog.tripped or restarted:
                 self.get_logger().warning('odometry time went back after an outage: '
                                           'starting a new time history')
                 self._last_t_ns = self._last_position = None

@@ -90,6 +90,10 @@ def reference_window(msg: MultiDOFJointTrajectory) -> ReferenceWindow:
             raise ValueError('reference point needs a transform, a velocity and an '
                              'acceleration')
         tr, vel, acc = point.transforms[0], point.velocities[0], point.accelerations[0]
+        r = tr.rotation
+        norm = (r.x * r.x + r.y * r.y + r.z * r.z + r.w * r.w) ** 0.5
+        if not abs(norm - 1.0) <= 1e-3:          # also catches NaN
+            raise ValueError(f'reference rotation quaternion norm {norm:.6g} is not 1')
         eta, eta_dot, eta_ddot = frames.reference_from_fields(
             (tr.translation.x, tr.translation.y, tr.translation.z),
             (tr.rotation.x, tr.rotation.y, tr.rotation.z, tr.rotation.w),

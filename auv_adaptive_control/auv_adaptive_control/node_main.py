@@ -11,6 +11,7 @@ import sys
 from typing import Callable
 
 import rclpy
+from rclpy.exceptions import ParameterException
 from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 
@@ -49,7 +50,7 @@ def run_node(factory: Callable[[], Node], args=None) -> None:
     try:
         try:
             node = factory()
-        except ValueError as exc:
+        except (ValueError, ParameterException) as exc:   # ours, or rclpy's range checks
             rclpy.logging.get_logger('auv').error(f'invalid parameters: {exc}')
             status = 2
             return
@@ -63,6 +64,11 @@ def run_node(factory: Callable[[], Node], args=None) -> None:
             executor.spin_once(timeout_sec=0.1)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except RuntimeError:
+        # rclpy 7.1.6's EventsExecutor can raise from spin_once while a signal shuts the
+        # context down; that is a normal stop. Anything else is a real error.
+        if rclpy.ok():
+            raise
     finally:
         if node is not None:
             close = getattr(node, 'close', None)

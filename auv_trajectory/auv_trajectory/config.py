@@ -20,6 +20,7 @@ class TrajectoryNodeConfig:
     dt_ns: int              # spacing of the published samples
     horizon_steps: int      # samples per published window
     frame_id: str
+    switch_time: float = 10.0   # s: blend from the old trajectory to a new one set at run time
 
     def __post_init__(self) -> None:
         if self.dt_ns <= 0:
@@ -44,7 +45,9 @@ def _build(v: Mapping[str, Any]) -> TrajectoryNodeConfig:
     dt = finite_scalar('dt', v['dt'], low=0.0, high=1.0, low_open=True)
     return TrajectoryNodeConfig(trajectory=traj, dt_ns=to_ns(dt),
                                 horizon_steps=int(v['horizon_steps']),
-                                frame_id=str(v['frame_id']))
+                                frame_id=str(v['frame_id']),
+                                switch_time=finite_scalar('switch_time', v['switch_time'],
+                                                          low=0.0))
 
 
 TRAJECTORY_PARAMETERS: NodeParameters[TrajectoryNodeConfig] = NodeParameters(
@@ -97,6 +100,10 @@ TRAJECTORY_PARAMETERS: NodeParameters[TrajectoryNodeConfig] = NodeParameters(
                   'components are at w0 x sqrt of primes up to 89)', low=1e-4, high=10.0),
         ParamSpec('ramp_time', 20.0, 'lawnmower and excite: quintic ramp from rest (and, '
                   'lawnmower, back to rest at the end), s', low=1e-3, high=1e5),
+        ParamSpec('switch_time', 10.0, 'a trajectory changed at run time (scenario or path '
+                  'parameters) takes over with a quintic blend (1 - b) old + b new over this '
+                  'many seconds, continuous in pose, rate and acceleration; 0: at once',
+                  low=0.0, high=1e5),
         ParamSpec('dt', 0.01, 'spacing of the published reference samples, s (use the '
                   'plant step so lockstep samples fall on odometry stamps)', read_only=True,
                   low=1e-4, high=1.0),

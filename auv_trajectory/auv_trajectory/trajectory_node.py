@@ -10,8 +10,24 @@ tick is missed in lockstep) and publishes a new window whenever the clock enters
 second half of the current one; trajectory time is ROS time. Without sim time it
 publishes on a wall timer at half-window intervals, and trajectory time starts when the
 node starts.
+
+Switching at run time: the scenario and path parameters may be set while the node runs
+(``ros2 param set``, i.e. the parameter services). A valid change that alters the
+trajectory takes over smoothly: from the switch time t_s (the node's trajectory time when
+the change is accepted) the published reference is (1 - b) old(t) + b new(t), b the
+quintic smoothstep of (t - t_s) / ``switch_time``, both evaluated at the same trajectory
+time t (ROS time is kept). Its rate and acceleration include the derivatives of b, so the
+reference is continuous in pose, rate and acceleration (C2 if both are), starting on the
+old reference's state at t_s and ending exactly on the new path. The yaw gap is taken the
+shortest way at t_s; afterwards the new path's yaw is reported minus that whole number of
+turns, so psi stays continuous. An invalid value is refused with its reason and the old
+trajectory goes on.
 """
 from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Callable
 
 from geometry_msgs.msg import PoseStamped
 from rclpy.node import Node
@@ -20,12 +36,75 @@ from trajectory_msgs.msg import MultiDOFJointTrajectory
 
 from auv_adaptive_control import qos, topics
 from auv_adaptive_control.node_main import run_node
+from auv_adaptive_control.frames import wrap_angle
 from auv_adaptive_control.messages import fill_pose, reference_message
+from auv_adaptive_control.reference import ReferenceSample
 from auv_adaptive_control.ros_parameters import declare
 from auv_adaptive_control.timebase import seconds, stamp_to_ns
 
 from .config import TRAJECTORY_PARAMETERS, TrajectoryNodeConfig
-from .trajectories import sample
+from .profiles import smoothstep5
+from .trajectories import TrajectoryParams, sample
+
+Sampler = Callable[[float], ReferenceSample]
+
+
+def path_sampler(traj: TrajectoryParams, psi_offset: float = 0.0) -> Sampler:
+    """``sample(traj, t)``, its yaw minus ``psi_offset`` (whole turns)."""
+    if psi_offset == 0.0:
+        return lambda t: sample(traj, t)
+
+    def shifted(t: float) -> ReferenceSample:
+        s = sample(traj, t)
+        eta = s.eta.copy()
+        eta[3] -= psi_offset
+        return ReferenceSample(eta=eta, eta_dot=s.eta_dot, eta_ddot=s.eta_ddot)
+    return shifted
+
+
+@dataclass(frozen=True)
+class Switch:
+    """The blend (1 - b) old + b new from trajectory time ``t0`` over ``duration`` s
+    (pure): b = smoothstep5((t - t0) / T), eta' and eta'' by the product rule."""
+
+    old: Sampler
+    new: Sampler                 # already yaw-shifted onto old's branch at t0
+    t0: float
+    duration: float
+
+    @property
+    def t_end(self) -> float:
+        return self.t0 + self.duration
+
+    def __call__(self, t: float) -> ReferenceSample:
+        if t >= self.t_end:
+            return self.new(t)
+        if t <= self.t0:
+            return self.old(t)
+        big_t = self.duration
+        b, db, ddb = smoothstep5((t - self.t0) / big_t)
+        a, n = self.old(t), self.new(t)
+        gap, gap_dot = n.eta - a.eta, n.eta_dot - a.eta_dot
+        return ReferenceSample(
+            eta=a.eta + b * gap,
+            eta_dot=a.eta_dot + b * gap_dot + (db / big_t) * gap,
+            eta_ddot=(a.eta_ddot + b * (n.eta_ddot - a.eta_ddot)
+                      + 2.0 * (db / big_t) * gap_dot + (ddb / big_t ** 2) * gap))
+
+
+def switch_to(current: Sampler, new: TrajectoryParams, t0: float,
+              duration: float) -> Sampler:
+    """The sampler that blends from ``current`` onto ``new`` from ``t0`` over ``duration``
+    (0: at once, a jump). A finished earlier blend is dropped, so chains stay short."""
+    if isinstance(current, Switch) and t0 >= current.t_end:
+        current = current.new
+    d = sample(new, t0).eta[3] - current(t0).eta[3]
+    offset = d - wrap_angle(d)          # whole turns: blend the shortest way round
+    offset = 2.0 * math.pi * round(offset / (2.0 * math.pi))
+    target = path_sampler(new, offset)
+    if duration <= 0.0:
+        return target
+    return Switch(old=current, new=target, t0=t0, duration=duration)
 
 
 class TrajectoryNode(Node):
@@ -39,6 +118,9 @@ class TrajectoryNode(Node):
         self._pose_msg = PoseStamped()
         self._window_end_ns: int | None = None
         self._t_start_ns = 0
+        self._trajectory = self.config.trajectory      # the one being switched to
+        self._sampler: Sampler = path_sampler(self._trajectory)
+        self.switches = 0
         if self.get_parameter('use_sim_time').value:
             self._clock_sub = self.create_subscription(Clock, topics.CLOCK, self._on_clock,
                                                        qos.CLOCK)
@@ -53,8 +135,27 @@ class TrajectoryNode(Node):
     def _republish_period(self) -> float:
         return seconds(self.config.dt_ns * (self.config.horizon_steps // 2))
 
-    def _on_config(self, _config: TrajectoryNodeConfig) -> None:
+    def _on_config(self, config: TrajectoryNodeConfig) -> None:
+        if config.trajectory != self._trajectory:
+            t_s = self._trajectory_time_now()
+            self._sampler = switch_to(self._sampler, config.trajectory, t_s,
+                                      config.switch_time)
+            self._trajectory = config.trajectory
+            self.switches += 1
+            self.get_logger().info(
+                f'switching to {config.trajectory.scenario} at t = {t_s:.3f} s over '
+                f'{config.switch_time} s')
         self._window_end_ns = None      # the next tick publishes a window of the new config
+
+    def _trajectory_time_now(self) -> float:
+        """Trajectory time (s) of the switch: now on the node clock, on the dt grid."""
+        dt = self.config.dt_ns
+        rel = max(0, self.get_clock().now().nanoseconds - self._t_start_ns)
+        return seconds(rel // dt * dt)
+
+    def sample_at(self, t: float) -> ReferenceSample:
+        """The published reference at trajectory time ``t`` (s)."""
+        return self._sampler(t)
 
     def _on_clock(self, msg: Clock) -> None:
         self.publish_window(stamp_to_ns(msg.clock))
@@ -71,7 +172,7 @@ class TrajectoryNode(Node):
             return
         rel0 = (now_ns - self._t_start_ns) // cfg.dt_ns * cfg.dt_ns
         t0 = self._t_start_ns + rel0
-        samples = [sample(cfg.trajectory, seconds(rel0 + i * cfg.dt_ns))
+        samples = [self._sampler(seconds(rel0 + i * cfg.dt_ns))
                    for i in range(cfg.horizon_steps)]
         self._ref_pub.publish(reference_message(t0, cfg.dt_ns, samples, cfg.frame_id))
         self._pose_msg.header.frame_id = cfg.frame_id

@@ -44,6 +44,8 @@
     excite_frequency: 0.1
     # lawnmower and excite: quintic ramp from rest (and, lawnmower, back to rest at the end), s
     ramp_time: 20.0
+    # a trajectory changed at run time (scenario or path parameters) takes over with a quintic blend (1 - b) old + b new over this many seconds, continuous in pose, rate and acceleration; 0: at once
+    switch_time: 10.0
     # spacing of the published reference samples, s (use the plant step so lockstep samples fall on odometry stamps) [read-only]
     dt: 0.01
     # samples per published reference window
