@@ -26,8 +26,14 @@ def _xyzw(q, values) -> None:
 
 
 def fill_odometry(msg: Odometry, t_ns: int, eta: np.ndarray, nu: np.ndarray) -> Odometry:
-    """Pose (world) and body twist into ``msg``; frame ids are left as set by the caller."""
+    """NED pose and FRD body twist into ``msg``, converted to REP-103 ENU / FLU when the
+    frame ids the caller set on ``msg`` are not *_ned / *_frd (the inverse of
+    :func:`odometry_fields_ned`)."""
     pos, quat, lin, ang = frames.odometry_fields(eta, nu)
+    if not frames.is_ned(msg.header.frame_id):
+        pos, quat = frames.ned_to_enu_pose(pos, quat)
+    if not frames.is_frd(msg.child_frame_id):
+        lin, ang = frames.flu_to_frd(lin, ang)
     ns_to_stamp(t_ns, msg.header.stamp)
     _xyz(msg.pose.pose.position, pos)
     _xyzw(msg.pose.pose.orientation, quat)

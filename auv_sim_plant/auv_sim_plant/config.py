@@ -15,6 +15,7 @@ from .disturbances import (MAX_SEED, NO_MISMATCH, DisturbanceParams, Disturbance
 from .dynamics import DAMPING_LINEAR, DAMPING_QUADRATIC, MASS, PLANT_MODELS, PlantParams
 
 CLOCK_MODES = ('lockstep', 'realtime')
+FRAME_CONVENTIONS = ('ned', 'enu')
 
 
 @dataclass(frozen=True)
@@ -37,6 +38,7 @@ class PlantNodeConfig:
     disturbances: DisturbanceParams = DisturbanceParams()
     mismatch: tuple[float, ...] = NO_MISMATCH
     max_wrench: float = 1e5          # a command component beyond this is refused
+    frame_convention: str = 'ned'    # odometry in odom_ned/base_link_frd, or ENU/FLU
 
     @property
     def steps(self) -> int | None:
@@ -78,7 +80,8 @@ def _build(v: Mapping[str, Any]) -> PlantNodeConfig:
         command_timeout=finite_scalar('command_timeout', v['command_timeout'], low=0.0,
                                       low_open=True),
         disturbances=disturbances, mismatch=mismatch_factors(v['mismatch']),
-        max_wrench=finite_scalar('max_wrench', v['max_wrench'], low=0.0, low_open=True))
+        max_wrench=finite_scalar('max_wrench', v['max_wrench'], low=0.0, low_open=True),
+        frame_convention=choice('frame_convention', v['frame_convention'], FRAME_CONVENTIONS))
 
 
 def true_plant(cfg: PlantNodeConfig) -> PlantParams:
@@ -139,6 +142,10 @@ PLANT_PARAMETERS: NodeParameters[PlantNodeConfig] = NodeParameters(
         ParamSpec('max_wrench', 1e5, 'a command with a force (N) or moment (N m) component '
                   'beyond this in magnitude is refused as absurd: zero wrench is applied '
                   'instead and it is counted', low=1e-3, high=1e9),
+        ParamSpec('frame_convention', 'ned', 'odometry frames: ned (odom_ned / base_link_frd, '
+                  'marine) or enu (odom / base_link, REP-103 ENU / FLU, as many vehicle '
+                  'drivers publish); commands are read in the convention of their frame_id',
+                  read_only=True, choices=FRAME_CONVENTIONS),
     ),
     build=_build,
 )

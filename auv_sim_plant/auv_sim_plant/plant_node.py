@@ -58,8 +58,9 @@ class PlantNode(Node):
         self._tau_wall = -math.inf
         self.rejected_commands = 0
         self._odom_msg = Odometry()
-        self._odom_msg.header.frame_id = frames.WORLD_FRAME
-        self._odom_msg.child_frame_id = frames.BODY_FRAME
+        self._odom_msg.header.frame_id, self._odom_msg.child_frame_id = (
+            (frames.WORLD_FRAME, frames.BODY_FRAME) if cfg.frame_convention == 'ned'
+            else ('odom', 'base_link'))       # REP-103 ENU / FLU, as many drivers publish
         self._clock_msg = Clock()
         self._odom_pub = self.create_publisher(Odometry, topics.ODOM, qos.STATE)
         self._clock_pub = self.create_publisher(Clock, topics.CLOCK, qos.CLOCK)
@@ -160,9 +161,9 @@ class PlantNode(Node):
         self._odom_pub.publish(fill_odometry(self._odom_msg, self.t_ns, eta, nu))
         self._last_sent_wall = time.monotonic()
 
-
     def close(self) -> None:
         wait_for_acks(self._odom_pub, self._clock_pub)
+
 
 def main(args=None) -> None:
     run_node(PlantNode, args)

@@ -42,3 +42,5 @@
     command_timeout: 0.5
     # a command with a force (N) or moment (N m) component beyond this in magnitude is refused as absurd: zero wrench is applied instead and it is counted
     max_wrench: 100000.0
+    # odometry frames: ned (odom_ned / base_link_frd, marine) or enu (odom / base_link, REP-103 ENU / FLU, as many vehicle drivers publish); commands are read in the convention of their frame_id [read-only]
+    frame_convention: 'ned'
