@@ -165,10 +165,14 @@ class TrajectoryNode(Node):
 
     def publish_window(self, now_ns: int, force: bool = False) -> None:
         """Publish the window starting at ``now_ns`` (rounded down to the dt grid) if the
-        current one ends within half a horizon, or ``force``."""
+        current one ends within half a horizon, if time went back past its start (the
+        clock's source restarted), or ``force``."""
         cfg = self.config
         half = cfg.dt_ns * (cfg.horizon_steps // 2)
-        if not force and self._window_end_ns is not None and now_ns + half <= self._window_end_ns:
+        window_start = (None if self._window_end_ns is None
+                        else self._window_end_ns - (cfg.horizon_steps - 1) * cfg.dt_ns)
+        if (not force and self._window_end_ns is not None and now_ns >= window_start
+                and now_ns + half <= self._window_end_ns):
             return
         rel0 = (now_ns - self._t_start_ns) // cfg.dt_ns * cfg.dt_ns
         t0 = self._t_start_ns + rel0
