@@ -30,12 +30,14 @@ import numpy as np
 from auv_adaptive_control.controller_config import CONTROLLER_PARAMETERS
 from auv_adaptive_control.frames import world_to_body
 from auv_adaptive_control.metrics import summarize
+from auv_adaptive_control.slotine_li import SLOTINE_LI_GAMMA_RECOMMENDED
 from auv_sim_plant.config import PLANT_PARAMETERS, true_plant
 from auv_sim_plant.offline import SimulationDiverged, run_offline
 from auv_sim_plant.scenario import SimConfig
 
 RESULTS = Path('bench/results')
 LIMITS = [200.0, 200.0, 300.0, 50.0]       # surge, sway (N), heave (N), yaw (N m)
+IDENTIFICATION_GAMMA = [5.0 * g for g in SLOTINE_LI_GAMMA_RECOMMENDED]
 LAWS = [('paper', 'paper'), ('paper', 'recommended'), ('slotine-li', 'default'),
         ('pd', 'default'), ('computed-torque', 'default')]
 
@@ -68,9 +70,13 @@ def cases(quick: bool) -> list[Case]:
                 scenario='paper-circle', plant='body', law=law, start='reference',
                 duration=long, **sea,
                 overrides={'controller': {'adaptation': mode, 'saturation': LIMITS, **extra}})))
-    out.append(Case('slotine-li/default', 'none (excite)', SimConfig(
+    # identification: the same law with 5x the recommended Gamma (faster along the
+    # weakly excited damping directions) on the persistently exciting path
+    out.append(Case('slotine-li/identification', 'none (excite)', SimConfig(
         scenario='excite', plant='body', law='slotine-li', start='reference',
-        duration=120.0 if quick else 600.0), tags={'identifiability': True}))
+        duration=300.0 if quick else 3000.0,
+        overrides={'controller': {'gamma_preset': 'custom', 'gamma': IDENTIFICATION_GAMMA}}),
+        tags={'identifiability': True}))
     return out
 
 

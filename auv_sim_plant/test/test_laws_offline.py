@@ -37,3 +37,20 @@ def test_projection_keeps_estimates_in_bounds_and_saturation_holds_under_noise_a
     assert np.all(log.theta_hat >= np.array(a.low)) and np.all(log.theta_hat <= np.array(a.high))
     assert np.all(np.abs(log.tau_body) <= np.array(limits) + 1e-9)
     assert np.sqrt(np.mean(np.sum(log.errors()[log.t_ns >= 50e9, :3] ** 2, axis=1))) < 0.1
+
+
+def test_on_excite_slotine_li_identifies_every_parameter_within_5_percent():
+    """Noise-free, persistently exciting path, 5x the recommended Gamma (bench/matrix.py's
+    identification row): every estimate ends within 5 % of the truth; Yv, whose truth is
+    0, within 5 % of the mean of the other linear damping terms (Xu, Zw, Nr)."""
+    from auv_adaptive_control.slotine_li import SLOTINE_LI_GAMMA_RECOMMENDED
+    gamma = [5.0 * g for g in SLOTINE_LI_GAMMA_RECOMMENDED]
+    log = run_offline(SimConfig(scenario='excite', plant='body', law='slotine-li',
+                                start='reference', duration=3000.0,
+                                overrides={'controller': {'gamma_preset': 'custom',
+                                                          'gamma': gamma}}))
+    true, est = np.array(log.theta_true), log.theta_hat[-1]
+    linear = [abs(t) for n, t in zip(log.names, true) if n in ('Xu', 'Zw', 'Nr')]
+    for name, t, e in zip(log.names, true, est):
+        bound = 0.05 * (abs(t) if t else float(np.mean(linear)))
+        assert abs(e - t) <= bound, (name, e, t)
