@@ -117,8 +117,10 @@ def build_parser() -> argparse.ArgumentParser:
                    help='simulated time (default: the paper\'s, 700 s circle, 1500 s spiral; '
                    'helix 700 s, excite 600 s, waypoints and lawnmower: until the path ends)')
     p.add_argument('--dt', type=float, default=0.01, help='plant step and sample time, s')
-    p.add_argument('--blend-time', type=float, default=0.0, metavar='SECONDS',
-                   help='quintic blend-in of the reference from the start pose (0: off)')
+    p.add_argument('--blend-time', type=float, default=None, metavar='SECONDS',
+                   help='quintic blend-in of the reference from the start pose (0: off; '
+                   'default: 30 s for slotine-li and computed-torque starting away from '
+                   'the reference, else off)')
     dist = p.add_argument_group('disturbances (plant; all off by default)')
     dist.add_argument('--current', type=_floats(3), metavar='VX,VY,VZ',
                       help='ocean current, world frame NED, m/s (body plant only); the mean '

@@ -17,6 +17,7 @@ from .disturbances import NO_MISMATCH, mismatch_factors
 from .dynamics import PLANT_MODELS
 
 STARTS = ('origin', 'reference')
+DEFAULT_BLEND_TIME = 30.0      # s, see SimConfig.blend_time
 NODES = ('trajectory', 'plant', 'controller')
 
 
@@ -31,7 +32,10 @@ class SimConfig:
     duration: float = 700.0
     dt: float = 0.01
     clock: str = 'lockstep'
-    blend_time: float = 0.0
+    # None: the default, a 30 s blend-in when a body-frame law (slotine-li,
+    # computed-torque) starts away from the reference (its large Lambda turns a start
+    # error into huge reference velocities, CONTROL.md 5); 0 otherwise
+    blend_time: float | None = None
     # disturbances (plant parameters of the same names; all off by default)
     current: tuple[float, ...] = (0.0, 0.0, 0.0)        # world (NED), m/s: mean current
     current_gm_time_constant: float = 0.0               # s; 0: constant current
@@ -51,7 +55,8 @@ class SimConfig:
         finite_scalar('alpha0', self.alpha0, low=0.0)
         finite_scalar('duration', self.duration, low=0.0, low_open=True)
         finite_scalar('dt', self.dt, low=0.0, low_open=True)
-        finite_scalar('blend_time', self.blend_time, low=0.0)
+        if self.blend_time is not None:
+            finite_scalar('blend_time', self.blend_time, low=0.0)
         for name, size in (('current', 3), ('noise_pose_std', 4), ('noise_twist_std', 4)):
             object.__setattr__(self, name, finite_vector(name, getattr(self, name), size))
         object.__setattr__(self, 'mismatch', mismatch_factors(self.mismatch))
@@ -62,10 +67,17 @@ class SimConfig:
     def as_dict(self) -> dict[str, Any]:
         return asdict(self)
 
+    @property
+    def effective_blend_time(self) -> float:
+        if self.blend_time is not None:
+            return float(self.blend_time)
+        away = self.start != 'reference'
+        return DEFAULT_BLEND_TIME if away and self.law in ('slotine-li', 'computed-torque') else 0.0
+
     def node_parameters(self) -> dict[str, dict[str, Any]]:
         """Parameter values of each node (only those that differ from defaults + all
         that the configuration sets), validated by each node's own spec."""
-        traj = {'scenario': self.scenario, 'dt': self.dt, 'blend_time': self.blend_time,
+        traj = {'scenario': self.scenario, 'dt': self.dt, 'blend_time': self.effective_blend_time,
                 **self.overrides.get('trajectory', {})}
         path_start = TRAJECTORY_PARAMETERS.build_from({**traj, 'blend_time': 0.0})
         pose0 = ([0.0, 0.0, 0.0, 0.0] if self.start == 'origin'

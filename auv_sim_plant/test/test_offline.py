@@ -58,3 +58,17 @@ def test_cli_offline_writes_summary(tmp_path):
                 'tau_final', 'alpha_hat_final', 'alpha_true'):
         assert key in s
     assert set(s['settle_time_s']) == {'0.1', '0.01'}
+
+
+def test_body_frame_law_starting_away_blends_the_reference_in_by_default():
+    from auv_sim_plant.scenario import DEFAULT_BLEND_TIME
+    away = SimConfig(law='slotine-li', plant='body', start='origin', duration=40.0)
+    assert away.node_parameters()['trajectory']['blend_time'] == DEFAULT_BLEND_TIME
+    log = run_offline(away)
+    np.testing.assert_allclose(log.eta_d[0], [0.0, 0.0, 0.0, 0.0], atol=1e-12)  # starts at the vehicle
+    assert np.max(np.abs(log.tau_body[:, :3])) < 300.0       # no 10 kN start transient
+    assert SimConfig(law='slotine-li', start='reference').node_parameters()['trajectory'][
+        'blend_time'] == 0.0
+    assert SimConfig(law='paper').node_parameters()['trajectory']['blend_time'] == 0.0
+    assert SimConfig(law='slotine-li', start='origin', blend_time=0.0).node_parameters()[
+        'trajectory']['blend_time'] == 0.0
