@@ -128,7 +128,8 @@ class Loop:
         cfg = SimConfig(scenario='paper-circle', start='reference', duration=1.0,
                         clock='realtime')
         params = cfg.node_parameters()
-        params['plant'].update(duration=0.0, min_odom_subscribers=2)   # forever
+        # forever; wait for controller, recorder and the test's observer on odom
+        params['plant'].update(duration=0.0, min_odom_subscribers=3)
         self.bag = tmp / 'bag'
         self.params_file = tmp / 'params.yaml'
         self.params_file.write_text(parameters_yaml({**params, 'recorder': {
@@ -284,6 +285,10 @@ def test_trajectory_stopped_watchdog_acts_restarted_resumes_smoothly(loop_on):
                            and s.message.startswith('running')
                            for w, s in obs.snapshot()[2]), 10,
                'the watchdog to clear on /diagnostics', loop.procs)
+    def pose_after_restart() -> bool:       # the observer's own discovery can lag
+        with obs._lock:
+            return any(w > t_restart for w, _, _ in obs.ref_poses)
+    wait_until(pose_after_restart, 10, 'a reference pose from the restarted node', loop.procs)
     cmds, _, diags = obs.snapshot()
     after = [c for c in nonzero(cmds) if c[0] > t_restart]
     # smooth resumption. The reference: trajectory time is ROS time, so the restarted
