@@ -29,6 +29,7 @@ from auv_adaptive_control.bag.cli import main as bag_cli
 from auv_sim_plant.dds_run import run_metadata
 from auv_sim_plant.processes import NodeProcess, parameters_yaml, ros_environment, start_node
 from auv_sim_plant.scenario import SimConfig
+from process_waits import wait_until
 
 pytestmark = pytest.mark.dds
 
@@ -37,18 +38,6 @@ SOURCES = [REPO / 'auv_adaptive_control', REPO / 'auv_sim_plant', REPO / 'auv_tr
 RUN_S = 3.0                 # wall seconds of stepping before the recorder is stopped
 PROJECT_TOPICS = {'/clock', '/auv/odom', '/auv/reference', '/auv/reference/pose',
                   '/auv/cmd_wrench', '/auv/alpha_hat'}
-
-
-def _wait_for(predicate: Callable[[], bool], timeout: float, what: str,
-              procs: dict[str, NodeProcess]) -> None:
-    deadline = time.monotonic() + timeout
-    while not predicate():
-        dead = {n: p.poll() for n, p in procs.items() if p.poll() is not None}
-        if dead or time.monotonic() > deadline:
-            logs = '\n'.join(f'--- {n}\n{p.log_tail()}' for n, p in procs.items())
-            raise AssertionError(f'{"exited: " + str(dead) if dead else "timed out"} '
-                                 f'waiting for {what}\n{logs}')
-        time.sleep(0.05)
 
 
 @pytest.fixture
@@ -77,7 +66,7 @@ def realtime_run(tmp_path: Path, monkeypatch: pytest.MonkeyPatch
         for name, extra in (('recorder', sim_time), ('controller', sim_time),
                             ('trajectory', sim_time), ('plant', ())):
             procs[name] = start_node(name, params_file, env, logs, 'auv', extra)
-        _wait_for(lambda: 'starting:' in procs['plant'].log_path.read_text(), 60,
+        wait_until(lambda: 'starting:' in procs['plant'].log_path.read_text(), 60,
                   'the plant to start stepping', procs)
         time.sleep(RUN_S)
         alive = {n: p.poll() for n, p in procs.items()}

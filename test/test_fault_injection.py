@@ -39,6 +39,7 @@ from auv_sim_plant.dds_run import run_metadata
 from auv_sim_plant.processes import NodeProcess, parameters_yaml, ros_environment, start_node
 from auv_sim_plant.scenario import SimConfig
 from auv_trajectory.trajectories import TrajectoryParams, sample
+from process_waits import wait_until
 
 pytestmark = pytest.mark.dds
 
@@ -107,17 +108,6 @@ class Observer:
         rclpy.try_shutdown(context=self.ctx)
         self._thread.join(timeout=5)
         self.node.destroy_node()
-
-
-def wait_until(pred, timeout: float, what: str, procs: dict[str, NodeProcess]) -> None:
-    deadline = time.monotonic() + timeout
-    while not pred():
-        dead = {n: p.poll() for n, p in procs.items() if p.poll() is not None}
-        if dead or time.monotonic() > deadline:
-            logs = '\n'.join(f'--- {n}\n{p.log_tail()}' for n, p in procs.items())
-            raise AssertionError(f'{"exited: " + str(dead) if dead else "timed out"} '
-                                 f'waiting for {what}\n{logs}')
-        time.sleep(0.05)
 
 
 class Loop:
