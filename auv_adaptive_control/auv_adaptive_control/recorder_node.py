@@ -6,6 +6,13 @@ subscription to ``gate_topic`` (odom) its "ready" signal: the plant waits for en
 odom subscribers before it steps, so it cannot start before every other topic is
 recorded. SIGINT or SIGTERM stop it cleanly: what DDS already delivered is taken, the
 MCAP file is finished, metadata.yaml written, exit status 0.
+
+The recorder runs its own wait loop instead of an executor: one wait on every
+subscription, then every subscription is emptied with ``take_message`` before the next
+wait. An rclpy executor rebuilds its wait set and runs one callback per ``spin_once``
+(~0.2 ms of Python per message here, bench/bench_recorder.py); draining after each wake
+costs a few microseconds per message. The gate and flush "timers" are deadlines the loop
+checks, so the wait set holds only subscriptions and the stop guard condition.
 """
 from __future__ import annotations
 
@@ -20,9 +27,9 @@ from types import FrameType
 from typing import Any, Callable, Mapping
 
 import rclpy
-from rclpy.clock import Clock, ClockType
 from rclpy.exceptions import ParameterException
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.executors import ExternalShutdownException
+from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
 from rclpy.qos import HistoryPolicy, QoSProfile
 from rclpy.signals import SignalHandlerOptions
@@ -131,6 +138,19 @@ class _TopicSink:
         received = info['received_timestamp'] or time.time_ns()
         self._write(cid, data, received, info['source_timestamp'] or received)
 
+    def take_all(self) -> int:
+        """Write every message DDS holds for this topic; how many were taken."""
+        sub = self.subscription
+        if sub is None:
+            return 0
+        taken = 0
+        with sub.handle:
+            take, cls = sub.handle.take_message, sub.msg_type
+            while (item := take(cls, True)) is not None:
+                self.on_message(item[0], item[1])
+                taken += 1
+        return taken
+
 
 class RecorderNode(Node):
     """Records ``topics`` into ``bag_dir``; see the module docstring for the gate."""
@@ -147,27 +167,28 @@ class RecorderNode(Node):
         gate = self._resolve(cfg.gate_topic, 'gate_topic') if cfg.gate_topic else ''
         self._gate = gate if gate in self._types else None
         self._gate_since: float | None = None
-        self._gate_timer: Any = None
+        self._gate_open = self._gate is None
         self._closed = False
+        self._wait_set: Any = None
+        self._wait_set_subs: tuple[Any, ...] = ()
+        # stop requests (signals, from another thread) wake the wait through this
+        self._wake_gc = self.create_guard_condition(lambda: None)
         self._writer = BagWriter(cfg.bag_dir)
         try:
             for name, record in cfg.run_metadata.items():
                 self._writer.add_run_metadata(name, record)
             self._sinks = {name: _TopicSink(name, t, self._writer, self._register)
                            for name, t in self._types.items()}
-            # wall-clock timers: with use_sim_time the ROS clock stands still until the
-            # plant publishes /clock, and the plant waits for this gate before stepping
-            steady = Clock(clock_type=ClockType.STEADY_TIME)
             for name in self._sinks:
                 if name != self._gate:
                     self._subscribe(name)
             if self._gate is None:
                 self._announce_ready()
-            else:
-                self._gate_timer = self.create_timer(GATE_POLL_S, self._check_gate,
-                                                     clock=steady)
-            self._flush_timer = self.create_timer(FLUSH_PERIOD_S, self._writer.flush,
-                                                  clock=steady)
+            # deadlines on the monotonic wall clock: with use_sim_time the ROS clock stands
+            # still until the plant publishes /clock, and the plant waits for this gate
+            now = time.monotonic()
+            self._next_gate_check = now
+            self._next_flush = now + FLUSH_PERIOD_S
         except BaseException:
             self._writer.close()        # leave a valid (empty) bag, not a bare header
             raise
@@ -221,6 +242,42 @@ class RecorderNode(Node):
             profiles = [qos_profile_map(TOPIC_QOS[self._qos_key(sink.topic)])]
         return self._writer.add_topic(sink.topic, sink.type_name, profiles, hash_)
 
+    # --- the wait loop ---------------------------------------------------------------------
+    def wake(self) -> None:
+        """Make a running ``spin_once`` return now (safe from another thread)."""
+        self._wake_gc.trigger()
+
+    def _recorded_subscriptions(self) -> tuple[Any, ...]:
+        return tuple(s.subscription for s in self._sinks.values()
+                     if s.subscription is not None)
+
+    def spin_once(self, timeout_s: float = GATE_POLL_S) -> int:
+        """Wait up to ``timeout_s`` (less if a deadline is due) for messages, take all
+        that are there, run the due deadlines; how many messages were written."""
+        subs = self._recorded_subscriptions()
+        if self._wait_set is None or subs != self._wait_set_subs:
+            self._wait_set = _rclpy.WaitSet(len(subs), 1, 0, 0, 0, 0, self.context.handle)
+            self._wait_set_subs = subs
+        now = time.monotonic()
+        due = self._next_flush if self._gate_open else min(self._next_flush,
+                                                          self._next_gate_check)
+        wait_s = max(0.0, min(timeout_s, due - now))
+        ws = self._wait_set
+        ws.clear_entities()
+        for sub in subs:
+            ws.add_subscription(sub.handle)
+        ws.add_guard_condition(self._wake_gc.handle)
+        ws.wait(round(wait_s * 1e9))
+        taken = sum(sink.take_all() for sink in self._sinks.values())
+        now = time.monotonic()
+        if now >= self._next_flush:
+            self._writer.flush()
+            self._next_flush = now + FLUSH_PERIOD_S
+        if not self._gate_open and now >= self._next_gate_check:
+            self._next_gate_check = now + GATE_POLL_S
+            self._check_gate()
+        return taken
+
     # --- start gate -----------------------------------------------------------------------
     def _check_gate(self) -> None:
         waiting = [n for n, s in self._sinks.items() if n != self._gate and (
@@ -235,14 +292,9 @@ class RecorderNode(Node):
             self._gate_since = now
         if now - self._gate_since < GATE_SETTLE_S:
             return
-        self._cancel_gate()
+        self._gate_open = True
         self._subscribe(self._gate)
         self._announce_ready()
-
-    def _cancel_gate(self) -> None:
-        if self._gate_timer is not None:
-            self._gate_timer.cancel()
-            self._gate_timer = None
 
     def _announce_ready(self) -> None:
         self.get_logger().info(f'recorder ready: recording {len(self._sinks)} topics '
@@ -252,23 +304,21 @@ class RecorderNode(Node):
     def received(self) -> int:
         return sum(self._writer.message_counts.values())
 
-    def drain(self, executor: SingleThreadedExecutor, budget_s: float = DRAIN_BUDGET_S) -> None:
-        """Take the messages DDS already delivered before the stop, for up to ``budget_s``."""
-        self._cancel_gate()
+    def drain(self, budget_s: float = DRAIN_BUDGET_S) -> None:
+        """Take the messages DDS already delivered before the stop, for up to ``budget_s``
+        (until three 20 ms waits in a row bring nothing)."""
+        self._gate_open = True          # no gate opening now: the run is over
         deadline = time.monotonic() + budget_s
         idle = 0
         while idle < 3 and time.monotonic() < deadline:
-            before = self.received()
-            executor.spin_once(timeout_sec=0.02)
-            idle = idle + 1 if self.received() == before else 0
+            idle = 0 if self.spin_once(timeout_s=0.02) else idle + 1
 
     def close(self) -> None:
         """Stop taking messages, then finish the bag (MCAP summary, metadata.yaml)."""
         if self._closed:
             return
         self._closed = True
-        self._cancel_gate()
-        self._flush_timer.cancel()
+        self._gate_open = True
         for sink in self._sinks.values():
             if sink.subscription is not None:
                 self.destroy_subscription(sink.subscription)
@@ -348,15 +398,11 @@ def main(args: list[str] | None = None) -> None:
         except (BagError, ValueError, ParameterException) as exc:
             rclpy.logging.get_logger('recorder').fatal(f'recorder cannot start: {exc}')
             raise SystemExit(2) from None
-        executor = SingleThreadedExecutor()
-        executor.add_node(node)
-        # a node guard condition makes spin_once return (executor.wake() only makes the
-        # executor rebuild its wait set and wait again)
-        stop.wake = node.create_guard_condition(lambda: None).trigger
+        stop.wake = node.wake
         while not stop.event.is_set() and rclpy.ok():
-            executor.spin_once()
+            node.spin_once()
         node.get_logger().info(f'stopping on {stop.name}')
-        node.drain(executor)
+        node.drain()
     except ExternalShutdownException:
         pass
     finally:
