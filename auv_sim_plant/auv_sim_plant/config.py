@@ -39,6 +39,7 @@ class PlantNodeConfig:
     mismatch: tuple[float, ...] = NO_MISMATCH
     max_wrench: float = 1e5          # a command component beyond this is refused
     frame_convention: str = 'ned'    # odometry in odom_ned/base_link_frd, or ENU/FLU
+    clock_period_ns: int = 0         # /clock at most this often (sim time); 0: every step
 
     @property
     def steps(self) -> int | None:
@@ -81,7 +82,9 @@ def _build(v: Mapping[str, Any]) -> PlantNodeConfig:
                                       low_open=True),
         disturbances=disturbances, mismatch=mismatch_factors(v['mismatch']),
         max_wrench=finite_scalar('max_wrench', v['max_wrench'], low=0.0, low_open=True),
-        frame_convention=choice('frame_convention', v['frame_convention'], FRAME_CONVENTIONS))
+        frame_convention=choice('frame_convention', v['frame_convention'], FRAME_CONVENTIONS),
+        clock_period_ns=to_ns(finite_scalar('clock_period', v['clock_period'], low=0.0,
+                                            high=0.1)))
 
 
 def true_plant(cfg: PlantNodeConfig) -> PlantParams:
@@ -146,6 +149,17 @@ PLANT_PARAMETERS: NodeParameters[PlantNodeConfig] = NodeParameters(
                   'marine) or enu (odom / base_link, REP-103 ENU / FLU, as many vehicle '
                   'drivers publish); commands are read in the convention of their frame_id',
                   read_only=True, choices=FRAME_CONVENTIONS),
+        # Every /clock message costs a publish here and a Python callback in every node
+        # that uses sim time (their TimeSource) plus a bag write: at 1 kHz, /clock every
+        # step is a third of the loop's messages. The nodes need sim time only for
+        # staleness and watchdog checks (timeouts of 0.1 s and more) and the trajectory
+        # node's window timing (half a window ahead, 25 steps by default), so 10 ms is
+        # plenty; an odometry stamp up to one clock_period ahead of a node's clock is
+        # normal. Resends always carry /clock.
+        ParamSpec('clock_period', 0.01, 'sim seconds between /clock messages: /clock goes '
+                  'out with the first step at or after the last one + clock_period (0 or '
+                  'at most dt: every step); keep it below the trajectory node\'s half window '
+                  '(horizon_steps / 2 x dt)', read_only=True, low=0.0, high=0.1),
     ),
     build=_build,
 )

@@ -62,6 +62,7 @@ class PlantNode(Node):
             (frames.WORLD_FRAME, frames.BODY_FRAME) if cfg.frame_convention == 'ned'
             else ('odom', 'base_link'))       # REP-103 ENU / FLU, as many drivers publish
         self._clock_msg = Clock()
+        self._clock_sent_ns: int | None = None
         self._odom_pub = self.create_publisher(Odometry, topics.ODOM, qos.STATE)
         self._clock_pub = self.create_publisher(Clock, topics.CLOCK, qos.CLOCK)
         self._cmd_sub = self.create_subscription(WrenchStamped, topics.CMD_WRENCH,
@@ -91,7 +92,7 @@ class PlantNode(Node):
                     time.monotonic() - self._last_sent_wall > cfg.resend_period:
                 self.get_logger().warning(f'no command for t = {seconds(self.t_ns):.3f} s '
                                           f'after {cfg.resend_period} s; sending again')
-                self._publish_state()
+                self._publish_state(resend=True)
             return
         if (self._odom_pub.get_subscription_count() < cfg.min_odom_subscribers
                 or self._cmd_sub_publisher_count() < 1):
@@ -154,10 +155,14 @@ class PlantNode(Node):
         self._measured = self._disturbances.measure(
             *pose_and_body_twist(self._x, self._true_plant))
 
-    def _publish_state(self) -> None:
+    def _publish_state(self, resend: bool = False) -> None:
         eta, nu = self._measured
-        ns_to_stamp(self.t_ns, self._clock_msg.clock)
-        self._clock_pub.publish(self._clock_msg)
+        t_ns = self.t_ns
+        if resend or self._clock_sent_ns is None or \
+                t_ns - self._clock_sent_ns >= self.config.clock_period_ns:
+            ns_to_stamp(t_ns, self._clock_msg.clock)
+            self._clock_pub.publish(self._clock_msg)
+            self._clock_sent_ns = t_ns
         self._odom_pub.publish(fill_odometry(self._odom_msg, self.t_ns, eta, nu))
         self._last_sent_wall = time.monotonic()
 
