@@ -12,6 +12,7 @@ body frame, drives it exactly as printed.
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -50,45 +51,80 @@ class PlantParams:
                              f'relative velocity; got {list(self.current)}')
 
 
-def _damping(params: PlantParams, vel: np.ndarray) -> np.ndarray:
-    """D(v) v, per axis: (linear + quadratic |v|) v."""
-    return (np.asarray(params.damping_linear)
-            + np.asarray(params.damping_quadratic) * np.abs(vel)) * vel
+def _floats(a) -> list[float]:
+    return a.tolist() if isinstance(a, np.ndarray) else [float(v) for v in a]
+
+
+def _current(params: PlantParams, current) -> list[float]:
+    """The world-frame current over a step, as floats; refused for the paper model."""
+    if current is None:
+        return list(params.current)
+    vc = _floats(current)
+    if params.model == 'paper' and any(vc):
+        raise ValueError('current must be [0, 0, 0] for the paper model, which has no '
+                         f'relative velocity; got {vc}')
+    return vc
+
+
+def _rates(x, tau_body, params: PlantParams, vc) -> tuple[float, ...]:
+    """x' as 8 floats from float sequences (``vc``: the world-frame current).
+
+    Scalar Python on purpose: for 8 states, float arithmetic is several times faster
+    than numpy's per-call overhead, and it does the same IEEE operations in the same
+    order as the array form it replaced, so results are bit-equal.
+    """
+    _, _, _, psi, v0, v1, v2, v3 = x
+    t0, t1, t2, t3 = tau_body
+    m0, m1, m2, m3 = params.mass
+    l0, l1, l2, l3 = params.damping_linear
+    q0, q1, q2, q3 = params.damping_quadratic
+    c, s = math.cos(psi), math.sin(psi)
+    if params.model == 'paper':
+        # world-frame force J(psi) tau_body; damping D(eta') eta' per world axis
+        return (v0, v1, v2, v3,
+                (c * t0 - s * t1 - (l0 + q0 * abs(v0)) * v0) / m0,
+                (s * t0 + c * t1 - (l1 + q1 * abs(v1)) * v1) / m1,
+                (t2 - (l2 + q2 * abs(v2)) * v2) / m2,
+                (t3 - (l3 + q3 * abs(v3)) * v3) / m3)
+    # body model: x = [eta, nu]; Coriolis of the rigid body with added mass
+    cx, cy, cn = -m1 * v1 * v3, m0 * v0 * v3, (m1 - m0) * v0 * v1
+    # nu_r = nu - J^T V_c
+    r0 = v0 - (c * vc[0] + s * vc[1])
+    r1 = v1 - (-s * vc[0] + c * vc[1])
+    r2 = v2 - vc[2]
+    return (c * v0 - s * v1, s * v0 + c * v1, v2, v3,
+            (t0 - cx - (l0 + q0 * abs(r0)) * r0) / m0,
+            (t1 - cy - (l1 + q1 * abs(r1)) * r1) / m1,
+            (t2 - 0.0 - (l2 + q2 * abs(r2)) * r2) / m2,
+            (t3 - cn - (l3 + q3 * abs(v3)) * v3) / m3)
 
 
 def derivative(x: np.ndarray, tau_body: np.ndarray, params: PlantParams,
                current=None) -> np.ndarray:
     """x' for state ``x`` (8,) under the body-frame wrench ``tau_body`` (4,).
 
+    ``paper``: x = [eta, eta'], M eta'' = J(psi) tau - D(eta') eta'. ``body``:
+    x = [eta, nu], eta' = J(psi) nu, M nu' = tau - C(nu) nu - D(nu_r) nu_r with
+    D(v) v = (linear + quadratic |v|) v per axis and nu_r = nu - J^T V_c.
     ``current``: the world-frame current (3,) to use instead of ``params.current`` (a
     time-varying current, held by the caller over a step); body model only.
     """
-    eta, vel = x[:4], x[4:]
-    m = np.asarray(params.mass)
-    if params.model == 'paper':
-        if current is not None and np.any(current):
-            raise ValueError('current must be [0, 0, 0] for the paper model, which has no '
-                             f'relative velocity; got {list(current)}')
-        tau = body_to_world(eta[3], tau_body)
-        return np.concatenate((vel, (tau - _damping(params, vel)) / m))
-    u, v, _, r = vel
-    coriolis = np.array([-m[1] * v * r, m[0] * u * r, 0.0, (m[1] - m[0]) * u * v])
-    vc = params.current if current is None else current
-    current_body = world_to_body(eta[3], np.array([vc[0], vc[1], vc[2], 0.0]))
-    nu_r = vel - current_body
-    nu_dot = (tau_body - coriolis - _damping(params, nu_r)) / m
-    return np.concatenate((body_to_world(eta[3], vel), nu_dot))
+    return np.array(_rates(_floats(x), _floats(tau_body), params, _current(params, current)))
 
 
 def rk4_step(x: np.ndarray, tau_body: np.ndarray, params: PlantParams, dt: float,
              current=None) -> np.ndarray:
     """One fixed RK4 step of length ``dt`` with the wrench (and ``current``, if given,
     else ``params.current``) held constant over the step (ZOH)."""
-    k1 = derivative(x, tau_body, params, current)
-    k2 = derivative(x + 0.5 * dt * k1, tau_body, params, current)
-    k3 = derivative(x + 0.5 * dt * k2, tau_body, params, current)
-    k4 = derivative(x + dt * k3, tau_body, params, current)
-    return x + (dt / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+    x, tau, vc = _floats(x), _floats(tau_body), _current(params, current)
+    h2 = 0.5 * dt
+    k1 = _rates(x, tau, params, vc)
+    k2 = _rates([a + h2 * b for a, b in zip(x, k1)], tau, params, vc)
+    k3 = _rates([a + h2 * b for a, b in zip(x, k2)], tau, params, vc)
+    k4 = _rates([a + dt * b for a, b in zip(x, k3)], tau, params, vc)
+    h6 = dt / 6.0
+    return np.array([a + h6 * (b + 2.0 * c + 2.0 * d + e)
+                     for a, b, c, d, e in zip(x, k1, k2, k3, k4)])
 
 
 def inverse_dynamics(eta: np.ndarray, eta_dot: np.ndarray, eta_ddot: np.ndarray,
