@@ -39,6 +39,11 @@ class AdaptationParams:
             if math.isnan(lo) or math.isnan(hi) or lo > hi:
                 raise ValueError(f'projection bound {i}: low {lo} > high {hi}')
 
+    @property
+    def active(self) -> bool:
+        """False when the gradient rate is used unmodified (mode ``none``)."""
+        return self.mode != 'none'
+
     def project(self, theta: np.ndarray) -> np.ndarray:
         if self.mode != 'projection' or not self.low:
             return theta

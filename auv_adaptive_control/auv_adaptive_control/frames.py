@@ -9,6 +9,7 @@ in the body frame (REP-105). Nothing else in the project converts frames.
 from __future__ import annotations
 
 import math
+from types import SimpleNamespace
 
 import numpy as np
 
@@ -21,19 +22,25 @@ def wrap_angle(angle: float) -> float:
     return (angle + math.pi) % (2.0 * math.pi) - math.pi
 
 
-def yaw_to_quaternion(psi: float) -> tuple[float, float, float, float]:
+# The functions that take ``xp`` evaluate elementwise on numpy arrays with
+# xp=ARRAY_MATH (one entry per run of a batch); the default, math, is for floats.
+# (np.arctan2: numpy 1.x, Jazzy's own, has no np.atan2.)
+ARRAY_MATH = SimpleNamespace(sin=np.sin, cos=np.cos, atan2=np.arctan2)
+
+
+def yaw_to_quaternion(psi: float, xp=math) -> tuple[float, float, float, float]:
     """Quaternion (x, y, z, w) of a rotation by ``psi`` about the z axis."""
     half = 0.5 * psi
-    return (0.0, 0.0, math.sin(half), math.cos(half))
+    return (0.0, 0.0, xp.sin(half), xp.cos(half))
 
 
-def quaternion_to_yaw(x: float, y: float, z: float, w: float) -> float:
+def quaternion_to_yaw(x: float, y: float, z: float, w: float, xp=math) -> float:
     """Yaw of a quaternion (x, y, z, w), wrapped to [-pi, pi].
 
     Uses the full ZYX formula, so a quaternion with small roll and pitch still gives
     its heading; the quaternion need not be normalised.
     """
-    return math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+    return xp.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
 
 
 def rotation_j(psi: float) -> np.ndarray:
@@ -45,16 +52,26 @@ def rotation_j(psi: float) -> np.ndarray:
                      [0.0, 0.0, 0.0, 1.0]])
 
 
+def rotate_to_world(psi, vec, xp=math) -> tuple:
+    """J(psi) vec, entry by entry, for a 4-vector [x, y, z, yaw]."""
+    c, s = xp.cos(psi), xp.sin(psi)
+    return (c * vec[0] - s * vec[1], s * vec[0] + c * vec[1], vec[2], vec[3])
+
+
+def rotate_to_body(psi, vec, xp=math) -> tuple:
+    """J(psi)^T vec, entry by entry, for a 4-vector [x, y, z, yaw]."""
+    c, s = xp.cos(psi), xp.sin(psi)
+    return (c * vec[0] + s * vec[1], -s * vec[0] + c * vec[1], vec[2], vec[3])
+
+
 def body_to_world(psi: float, vec: np.ndarray) -> np.ndarray:
     """J(psi) @ vec for a 4-vector [x, y, z, yaw] (velocity, force, ...)."""
-    c, s = math.cos(psi), math.sin(psi)
-    return np.array([c * vec[0] - s * vec[1], s * vec[0] + c * vec[1], vec[2], vec[3]])
+    return np.array(rotate_to_world(psi, vec))
 
 
 def world_to_body(psi: float, vec: np.ndarray) -> np.ndarray:
     """J(psi)^T @ vec for a 4-vector [x, y, z, yaw]."""
-    c, s = math.cos(psi), math.sin(psi)
-    return np.array([c * vec[0] + s * vec[1], -s * vec[0] + c * vec[1], vec[2], vec[3]])
+    return np.array(rotate_to_body(psi, vec))
 
 
 def odometry_fields(eta: np.ndarray, nu: np.ndarray) -> tuple[tuple[float, ...], ...]:

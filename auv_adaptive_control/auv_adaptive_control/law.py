@@ -79,13 +79,17 @@ class LawOutput:
     e_rows: np.ndarray | None = None
 
 
+# flat indices of Y's entries (i, 2i) and (i, 2i + 1) in a row-major 4 x 8 array
+_MASS_COLUMNS = np.array([10 * i for i in range(4)])
+_DAMPING_COLUMNS = _MASS_COLUMNS + 1
+
+
 def paper_regressor(ref: ReferenceSample) -> np.ndarray:
     """Y of eq. 37 (4 x 8): rows [eta_d_i'', |eta_d_i'| eta_d_i'] in columns (m_ii, d_ii)."""
-    y = np.zeros((4, 8))
-    for i in range(4):
-        y[i, 2 * i] = ref.eta_ddot[i]
-        y[i, 2 * i + 1] = abs(ref.eta_dot[i]) * ref.eta_dot[i]
-    return y
+    y = np.zeros(32)
+    y[_MASS_COLUMNS] = ref.eta_ddot
+    y[_DAMPING_COLUMNS] = np.abs(ref.eta_dot) * ref.eta_dot
+    return y.reshape(4, 8)
 
 
 def tracking_errors(eta: np.ndarray, eta_dot: np.ndarray,
@@ -96,15 +100,38 @@ def tracking_errors(eta: np.ndarray, eta_dot: np.ndarray,
     return e_p, eta_dot - ref.eta_dot
 
 
+def paper_law_axes(e_p, e_v, eta_d_dot, eta_d_ddot, alpha, lam, k_d, gamma
+                   ) -> tuple[list, list, list]:
+    """Eqs. 9-11 axis by axis: (s, tau, alpha_hat') as lists of 4, 4 and 8 entries.
+
+    Every argument is a sequence indexed by axis (by parameter for ``alpha`` and
+    ``gamma``) of floats, or of numpy arrays of equal shape: the same code evaluates one
+    state or a batch of runs elementwise (auv_sim_plant.batch). The regressor is
+    diagonal by axis: row i holds eta_d_i'' and |eta_d_i'| eta_d_i' in columns 2i, 2i+1.
+    """
+    s, tau, rate = [], [], []
+    for i in range(4):
+        s_i = e_v[i] + lam[i] * e_p[i]
+        y_m = eta_d_ddot[i]
+        y_d = abs(eta_d_dot[i]) * eta_d_dot[i]
+        s.append(s_i)
+        tau.append(y_m * alpha[2 * i] + y_d * alpha[2 * i + 1] - k_d[i] * s_i)
+        rate.append(-gamma[2 * i] * (y_m * s_i))
+        rate.append(-gamma[2 * i + 1] * (y_d * s_i))
+    return s, tau, rate
+
+
 def paper_law(eta: np.ndarray, eta_dot: np.ndarray, ref: ReferenceSample,
               alpha_hat: np.ndarray, params: PaperLawParams) -> LawOutput:
     """Eqs. 9-11: inertial force and adaptation rate for one state."""
     e_p, e_v = tracking_errors(eta, eta_dot, ref)
-    s = e_v + np.asarray(params.lam) * e_p
-    y = paper_regressor(ref)
-    tau = y @ alpha_hat - np.asarray(params.k_d) * s
-    rate = -np.asarray(params.gamma) * (y.T @ s)
-    return LawOutput(tau=tau, theta_rate=rate, s=s, regressor=y, e_rows=s)
+    # float lists: for 4 axes, Python floats are several times faster than numpy calls
+    s, tau, rate = paper_law_axes(e_p.tolist(), e_v.tolist(), ref.eta_dot.tolist(),
+                                  ref.eta_ddot.tolist(), np.asarray(alpha_hat).tolist(),
+                                  params.lam, params.k_d, params.gamma)
+    s = np.array(s)
+    return LawOutput(tau=np.array(tau), theta_rate=np.array(rate), s=s,
+                     regressor=paper_regressor(ref), e_rows=s)
 
 
 @dataclass
@@ -164,7 +191,7 @@ class AdaptiveController:
                     self.theta_hat = self.adaptation.project(self.theta_hat)
         out = self.params.evaluate(eta, eta_dot, ref, self.theta_hat)
         rate = out.theta_rate
-        if self.adaptation is not None or mask is not None:
+        if mask is not None or (self.adaptation is not None and self.adaptation.active):
             rows = None if mask is None else mask(out)
             rate = adapted_rate(out, np.asarray(self.params.gamma), self.theta_hat,
                                 self.theta_prior, self.adaptation, rows)

@@ -11,7 +11,7 @@ from typing import Any, Sequence
 
 import numpy as np
 
-from .frames import body_to_world, wrap_angle
+from .frames import ARRAY_MATH, rotate_to_world, wrap_angle
 
 AXES = ('x', 'y', 'z', 'psi')
 # label -> per-axis thresholds (m, m, m, rad)
@@ -48,14 +48,14 @@ class RunLog:
 
     def errors(self) -> np.ndarray:
         e = self.eta - self.eta_d
-        e[:, 3] = [wrap_angle(v) for v in e[:, 3]]
+        e[:, 3] = wrap_angle(e[:, 3])
         return e
 
     def law_force(self) -> np.ndarray:
         if self.law_frame == 'body':
             return self.tau_body.copy()
-        return np.array([body_to_world(psi, tau) for psi, tau in zip(self.eta[:, 3],
-                                                                       self.tau_body)])
+        # J(psi_k) tau_k for every sample at once
+        return np.stack(rotate_to_world(self.eta[:, 3], self.tau_body.T, ARRAY_MATH), axis=1)
 
 
 def _per_axis(values) -> dict[str, float | None]:

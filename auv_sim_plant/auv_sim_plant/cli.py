@@ -147,6 +147,11 @@ def build_parser() -> argparse.ArgumentParser:
     ctrl.add_argument('--adaptation', choices=ADAPTATION_MODES,
                       help='robust modification of the adaptation (controller default: none)')
     p.add_argument('--transport', choices=('offline', 'dds'), default='offline')
+    p.add_argument('--engine', choices=('auto', 'general', 'lean'), default='auto',
+                   help='offline: general = the ControllerCore as the node runs it (every '
+                   'law); lean = the same equations on floats (paper law without saturation '
+                   'or modified adaptation), bit-identical and faster; auto = lean where it '
+                   'applies')
     p.add_argument('--clock', choices=CLOCK_MODES, default='lockstep')
     p.add_argument('--bag', type=Path, metavar='DIR',
                    help='bag directory (dds; default bags/<scenario>-<UTC time>)')
@@ -214,8 +219,14 @@ def main(argv: Sequence[str] | None = None) -> int:
     except ValueError as exc:
         parser.error(str(exc))
     if args.transport == 'offline':
-        from .offline import run_offline
-        summary = summarize(run_offline(config))
+        from .offline import SimulationDiverged, run_offline
+        try:
+            summary = summarize(run_offline(config, engine=args.engine))
+        except SimulationDiverged as exc:
+            print(f'auv-sim: {exc}', file=sys.stderr)
+            return 1
+        except ValueError as exc:               # e.g. --engine lean for another law
+            parser.error(str(exc))
         status = 0
     else:
         from .dds_run import run_dds

@@ -67,6 +67,12 @@ class DisturbanceParams:
         return any(self.noise_pose_std) or any(self.noise_twist_std)
 
 
+def random_streams(seed: int) -> tuple[np.random.Generator, np.random.Generator]:
+    """(current, noise): the two independent generators of a run's ``seed``."""
+    current_seq, noise_seq = np.random.SeedSequence(int(seed)).spawn(2)
+    return np.random.default_rng(current_seq), np.random.default_rng(noise_seq)
+
+
 def gm_coefficients(time_constant: float, sigma: float, dt: float) -> tuple[float, float]:
     """(a, b) of the exact step c' = mean + a (c - mean) + b w of a first-order GM process."""
     a = math.exp(-dt / time_constant)
@@ -89,9 +95,7 @@ class Disturbances:
     def __init__(self, params: DisturbanceParams, mean_current, dt: float) -> None:
         self.params = params
         self._mean = np.array(finite_vector('current', mean_current, 3))
-        current_seq, noise_seq = np.random.SeedSequence(int(params.seed)).spawn(2)
-        self._current_rng = np.random.default_rng(current_seq)
-        self._noise_rng = np.random.default_rng(noise_seq)
+        self._current_rng, self._noise_rng = random_streams(params.seed)
         self._k = 0
         if params.gauss_markov:
             self._a, self._b = gm_coefficients(params.current_gm_time_constant,

@@ -66,8 +66,12 @@ def _current(params: PlantParams, current) -> list[float]:
     return vc
 
 
-def _rates(x, tau_body, params: PlantParams, vc) -> tuple[float, ...]:
-    """x' as 8 floats from float sequences (``vc``: the world-frame current).
+def rates(x, tau_body, params, vc, xp=math) -> tuple:
+    """x' (8 entries) from the state ``x`` (8), body wrench (4) and world current ``vc``
+    (3), each a sequence of floats, or of equal-shape numpy arrays (one entry per run of
+    a batch, auv_sim_plant.batch) with ``xp`` = frames.ARRAY_MATH. ``params``: anything
+    with ``model``, ``mass``, ``damping_linear``, ``damping_quadratic`` (floats or
+    arrays per axis), e.g. a :class:`PlantParams`.
 
     Scalar Python on purpose: for 8 states, float arithmetic is several times faster
     than numpy's per-call overhead, and it does the same IEEE operations in the same
@@ -78,7 +82,7 @@ def _rates(x, tau_body, params: PlantParams, vc) -> tuple[float, ...]:
     m0, m1, m2, m3 = params.mass
     l0, l1, l2, l3 = params.damping_linear
     q0, q1, q2, q3 = params.damping_quadratic
-    c, s = math.cos(psi), math.sin(psi)
+    c, s = xp.cos(psi), xp.sin(psi)
     if params.model == 'paper':
         # world-frame force J(psi) tau_body; damping D(eta') eta' per world axis
         return (v0, v1, v2, v3,
@@ -109,22 +113,26 @@ def derivative(x: np.ndarray, tau_body: np.ndarray, params: PlantParams,
     ``current``: the world-frame current (3,) to use instead of ``params.current`` (a
     time-varying current, held by the caller over a step); body model only.
     """
-    return np.array(_rates(_floats(x), _floats(tau_body), params, _current(params, current)))
+    return np.array(rates(_floats(x), _floats(tau_body), params, _current(params, current)))
 
 
 def rk4_step(x: np.ndarray, tau_body: np.ndarray, params: PlantParams, dt: float,
              current=None) -> np.ndarray:
     """One fixed RK4 step of length ``dt`` with the wrench (and ``current``, if given,
     else ``params.current``) held constant over the step (ZOH)."""
-    x, tau, vc = _floats(x), _floats(tau_body), _current(params, current)
+    return np.array(rk4(_floats(x), _floats(tau_body), params,
+                        _current(params, current), dt))
+
+
+def rk4(x, tau_body, params, vc, dt: float, xp=math) -> list:
+    """:func:`rk4_step` on sequences of floats or of arrays (see :func:`rates`)."""
     h2 = 0.5 * dt
-    k1 = _rates(x, tau, params, vc)
-    k2 = _rates([a + h2 * b for a, b in zip(x, k1)], tau, params, vc)
-    k3 = _rates([a + h2 * b for a, b in zip(x, k2)], tau, params, vc)
-    k4 = _rates([a + dt * b for a, b in zip(x, k3)], tau, params, vc)
+    k1 = rates(x, tau_body, params, vc, xp)
+    k2 = rates([a + h2 * b for a, b in zip(x, k1)], tau_body, params, vc, xp)
+    k3 = rates([a + h2 * b for a, b in zip(x, k2)], tau_body, params, vc, xp)
+    k4 = rates([a + dt * b for a, b in zip(x, k3)], tau_body, params, vc, xp)
     h6 = dt / 6.0
-    return np.array([a + h6 * (b + 2.0 * c + 2.0 * d + e)
-                     for a, b, c, d, e in zip(x, k1, k2, k3, k4)])
+    return [a + h6 * (b + 2.0 * c + 2.0 * d + e) for a, b, c, d, e in zip(x, k1, k2, k3, k4)]
 
 
 def inverse_dynamics(eta: np.ndarray, eta_dot: np.ndarray, eta_ddot: np.ndarray,

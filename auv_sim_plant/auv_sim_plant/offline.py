@@ -3,7 +3,13 @@ run over DDS, through the same wire conversions, hence the same numbers.
 
 Disturbances are applied as plant_node applies them: the mismatched true plant is
 integrated, the current over step k is ``current(k)``, and one measurement is drawn per
-state (the logged pose is the measured one)."""
+state (the logged pose is the measured one).
+
+Two engines give the same numbers: ``general`` drives the ControllerCore exactly as the
+node does (every law and option); ``lean`` (auv_sim_plant.batch, a batch of one run)
+evaluates the same equations on plain floats for the paper law without saturation or
+modified adaptation, 2-3x faster, and its RunLog is bit-identical (test_batch.py).
+``auto`` takes the lean engine where it applies."""
 from __future__ import annotations
 
 import time
@@ -11,24 +17,35 @@ import time
 import numpy as np
 
 from auv_adaptive_control import frames
-from auv_adaptive_control.controller_config import CONTROLLER_PARAMETERS
 from auv_adaptive_control.controller_core import ControllerCore
 from auv_adaptive_control.metrics import RunLog
 from auv_adaptive_control.timebase import seconds
-from auv_trajectory.config import TRAJECTORY_PARAMETERS
 from auv_trajectory.trajectories import sample
 
-from .config import PLANT_PARAMETERS, make_disturbances, true_plant
+from .config import make_disturbances, true_plant
 from .dynamics import initial_state, pose_and_body_twist, rk4_step
 from .scenario import SimConfig, true_parameters
 
 
-def run_offline(config: SimConfig) -> RunLog:
+ENGINES = ('auto', 'general', 'lean')
+
+
+def run_offline(config: SimConfig, engine: str = 'auto') -> RunLog:
     """Simulate ``config`` and return samples k = 0..N (t_N = duration)."""
-    params = config.node_parameters()
-    traj = TRAJECTORY_PARAMETERS.build_from(params['trajectory'])
-    plant_cfg = PLANT_PARAMETERS.build_from(params['plant'])
-    ctrl_cfg = CONTROLLER_PARAMETERS.build_from(params['controller'])
+    if engine not in ENGINES:
+        raise ValueError(f'engine must be one of {", ".join(ENGINES)}, got {engine!r}')
+    if engine != 'general':
+        from .batch import run_batch, unsupported   # batch imports this module
+        reason = unsupported([config])
+        if reason is None:
+            result = run_batch([config], keep_log=True)
+            log = result.log
+            log.info = {'wall_time_s': result.wall_time_s,
+                        'steps_per_s': result.run_steps_per_s or None, 'engine': 'lean'}
+            return log
+        if engine == 'lean':
+            raise ValueError(f'the lean engine does not simulate this configuration: {reason}')
+    traj, plant_cfg, ctrl_cfg = config.cores()
     plant, dt_ns = true_plant(plant_cfg), plant_cfg.dt_ns
     disturbances = make_disturbances(plant_cfg)
     if traj.dt_ns != dt_ns:
@@ -64,7 +81,8 @@ def run_offline(config: SimConfig) -> RunLog:
                   theta_hat=theta_log, names=ctrl.names,
                   theta_true=true_parameters(config.law, plant),
                   law_frame=ctrl.law_frame,
-                  info={'wall_time_s': wall, 'steps_per_s': n / wall if wall > 0 else None},
+                  info={'wall_time_s': wall, 'steps_per_s': n / wall if wall > 0 else None,
+                        'engine': 'general'},
                   eta_dot=eta_dot_log, eta_d_dot=eta_d_dot_log, eta_d_ddot=eta_d_ddot_log)
 
 

@@ -77,6 +77,15 @@ class SimConfig:
     def node_parameters(self) -> dict[str, dict[str, Any]]:
         """Parameter values of each node (only those that differ from defaults + all
         that the configuration sets), validated by each node's own spec."""
+        return self.parameters_and_cores()[0]
+
+    def cores(self) -> tuple[Any, Any, Any]:
+        """The validated configs (trajectory, plant, controller) the nodes build from
+        :meth:`node_parameters`."""
+        return self.parameters_and_cores()[1]
+
+    def parameters_and_cores(self) -> tuple[dict[str, dict[str, Any]], tuple[Any, Any, Any]]:
+        """(:meth:`node_parameters`, :meth:`cores`), built once."""
         traj = {'scenario': self.scenario, 'dt': self.dt, 'blend_time': self.effective_blend_time,
                 **self.overrides.get('trajectory', {})}
         path_start = TRAJECTORY_PARAMETERS.build_from({**traj, 'blend_time': 0.0})
@@ -94,10 +103,10 @@ class SimConfig:
                       'nominal_damping_quadratic': list(plant_cfg.damping_quadratic),
                       **self.overrides.get('controller', {})}
         params = {'trajectory': traj, 'plant': plant, 'controller': controller}
-        for spec, node in ((TRAJECTORY_PARAMETERS, 'trajectory'), (PLANT_PARAMETERS, 'plant'),
-                           (CONTROLLER_PARAMETERS, 'controller')):
-            spec.build_from(params[node])
-        return params
+        cores = tuple(spec.build_from(params[node]) for spec, node in (
+            (TRAJECTORY_PARAMETERS, 'trajectory'), (PLANT_PARAMETERS, 'plant'),
+            (CONTROLLER_PARAMETERS, 'controller')))
+        return params, cores
 
     def _disturbance_parameters(self) -> dict[str, Any]:
         """The plant parameters of the disturbances that are not at their defaults (so a
