@@ -109,13 +109,21 @@ def reference_fields(eta_d: np.ndarray, eta_d_dot: np.ndarray,
             (0.0, 0.0, float(eta_d_ddot[3])))
 
 
+def reference_lists_from_fields(translation, rotation, lin_vel, ang_vel, lin_acc,
+                                ang_acc) -> tuple[list[float], list[float], list[float]]:
+    """(eta_d, eta_d', eta_d'') as lists of floats from the numbers of
+    :func:`reference_fields`."""
+    return ([float(translation[0]), float(translation[1]), float(translation[2]),
+             quaternion_to_yaw(*rotation)],
+            [float(lin_vel[0]), float(lin_vel[1]), float(lin_vel[2]), float(ang_vel[2])],
+            [float(lin_acc[0]), float(lin_acc[1]), float(lin_acc[2]), float(ang_acc[2])])
+
+
 def reference_from_fields(translation, rotation, lin_vel, ang_vel, lin_acc,
                           ang_acc) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(eta_d, eta_d', eta_d'') from the numbers of :func:`reference_fields`."""
-    eta = np.array([translation[0], translation[1], translation[2],
-                    quaternion_to_yaw(*rotation)], dtype=float)
-    return (eta, np.array([lin_vel[0], lin_vel[1], lin_vel[2], ang_vel[2]], dtype=float),
-            np.array([lin_acc[0], lin_acc[1], lin_acc[2], ang_acc[2]], dtype=float))
+    return tuple(np.array(v) for v in reference_lists_from_fields(
+        translation, rotation, lin_vel, ang_vel, lin_acc, ang_acc))
 
 
 # --- ROS (REP-103) ENU/FLU at the boundary ------------------------------------------

@@ -279,9 +279,8 @@ def run_batch(configs: Sequence[SimConfig], keep_log: bool = False) -> BatchResu
             eta_dot_m = rotate_to_world(psi, nu, xp)
             # the reference, shared by all runs, through its message too
             s = sample(traj, seconds(k * dt_ns))
-            ref = [a.tolist() for a in frames.reference_from_fields(
-                *frames.reference_fields(s.eta, s.eta_dot, s.eta_ddot))]
-            eta_d, eta_d_dot, eta_d_ddot = ref
+            eta_d, eta_d_dot, eta_d_ddot = frames.reference_lists_from_fields(
+                *frames.reference_fields(s.eta, s.eta_dot, s.eta_ddot))
             # the controller (AdaptiveController.update, ControllerCore.step)
             if last_rate is not None and integrate:
                 theta = [th + gap_s * r for th, r in zip(theta, last_rate)]
@@ -291,13 +290,13 @@ def run_batch(configs: Sequence[SimConfig], keep_log: bool = False) -> BatchResu
             _, tau_law, last_rate = paper_law_axes(e_p, e_v, eta_d_dot, eta_d_ddot, theta,
                                                    lam, k_d, gamma)
             tau = list(rotate_to_body(psi, tau_law, xp)) if rotates else tau_law
-            if one:
-                log_eta.append(eta_m)
-                log_eta_d.append(eta_d)
-                log_tau.append(tau)
+            if one:       # flat lists: one np.array at the end instead of one per row
+                log_eta.extend(eta_m)
+                log_eta_d.extend(eta_d)
+                log_tau.extend(tau)
                 if keep_log:
                     for rows, v in zip(log_rest, (theta, eta_dot_m, eta_d_dot, eta_d_ddot)):
-                        rows.append(v)
+                        rows.extend(v)
             else:
                 summary.add(k, float(t_s[k]), e_p, tau_law if rotates else tau)
             if k == steps:
@@ -321,13 +320,16 @@ def run_batch(configs: Sequence[SimConfig], keep_log: bool = False) -> BatchResu
     names = law[0].names
     law_frame = 'world' if rotates else 'body'
     if one:
-        theta_log, *rates_log = log_rest or ([theta], None, None, None)
-        log = RunLog(t_ns=np.arange(n, dtype=np.int64) * dt_ns, eta=np.array(log_eta),
-                     eta_d=np.array(log_eta_d), tau_body=np.array(log_tau),
-                     theta_hat=np.array(theta_log), names=names,
+        def rows(flat: list[float]) -> np.ndarray:
+            return np.array(flat).reshape(-1, 4)
+
+        theta_log, *rates_log = log_rest or (list(theta), None, None, None)
+        log = RunLog(t_ns=np.arange(n, dtype=np.int64) * dt_ns, eta=rows(log_eta),
+                     eta_d=rows(log_eta_d), tau_body=rows(log_tau),
+                     theta_hat=np.array(theta_log).reshape(-1, len(theta)), names=names,
                      theta_true=true_parameters('paper', first.plant), law_frame=law_frame,
                      **({} if not keep_log else dict(zip(
-                         ('eta_dot', 'eta_d_dot', 'eta_d_ddot'), map(np.array, rates_log)))))
+                         ('eta_dot', 'eta_d_dot', 'eta_d_ddot'), map(rows, rates_log)))))
         return BatchResult([summarize(log)], diverged, steps, wall, log if keep_log else None)
     summaries = [summary.result(i, t_s, theta, names, true_parameters('paper', r.plant),
                                 law_frame) for i, r in enumerate(runs)]

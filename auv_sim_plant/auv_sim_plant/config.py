@@ -39,7 +39,7 @@ class PlantNodeConfig:
     mismatch: tuple[float, ...] = NO_MISMATCH
     max_wrench: float = 1e5          # a command component beyond this is refused
     frame_convention: str = 'ned'    # odometry in odom_ned/base_link_frd, or ENU/FLU
-    clock_period_ns: int = 0         # /clock at most this often (sim time); 0: every step
+    clock_every: int = 1             # /clock with every this many steps (and every resend)
 
     @property
     def steps(self) -> int | None:
@@ -83,8 +83,7 @@ def _build(v: Mapping[str, Any]) -> PlantNodeConfig:
         disturbances=disturbances, mismatch=mismatch_factors(v['mismatch']),
         max_wrench=finite_scalar('max_wrench', v['max_wrench'], low=0.0, low_open=True),
         frame_convention=choice('frame_convention', v['frame_convention'], FRAME_CONVENTIONS),
-        clock_period_ns=to_ns(finite_scalar('clock_period', v['clock_period'], low=0.0,
-                                            high=0.1)))
+        clock_every=int(v['clock_every']))
 
 
 def true_plant(cfg: PlantNodeConfig) -> PlantParams:
@@ -150,16 +149,16 @@ PLANT_PARAMETERS: NodeParameters[PlantNodeConfig] = NodeParameters(
                   'drivers publish); commands are read in the convention of their frame_id',
                   read_only=True, choices=FRAME_CONVENTIONS),
         # Every /clock message costs a publish here and a Python callback in every node
-        # that uses sim time (their TimeSource) plus a bag write: at 1 kHz, /clock every
-        # step is a third of the loop's messages. The nodes need sim time only for
-        # staleness and watchdog checks (timeouts of 0.1 s and more) and the trajectory
-        # node's window timing (half a window ahead, 25 steps by default), so 10 ms is
-        # plenty; an odometry stamp up to one clock_period ahead of a node's clock is
-        # normal. Resends always carry /clock.
-        ParamSpec('clock_period', 0.01, 'sim seconds between /clock messages: /clock goes '
-                  'out with the first step at or after the last one + clock_period (0 or '
-                  'at most dt: every step); keep it below the trajectory node\'s half window '
-                  '(horizon_steps / 2 x dt)', read_only=True, low=0.0, high=0.1),
+        # that uses sim time (their TimeSource) plus a bag write: /clock with every step
+        # is a third of the loop's messages. The nodes need sim time only for staleness
+        # and watchdog checks (timeouts of 0.1 s and more) and for the trajectory node's
+        # window timing: it publishes a new window when its clock comes within half a
+        # window of the current one's end, so the window still covers every odometry stamp
+        # until the next /clock if clock_every <= horizon_steps / 4 (12 with the default
+        # 50). An odometry stamp up to clock_every steps ahead of a node's clock is normal.
+        ParamSpec('clock_every', 5, '/clock goes out with every clock_every-th step (and '
+                  'with every resend); 1: every step. Keep it at most the trajectory node\'s '
+                  'horizon_steps / 4', read_only=True, low=1, high=100),
     ),
     build=_build,
 )

@@ -62,7 +62,6 @@ class PlantNode(Node):
             (frames.WORLD_FRAME, frames.BODY_FRAME) if cfg.frame_convention == 'ned'
             else ('odom', 'base_link'))       # REP-103 ENU / FLU, as many drivers publish
         self._clock_msg = Clock()
-        self._clock_sent_ns: int | None = None
         self._odom_pub = self.create_publisher(Odometry, topics.ODOM, qos.STATE)
         self._clock_pub = self.create_publisher(Clock, topics.CLOCK, qos.CLOCK)
         self._cmd_sub = self.create_subscription(WrenchStamped, topics.CMD_WRENCH,
@@ -157,12 +156,9 @@ class PlantNode(Node):
 
     def _publish_state(self, resend: bool = False) -> None:
         eta, nu = self._measured
-        t_ns = self.t_ns
-        if resend or self._clock_sent_ns is None or \
-                t_ns - self._clock_sent_ns >= self.config.clock_period_ns:
-            ns_to_stamp(t_ns, self._clock_msg.clock)
+        if resend or self._k % self.config.clock_every == 0:
+            ns_to_stamp(self.t_ns, self._clock_msg.clock)
             self._clock_pub.publish(self._clock_msg)
-            self._clock_sent_ns = t_ns
         self._odom_pub.publish(fill_odometry(self._odom_msg, self.t_ns, eta, nu))
         self._last_sent_wall = time.monotonic()
 

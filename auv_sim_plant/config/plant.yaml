@@ -44,5 +44,5 @@
     max_wrench: 100000.0
     # odometry frames: ned (odom_ned / base_link_frd, marine) or enu (odom / base_link, REP-103 ENU / FLU, as many vehicle drivers publish); commands are read in the convention of their frame_id [read-only]
     frame_convention: 'ned'
-    # sim seconds between /clock messages: /clock goes out with the first step at or after the last one + clock_period (0 or at most dt: every step); keep it below the trajectory node's half window (horizon_steps / 2 x dt) [read-only]
-    clock_period: 0.01
+    # /clock goes out with every clock_every-th step (and with every resend); 1: every step. Keep it at most the trajectory node's horizon_steps / 4 [read-only]
+    clock_every: 5
