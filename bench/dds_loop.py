@@ -157,6 +157,11 @@ def loop_timing(bag: Path, namespace: str = 'auv') -> dict[str, Any]:
     # stricter, independent of a late plant: the command within one nominal dt
     out['within_dt_share'] = within_dt / n
     out['latency_ms'] = percentiles(lat)
+    # the distribution, for the plot (bench/run_all.py): percentiles 0, 0.5, ..., 100
+    if lat:
+        import numpy as np
+        out['latency_ms_quantiles'] = np.percentile(np.asarray(lat, dtype=float),
+                                                    np.linspace(0.0, 100.0, 201)).tolist()
     # one way, plant -> recorder (publish -> recorder's receive): the middleware alone
     out['odom_to_recorder_ms'] = percentiles([(rx - pub) / 1e6 for _s, pub, rx in unique])
     return out

@@ -1,14 +1,18 @@
 """Benchmark 3: the offline simulator (the three cores in one process, no DDS).
 
 One run: the paper's Case 1 (700 s at 0.01 s, 70,001 samples) with
-``auv_sim_plant.offline.run_offline``: wall time, steps per second, real-time factor.
-Batch: N runs of a short Case 1 (Monte Carlo over alpha_hat(0) = alpha0 * alpha, alpha0
-drawn uniformly from [0.25, 1.5] with a fixed seed) spread over worker processes with
-concurrent.futures; run-steps per second = N * samples per run / wall time of the batch
-(the pool is started and warmed before the clock starts). The runs are process-parallel:
-a simulator vectorised over runs in numpy would be a package change (see the report).
+``auv_sim_plant.offline.run_offline``, end to end (set-up, the run, the RunLog), with
+each engine: ``lean`` (what ``auto``, the default, picks for the paper law: the equations
+on floats) and ``general`` (the ControllerCore as the node runs it); both give the same
+bits (auv_sim_plant/test/test_batch.py).
+Batch: N runs vectorised over runs in numpy (``auv_sim_plant.batch.run_batch``), split
+over worker processes (one numpy batch per worker): a sweep of alpha_hat(0) = alpha0 x
+alpha, alpha0 ~ U(0.25, 1.5), and a Monte Carlo over noise seeds (pose 1 cm / 2 mrad,
+twist 1 cm/s / 2 mrad/s). run-steps per second = N x samples per run / wall time from
+handing the configurations to the pool to having every summary back (set-up of each run
+included; the pool is started and warmed before the clock starts).
 
-    python bench/offline_batch.py [--batch 1,10,100,1000] [--run-duration 10] [--json FILE]
+    python bench/offline_batch.py [--batch 1,10,100,1000] [--run-duration 60] [--json FILE]
 """
 from __future__ import annotations
 
@@ -24,89 +28,118 @@ from common import RESULTS, loadavg, proc_cpu_s, setup_paths, system_busy_s, wri
 setup_paths()
 
 CASE1_DURATION = 700.0
+NOISE = {'noise_pose_std': (0.01, 0.01, 0.01, 0.002),
+         'noise_twist_std': (0.01, 0.01, 0.01, 0.002)}
 
 
 def _warm(_job: int) -> int:
-    one_run((0.1, 0.5))         # imports and first-call costs, once per worker
+    from auv_sim_plant.batch import run_batch
+    from auv_sim_plant.scenario import SimConfig
+    run_batch([SimConfig(duration=1.0)] * 2)     # imports and first-call costs, per worker
     time.sleep(0.05)            # so that every worker takes a share of the warm-up
     return os.getpid()
 
 
-def one_run(job: tuple[float, float]) -> tuple[int, float, float]:
-    """(samples, wall s, final position error norm) of one offline run."""
-    import numpy as np
-
-    from auv_sim_plant.offline import run_offline
+def run_chunk(kwargs_list: list[dict]) -> tuple[int, float, float, int]:
+    """(run-steps, loop wall s, largest final position error, diverged runs) of one
+    vectorised batch, built from SimConfig keyword arguments."""
+    from auv_sim_plant.batch import run_batch
     from auv_sim_plant.scenario import SimConfig
-    duration, alpha0 = job
-    t = time.perf_counter()
-    log = run_offline(SimConfig(duration=duration, alpha0=alpha0))
-    wall = time.perf_counter() - t
-    err = float(np.linalg.norm(log.eta[-1, :3] - log.eta_d[-1, :3]))
-    return len(log.t_ns), wall, err
+    result = run_batch([SimConfig(**kw) for kw in kwargs_list])
+    worst = max(max(s['final_abs_error'][a] for a in ('x', 'y', 'z'))
+                for s in result.summaries)
+    return result.runs * (result.steps + 1), result.wall_time_s, worst, int(result.diverged.sum())
 
 
 def single(repeats: int) -> dict:
     from auv_sim_plant.offline import run_offline
     from auv_sim_plant.scenario import SimConfig
-    runs = []
-    for _ in range(repeats):
-        t = time.perf_counter()
-        log = run_offline(SimConfig(duration=CASE1_DURATION))
-        end_to_end = time.perf_counter() - t
-        runs.append({'wall_s': log.info['wall_time_s'], 'end_to_end_s': end_to_end,
-                     'steps_per_s': log.info['steps_per_s'], 'samples': len(log.t_ns)})
-    runs.sort(key=lambda r: r['wall_s'])
-    med = runs[len(runs) // 2]
-    return {'duration_s': CASE1_DURATION, 'dt_s': 0.01, 'samples': med['samples'],
-            'repeats': repeats, 'wall_s_median': med['wall_s'], 'wall_s_best': runs[0]['wall_s'],
-            'end_to_end_s_median': med['end_to_end_s'],
-            'steps_per_s_median': med['steps_per_s'],
-            'real_time_factor_median': CASE1_DURATION / med['wall_s'], 'runs': runs}
+    out: dict = {'duration_s': CASE1_DURATION, 'dt_s': 0.01, 'repeats': repeats, 'engines': {}}
+    for engine in ('lean', 'general'):
+        runs = []
+        for _ in range(repeats):
+            t = time.perf_counter()
+            log = run_offline(SimConfig(duration=CASE1_DURATION), engine=engine)
+            end_to_end = time.perf_counter() - t
+            runs.append({'loop_s': log.info['wall_time_s'], 'end_to_end_s': end_to_end,
+                         'samples': len(log.t_ns)})
+        runs.sort(key=lambda r: r['end_to_end_s'])
+        med = runs[len(runs) // 2]
+        out['samples'] = med['samples']
+        out['engines'][engine] = {
+            'end_to_end_s_median': med['end_to_end_s'], 'end_to_end_s_best': runs[0]['end_to_end_s'],
+            'loop_s_median': med['loop_s'],
+            'steps_per_s_median': med['samples'] / med['end_to_end_s'],
+            'real_time_factor_median': CASE1_DURATION / med['end_to_end_s'], 'runs': runs}
+        e = out['engines'][engine]
+        print(f'offline Case 1 ({engine} engine): {e["end_to_end_s_median"]:.2f} s end to end, '
+              f'{e["steps_per_s_median"]:.0f} steps/s, real-time factor '
+              f'{e["real_time_factor_median"]:.0f}', flush=True)
+    return out
 
 
-def batch(sizes: list[int], run_duration: float, workers: int, seed: int) -> dict:
+def _experiments(n: int, run_duration: float, rng) -> dict[str, list[dict]]:
+    return {
+        'sweep': [{'duration': run_duration, 'alpha0': float(a)}
+                  for a in rng.uniform(0.25, 1.5, n)],
+        'monte-carlo': [{'duration': run_duration, 'seed': int(s), **NOISE}
+                        for s in rng.integers(0, 2**31 - 1, n)],
+    }
+
+
+def batch(sizes: list[int], run_duration: float, workers: int, seed: int,
+          monte_carlo_sizes: set[int]) -> dict:
     import numpy as np
     rng = np.random.default_rng(seed)
-    out = {'run_duration_s': run_duration, 'workers': workers, 'seed': seed,
-           'sweep': 'alpha0 ~ U(0.25, 1.5), paper-circle, paper plant and law', 'sizes': []}
+    out = {'run_duration_s': run_duration, 'dt_s': 0.01, 'workers': workers, 'seed': seed,
+           'engine': 'auv_sim_plant.batch.run_batch (numpy, vectorised over runs), one '
+                     'batch per worker process',
+           'experiments': {'sweep': 'alpha0 ~ U(0.25, 1.5); paper-circle, paper plant and law',
+                           'monte-carlo': 'noise seeds; pose 1 cm / 2 mrad, twist 1 cm/s / '
+                                          '2 mrad/s; paper-circle, paper plant and law'},
+           'sizes': []}
     with ProcessPoolExecutor(max_workers=workers) as pool:
         t = time.perf_counter()
-        pids = set(pool.map(_warm, range(workers * 4)))
+        pids = set(pool.map(_warm, range(workers * 2)))
         out['pool_start_s'] = time.perf_counter() - t
         out['worker_pids'] = len(pids)
         for n in sizes:
-            jobs = [(run_duration, float(a)) for a in rng.uniform(0.25, 1.5, n)]
-            chunk = max(1, n // (workers * 8))
-            cpu0 = {p: proc_cpu_s(p) for p in pids}
-            busy0 = system_busy_s()
-            t = time.perf_counter()
-            res = list(pool.map(one_run, jobs, chunksize=chunk))
-            wall = time.perf_counter() - t
-            busy1 = system_busy_s()
-            cpu1 = {p: proc_cpu_s(p) for p in pids}
-            workers_cpu = sum(cpu1[p] - cpu0[p] for p in pids
-                              if cpu0[p] is not None and cpu1[p] is not None)
-            samples = sum(r[0] for r in res)
-            per_run = sorted(r[1] for r in res)
-            out['sizes'].append({
-                'n': n, 'run_steps': samples, 'wall_s': wall,
-                'run_steps_per_s': samples / wall,
-                'run_wall_s_median': per_run[len(per_run) // 2],
-                'workers_cpu_cores': workers_cpu / wall,
-                'machine_busy_cores': (busy1 - busy0) / wall
-                if busy0 is not None and busy1 is not None else None,
-                'final_error_m_max': max(r[2] for r in res)})
-            print(f'offline batch N = {n:5d}: {samples / wall:10.0f} run-steps/s '
-                  f'({wall:.1f} s)', flush=True)
+            for name, jobs in _experiments(n, run_duration, rng).items():
+                if name == 'monte-carlo' and n not in monte_carlo_sizes:
+                    continue
+                parts = min(workers, n)
+                chunks = [jobs[i::parts] for i in range(parts)]
+                cpu0 = {p: proc_cpu_s(p) for p in pids}
+                busy0 = system_busy_s()
+                t = time.perf_counter()
+                res = list(pool.map(run_chunk, chunks))
+                wall = time.perf_counter() - t
+                busy1 = system_busy_s()
+                cpu1 = {p: proc_cpu_s(p) for p in pids}
+                workers_cpu = sum(cpu1[p] - cpu0[p] for p in pids
+                                  if cpu0[p] is not None and cpu1[p] is not None)
+                run_steps = sum(r[0] for r in res)
+                out['sizes'].append({
+                    'n': n, 'experiment': name, 'processes': parts, 'run_steps': run_steps,
+                    'wall_s': wall, 'run_steps_per_s': run_steps / wall,
+                    'loop_run_steps_per_s': run_steps / max(r[1] for r in res),
+                    'workers_cpu_cores': workers_cpu / wall,
+                    'machine_busy_cores': (busy1 - busy0) / wall
+                    if busy0 is not None and busy1 is not None else None,
+                    'final_error_m_max': max(r[2] for r in res),
+                    'diverged': sum(r[3] for r in res)})
+                print(f'offline batch N = {n:5d} {name:11s}: {run_steps / wall:10.0f} '
+                      f'run-steps/s ({wall:.1f} s, {parts} processes)', flush=True)
     return out
 
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument('--batch', default='1,10,100,1000')
-    ap.add_argument('--run-duration', type=float, default=5.0,
+    ap.add_argument('--run-duration', type=float, default=60.0,
                     help='simulated s of each batch run (dt 0.01 s)')
+    ap.add_argument('--monte-carlo', default='1000',
+                    help='batch sizes that also run the Monte Carlo over noise seeds')
     ap.add_argument('--repeats', type=int, default=3, help='repeats of the single Case 1 run')
     ap.add_argument('--workers', type=int, default=os.cpu_count() or 1)
     ap.add_argument('--seed', type=int, default=20140101)
@@ -114,11 +147,9 @@ def main(argv: list[str] | None = None) -> int:
     args = ap.parse_args(argv)
     doc = {'loadavg_before': loadavg()}
     doc['single'] = single(args.repeats)
-    s = doc['single']
-    print(f'offline Case 1: {s["wall_s_median"]:.2f} s, {s["steps_per_s_median"]:.0f} steps/s, '
-          f'real-time factor {s["real_time_factor_median"]:.0f}', flush=True)
     doc['batch'] = batch([int(n) for n in args.batch.split(',') if n], args.run_duration,
-                         args.workers, args.seed)
+                         args.workers, args.seed,
+                         {int(n) for n in args.monte_carlo.split(',') if n})
     write_json(args.json, doc)
     return 0
 

@@ -129,11 +129,19 @@ def _flatten(d: Any, prefix: str = '') -> list[tuple[str, Any]]:
 
 
 # --- targets -------------------------------------------------------------------------------------
+DEFAULT_EXECUTOR = 'events'     # the nodes' default (node_main.py, AUV_EXECUTOR)
+
+
 def _rt(results: dict, rate: int) -> dict | None:
-    for r in get(results, 'realtime', 'runs') or []:
-        if r.get('rate_hz') == rate and r.get('executor', 'single') == 'single':
-            return r
-    return None
+    """The real-time run at ``rate`` with the nodes' default executor (else any)."""
+    runs = [r for r in get(results, 'realtime', 'runs') or [] if r.get('rate_hz') == rate]
+    return next((r for r in runs if r.get('executor') == DEFAULT_EXECUTOR),
+                runs[0] if runs else None)
+
+
+def _single_case1(res: dict) -> tuple[dict, dict]:
+    engines = get(res, 'offline', 'single', 'engines') or {}
+    return engines.get('lean') or {}, engines.get('general') or {}
 
 
 def targets(res: dict) -> list[dict[str, Any]]:
@@ -163,18 +171,26 @@ def targets(res: dict) -> list[dict[str, Any]]:
         note = 'extrapolated from the short run'
     add('lockstep: Case 1 (70,000 steps) end to end in under 40 s', f(v, '.1f', ' s'),
         None if v is None else v < 40.0, note)
-    off = get(res, 'offline', 'single', 'wall_s_median')
+    lean, general = _single_case1(res)
+    off = lean.get('end_to_end_s_median')
     add('offline: Case 1 (70,000 steps) in under 2 s, one run', f(off, '.2f', ' s'),
-        None if off is None else off < 2.0)
-    b = next((s for s in get(res, 'offline', 'batch', 'sizes') or [] if s['n'] == 1000), None)
-    v = get(b, 'run_steps_per_s')
-    add('offline: batch of 1000 runs >= 2 million run-steps/s', f(v, '.3g', ' run-steps/s'),
-        None if v is None else v >= 2e6, 'process-parallel (no numpy-vectorised batch simulator)')
+        None if off is None else off < 2.0,
+        'end to end, default engine (lean: paper law on floats, bit-identical to the '
+        f'general engine, which takes {f(general.get("end_to_end_s_median"), ".2f", " s")})')
+    for exp in ('sweep', 'monte-carlo'):
+        b = next((s for s in get(res, 'offline', 'batch', 'sizes') or []
+                  if s['n'] == 1000 and s.get('experiment', 'sweep') == exp), None)
+        v = get(b, 'run_steps_per_s')
+        add(f'offline: batch of 1000 runs >= 2 million run-steps/s ({exp})',
+            f(v, '.3g', ' run-steps/s'), None if v is None else v >= 2e6,
+            f'numpy-vectorised over runs, {f(get(b, "processes"), "d")} processes, set-up '
+            'included')
     loop = get(r500, 'latency_ms', 'p50')
-    rtt = get(res, 'pingpong', 'executors', 'single', 'rtt_ms', 'p50')
+    kind = get(r500, 'executor') or 'single'
+    rtt = get(res, 'pingpong', 'executors', kind, 'rtt_ms', 'p50')
     ratio = loop / rtt if loop and rtt else None
     add('loop latency within 1.5 x the ping-pong floor (500 Hz loop p50 / ping-pong RTT p50, '
-        'SingleThreadedExecutor)', f'{f(loop, ".3f")} / {f(rtt, ".3f")} ms = {f(ratio, ".2f")}',
+        f'same executor: {kind})', f'{f(loop, ".3f")} / {f(rtt, ".3f")} ms = {f(ratio, ".2f")}',
         None if ratio is None else ratio <= 1.5)
     return t
 
@@ -280,23 +296,30 @@ def report(doc: dict) -> str:
 
     off = res.get('offline') or {}
     s = off.get('single') or {}
-    rows = [['Case 1, one run', f(s.get('samples'), 'd'), f(s.get('wall_s_median'), '.2f'),
-             f(s.get('steps_per_s_median'), '.0f'), f(s.get('real_time_factor_median'), '.0f'),
-             '-', '-']]
+    rows = []
+    for engine, e in (s.get('engines') or {}).items():
+        rows.append([f'Case 1, one run ({engine} engine)', f(s.get('samples'), 'd'),
+                     f(e.get('end_to_end_s_median'), '.2f'), f(e.get('steps_per_s_median'), '.0f'),
+                     f(e.get('real_time_factor_median'), '.0f'), '-', '-'])
     b = off.get('batch') or {}
     for r in b.get('sizes') or []:
-        rows.append([f'batch N = {r["n"]}', f(r['run_steps'], 'd'), f(r['wall_s'], '.2f'),
+        rows.append([f'batch N = {r["n"]}, {r.get("experiment", "sweep")}',
+                     f(r['run_steps'], 'd'), f(r['wall_s'], '.2f'),
                      f(r['run_steps_per_s'], '.0f'),
                      f(r['run_steps'] / (r['wall_s'] or 1) * 0.01, '.0f'),
                      f(r.get('workers_cpu_cores'), '.2f'), f(r.get('machine_busy_cores'), '.2f')])
+    experiments = b.get('experiments') or {}
     out += ['## 3. Offline (no DDS)', '',
             table(['run', 'run-steps', 'wall s', 'run-steps / s', 'real-time factor',
                    'workers CPU, cores', 'machine busy, cores'], rows)
-            if s else not_run('offline', off),
-            '', f'Batch: {b.get("sweep", "-")}, {f(b.get("run_duration_s"), "g")} s per run, '
-                f'{b.get("workers", "-")} worker processes (concurrent.futures; '
-                f'pool start {f(b.get("pool_start_s"), ".2f")} s, not timed). '
-                'Single run: median of the repeats, the loop of run_offline only.', '']
+            if rows else not_run('offline', off),
+            '', f'Batch: {b.get("engine", "-")}; {f(b.get("run_duration_s"), "g")} s per run '
+                f'at dt 0.01 s; sweep: {experiments.get("sweep", "-")}; Monte Carlo: '
+                f'{experiments.get("monte-carlo", "-")}; up to {b.get("workers", "-")} worker '
+                f'processes (pool start {f(b.get("pool_start_s"), ".2f")} s, not timed). Wall '
+                'time from handing out the configurations to the last summary (set-up of each '
+                'run included). Single run: median of the repeats, run_offline end to end '
+                '(set-up, run, RunLog); both engines give the same bits.', '']
 
     rec = res.get('recorder')
     out += ['## 4. Recorder (bench/bench_recorder.py, bench/results/recorder.json)', '']
@@ -316,16 +339,17 @@ def report(doc: dict) -> str:
                      f(get(r, 'cpu_cores', 'ping'), '.2f') + ' / ' +
                      f(get(r, 'cpu_cores', 'pong'), '.2f'),
                      '-' if 'error' not in r else f'ERROR {r["error"]}'])
+    kind = get(_rt(res, 500), 'executor') or 'single'
     loop500 = get(_rt(res, 500), 'latency_ms')
-    rtt = get(pp, 'executors', 'single', 'rtt_ms')
-    ans = get(pp, 'executors', 'single', 'answer_ms')
+    rtt = get(pp, 'executors', kind, 'rtt_ms')
+    ans = get(pp, 'executors', kind, 'answer_ms')
     ratio = lambda a, b: f(a / b, '.2f') if a and b else '-'      # noqa: E731
     out += ['## 5. Floor: rclpy ping-pong (Odometry -> WrenchStamped, LOOP QoS, two processes)',
             '', table(['executor', 'round trips', 'RTT p50 ms', 'RTT p99 ms', 'answer p50 ms',
                        'answer p99 ms', 'CPU ping / pong', 'error'], rows) if rows
             else not_run('pingpong', pp), '',
             f'Paced at {f(pp.get("rate_hz"), "g")} Hz. Answer: the loop\'s latency definition '
-            'without the law. Loop (500 Hz, SingleThreadedExecutor) over the floor: '
+            f'without the law. Loop (500 Hz, {kind} executor) over the floor (same executor): '
             f'p50 latency / RTT p50 = {ratio(get(loop500, "p50"), get(rtt, "p50"))}, '
             f'p50 latency / answer p50 = {ratio(get(loop500, "p50"), get(ans, "p50"))}, '
             f'p99 latency / answer p99 = {ratio(get(loop500, "p99"), get(ans, "p99"))}.', '']
@@ -337,15 +361,52 @@ def report(doc: dict) -> str:
     return '\n'.join(out)
 
 
+def latency_figure(res: dict, path: Path) -> str | None:
+    """Odometry -> command latency distribution (CDF) of each real-time run, one curve per
+    rate and executor, drawn to ``path``; its path, or None without data or matplotlib."""
+    runs = [r for r in get(res, 'realtime', 'runs') or [] if r.get('latency_ms_quantiles')]
+    if not runs:
+        return None
+    try:
+        import matplotlib
+        matplotlib.use('Agg')
+        import matplotlib.pyplot as plt
+    except ImportError:
+        return None
+    import numpy as np
+    fig, ax = plt.subplots(figsize=(7.5, 4.2))
+    share = np.linspace(0.0, 100.0, 201)
+    for r in runs:
+        q = r['latency_ms_quantiles']
+        ax.plot(q, share[:len(q)], label=f'{r["rate_hz"]} Hz ({r.get("executor", "single")}), '
+                                         f'p99 {get(r, "latency_ms", "p99"):.2f} ms')
+    ax.set_xscale('log')
+    ax.axvline(2.0, color='grey', linestyle=':', linewidth=1)
+    ax.set_xlabel('odometry -> command latency, ms (DDS source timestamps; log scale)')
+    ax.set_ylabel('share of commands, %')
+    ax.set_ylim(0, 100)
+    ax.grid(True, which='both', alpha=0.3)
+    ax.legend(fontsize=8, loc='lower right')
+    ax.set_title('Real-time loop over DDS, 4 processes (bench/run_all.py)', fontsize=10)
+    fig.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return str(path)
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument('--quick', action='store_true', help='short runs (about 2 minutes)')
     ap.add_argument('--full', action='store_true',
                     help='always run the full Case 1 over DDS (default: if predicted < 10 min)')
     ap.add_argument('--no-case1', action='store_true', help='never run the full Case 1 over DDS')
-    ap.add_argument('--realtime-executors', default='single',
-                    help='executors of the real-time loop, e.g. single,events (events: '
-                         'rclpy.experimental.EventsExecutor in the three project nodes)')
+    ap.add_argument('--realtime-executors', default=DEFAULT_EXECUTOR,
+                    help='executors of the real-time loop, e.g. events,single (events: '
+                         'rclpy.experimental.EventsExecutor in the three project nodes, their '
+                         'default; single: the SingleThreadedExecutor); the targets use events')
+    ap.add_argument('--figure', type=Path, default=BENCH / 'figures' / 'latency.png',
+                    help='where to draw the latency distributions of the real-time runs')
     ap.add_argument('--skip', default='', help='parts to skip: realtime,lockstep,offline,'
                                                'recorder,pingpong')
     ap.add_argument('--json', type=Path, default=RESULTS / 'bench.json')
@@ -368,7 +429,7 @@ def main(argv: list[str] | None = None) -> int:
         dur = 4.0 if q else 10.0
         runs = []
         for kind in filter(None, args.realtime_executors.split(',')):
-            name = 'realtime' if kind == 'single' else f'realtime-{kind}'
+            name = f'realtime-{kind}'
             part = _part('realtime_loop.py', ['--duration', f'{dur}', '--executor', kind],
                          name, 4 * (dur + 120))
             runs += part.get('runs') or []
@@ -393,7 +454,7 @@ def main(argv: list[str] | None = None) -> int:
     if 'offline' not in skip:
         res['offline'] = _part('offline_batch.py',
                                ['--repeats', '1' if q else '3',
-                                '--run-duration', '2' if q else '5'], 'offline', 1800)
+                                '--run-duration', '5' if q else '60'], 'offline', 1800)
     if 'recorder' not in skip:
         rec = run_recorder(q, 900)
         if rec is not None:
@@ -402,6 +463,7 @@ def main(argv: list[str] | None = None) -> int:
     doc['wall_s'] = time.monotonic() - t0
     doc['loadavg_at_end'] = loadavg()
     doc['targets'] = targets(res)
+    doc['figure'] = latency_figure(res, args.figure)
     text = report(doc)
     doc['report_markdown'] = text
     write_json(args.json, doc)
