@@ -1,5 +1,6 @@
 """The install is what `ros2 run` / `ros2 launch` need: ament index, lib/<pkg>/ executables,
 share/<pkg>/ config, package.xml; and the YAML defaults are the declared defaults."""
+import ast
 import os
 import signal
 import subprocess
@@ -15,6 +16,8 @@ from ament_index_python.packages import get_package_prefix, get_package_share_di
 from auv_adaptive_control.controller_config import CONTROLLER_PARAMETERS
 from auv_sim_plant.config import PLANT_PARAMETERS
 from auv_trajectory.config import TRAJECTORY_PARAMETERS
+
+REPO = Path(__file__).resolve().parents[1]
 
 REPO = Path(__file__).resolve().parents[1]
 EXECUTABLES = [('auv_trajectory', 'trajectory_node'), ('auv_sim_plant', 'plant_node'),
@@ -88,3 +91,62 @@ def test_package_xml_is_format_3_ament_python(package):
     assert root.find('export/build_type').text == 'ament_python'
     deps = {e.text for e in root.findall('exec_depend')}
     assert 'rclpy' in deps
+
+
+# Every dependency key must resolve with rosdep on Jazzy. Checked by hand against
+# ros/rosdistro (2026-12-16): jazzy/distribution.yaml at c3fd5fbf7f7f (the ROS packages'
+# release repositories: rclpy, ament_index, rcl_interfaces, common_interfaces, launch,
+# launch_ros; rosidl_runtime_py is a core package, ros-jazzy-rosidl-runtime-py) and
+# rosdep/python.yaml (the python3-* and pip keys; python3-rosbags-pip and
+# mcap-ros2-support are pip keys). There is no key for plain mcap, nor for zstandard.
+OWN_PACKAGES = {'auv_adaptive_control', 'auv_sim_plant', 'auv_trajectory'}
+ROS_PACKAGES = {'rclpy', 'ament_index_python', 'rosidl_runtime_py', 'rcl_interfaces',
+                'builtin_interfaces',
+                'rosgraph_msgs', 'std_msgs', 'geometry_msgs', 'nav_msgs', 'trajectory_msgs',
+                'diagnostic_msgs', 'std_srvs', 'launch', 'launch_ros'}
+ROSDEP_KEYS = {'python3-numpy', 'python3-yaml', 'python3-pytest', 'python3-hypothesis',
+               'python3-matplotlib', 'python3-rosbags-pip', 'mcap-ros2-support'}
+# third-party modules the packages import -> the key that installs them
+MODULE_KEYS = {'numpy': 'python3-numpy', 'yaml': 'python3-yaml', 'mcap': 'mcap-ros2-support',
+               'rclpy': 'rclpy', 'ament_index_python': 'ament_index_python',
+               'rosidl_runtime_py': 'rosidl_runtime_py',
+               'launch': 'launch', 'launch_ros': 'launch_ros',
+               'matplotlib': 'python3-matplotlib'}
+
+
+def _dependencies(package: str) -> dict[str, set[str]]:
+    root = ET.parse(REPO / package / 'package.xml').getroot()
+    return {tag: {e.text for e in root.findall(tag)}
+            for tag in ('depend', 'exec_depend', 'build_depend', 'test_depend')}
+
+
+@pytest.mark.parametrize('package', sorted(OWN_PACKAGES))
+def test_package_xml_keys_resolve_with_rosdep(package):
+    for tag, keys in _dependencies(package).items():
+        unknown = keys - OWN_PACKAGES - ROS_PACKAGES - ROSDEP_KEYS
+        assert not unknown, f'{package} {tag}: keys rosdep does not know: {sorted(unknown)}'
+
+
+@pytest.mark.parametrize('package', sorted(OWN_PACKAGES))
+def test_every_third_party_import_has_its_dependency_key(package):
+    deps = _dependencies(package)
+    run_keys = deps['depend'] | deps['exec_depend']
+    missing = set()
+    sources = [*(REPO / package / package).rglob('*.py'), *(REPO / package / 'launch').glob('*.py')]
+    for path in sources:
+        for node in ast.walk(ast.parse(path.read_text())):
+            names = ([a.name for a in node.names] if isinstance(node, ast.Import) else
+                     [node.module] if isinstance(node, ast.ImportFrom) and node.level == 0
+                     and node.module else [])
+            for name in names:
+                top = name.split('.')[0]
+                if top in sys.stdlib_module_names or top in OWN_PACKAGES:
+                    continue
+                if top.endswith(('_msgs', '_srvs', '_interfaces')):
+                    key = top
+                else:
+                    assert top in MODULE_KEYS, f'{path}: import {name}: which rosdep key?'
+                    key = MODULE_KEYS[top]
+                if key not in run_keys and key not in deps['test_depend']:
+                    missing.add((key, str(path.relative_to(REPO))))
+    assert not missing, f'imports without a dependency key: {sorted(missing)}'
