@@ -76,8 +76,10 @@ class ControllerNode(Node):
         self._alpha_pub = self.create_publisher(Float64MultiArray, topics.ALPHA_HAT,
                                                 qos.ESTIMATE)
         self._diag_pub = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
+        # raw: the window's bytes are parsed by cdr.py, ~20x faster than rclpy's
+        # deserialisation of its ~500 objects (a 500 Hz cycle lost at every window)
         self._ref_sub = self.create_subscription(MultiDOFJointTrajectory, topics.REFERENCE,
-                                                 self._on_reference, qos.REFERENCE)
+                                                 self._on_reference, qos.REFERENCE, raw=True)
         self._odom_sub = self.create_subscription(Odometry, topics.ODOM, self._on_odom,
                                                   qos.STATE_NEWEST)
         self._estop_sub = self.create_subscription(Bool, 'estop', self._on_estop, ESTOP_QOS)
@@ -143,12 +145,10 @@ class ControllerNode(Node):
         self.get_logger().warning(f'{what}: {detail} ({self.rejected[what]} so far)',
                                   throttle_duration_sec=1.0)
 
-    def _on_reference(self, msg: MultiDOFJointTrajectory) -> None:
+    def _on_reference(self, msg: MultiDOFJointTrajectory | bytes) -> None:
+        """A reference window: CDR bytes from the raw subscription (or a message)."""
         try:
             window = reference_window(msg)
-            if not all(np.all(np.isfinite(s.eta)) and np.all(np.isfinite(s.eta_dot))
-                       and np.all(np.isfinite(s.eta_ddot)) for s in window.samples):
-                raise ValueError('non-finite value')
         except ValueError as exc:
             self._reject('reference_invalid', str(exc))
             return

@@ -2,7 +2,7 @@
 frames or angles is in ``frames`` (pure), which the offline run calls the same way."""
 from __future__ import annotations
 
-from typing import Sequence
+from collections.abc import Sequence
 
 import numpy as np
 from geometry_msgs.msg import PoseStamped, Transform, Twist, WrenchStamped
@@ -11,6 +11,7 @@ from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 from trajectory_msgs.msg import MultiDOFJointTrajectory, MultiDOFJointTrajectoryPoint
 
 from . import frames
+from .cdr import FIELDS, reference_arrays, split_fields
 from .reference import ReferenceSample, ReferenceWindow
 from .timebase import ns_to_stamp, stamp_to_ns
 
@@ -87,29 +88,60 @@ def reference_message(t0_ns: int, dt_ns: int, samples: Sequence[ReferenceSample]
     return msg
 
 
-def reference_window(msg: MultiDOFJointTrajectory) -> ReferenceWindow:
-    """The samples of a reference message; ValueError if it is not a valid window."""
-    t0 = stamp_to_ns(msg.header.stamp)
-    times, samples = [], []
+def reference_window(msg: MultiDOFJointTrajectory | bytes) -> ReferenceWindow:
+    """The samples of a reference message, or of its CDR bytes (a raw subscription,
+    parsed by cdr.py); ValueError if it is not a valid window (a point without transform,
+    velocity or acceleration, a rotation that is not a unit quaternion, a non-finite
+    number, times not increasing)."""
+    if isinstance(msg, (bytes, bytearray, memoryview)):
+        t0, fields = reference_arrays(bytes(msg))
+    else:
+        t0, fields = stamp_to_ns(msg.header.stamp), _message_arrays(msg)
+    norm = np.sqrt(np.sum(fields['rotation'] ** 2, axis=1))
+    bad = ~(np.abs(norm - 1.0) <= 1e-3)                 # also catches NaN
+    if bad.any():
+        raise ValueError(f'reference rotation quaternion norm {norm[bad][0]:.6g} is not 1')
+    if not all(np.isfinite(fields[name]).all() for name in FIELDS):
+        raise ValueError('non-finite value in a reference point')
+    times = tuple(t0 + int(t) for t in fields['time_from_start'])
+    return ReferenceWindow(times, _WindowSamples(fields))
+
+
+class _WindowSamples(Sequence[ReferenceSample]):
+    """The samples of a window, each made when it is looked up (the controller uses one
+    or two of a window's 50 per odometry sample) by frames.reference_lists_from_fields,
+    as for every other reference."""
+
+    def __init__(self, fields: dict[str, np.ndarray]) -> None:
+        self._rows = [fields[name].tolist() for name in FIELDS]
+
+    def __len__(self) -> int:
+        return len(self._rows[0])
+
+    def __getitem__(self, i):
+        if isinstance(i, slice):
+            return [self[j] for j in range(*i.indices(len(self)))]
+        eta, eta_dot, eta_ddot = frames.reference_lists_from_fields(*(r[i] for r in self._rows))
+        return ReferenceSample(np.array(eta), np.array(eta_dot), np.array(eta_ddot))
+
+
+def _message_arrays(msg: MultiDOFJointTrajectory) -> dict[str, np.ndarray]:
+    """The fields of a deserialized window, as cdr.reference_arrays gives them."""
+    rows, times = [], []
     for point in msg.points:
         if not (point.transforms and point.velocities and point.accelerations):
             raise ValueError('reference point needs a transform, a velocity and an '
                              'acceleration')
         tr, vel, acc = point.transforms[0], point.velocities[0], point.accelerations[0]
-        r = tr.rotation
-        norm = (r.x * r.x + r.y * r.y + r.z * r.z + r.w * r.w) ** 0.5
-        if not abs(norm - 1.0) <= 1e-3:          # also catches NaN
-            raise ValueError(f'reference rotation quaternion norm {norm:.6g} is not 1')
-        eta, eta_dot, eta_ddot = frames.reference_from_fields(
-            (tr.translation.x, tr.translation.y, tr.translation.z),
-            (tr.rotation.x, tr.rotation.y, tr.rotation.z, tr.rotation.w),
-            (vel.linear.x, vel.linear.y, vel.linear.z),
-            (vel.angular.x, vel.angular.y, vel.angular.z),
-            (acc.linear.x, acc.linear.y, acc.linear.z),
-            (acc.angular.x, acc.angular.y, acc.angular.z))
-        times.append(t0 + stamp_to_ns(point.time_from_start))
-        samples.append(ReferenceSample(eta, eta_dot, eta_ddot))
-    return ReferenceWindow(tuple(times), tuple(samples))
+        rows.append((tr.translation.x, tr.translation.y, tr.translation.z,
+                     tr.rotation.x, tr.rotation.y, tr.rotation.z, tr.rotation.w,
+                     vel.linear.x, vel.linear.y, vel.linear.z,
+                     vel.angular.x, vel.angular.y, vel.angular.z,
+                     acc.linear.x, acc.linear.y, acc.linear.z,
+                     acc.angular.x, acc.angular.y, acc.angular.z))
+        times.append(stamp_to_ns(point.time_from_start))
+    return split_fields(np.array(rows, dtype=float).reshape(-1, 19),
+                        np.array(times, dtype=np.int64))
 
 
 def fill_pose(msg: PoseStamped, t_ns: int, eta: np.ndarray) -> PoseStamped:

@@ -9,7 +9,7 @@ from __future__ import annotations
 from typing import Any, Callable, Generic, TypeVar
 
 from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
-                                ParameterType, SetParametersResult)
+                                SetParametersResult)
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 

@@ -11,6 +11,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from nav_msgs.msg import Odometry
 from rclpy.parameter import Parameter
+from rclpy.serialization import serialize_message
 from std_msgs.msg import Bool
 
 from auv_adaptive_control import frames
@@ -147,7 +148,9 @@ def test_fuzzed_inputs_never_give_a_nan_or_out_of_limit_command(make_node, data,
         elif action == 'sane':
             node._on_odom(data.draw(sane_odometry(t_ns)))
         elif action == 'ref':
-            node._on_reference(data.draw(reference(t_ns)))
+            ref = data.draw(reference(t_ns))
+            # as the raw subscription delivers it (CDR bytes), or as a message object
+            node._on_reference(serialize_message(ref) if data.draw(st.booleans()) else ref)
         elif action == 'clock':
             t_ns = max(0, t_ns + data.draw(st.sampled_from([DT, DT, 10**9, -10**9])))
             set_clock(node, t_ns)

@@ -1,0 +1,163 @@
+"""Reading the reference window straight from its CDR bytes (a raw subscription).
+
+Why: rclpy turns a 50-point MultiDOFJointTrajectory into ~500 Python objects, 2.2 ms
+here, longer than a 500 Hz period, so the controller was late for a cycle or two at
+every window (bench/README). Walking the bytes with struct takes ~0.1 ms. The layout is
+the OMG CDR of ROS 2 (XCDR1, little-endian, the 4-byte encapsulation header first;
+every primitive aligned to its size counted from the end of that header). Anything that
+does not parse as a complete window raises ValueError; ``test_cdr.py`` checks that the
+result equals rclpy's deserialisation for random windows and never crashes on garbage.
+"""
+from __future__ import annotations
+
+import struct
+
+import numpy as np
+
+CDR_LE = b'\x00\x01'          # encapsulation kind CDR, little-endian
+_U32 = struct.Struct('<I')
+_TIME = struct.Struct('<iI')
+
+
+class CdrReader:
+    """A cursor over one serialized message."""
+
+    def __init__(self, data: bytes) -> None:
+        if len(data) < 4 or data[:2] != CDR_LE:
+            raise ValueError('not a little-endian CDR message (encapsulation '
+                             f'{bytes(data[:2]).hex() or "missing"})')
+        self._data = data
+        self._pos = 4
+
+    def _align(self, size: int) -> None:
+        self._pos += -(self._pos - 4) % size
+
+    def _take(self, size: int) -> int:
+        start = self._pos
+        if start + size > len(self._data):
+            raise ValueError(f'CDR message truncated at byte {start} (needs {size} more)')
+        self._pos = start + size
+        return start
+
+    def u32(self) -> int:
+        self._align(4)
+        return _U32.unpack_from(self._data, self._take(4))[0]
+
+    def count(self, min_item_bytes: int) -> int:
+        """A sequence length, refused if the rest of the message cannot hold it."""
+        n = self.u32()
+        if n * min_item_bytes > len(self._data) - self._pos:
+            raise ValueError(f'CDR sequence of {n} items does not fit in the message')
+        return n
+
+    def time(self) -> int:
+        """builtin_interfaces Time or Duration (int32 sec, uint32 nanosec) in ns."""
+        self._align(4)
+        sec, nsec = _TIME.unpack_from(self._data, self._take(8))
+        return sec * 1_000_000_000 + nsec
+
+    def string(self) -> str:
+        n = self.count(1)
+        if n == 0:
+            raise ValueError('CDR string without its terminating NUL')
+        start = self._take(n)
+        raw = self._data[start:start + n]
+        if raw[-1] != 0:
+            raise ValueError('CDR string without its terminating NUL')
+        return bytes(raw[:-1]).decode('utf-8', errors='replace')
+
+    def doubles(self, n: int) -> tuple[float, ...]:
+        self._align(8)
+        return struct.unpack_from(f'<{n}d', self._data, self._take(8 * n))
+
+    def done(self) -> bool:
+        return self._pos == len(self._data)
+
+
+FIELDS = ('translation', 'rotation', 'linear_velocity', 'angular_velocity',
+          'linear_acceleration', 'angular_acceleration')
+_WIDTHS = (3, 4, 3, 3, 3, 3)
+
+
+def reference_arrays(data: bytes) -> tuple[int, dict[str, np.ndarray]]:
+    """(header stamp ns, arrays) of a serialized trajectory_msgs/MultiDOFJointTrajectory:
+    per point (rows) the first transform's translation (n, 3) and rotation xyzw (n, 4),
+    the first velocity and acceleration (n, 3 each, linear and angular), and
+    ``time_from_start`` (n,) in ns; ValueError if a point lacks one of them.
+
+    The first point is walked field by field; when every point has one transform,
+    velocity and acceleration (what trajectory_node sends) the points repeat with the
+    same stride and numpy reads them all at once, else each point is walked."""
+    r = CdrReader(data)
+    t0 = r.time()
+    r.string()                                  # header.frame_id
+    for _ in range(r.count(5)):                 # joint_names
+        r.string()
+    n = r.count(20)                             # 3 sequence lengths + time_from_start
+    rows = np.empty((n, 19))
+    times = np.empty(n, dtype=np.int64)
+    if n == 0:
+        return t0, split_fields(rows, times)
+    first = r._pos
+    layout = _walk_point(r, rows, times, 0)
+    stride = r._pos - first
+    rest = len(data) - r._pos
+    if layout is not None and stride % 8 == 0 and rest == stride * (n - 1) and \
+            _read_regular(data, r._pos, n - 1, stride, layout, rows[1:], times[1:]):
+        r._pos = len(data)
+    else:
+        for i in range(1, n):
+            _walk_point(r, rows, times, i)
+    if not r.done():
+        raise ValueError('CDR message longer than a MultiDOFJointTrajectory')
+    return t0, split_fields(rows, times)
+
+
+def _walk_point(r: CdrReader, rows: np.ndarray, times: np.ndarray, i: int):
+    """Read point i into rows[i], times[i]; its layout (offsets from the point's start of
+    the three sequence lengths, the three first elements and the time) if each sequence
+    has exactly one element, else None."""
+    start = r._pos
+    offsets, values = [], []
+    single = True
+    for width in (7, 6, 6):
+        count_at = r._pos + (-(r._pos - 4) % 4)
+        k = r.count(8 * width)
+        items = [(r._pos + (-(r._pos - 4) % 8), r.doubles(width)) for _ in range(k)]
+        if not items:
+            raise ValueError('reference point needs a transform, a velocity and an '
+                             'acceleration')
+        single &= k == 1
+        offsets += [count_at - start, items[0][0] - start]
+        values.extend(items[0][1])
+    time_at = r._pos + (-(r._pos - 4) % 4)
+    times[i] = r.time()
+    rows[i] = values
+    return (*offsets, time_at - start) if single else None
+
+
+def _read_regular(data: bytes, pos: int, n: int, stride: int, layout, rows: np.ndarray,
+                  times: np.ndarray) -> bool:
+    """Points 1.. with point 0's layout, if each has one element per sequence (False:
+    they differ, walk them)."""
+    c1, d1, c2, d2, c3, d3, t = layout
+    block = np.frombuffer(data, dtype=np.uint8, count=n * stride, offset=pos).reshape(n, stride)
+    for c in (c1, c2, c3):
+        if not np.all(block[:, c:c + 4].view('<u4') == 1):
+            return False
+    rows[:, 0:7] = block[:, d1:d1 + 56].view('<f8')
+    rows[:, 7:13] = block[:, d2:d2 + 48].view('<f8')
+    rows[:, 13:19] = block[:, d3:d3 + 48].view('<f8')
+    sec_nsec = block[:, t:t + 8].view('<i4')
+    times[:] = sec_nsec[:, 0].astype(np.int64) * 1_000_000_000 + sec_nsec[:, 1].view('<u4')
+    return True
+
+
+def split_fields(rows: np.ndarray, times: np.ndarray) -> dict[str, np.ndarray]:
+    """Named column blocks of the (n, 19) point rows, and the times."""
+    out, col = {}, 0
+    for name, width in zip(FIELDS, _WIDTHS):
+        out[name] = rows[:, col:col + width]
+        col += width
+    out['time_from_start'] = times
+    return out

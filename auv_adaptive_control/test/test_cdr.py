@@ -1,0 +1,131 @@
+"""The reference window read from its CDR bytes equals rclpy's deserialisation, and any
+byte string that is not a window is refused with ValueError."""
+import math
+
+import numpy as np
+import pytest
+from geometry_msgs.msg import Transform, Twist
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from rclpy.serialization import serialize_message
+from trajectory_msgs.msg import MultiDOFJointTrajectory, MultiDOFJointTrajectoryPoint
+
+from auv_adaptive_control.cdr import reference_arrays
+from auv_adaptive_control.messages import reference_window
+
+finite = st.floats(-1e6, 1e6)
+specials = st.sampled_from([math.nan, math.inf, -math.inf, 0.0])
+texts = st.text(max_size=12)
+
+
+def _point(draw, t_rel_ns: int, counts=(1, 1, 1), valid=True) -> MultiDOFJointTrajectoryPoint:
+    values = finite if valid else st.one_of(finite, specials)
+
+    def transform() -> Transform:
+        tr = Transform()
+        tr.translation.x, tr.translation.y, tr.translation.z = (draw(values) for _ in range(3))
+        if valid or draw(st.booleans()):             # unit quaternions
+            half = draw(st.floats(-4.0, 4.0)) / 2
+            tr.rotation.z, tr.rotation.w = math.sin(half), math.cos(half)
+        else:
+            tr.rotation.x, tr.rotation.y, tr.rotation.z, tr.rotation.w = (
+                draw(values) for _ in range(4))
+        return tr
+
+    def twist() -> Twist:
+        tw = Twist()
+        for v in (tw.linear, tw.angular):
+            v.x, v.y, v.z = (draw(values) for _ in range(3))
+        return tw
+
+    p = MultiDOFJointTrajectoryPoint(transforms=[transform() for _ in range(counts[0])],
+                                     velocities=[twist() for _ in range(counts[1])],
+                                     accelerations=[twist() for _ in range(counts[2])])
+    p.time_from_start.sec, p.time_from_start.nanosec = divmod(t_rel_ns, 1_000_000_000)
+    return p
+
+
+@st.composite
+def windows(draw, irregular: bool = False) -> MultiDOFJointTrajectory:
+    msg = MultiDOFJointTrajectory()
+    msg.header.stamp.sec = draw(st.integers(0, 2**31 - 1))
+    msg.header.stamp.nanosec = draw(st.integers(0, 999_999_999))
+    msg.header.frame_id = draw(texts)
+    msg.joint_names = draw(st.lists(texts, max_size=3))
+    valid = draw(st.booleans())         # half the windows valid, half with bad numbers
+    n = draw(st.integers(0, 60))
+    steps = draw(st.lists(st.integers(-10 if not valid else 1, 10**9), min_size=n, max_size=n))
+    t, points = 0, []
+    for step in steps:
+        t = max(0, t + step)
+        counts = (tuple(draw(st.integers(0, 2)) for _ in range(3)) if irregular
+                  and draw(st.integers(0, 9)) == 0 else (1, 1, 1))
+        points.append(_point(draw, t, counts, valid))
+    msg.points = points
+    return msg
+
+
+def _outcome(thing):
+    try:
+        w = reference_window(thing)
+    except ValueError as exc:
+        return 'ValueError', str(exc)
+    return w.t_ns, [(s.eta.tolist(), s.eta_dot.tolist(), s.eta_ddot.tolist()) for s in w.samples]
+
+
+@settings(max_examples=300)
+@given(windows(irregular=True))
+def test_bytes_and_message_give_the_same_window_or_the_same_refusal(msg):
+    # NaN != NaN: compare the reprs (a window with NaN is refused anyway)
+    assert repr(_outcome(serialize_message(msg))) == repr(_outcome(msg))
+
+
+@settings(max_examples=100)
+@given(windows())
+def test_the_fast_regular_layout_reads_every_field(msg):
+    t0, fields = reference_arrays(serialize_message(msg))
+    assert t0 == msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+    expect = [[*(getattr(p.transforms[0].translation, a) for a in 'xyz'),
+               *(getattr(p.transforms[0].rotation, a) for a in 'xyzw'),
+               *(getattr(p.velocities[0].linear, a) for a in 'xyz'),
+               *(getattr(p.velocities[0].angular, a) for a in 'xyz'),
+               *(getattr(p.accelerations[0].linear, a) for a in 'xyz'),
+               *(getattr(p.accelerations[0].angular, a) for a in 'xyz')] for p in msg.points]
+    got = np.hstack([fields[k] for k in ('translation', 'rotation', 'linear_velocity',
+                                         'angular_velocity', 'linear_acceleration',
+                                         'angular_acceleration')])
+    np.testing.assert_array_equal(got, np.array(expect).reshape(-1, 19))
+    assert fields['time_from_start'].tolist() == [
+        p.time_from_start.sec * 1_000_000_000 + p.time_from_start.nanosec for p in msg.points]
+
+
+def test_every_truncation_of_a_window_is_refused():
+    msg = MultiDOFJointTrajectory()
+    msg.header.frame_id = 'odom_ned'
+    msg.joint_names = ['base_link']
+    points = []
+    for i in range(3):
+        p = MultiDOFJointTrajectoryPoint(transforms=[Transform()], velocities=[Twist()],
+                                         accelerations=[Twist()])
+        p.transforms[0].rotation.w = 1.0
+        p.time_from_start.nanosec = 10_000_000 * i
+        points.append(p)
+    msg.points = points
+    data = serialize_message(msg)
+    assert len(reference_window(data).samples) == 3
+    for cut in range(len(data)):
+        with pytest.raises(ValueError):
+            reference_window(data[:cut])
+    with pytest.raises(ValueError, match='longer than'):
+        reference_window(data + b'\0' * 8)
+    with pytest.raises(ValueError, match='little-endian CDR'):
+        reference_window(b'\x00\x00' + data[2:])     # big-endian encapsulation
+
+
+@settings(max_examples=300)
+@given(st.binary(max_size=400))
+def test_garbage_bytes_are_refused_with_value_error_only(data):
+    try:
+        reference_window(b'\x00\x01\x00\x00' + data)
+    except ValueError:
+        pass
