@@ -123,11 +123,12 @@ def check_batchable(runs: Sequence[_Run]) -> None:
 
 
 class _Streams:
-    """Standard normal draws of each run's generator, ``width`` per step, in blocks."""
+    """Standard normal draws of each run's generator, ``width`` per step, in blocks:
+    per step a list of ``width`` floats (one run) or of (N,) arrays (views, no copies)."""
 
-    def __init__(self, generators: list[np.random.Generator], width: int,
-                 column: Callable[[list[float]], Any]) -> None:
-        self._gens, self._width, self._column = generators, width, column
+    def __init__(self, generators: list[np.random.Generator], width: int) -> None:
+        self._gens, self._width = generators, width
+        self._one = len(generators) == 1
         self._block: np.ndarray | None = None
         self._row = DRAW_BLOCK
 
@@ -139,7 +140,7 @@ class _Streams:
             self._row = 0
         row = self._block[self._row]
         self._row += 1
-        return [self._column(v) for v in row]
+        return row[:, 0].tolist() if self._one else list(row)
 
 
 class _Summary:
@@ -238,7 +239,7 @@ def run_batch(configs: Sequence[SimConfig], keep_log: bool = False) -> BatchResu
     dist = [r.plant_cfg.disturbances for r in runs]
     noisy, gm = dist[0].noisy, dist[0].gauss_markov
     streams = [random_streams(d.seed) for d in dist]
-    noise = _Streams([s[1] for s in streams], 8, column) if noisy else None
+    noise = _Streams([s[1] for s in streams], 8) if noisy else None
     pose_std = per_entry(lambda r: r.plant_cfg.disturbances.noise_pose_std, 4)
     twist_std = per_entry(lambda r: r.plant_cfg.disturbances.noise_twist_std, 4)
     mean = per_entry(lambda r: r.plant_cfg.plant.current, 3)
@@ -249,7 +250,7 @@ def run_batch(configs: Sequence[SimConfig], keep_log: bool = False) -> BatchResu
         sigma = column([d.current_gm_sigma for d in dist])
         first_draw = [s[0].standard_normal(3) for s in streams]   # Disturbances.__init__
         current = [mean[i] + sigma * column([w[i] for w in first_draw]) for i in range(3)]
-        current_noise = _Streams([s[0] for s in streams], 3, column)
+        current_noise = _Streams([s[0] for s in streams], 3)
 
     n = steps + 1
     t_s = np.arange(n) * h
