@@ -1,8 +1,12 @@
-"""Reading the reference window straight from its CDR bytes (a raw subscription).
+"""The loop's big messages straight from and to their CDR bytes (raw subscriptions and
+raw publishes): the reference window and the odometry.
 
 Why: rclpy turns a 50-point MultiDOFJointTrajectory into ~500 Python objects, 2.2 ms
 here, longer than a 500 Hz period, so the controller was late for a cycle or two at
-every window (bench/README). Walking the bytes with struct takes ~0.1 ms. The layout is
+every window; building and serialising one took the trajectory node 1.2 ms. Walking the
+bytes with struct and numpy takes ~0.1 ms either way. An Odometry (two 36-double
+covariances) costs rclpy ~47 us to deserialise and ~25 us to fill and serialise; here
+~10 us each. The layout is
 the OMG CDR of ROS 2 (XCDR1, little-endian, the 4-byte encapsulation header first;
 every primitive aligned to its size counted from the end of that header). Anything that
 does not parse as a complete window raises ValueError; ``test_cdr.py`` checks that the
@@ -64,7 +68,8 @@ class CdrReader:
         raw = self._data[start:start + n]
         if raw[-1] != 0:
             raise ValueError('CDR string without its terminating NUL')
-        return bytes(raw[:-1]).decode('utf-8', errors='replace')
+        # up to the first NUL, as rclpy reads it (a C string)
+        return bytes(raw).split(b'\0', 1)[0].decode('utf-8', errors='replace')
 
     def doubles(self, n: int) -> tuple[float, ...]:
         self._align(8)
@@ -161,3 +166,86 @@ def split_fields(rows: np.ndarray, times: np.ndarray) -> dict[str, np.ndarray]:
         col += width
     out['time_from_start'] = times
     return out
+
+
+class CdrWriter:
+    """Serialises primitives with CDR alignment (zero padding), as rmw_fastrtps does."""
+
+    def __init__(self) -> None:
+        self._buf = bytearray(b'\x00\x01\x00\x00')
+
+    def _align(self, size: int) -> None:
+        self._buf += bytes(-(len(self._buf) - 4) % size)
+
+    def u32(self, value: int) -> None:
+        self._align(4)
+        self._buf += _U32.pack(value)
+
+    def time(self, ns: int) -> None:
+        sec, nsec = divmod(ns, 1_000_000_000)
+        self._align(4)
+        self._buf += _TIME.pack(sec, nsec)
+
+    def string(self, text: str) -> None:
+        raw = text.encode('utf-8') + b'\0'
+        self.u32(len(raw))
+        self._buf += raw
+
+    def doubles(self, values) -> None:
+        self._align(8)
+        self._buf += struct.pack(f'<{len(values)}d', *values)
+
+    def bytes(self) -> bytes:
+        return bytes(self._buf)
+
+
+def reference_bytes(t0_ns: int, dt_ns: int, points, frame_id: str, joint: str) -> bytes:
+    """The CDR bytes of the MultiDOFJointTrajectory that messages.reference_message
+    builds: ``points`` are frames.reference_fields tuples (translation, rotation xyzw,
+    linear and angular velocity, linear and angular acceleration), point i at
+    t0 + i dt. Byte for byte what rclpy serialises (test_cdr.py)."""
+    w = CdrWriter()
+    w.time(t0_ns)
+    w.string(frame_id)
+    w.u32(1)
+    w.string(joint)
+    w.u32(len(points))
+    for i, (tr, rot, lv, av, la, aa) in enumerate(points):
+        w.u32(1)
+        w.doubles((*tr, *rot))
+        w.u32(1)
+        w.doubles((*lv, *av))
+        w.u32(1)
+        w.doubles((*la, *aa))
+        w.time(i * dt_ns)
+    return w.bytes()
+
+
+ZERO_COVARIANCE = (0.0,) * 36
+
+
+def odometry_values(data: bytes) -> tuple[int, str, str, tuple[float, ...], tuple[float, ...]]:
+    """(stamp ns, frame_id, child_frame_id, pose (x, y, z, qx, qy, qz, qw), twist
+    (linear xyz, angular xyz)) of a serialized nav_msgs/Odometry; covariances skipped."""
+    r = CdrReader(data)
+    stamp = r.time()
+    frame_id, child = r.string(), r.string()
+    pose = r.doubles(7)
+    r.doubles(36)
+    twist = r.doubles(6)
+    r.doubles(36)
+    if not r.done():
+        raise ValueError('CDR message longer than an Odometry')
+    return stamp, frame_id, child, pose, twist
+
+
+def odometry_bytes(t_ns: int, frame_id: str, child_frame_id: str, pose, twist) -> bytes:
+    """A serialized nav_msgs/Odometry with zero covariances (the inverse of
+    :func:`odometry_values`)."""
+    w = CdrWriter()
+    w.time(t_ns)
+    w.string(frame_id)
+    w.string(child_frame_id)
+    w.doubles((*pose, *ZERO_COVARIANCE))
+    w.doubles((*twist, *ZERO_COVARIANCE))
+    return w.bytes()

@@ -42,12 +42,12 @@ from trajectory_msgs.msg import MultiDOFJointTrajectory
 from . import frames, qos, topics
 from .controller_config import CONTROLLER_PARAMETERS, ControllerNodeConfig
 from .controller_core import ControllerCore
-from .messages import (alpha_hat_message, fill_wrench, odometry_fields_ned, reference_window)
+from .messages import (alpha_hat_message, fill_wrench, odometry_fields, odometry_fields_ned,
+                       reference_window)
 from .node_main import run_node, wait_for_acks
 from .reference import ReferenceWindow
 from .ros_parameters import declare
 from .safety import Watchdog, jump_problem, odometry_problem
-from .timebase import stamp_to_ns
 
 # e-stop is latched: a late-joining controller still sees the last state
 ESTOP_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
@@ -81,7 +81,7 @@ class ControllerNode(Node):
         self._ref_sub = self.create_subscription(MultiDOFJointTrajectory, topics.REFERENCE,
                                                  self._on_reference, qos.REFERENCE, raw=True)
         self._odom_sub = self.create_subscription(Odometry, topics.ODOM, self._on_odom,
-                                                  qos.STATE_NEWEST)
+                                                  qos.STATE_NEWEST, raw=True)
         self._estop_sub = self.create_subscription(Bool, 'estop', self._on_estop, ESTOP_QOS)
         self.create_service(Trigger, '~/reset_estimates', self._on_reset)
         self.create_service(SetBool, '~/freeze_adaptation', self._on_freeze)
@@ -158,20 +158,23 @@ class ControllerNode(Node):
             pending, self._pending = self._pending, None
             self._answer(*pending)
 
-    def _on_odom(self, msg: Odometry) -> None:
-        if msg.header.frame_id not in self.config.odom_frame_ids:
-            self._reject('odom_frame', f'frame_id {msg.header.frame_id!r} not in '
+    def _on_odom(self, msg: Odometry | bytes) -> None:
+        """Odometry: CDR bytes from the raw subscription (or a message)."""
+        try:
+            odom = odometry_fields(msg)
+        except ValueError as exc:
+            self._reject('odom_invalid', str(exc))
+            return
+        if odom.frame_id not in self.config.odom_frame_ids:
+            self._reject('odom_frame', f'frame_id {odom.frame_id!r} not in '
                          f'{list(self.config.odom_frame_ids)}')
             return
-        p, q = msg.pose.pose.position, msg.pose.pose.orientation
-        lin, ang = msg.twist.twist.linear, msg.twist.twist.angular
-        problem = odometry_problem((p.x, p.y, p.z), (q.x, q.y, q.z, q.w),
-                                   (lin.x, lin.y, lin.z), (ang.x, ang.y, ang.z))
+        problem = odometry_problem(odom.position, odom.orientation, odom.linear, odom.angular)
         if problem:                     # checked as sent, before any frame conversion
             self._reject('odom_invalid', problem)
             return
-        position, orientation, linear, angular = odometry_fields_ned(msg)
-        t_ns = stamp_to_ns(msg.header.stamp)
+        position, orientation, linear, angular = odometry_fields_ned(odom)
+        t_ns = odom.stamp_ns
         if self._last_t_ns is not None and t_ns <= self._last_t_ns:
             # a source restarted (time far back: a new plant or a replayed log) or the
             # watchdog had tripped: start a new time history, keep the estimate
@@ -194,7 +197,7 @@ class ControllerNode(Node):
             self._reject('odom_jump', jump)
             return
         self._watchdog.feed_odom(self._now_ns() / 1e9)
-        self._wrench.header.frame_id = msg.child_frame_id or frames.BODY_FRAME
+        self._wrench.header.frame_id = odom.child_frame_id or frames.BODY_FRAME
         eta, eta_dot = frames.state_from_odometry(position, orientation, linear, angular)
         self._pending = None
         self._answer(t_ns, eta, eta_dot, position)

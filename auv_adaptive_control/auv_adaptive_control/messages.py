@@ -3,6 +3,7 @@ frames or angles is in ``frames`` (pure), which the offline run calls the same w
 from __future__ import annotations
 
 from collections.abc import Sequence
+from typing import NamedTuple
 
 import numpy as np
 from geometry_msgs.msg import PoseStamped, Transform, Twist, WrenchStamped
@@ -10,7 +11,7 @@ from nav_msgs.msg import Odometry
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 from trajectory_msgs.msg import MultiDOFJointTrajectory, MultiDOFJointTrajectoryPoint
 
-from . import frames
+from . import cdr, frames
 from .cdr import FIELDS, reference_arrays, split_fields
 from .reference import ReferenceSample, ReferenceWindow
 from .timebase import ns_to_stamp, stamp_to_ns
@@ -26,15 +27,34 @@ def _xyzw(q, values) -> None:
     q.x, q.y, q.z, q.w = values
 
 
+class OdometryFields(NamedTuple):
+    """What an Odometry carries for the loop, in the convention of its frame ids."""
+
+    stamp_ns: int
+    frame_id: str
+    child_frame_id: str
+    position: tuple[float, float, float]
+    orientation: tuple[float, float, float, float]      # x, y, z, w
+    linear: tuple[float, float, float]
+    angular: tuple[float, float, float]
+
+
+def _wire_odometry(eta: np.ndarray, nu: np.ndarray, frame_id: str, child_frame_id: str):
+    """(position, orientation, linear, angular) to send for NED pose ``eta`` and FRD body
+    twist ``nu``: REP-103 ENU / FLU unless the frame ids are *_ned / *_frd."""
+    pos, quat, lin, ang = frames.odometry_fields(eta, nu)
+    if not frames.is_ned(frame_id):
+        pos, quat = frames.ned_to_enu_pose(pos, quat)
+    if not frames.is_frd(child_frame_id):
+        lin, ang = frames.flu_to_frd(lin, ang)
+    return pos, quat, lin, ang
+
+
 def fill_odometry(msg: Odometry, t_ns: int, eta: np.ndarray, nu: np.ndarray) -> Odometry:
     """NED pose and FRD body twist into ``msg``, converted to REP-103 ENU / FLU when the
     frame ids the caller set on ``msg`` are not *_ned / *_frd (the inverse of
     :func:`odometry_fields_ned`)."""
-    pos, quat, lin, ang = frames.odometry_fields(eta, nu)
-    if not frames.is_ned(msg.header.frame_id):
-        pos, quat = frames.ned_to_enu_pose(pos, quat)
-    if not frames.is_frd(msg.child_frame_id):
-        lin, ang = frames.flu_to_frd(lin, ang)
+    pos, quat, lin, ang = _wire_odometry(eta, nu, msg.header.frame_id, msg.child_frame_id)
     ns_to_stamp(t_ns, msg.header.stamp)
     _xyz(msg.pose.pose.position, pos)
     _xyzw(msg.pose.pose.orientation, quat)
@@ -43,24 +63,51 @@ def fill_odometry(msg: Odometry, t_ns: int, eta: np.ndarray, nu: np.ndarray) -> 
     return msg
 
 
-def odometry_fields_ned(msg: Odometry) -> tuple[tuple[float, ...], ...]:
-    """(position, orientation, linear, angular) of ``msg`` in NED world / FRD body,
-    converted from REP-103 ENU/FLU if its frame ids are not *_ned / *_frd."""
+def odometry_bytes(t_ns: int, eta: np.ndarray, nu: np.ndarray, frame_id: str,
+                   child_frame_id: str) -> bytes:
+    """:func:`fill_odometry`, serialised (zero covariances), for a raw publish."""
+    pos, quat, lin, ang = _wire_odometry(eta, nu, frame_id, child_frame_id)
+    return cdr.odometry_bytes(t_ns, frame_id, child_frame_id, (*pos, *quat), (*lin, *ang))
+
+
+def odometry_fields(msg: Odometry | bytes) -> OdometryFields:
+    """The fields of an Odometry message or of its CDR bytes (ValueError if the bytes
+    are not an Odometry)."""
+    if isinstance(msg, (bytes, bytearray, memoryview)):
+        stamp, frame_id, child, pose, twist = cdr.odometry_values(bytes(msg))
+        return OdometryFields(stamp, frame_id, child, pose[:3], pose[3:], twist[:3], twist[3:])
     p, q = msg.pose.pose.position, msg.pose.pose.orientation
     lin, ang = msg.twist.twist.linear, msg.twist.twist.angular
-    position, orientation = (p.x, p.y, p.z), (q.x, q.y, q.z, q.w)
-    linear, angular = (lin.x, lin.y, lin.z), (ang.x, ang.y, ang.z)
-    if not frames.is_ned(msg.header.frame_id):
+    return OdometryFields(stamp_to_ns(msg.header.stamp), msg.header.frame_id,
+                          msg.child_frame_id, (p.x, p.y, p.z), (q.x, q.y, q.z, q.w),
+                          (lin.x, lin.y, lin.z), (ang.x, ang.y, ang.z))
+
+
+def odometry_fields_ned(msg: Odometry | bytes | OdometryFields) -> tuple[tuple[float, ...], ...]:
+    """(position, orientation, linear, angular) of ``msg`` in NED world / FRD body,
+    converted from REP-103 ENU/FLU if its frame ids are not *_ned / *_frd."""
+    f = msg if isinstance(msg, OdometryFields) else odometry_fields(msg)
+    position, orientation, linear, angular = f.position, f.orientation, f.linear, f.angular
+    if not frames.is_ned(f.frame_id):
         position, orientation = frames.enu_to_ned_pose(position, orientation)
-    if not frames.is_frd(msg.child_frame_id):
+    if not frames.is_frd(f.child_frame_id):
         linear, angular = frames.flu_to_frd(linear, angular)
     return position, orientation, linear, angular
 
 
-def odometry_state(msg: Odometry) -> tuple[int, np.ndarray, np.ndarray]:
+def odometry_state(msg: Odometry | bytes) -> tuple[int, np.ndarray, np.ndarray]:
     """(t_ns, eta, eta') in the NED world frame (whatever convention ``msg`` is in)."""
-    eta, eta_dot = frames.state_from_odometry(*odometry_fields_ned(msg))
-    return stamp_to_ns(msg.header.stamp), eta, eta_dot
+    f = odometry_fields(msg)
+    eta, eta_dot = frames.state_from_odometry(*odometry_fields_ned(f))
+    return f.stamp_ns, eta, eta_dot
+
+
+def reference_bytes(t0_ns: int, dt_ns: int, samples: Sequence[ReferenceSample],
+                    frame_id: str) -> bytes:
+    """:func:`reference_message`, serialised (for a raw publish, ~10x cheaper)."""
+    return cdr.reference_bytes(t0_ns, dt_ns, [frames.reference_fields(s.eta, s.eta_dot,
+                                                                      s.eta_ddot)
+                                              for s in samples], frame_id, REFERENCE_JOINT)
 
 
 def reference_message(t0_ns: int, dt_ns: int, samples: Sequence[ReferenceSample],

@@ -1,5 +1,6 @@
-"""The reference window read from its CDR bytes equals rclpy's deserialisation, and any
-byte string that is not a window is refused with ValueError."""
+"""The reference window and the odometry read from (and written to) their CDR bytes equal
+rclpy's (de)serialisation, and any byte string that is not one is refused with
+ValueError."""
 import math
 
 import numpy as np
@@ -7,11 +8,14 @@ import pytest
 from geometry_msgs.msg import Transform, Twist
 from hypothesis import given, settings
 from hypothesis import strategies as st
-from rclpy.serialization import serialize_message
+from rclpy.serialization import deserialize_message, serialize_message
+from nav_msgs.msg import Odometry
 from trajectory_msgs.msg import MultiDOFJointTrajectory, MultiDOFJointTrajectoryPoint
 
 from auv_adaptive_control.cdr import reference_arrays
-from auv_adaptive_control.messages import reference_window
+from auv_adaptive_control.messages import (fill_odometry, odometry_bytes, odometry_fields,
+                                           reference_bytes, reference_message, reference_window)
+from auv_adaptive_control.reference import ReferenceSample
 
 finite = st.floats(-1e6, 1e6)
 specials = st.sampled_from([math.nan, math.inf, -math.inf, 0.0])
@@ -127,5 +131,77 @@ def test_every_truncation_of_a_window_is_refused():
 def test_garbage_bytes_are_refused_with_value_error_only(data):
     try:
         reference_window(b'\x00\x01\x00\x00' + data)
+    except ValueError:
+        pass
+
+
+vectors = st.lists(st.floats(-1e6, 1e6), min_size=4, max_size=4).map(np.array)
+
+
+@settings(max_examples=100)
+@given(t0=st.integers(0, 2**31 * 10**9 - 1), dt=st.integers(1, 10**7), frame=texts,
+       samples=st.lists(st.tuples(vectors, vectors, vectors), max_size=60))
+def test_written_window_bytes_are_what_rclpy_serialises(t0, dt, frame, samples):
+    samples = [ReferenceSample(*s) for s in samples]
+    ours = reference_bytes(t0, dt, samples, frame)
+    theirs = serialize_message(reference_message(t0, dt, samples, frame))
+    # equal but for the padding, which rclpy leaves uninitialised (ours: zeros)
+    assert len(ours) == len(theirs)
+    assert deserialize_message(ours, MultiDOFJointTrajectory) == \
+        deserialize_message(theirs, MultiDOFJointTrajectory)
+
+
+@st.composite
+def odometries(draw) -> Odometry:
+    msg = Odometry()
+    msg.header.stamp.sec = draw(st.integers(-2**31, 2**31 - 1))
+    msg.header.stamp.nanosec = draw(st.integers(0, 999_999_999))
+    msg.header.frame_id, msg.child_frame_id = draw(texts), draw(texts)
+    any_value = st.one_of(finite, specials)
+    p, q = msg.pose.pose.position, msg.pose.pose.orientation
+    p.x, p.y, p.z, q.x, q.y, q.z, q.w = (draw(any_value) for _ in range(7))
+    for v in (msg.twist.twist.linear, msg.twist.twist.angular):
+        v.x, v.y, v.z = (draw(any_value) for _ in range(3))
+    msg.pose.covariance = [draw(finite) for _ in range(36)]
+    msg.twist.covariance = [draw(finite) for _ in range(36)]
+    return msg
+
+
+@settings(max_examples=200)
+@given(odometries())
+def test_odometry_bytes_read_as_the_message(msg):
+    data = serialize_message(msg)
+    # what a subscriber receives (a frame id with a NUL in it ends there)
+    assert repr(odometry_fields(data)) == repr(odometry_fields(deserialize_message(data,
+                                                                                 Odometry)))
+
+
+@settings(max_examples=100)
+@given(t_ns=st.integers(0, 2**31 * 10**9 - 1), eta=vectors, nu=vectors,
+       convention=st.sampled_from([('odom_ned', 'base_link_frd'), ('odom', 'base_link')]))
+def test_written_odometry_is_what_fill_odometry_serialises(t_ns, eta, nu, convention):
+    ours = odometry_bytes(t_ns, eta, nu, *convention)
+    msg = Odometry()
+    msg.header.frame_id, msg.child_frame_id = convention
+    theirs = serialize_message(fill_odometry(msg, t_ns, eta, nu))
+    assert len(ours) == len(theirs)
+    assert deserialize_message(ours, Odometry) == deserialize_message(theirs, Odometry)
+
+
+def test_every_truncation_of_an_odometry_is_refused():
+    data = odometry_bytes(5, np.zeros(4), np.zeros(4), 'odom_ned', 'base_link_frd')
+    assert odometry_fields(data).frame_id == 'odom_ned'
+    for cut in range(len(data)):
+        with pytest.raises(ValueError):
+            odometry_fields(data[:cut])
+    with pytest.raises(ValueError, match='longer than'):
+        odometry_fields(data + b'\0' * 8)
+
+
+@settings(max_examples=300)
+@given(st.binary(max_size=700))
+def test_garbage_odometry_bytes_are_refused_with_value_error_only(data):
+    try:
+        odometry_fields(b'\x00\x01\x00\x00' + data)
     except ValueError:
         pass

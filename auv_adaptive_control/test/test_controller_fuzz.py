@@ -143,14 +143,16 @@ def test_fuzzed_inputs_never_give_a_nan_or_out_of_limit_command(make_node, data,
     for _ in range(data.draw(st.integers(1, 25))):
         action = data.draw(st.sampled_from(['odom', 'odom', 'sane', 'sane', 'ref', 'ref',
                                             'clock', 'tick', 'estop', 'diag']))
+        raw = data.draw(st.booleans())     # CDR bytes, as the raw subscription gives them
         if action == 'odom':
-            node._on_odom(data.draw(odometry(t_ns)))
+            msg = data.draw(odometry(t_ns))
+            node._on_odom(serialize_message(msg) if raw else msg)
         elif action == 'sane':
-            node._on_odom(data.draw(sane_odometry(t_ns)))
+            msg = data.draw(sane_odometry(t_ns))
+            node._on_odom(serialize_message(msg) if raw else msg)
         elif action == 'ref':
             ref = data.draw(reference(t_ns))
-            # as the raw subscription delivers it (CDR bytes), or as a message object
-            node._on_reference(serialize_message(ref) if data.draw(st.booleans()) else ref)
+            node._on_reference(serialize_message(ref) if raw else ref)
         elif action == 'clock':
             t_ns = max(0, t_ns + data.draw(st.sampled_from([DT, DT, 10**9, -10**9])))
             set_clock(node, t_ns)

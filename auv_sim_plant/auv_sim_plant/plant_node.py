@@ -34,7 +34,7 @@ from rclpy.task import Future
 from rosgraph_msgs.msg import Clock
 
 from auv_adaptive_control import frames, qos, topics
-from auv_adaptive_control.messages import fill_odometry, wrench_vector
+from auv_adaptive_control.messages import odometry_bytes, wrench_vector
 from auv_adaptive_control.node_main import run_node, wait_for_acks
 from auv_adaptive_control.ros_parameters import declare
 from auv_adaptive_control.timebase import ns_to_stamp, seconds
@@ -57,8 +57,7 @@ class PlantNode(Node):
         self._tau = np.zeros(4)
         self._tau_wall = -math.inf
         self.rejected_commands = 0
-        self._odom_msg = Odometry()
-        self._odom_msg.header.frame_id, self._odom_msg.child_frame_id = (
+        self._odom_frames = (
             (frames.WORLD_FRAME, frames.BODY_FRAME) if cfg.frame_convention == 'ned'
             else ('odom', 'base_link'))       # REP-103 ENU / FLU, as many drivers publish
         self._clock_msg = Clock()
@@ -159,7 +158,8 @@ class PlantNode(Node):
         if resend or self._k % self.config.clock_every == 0:
             ns_to_stamp(self.t_ns, self._clock_msg.clock)
             self._clock_pub.publish(self._clock_msg)
-        self._odom_pub.publish(fill_odometry(self._odom_msg, self.t_ns, eta, nu))
+        # serialised by cdr.py (zero covariances): cheaper than filling a message
+        self._odom_pub.publish(odometry_bytes(self.t_ns, eta, nu, *self._odom_frames))
         self._last_sent_wall = time.monotonic()
 
     def close(self) -> None:

@@ -12,7 +12,9 @@ import pytest
 import rclpy
 import yaml
 from hypothesis import given, settings, strategies as st
+from nav_msgs.msg import Odometry
 from rclpy.parameter import Parameter
+from rclpy.serialization import deserialize_message
 
 from auv_adaptive_control import frames
 from auv_adaptive_control.controller_config import CONTROLLER_PARAMETERS
@@ -395,7 +397,8 @@ def test_plant_node_resends_the_same_measurement_and_matches_the_core(plant_cont
         node._publish_state()
         node._publish_state()                       # a lockstep resend
         node._finish_or_step(tau)
-        msgs = node._odom_pub.messages
+        # the plant publishes serialized odometry (a raw publish)
+        msgs = [deserialize_message(m, Odometry) for m in node._odom_pub.messages]
         assert len(msgs) == 3 and msgs[0] == msgs[1] and msgs[1] != msgs[2]
         # the same numbers as the core, called as the offline run calls it
         cfg = PLANT_PARAMETERS.build_from(overrides)

@@ -37,7 +37,7 @@ from trajectory_msgs.msg import MultiDOFJointTrajectory
 from auv_adaptive_control import qos, topics
 from auv_adaptive_control.node_main import run_node
 from auv_adaptive_control.frames import wrap_angle
-from auv_adaptive_control.messages import fill_pose, reference_message
+from auv_adaptive_control.messages import fill_pose, reference_bytes
 from auv_adaptive_control.reference import ReferenceSample
 from auv_adaptive_control.ros_parameters import declare
 from auv_adaptive_control.timebase import seconds, stamp_to_ns
@@ -178,7 +178,8 @@ class TrajectoryNode(Node):
         t0 = self._t_start_ns + rel0
         samples = [self._sampler(seconds(rel0 + i * cfg.dt_ns))
                    for i in range(cfg.horizon_steps)]
-        self._ref_pub.publish(reference_message(t0, cfg.dt_ns, samples, cfg.frame_id))
+        # serialised by cdr.py: rclpy's message objects took 1.2 ms per 50-point window
+        self._ref_pub.publish(reference_bytes(t0, cfg.dt_ns, samples, cfg.frame_id))
         self._pose_msg.header.frame_id = cfg.frame_id
         self._pose_pub.publish(fill_pose(self._pose_msg, t0, samples[0].eta))
         self._window_end_ns = t0 + (cfg.horizon_steps - 1) * cfg.dt_ns
