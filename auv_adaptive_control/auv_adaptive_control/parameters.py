@@ -5,10 +5,11 @@ Pure (no rclpy): ``ros_parameters`` turns a spec into declared ROS parameters.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any, Callable, Generic, Mapping, Sequence, TypeVar
 
 Core = TypeVar('Core')
+BUILD_CACHE_SIZE = 256
 
 
 @dataclass(frozen=True)
@@ -39,6 +40,8 @@ class NodeParameters(Generic[Core]):
     node_name: str
     specs: tuple[ParamSpec, ...]
     build: Callable[[Mapping[str, Any]], Core]
+    _built: dict[str, Core] = field(default_factory=dict, init=False, compare=False,
+                                    repr=False)
 
     def defaults(self) -> dict[str, Any]:
         return {s.name: s.default for s in self.specs}
@@ -56,7 +59,20 @@ class NodeParameters(Generic[Core]):
         return values
 
     def build_from(self, overrides: Mapping[str, Any] | None = None) -> Core:
-        return self.build(self.values(overrides))
+        """The core built from the defaults updated with ``overrides``.
+
+        Cores are frozen, so equal values give the same object: remembered (up to
+        BUILD_CACHE_SIZE of them), because a batch of a thousand runs that differ only in
+        a seed builds the same trajectory a thousand times (a tenth of its set-up)."""
+        values = self.values(overrides)
+        key = repr(sorted(values.items()))    # exact: repr round-trips floats
+        core = self._built.get(key)
+        if core is None:
+            core = self.build(values)         # a ValueError is raised, never remembered
+            if len(self._built) >= BUILD_CACHE_SIZE:
+                self._built.clear()
+            self._built[key] = core
+        return core
 
 
 def coerce(spec: ParamSpec, value: Any) -> Any:
