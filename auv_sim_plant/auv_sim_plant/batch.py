@@ -202,6 +202,76 @@ class _Summary:
         }
 
 
+class _BatchDisturbances:
+    """disturbances.Disturbances for every run at once: the same seeded streams, the same
+    draws in the same order (measurement noise once per state, the Gauss-Markov current
+    once per step after the first)."""
+
+    def __init__(self, runs: Sequence[_Run], per_entry, column, h: float) -> None:
+        dist = [r.plant_cfg.disturbances for r in runs]
+        self.noisy, self.gauss_markov = dist[0].noisy, dist[0].gauss_markov
+        streams = [random_streams(d.seed) for d in dist]
+        self._noise = _Streams([s[1] for s in streams], 8) if self.noisy else None
+        self._pose_std = per_entry(lambda r: r.plant_cfg.disturbances.noise_pose_std, 4)
+        self._twist_std = per_entry(lambda r: r.plant_cfg.disturbances.noise_twist_std, 4)
+        self._mean = per_entry(lambda r: r.plant_cfg.plant.current, 3)
+        self._current = list(self._mean)
+        if self.gauss_markov:
+            a_b = [gm_coefficients(d.current_gm_time_constant, d.current_gm_sigma, h)
+                   for d in dist]
+            self._a, self._b = column([v[0] for v in a_b]), column([v[1] for v in a_b])
+            sigma = column([d.current_gm_sigma for d in dist])
+            first = [s[0].standard_normal(3) for s in streams]    # as in __init__
+            self._current = [self._mean[i] + sigma * column([w[i] for w in first])
+                             for i in range(3)]
+            self._current_noise = _Streams([s[0] for s in streams], 3)
+
+    def measure(self, eta: list, nu: list) -> tuple[list, list]:
+        if not self.noisy:
+            return eta, nu
+        w = self._noise.next()
+        return ([eta[i] + self._pose_std[i] * w[i] for i in range(4)],
+                [nu[i] + self._twist_std[i] * w[4 + i] for i in range(4)])
+
+    def current(self, k: int) -> list:
+        """The world current over step k (steps taken in order, as the plant takes them)."""
+        if self.gauss_markov and k > 0:
+            w, mean = self._current_noise.next(), self._mean
+            self._current = [mean[i] + self._a * (self._current[i] - mean[i]) + self._b * w[i]
+                             for i in range(3)]
+        return self._current
+
+
+class _OneRunLog:
+    """The samples of a one-run batch: what summarize() needs, or all of a RunLog."""
+
+    def __init__(self, full: bool) -> None:
+        self.full = full
+        self.eta, self.eta_d, self.tau = [], [], []      # flat lists: one array at the end
+        self.rest: tuple[list, ...] = ([], [], [], []) if full else ()
+
+    def add(self, eta, eta_d, tau, theta, eta_dot, eta_d_dot, eta_d_ddot) -> None:
+        self.eta.extend(eta)
+        self.eta_d.extend(eta_d)
+        self.tau.extend(tau)
+        for rows, v in zip(self.rest, (theta, eta_dot, eta_d_dot, eta_d_ddot)):
+            rows.extend(v)
+
+    def run_log(self, run: _Run, dt_ns: int, final_theta: list, law_frame: str) -> RunLog:
+        def rows(flat: list[float], width: int = 4) -> np.ndarray:
+            return np.array(flat).reshape(-1, width)
+
+        names = run.controller.law.names
+        theta = self.rest[0] if self.full else final_theta
+        extra = dict(zip(('eta_dot', 'eta_d_dot', 'eta_d_ddot'), map(rows, self.rest[1:])))
+        eta = rows(self.eta)
+        return RunLog(t_ns=np.arange(len(eta), dtype=np.int64) * dt_ns, eta=eta,
+                      eta_d=rows(self.eta_d), tau_body=rows(self.tau),
+                      theta_hat=rows(theta, len(names)), names=names,
+                      theta_true=true_parameters('paper', run.plant), law_frame=law_frame,
+                      **extra)
+
+
 def run_batch(configs: Sequence[SimConfig], keep_log: bool = False) -> BatchResult:
     """Simulate every configuration of ``configs`` (see the module docstring for what
     they may vary in) and summarise each run."""
@@ -220,8 +290,7 @@ def run_batch(configs: Sequence[SimConfig], keep_log: bool = False) -> BatchResu
         return [column([float(get(r)[i]) for r in runs]) for i in range(size)]
 
     first = runs[0]
-    cfg0 = first.plant_cfg
-    dt_ns, steps = cfg0.dt_ns, cfg0.steps
+    dt_ns, steps = first.plant_cfg.dt_ns, first.plant_cfg.steps
     h = seconds(dt_ns)
     body_model = first.plant.model == 'body'
     plant = SimpleNamespace(model=first.plant.model,
@@ -230,56 +299,34 @@ def run_batch(configs: Sequence[SimConfig], keep_log: bool = False) -> BatchResu
                             damping_quadratic=per_entry(lambda r: r.plant.damping_quadratic, 4))
     x = per_entry(lambda r: initial_state(r.plant, r.plant_cfg.initial_pose,
                                           r.plant_cfg.initial_twist), 8)
-    law = [r.controller.law for r in runs]
-    lam, k_d = per_entry(lambda r: r.controller.law.lam, 4), per_entry(lambda r: r.controller.law.k_d, 4)
+    lam = per_entry(lambda r: r.controller.law.lam, 4)
+    k_d = per_entry(lambda r: r.controller.law.k_d, 4)
     gamma = per_entry(lambda r: r.controller.law.gamma, 8)
     theta = per_entry(lambda r: r.controller.law.theta0, 8)
     rotates = first.controller.inertial_to_body      # the paper law's force is world-frame
-
-    dist = [r.plant_cfg.disturbances for r in runs]
-    noisy, gm = dist[0].noisy, dist[0].gauss_markov
-    streams = [random_streams(d.seed) for d in dist]
-    noise = _Streams([s[1] for s in streams], 8) if noisy else None
-    pose_std = per_entry(lambda r: r.plant_cfg.disturbances.noise_pose_std, 4)
-    twist_std = per_entry(lambda r: r.plant_cfg.disturbances.noise_twist_std, 4)
-    mean = per_entry(lambda r: r.plant_cfg.plant.current, 3)
-    current = list(mean)
-    if gm:
-        a_b = [gm_coefficients(d.current_gm_time_constant, d.current_gm_sigma, h) for d in dist]
-        gm_a, gm_b = column([v[0] for v in a_b]), column([v[1] for v in a_b])
-        sigma = column([d.current_gm_sigma for d in dist])
-        first_draw = [s[0].standard_normal(3) for s in streams]   # Disturbances.__init__
-        current = [mean[i] + sigma * column([w[i] for w in first_draw]) for i in range(3)]
-        current_noise = _Streams([s[0] for s in streams], 3)
+    disturbances = _BatchDisturbances(runs, per_entry, column, h)
+    no_current = (0.0, 0.0, 0.0)
 
     n = steps + 1
     t_s = np.arange(n) * h
     summary = None if one else _Summary(n_runs, steps)
-    # one run: the samples summarize() needs (all of a RunLog with keep_log)
-    log_eta, log_eta_d, log_tau = [], [], []
-    log_rest: tuple[list, ...] = ([], [], [], []) if keep_log else ()
+    log = _OneRunLog(keep_log) if one else None
     diverged = np.zeros(n_runs, dtype=bool)
-    traj = first.trajectory
     integrate = dt_ns <= MAX_GAP_NS
     gap_s = dt_ns / 1e9
     last_rate: list | None = None
     wall0 = time.perf_counter()
     with np.errstate(all='ignore'):          # a diverged run's NaN is reported, not warned
         for k in range(n):
-            # the plant's measurement (Disturbances.measure), as odometry carries it
-            psi_true = x[3]
-            nu = x[4:] if body_model else list(rotate_to_body(psi_true, x[4:], xp))
-            eta = x[:4]
-            if noisy:
-                w = noise.next()
-                eta = [eta[i] + pose_std[i] * w[i] for i in range(4)]
-                nu = [nu[i] + twist_std[i] * w[4 + i] for i in range(4)]
+            # the plant's measurement (pose_and_body_twist, Disturbances.measure)
+            nu = x[4:] if body_model else list(rotate_to_body(x[3], x[4:], xp))
+            eta, nu = disturbances.measure(x[:4], nu)
             # the odometry message and back (frames.odometry_fields, state_from_odometry)
             psi = quaternion_to_yaw(*yaw_to_quaternion(eta[3], xp), xp)
             eta_m = [eta[0], eta[1], eta[2], psi]
             eta_dot_m = rotate_to_world(psi, nu, xp)
             # the reference, shared by all runs, through its message too
-            s = sample(traj, seconds(k * dt_ns))
+            s = sample(first.trajectory, seconds(k * dt_ns))
             eta_d, eta_d_dot, eta_d_ddot = frames.reference_lists_from_fields(
                 *frames.reference_fields(s.eta, s.eta_dot, s.eta_ddot))
             # the controller (AdaptiveController.update, ControllerCore.step)
@@ -291,23 +338,15 @@ def run_batch(configs: Sequence[SimConfig], keep_log: bool = False) -> BatchResu
             _, tau_law, last_rate = paper_law_axes(e_p, e_v, eta_d_dot, eta_d_ddot, theta,
                                                    lam, k_d, gamma)
             tau = list(rotate_to_body(psi, tau_law, xp)) if rotates else tau_law
-            if one:       # flat lists: one np.array at the end instead of one per row
-                log_eta.extend(eta_m)
-                log_eta_d.extend(eta_d)
-                log_tau.extend(tau)
-                if keep_log:
-                    for rows, v in zip(log_rest, (theta, eta_dot_m, eta_d_dot, eta_d_ddot)):
-                        rows.extend(v)
+            if one:
+                log.add(eta_m, eta_d, tau, theta, eta_dot_m, eta_d_dot, eta_d_ddot)
             else:
-                summary.add(k, float(t_s[k]), e_p, tau_law if rotates else tau)
+                summary.add(k, float(t_s[k]), e_p, tau_law)
             if k == steps:
                 break
-            # the plant's step, with the current over step k (Disturbances.current)
-            if gm and k > 0:
-                w = current_noise.next()
-                current = [mean[i] + gm_a * (current[i] - mean[i]) + gm_b * w[i]
-                           for i in range(3)]
-            x = rk4(x, tau, plant, current if body_model else (0.0, 0.0, 0.0), h, xp)
+            # the plant's step, with the current over step k
+            current = disturbances.current(k) if body_model else no_current
+            x = rk4(x, tau, plant, current, h, xp)
             if one:
                 if not math.isfinite(sum(x)):     # (a NaN or inf in x; cheaper than 8 checks)
                     raise SimulationDiverged(f'the state became non-finite at t = '
@@ -318,20 +357,12 @@ def run_batch(configs: Sequence[SimConfig], keep_log: bool = False) -> BatchResu
             diverged |= ~np.isfinite(np.array(x)).all(axis=0)
     wall = time.perf_counter() - wall0
 
-    names = law[0].names
     law_frame = 'world' if rotates else 'body'
     if one:
-        def rows(flat: list[float]) -> np.ndarray:
-            return np.array(flat).reshape(-1, 4)
-
-        theta_log, *rates_log = log_rest or (list(theta), None, None, None)
-        log = RunLog(t_ns=np.arange(n, dtype=np.int64) * dt_ns, eta=rows(log_eta),
-                     eta_d=rows(log_eta_d), tau_body=rows(log_tau),
-                     theta_hat=np.array(theta_log).reshape(-1, len(theta)), names=names,
-                     theta_true=true_parameters('paper', first.plant), law_frame=law_frame,
-                     **({} if not keep_log else dict(zip(
-                         ('eta_dot', 'eta_d_dot', 'eta_d_ddot'), map(rows, rates_log)))))
-        return BatchResult([summarize(log)], diverged, steps, wall, log if keep_log else None)
+        run_log = log.run_log(first, dt_ns, theta, law_frame)
+        return BatchResult([summarize(run_log)], diverged, steps, wall,
+                           run_log if keep_log else None)
+    names = first.controller.law.names
     summaries = [summary.result(i, t_s, theta, names, true_parameters('paper', r.plant),
                                 law_frame) for i, r in enumerate(runs)]
     return BatchResult(summaries, diverged, steps, wall)
