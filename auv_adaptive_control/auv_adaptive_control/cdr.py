@@ -6,11 +6,13 @@ here, longer than a 500 Hz period, so the controller was late for a cycle or two
 every window; building and serialising one took the trajectory node 1.2 ms. Walking the
 bytes with struct and numpy takes ~0.1 ms either way. An Odometry (two 36-double
 covariances) costs rclpy ~47 us to deserialise and ~25 us to fill and serialise; here
-~10 us each. The layout is
-the OMG CDR of ROS 2 (XCDR1, little-endian, the 4-byte encapsulation header first;
-every primitive aligned to its size counted from the end of that header). Anything that
-does not parse as a complete window raises ValueError; ``test_cdr.py`` checks that the
-result equals rclpy's deserialisation for random windows and never crashes on garbage.
+~10 us each.
+
+The layout is the OMG CDR of ROS 2 (XCDR1, little-endian, the 4-byte encapsulation header
+first; every primitive aligned to its size counted from the end of that header; padding
+written as zeros, which rclpy leaves uninitialised). Anything that does not parse as a
+complete message raises ValueError. ``test_cdr.py`` checks both directions against
+rclpy's own (de)serialisation for random messages, and garbage and truncations.
 """
 from __future__ import annotations
 
@@ -76,7 +78,9 @@ class CdrReader:
         return struct.unpack_from(f'<{n}d', self._data, self._take(8 * n))
 
     def done(self) -> bool:
-        return self._pos == len(self._data)
+        """At the end (but for up to 3 bytes of padding to a 4-byte boundary, which a
+        serializer may add after the last field)."""
+        return 0 <= len(self._data) - self._pos < 4
 
 
 FIELDS = ('translation', 'rotation', 'linear_velocity', 'angular_velocity',

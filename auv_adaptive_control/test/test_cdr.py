@@ -120,6 +120,7 @@ def test_every_truncation_of_a_window_is_refused():
     for cut in range(len(data)):
         with pytest.raises(ValueError):
             reference_window(data[:cut])
+    assert len(reference_window(data + b'\xaa' * 3).samples) == 3   # end padding is fine
     with pytest.raises(ValueError, match='longer than'):
         reference_window(data + b'\0' * 8)
     with pytest.raises(ValueError, match='little-endian CDR'):
