@@ -332,11 +332,11 @@ class RecorderNode(Node):
 
 
 class _StopSignals:
-    """SIGINT and SIGTERM request a clean stop: a flag plus a wake-up of the executor.
+    """SIGINT and SIGTERM request a clean stop: a flag plus a wake-up of the wait.
 
     rclpy's own handlers are not installed: they shut the context down at once, and the
     messages DDS had already delivered could no longer be taken. A Python handler alone
-    runs only when the executor's wait returns, so Python also writes the signal to a
+    runs only when the wait returns, so Python also writes the signal to a
     wake-up pipe, and a helper thread turns that into a guard-condition trigger.
     """
 
@@ -368,7 +368,7 @@ class _StopSignals:
             if wake is not None:
                 try:
                     wake()
-                except Exception:       # executor already gone: nothing to wake
+                except Exception:       # node already gone: nothing to wake
                     pass
 
     @property
