@@ -101,10 +101,10 @@ def check_batchable(runs: Sequence[_Run]) -> None:
         c = r.controller
         if c.law_name != 'paper':
             raise ValueError(f'run {i}: the batch simulates the paper law only, got '
-                             f'{c.law_name!r} (use run_offline)')
+                             f'{c.law_name!r} (the general engine of run_offline does)')
         if c.adaptation.active or any(c.saturation):
             raise ValueError(f'run {i}: the batch simulates unmodified adaptation without '
-                             'saturation (use run_offline)')
+                             'saturation (the general engine of run_offline does)')
         same = {'trajectory': r.trajectory == first.trajectory,
                 'plant model': r.plant.model == first.plant.model,
                 'dt': r.plant_cfg.dt_ns == first.plant_cfg.dt_ns,

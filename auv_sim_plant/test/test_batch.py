@@ -5,6 +5,7 @@ import pytest
 
 from auv_adaptive_control.metrics import max_abs_difference, summarize
 from auv_sim_plant.batch import run_batch, unsupported
+from auv_sim_plant.cli import main as auv_sim
 from auv_sim_plant.offline import SimulationDiverged, run_offline
 from auv_sim_plant.scenario import SimConfig
 
@@ -103,3 +104,13 @@ def test_the_general_engine_is_used_where_the_lean_one_does_not_apply():
         run_offline(config, engine='fast')
     with pytest.raises(ValueError, match='keep_log is for a batch of one'):
         run_batch([SimConfig(duration=1.0)] * 2, keep_log=True)
+
+
+def test_auv_sim_engine_flag(tmp_path, capsys):
+    out = tmp_path / 's.json'
+    assert auv_sim(['--duration', '5', '--engine', 'lean', '--quiet', '--summary', str(out)]) == 0
+    assert '"engine": "lean"' in out.read_text()
+    with pytest.raises(SystemExit) as exc:
+        auv_sim(['--law', 'slotine-li', '--plant', 'body', '--duration', '5', '--engine', 'lean'])
+    assert exc.value.code == 2
+    assert 'lean engine does not simulate' in capsys.readouterr().err
