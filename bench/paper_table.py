@@ -64,9 +64,9 @@ def main(argv=None) -> int:
     args.json.parent.mkdir(parents=True, exist_ok=True)
     args.json.write_text(json.dumps(results, indent=1))
     print(table(results))
-    print(f'\n(alpha_hat final, d33: ' + ', '.join(
+    print('\n(alpha_hat final, d33: ' + ', '.join(
         f'{r["config"]["scenario"]}/{r["config"]["plant"]}/{r["config"]["gamma"]}: '
-        f'{r["alpha_hat_final"]["d33"]:.4g}' for r in results) + f'; true 225.76)')
+        f'{r["alpha_hat_final"]["d33"]:.4g}' for r in results) + '; true 225.76)')
     return 0
 
 

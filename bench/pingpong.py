@@ -18,7 +18,6 @@ timeout); a ping process starts its pong peer and stops it by pid.
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import subprocess
 import sys

@@ -75,7 +75,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument('--json', type=Path, default=RESULTS / 'realtime.json')
     args = ap.parse_args(argv)
     domain = args.domain_id if args.domain_id is not None else \
-        DOMAIN['realtime' if args.executor == 'single' else 'realtime_events']
+        DOMAIN['realtime_best_effort' if args.loop_reliability == 'best_effort' else
+               'realtime' if args.executor == 'single' else 'realtime_events']
     runs = []
     for rate in (int(r) for r in args.rates.split(',') if r):
         t = time.monotonic()

@@ -133,8 +133,10 @@ DEFAULT_EXECUTOR = 'events'     # the nodes' default (node_main.py, AUV_EXECUTOR
 
 
 def _rt(results: dict, rate: int) -> dict | None:
-    """The real-time run at ``rate`` with the nodes' default executor (else any)."""
-    runs = [r for r in get(results, 'realtime', 'runs') or [] if r.get('rate_hz') == rate]
+    """The real-time run at ``rate`` with the nodes' defaults: their executor (else any)
+    and reliable subscriptions."""
+    runs = [r for r in get(results, 'realtime', 'runs') or [] if r.get('rate_hz') == rate
+            and r.get('loop_reliability', 'reliable') == 'reliable']
     return next((r for r in runs if r.get('executor') == DEFAULT_EXECUTOR),
                 runs[0] if runs else None)
 
@@ -252,8 +254,9 @@ def report(doc: dict) -> str:
     for r in rt.get('runs') or []:
         per = r.get('per_process') or {}
         rows.append([
-            f'{r["rate_hz"]} Hz' + ('' if r.get('executor', 'single') == 'single'
-                                    else f' ({r["executor"]})'),
+            f'{r["rate_hz"]} Hz ({r.get("executor", "single")}'
+            + ('' if r.get('loop_reliability', 'reliable') == 'reliable'
+               else ', best-effort subscriptions') + ')',
             f(r.get('achieved_rate_hz'), '.1f', ' Hz'),
             pct(r.get('on_time_share')), pct(r.get('within_dt_share')),
             f(get(r, 'latency_ms', 'p50'), '.3f'), f(get(r, 'latency_ms', 'p99'), '.2f'),
@@ -378,8 +381,11 @@ def latency_figure(res: dict, path: Path) -> str | None:
     share = np.linspace(0.0, 100.0, 201)
     for r in runs:
         q = r['latency_ms_quantiles']
-        ax.plot(q, share[:len(q)], label=f'{r["rate_hz"]} Hz ({r.get("executor", "single")}), '
-                                         f'p99 {get(r, "latency_ms", "p99"):.2f} ms')
+        best_effort = r.get('loop_reliability', 'reliable') == 'best_effort'
+        ax.plot(q, share[:len(q)], linestyle='--' if best_effort else '-',
+                label=f'{r["rate_hz"]} Hz ({r.get("executor", "single")}'
+                      f'{", best effort" if best_effort else ""}), '
+                      f'p99 {get(r, "latency_ms", "p99"):.2f} ms')
     ax.set_xscale('log')
     ax.axvline(2.0, color='grey', linestyle=':', linewidth=1)
     ax.set_xlabel('odometry -> command latency, ms (DDS source timestamps; log scale)')
@@ -405,6 +411,8 @@ def main(argv: list[str] | None = None) -> int:
                     help='executors of the real-time loop, e.g. events,single (events: '
                          'rclpy.experimental.EventsExecutor in the three project nodes, their '
                          'default; single: the SingleThreadedExecutor); the targets use events')
+    ap.add_argument('--no-best-effort', action='store_true',
+                    help='skip the real-time rows with best-effort loop subscriptions')
     ap.add_argument('--figure', type=Path, default=BENCH / 'figures' / 'latency.png',
                     help='where to draw the latency distributions of the real-time runs')
     ap.add_argument('--skip', default='', help='parts to skip: realtime,lockstep,offline,'
@@ -435,6 +443,13 @@ def main(argv: list[str] | None = None) -> int:
             runs += part.get('runs') or []
             if 'error' in part and not part.get('runs'):
                 res.setdefault('realtime', {})['error'] = part['error']
+        if not args.no_best_effort:
+            # the opt-in lever (loop_reliability: best_effort), at the two high rates
+            part = _part('realtime_loop.py', ['--duration', f'{dur}', '--executor',
+                                              DEFAULT_EXECUTOR, '--rates', '500,1000',
+                                              '--loop-reliability', 'best_effort'],
+                         'realtime-best-effort', 2 * (dur + 120))
+            runs += part.get('runs') or []
         res.setdefault('realtime', {})['runs'] = runs
     if 'lockstep' not in skip:
         dur = 10.0 if q else 20.0

@@ -66,3 +66,29 @@ def test_realtime_dds_run_completes_and_tracks(tmp_path, domain_id):
     # a wall-clock loop may skip a sample now and then, but not many
     assert len(result.log.t_ns) >= 0.9 * 401
     assert max(abs(v) for v in summarize(result.log)['final_abs_error'].values()) < 0.05
+
+
+def test_best_effort_loop_subscriptions_lockstep_equals_offline_and_realtime_runs(
+        tmp_path, domain_id):
+    """loop_reliability best_effort (controller, plant, recorder): same numbers in
+    lockstep, the bag still lists the publishers' reliable QoS, and realtime runs."""
+    import yaml
+    cfg = SimConfig(scenario='paper-circle', duration=5.0, loop_reliability='best_effort')
+    result = run_dds(cfg, tmp_path / 'bag', domain_id=domain_id)
+    assert result.ok, (result.status, result.exit_codes, result.logs)
+    assert_same_run(result.log, run_offline(cfg))
+    meta = yaml.safe_load((tmp_path / 'bag' / 'metadata.yaml').read_text())
+    topics = {t['topic_metadata']['name']: t['topic_metadata']
+              for t in meta['rosbag2_bagfile_information']['topics_with_message_count']}
+    assert [q['reliability'] for q in topics['/auv/odom']['offered_qos_profiles']] == \
+        ['reliable']
+    realtime = SimConfig(scenario='paper-circle', start='reference', duration=3.0,
+                         clock='realtime', loop_reliability='best_effort')
+    rt = run_dds(realtime, None, domain_id=domain_id)
+    assert rt.ok, (rt.status, rt.exit_codes, rt.logs)
+    assert len(rt.log.t_ns) >= 0.9 * 301
+
+
+def test_loop_reliability_is_refused_unless_known():
+    with pytest.raises(ValueError, match='loop_reliability'):
+        SimConfig(loop_reliability='sometimes')

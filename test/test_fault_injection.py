@@ -404,3 +404,26 @@ def test_controller_and_recorder_refuse_invalid_run_time_values(ctx118, tmp_path
     finally:
         rec.close()
         rec.destroy_node()
+
+
+def test_plant_and_recorder_subscriptions_follow_loop_reliability(ctx118, tmp_path):
+    from rclpy.qos import ReliabilityPolicy
+
+    from auv_adaptive_control.recorder_node import RecorderNode
+    from auv_sim_plant.plant_node import PlantNode
+    best_effort = Parameter('loop_reliability', value='best_effort')
+    plant = PlantNode(context=ctx118, parameter_overrides=[best_effort])
+    try:
+        assert plant._cmd_sub.qos_profile.reliability == ReliabilityPolicy.BEST_EFFORT
+        assert plant._odom_pub.qos_profile.reliability == ReliabilityPolicy.RELIABLE
+    finally:
+        plant.destroy_node()
+    rec = RecorderNode(context=ctx118, parameter_overrides=[
+        best_effort, Parameter('bag_dir', value=str(tmp_path / 'bag'))])
+    try:
+        subs = [s.subscription for s in rec._sinks.values() if s.subscription is not None]
+        assert subs and all(s.qos_profile.reliability == ReliabilityPolicy.BEST_EFFORT
+                            for s in subs)
+    finally:
+        rec.close()
+        rec.destroy_node()

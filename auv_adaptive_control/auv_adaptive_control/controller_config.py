@@ -10,6 +10,7 @@ from .law import GAMMA_PRESETS, PAPER_K_D, PAPER_LAMBDA, PaperLawParams
 from .parameters import NodeParameters, ParamSpec
 from .slotine_li import SLOTINE_LI_GAMMA_RECOMMENDED, PDParams, SlotineLiParams
 from .timebase import to_ns
+from .topics import LOOP_RELIABILITY
 from .validation import choice, finite_scalar, finite_vector
 
 # Table 1: the vehicle the controller is told about (scaled by alpha0_fraction at start)
@@ -42,6 +43,7 @@ class ControllerNodeConfig:
     watchdog_action: str = 'zero'
     max_speed: float = 10.0
     odom_frame_ids: tuple[str, ...] = ('odom_ned', 'odom')
+    loop_reliability: str = 'reliable'
 
 
 def nominal_theta(law_name: str, v: Mapping[str, Any]) -> list[float]:
@@ -96,7 +98,9 @@ def _build(v: Mapping[str, Any]) -> ControllerNodeConfig:
                                        low_open=True),
         watchdog_action=choice('watchdog_action', v['watchdog_action'], WATCHDOG_ACTIONS),
         max_speed=finite_scalar('max_speed', v['max_speed'], low=0.0),
-        odom_frame_ids=frame_ids)
+        odom_frame_ids=frame_ids,
+        loop_reliability=choice('loop_reliability', v['loop_reliability'],
+                                LOOP_RELIABILITY))
 
 
 CONTROLLER_PARAMETERS: NodeParameters[ControllerNodeConfig] = NodeParameters(
@@ -142,6 +146,10 @@ CONTROLLER_PARAMETERS: NodeParameters[ControllerNodeConfig] = NodeParameters(
         ParamSpec('watchdog_action', 'zero', 'while tripped or e-stopped: zero (publish a '
                   'zero wrench) or hold (publish nothing: the driver keeps its last command)',
                   choices=WATCHDOG_ACTIONS),
+        ParamSpec('loop_reliability', 'reliable', 'reliability this node\'s loop '
+                  'subscriptions request: reliable, or best_effort (less CPU at high rates, '
+                  'no retransmission; publishers stay reliable)', read_only=True,
+                  choices=LOOP_RELIABILITY),
         ParamSpec('max_speed', 10.0, 'odometry whose position moves faster than this (m/s) '
                   'plus 1 m between samples is rejected as a jump; 0 disables the check',
                   low=0.0, high=1000.0),

@@ -80,8 +80,9 @@ class ControllerNode(Node):
         # deserialisation of its ~500 objects (a 500 Hz cycle lost at every window)
         self._ref_sub = self.create_subscription(MultiDOFJointTrajectory, topics.REFERENCE,
                                                  self._on_reference, qos.REFERENCE, raw=True)
+        odom_qos = qos.subscription(qos.STATE_NEWEST, self.config.loop_reliability)
         self._odom_sub = self.create_subscription(Odometry, topics.ODOM, self._on_odom,
-                                                  qos.STATE_NEWEST, raw=True)
+                                                  odom_qos, raw=True)
         self._estop_sub = self.create_subscription(Bool, 'estop', self._on_estop, ESTOP_QOS)
         self.create_service(Trigger, '~/reset_estimates', self._on_reset)
         self.create_service(SetBool, '~/freeze_adaptation', self._on_freeze)

@@ -9,6 +9,8 @@ from __future__ import annotations
 
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
+from .topics import LOOP_RELIABILITY
+
 LOOP = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
                   reliability=ReliabilityPolicy.RELIABLE,
                   durability=DurabilityPolicy.VOLATILE)
@@ -24,3 +26,22 @@ CLOCK = LOOP          # /clock, published by the plant
 STATE_NEWEST = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
                           reliability=ReliabilityPolicy.RELIABLE,
                           durability=DurabilityPolicy.VOLATILE)
+
+# Subscriptions of the loop may request best effort instead (parameter loop_reliability
+# of the controller, plant and recorder): every publisher stays reliable, so it still
+# matches any subscriber (a vehicle driver's default QoS is reliable), but a reliable
+# writer whose readers are all best effort runs no acknowledgement protocol. Measured at
+# 1 kHz (bench/realtime_loop.py --loop-reliability): 1.32-1.40 -> 1.19-1.25 cores; with
+# the recorder still reliable nothing was gained. The price: no retransmission to these
+# subscribers (lockstep recovers a lost sample by the plant's resend, a bag may miss a
+# message when the machine is overloaded).
+def subscription(profile: QoSProfile, loop_reliability: str) -> QoSProfile:
+    """``profile`` as a subscription requests it under ``loop_reliability``."""
+    if loop_reliability not in LOOP_RELIABILITY:
+        raise ValueError(f'loop_reliability must be one of {", ".join(LOOP_RELIABILITY)}, '
+                         f'got {loop_reliability!r}')
+    if loop_reliability == 'reliable':
+        return profile
+    return QoSProfile(history=profile.history, depth=profile.depth,
+                      reliability=ReliabilityPolicy.BEST_EFFORT,
+                      durability=profile.durability)

@@ -39,6 +39,7 @@ from .bag.reader import BagError, message_class
 from .bag.writer import BagWriter, message_definition, qos_profile_map, type_hash
 from .parameters import NodeParameters, ParamSpec
 from .ros_parameters import declare
+from .validation import choice
 
 GATE_POLL_S = 0.1       # how often the start gate looks at the graph
 GATE_SETTLE_S = 0.5     # after every publisher is matched, so discovery has settled
@@ -68,6 +69,7 @@ class RecorderConfig:
     topics: tuple[str, ...]
     run_metadata: Mapping[str, Mapping[str, str]]
     gate_topic: str
+    loop_reliability: str = 'reliable'
 
 
 def parse_run_metadata(text: str) -> dict[str, dict[str, str]]:
@@ -95,7 +97,9 @@ def _build(values: Mapping[str, Any]) -> RecorderConfig:
     if not names or any(not t for t in names):
         raise ValueError(f'topics must be a non-empty list of topic names, got {list(names)}')
     return RecorderConfig(bag_dir, names, parse_run_metadata(str(values['run_metadata'])),
-                          str(values['gate_topic']))
+                          str(values['gate_topic']),
+                          choice('loop_reliability', values['loop_reliability'],
+                                 topics.LOOP_RELIABILITY))
 
 
 RECORDER_PARAMETERS: NodeParameters[RecorderConfig] = NodeParameters(
@@ -114,6 +118,11 @@ RECORDER_PARAMETERS: NodeParameters[RecorderConfig] = NodeParameters(
         ParamSpec('gate_topic', topics.ODOM,
                   'Subscribed last, once every other topic has a matched publisher: the '
                   '"recorder ready" signal', read_only=True),
+        ParamSpec('loop_reliability', 'reliable', 'reliability the subscriptions request: '
+                  'reliable (no message lost while the publishers keep it), or best_effort '
+                  '(less CPU for every loop node at high rates; a message can be lost when '
+                  'the machine is overloaded)', read_only=True,
+                  choices=topics.LOOP_RELIABILITY),
     ),
     build=_build,
 )
@@ -218,9 +227,10 @@ class RecorderNode(Node):
     def _subscribe(self, name: str) -> None:
         sink = self._sinks[name]
         offered = TOPIC_QOS[self._qos_key(name)]
-        request = QoSProfile(history=HistoryPolicy.KEEP_LAST,
-                             depth=max(offered.depth, RECORDER_DEPTH),
-                             reliability=offered.reliability, durability=offered.durability)
+        request = qos.subscription(
+            QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=max(offered.depth, RECORDER_DEPTH),
+                       reliability=offered.reliability, durability=offered.durability),
+            self._params.core.loop_reliability)
         sink.subscription = self.create_subscription(
             message_class(sink.type_name), name, sink.on_message, request, raw=True)
 

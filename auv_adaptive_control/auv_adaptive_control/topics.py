@@ -12,6 +12,8 @@ REFERENCE_POSE = 'reference/pose'
 ALPHA_HAT = 'alpha_hat'
 CLOCK = '/clock'
 DEFAULT_NAMESPACE = 'auv'
+# what the loop's subscriptions may request (qos.subscription; parameter loop_reliability)
+LOOP_RELIABILITY = ('reliable', 'best_effort')
 
 # topic (relative) -> ROS type name, for the recorder and the bag tools
 TYPES: dict[str, str] = {

@@ -36,6 +36,8 @@
     watchdog_timeout: 0.5
     # while tripped or e-stopped: zero (publish a zero wrench) or hold (publish nothing: the driver keeps its last command)
     watchdog_action: 'zero'
+    # reliability this node's loop subscriptions request: reliable, or best_effort (less CPU at high rates, no retransmission; publishers stay reliable) [read-only]
+    loop_reliability: 'reliable'
     # odometry whose position moves faster than this (m/s) plus 1 m between samples is rejected as a jump; 0 disables the check
     max_speed: 10.0
     # accepted world frame ids of odometry; *_ned is NED, any other ENU (REP-103), converted on input; the child frame *_frd is FRD, any other FLU, and the wrench is published in the child frame's convention

@@ -284,3 +284,18 @@ def test_diagnostics_report_mode_and_rejections(node):
     values = {kv.key: kv.value for kv in got[0].status[0].values}
     assert values['mode'] == 'waiting' and values['rejected_odom_invalid'] == '0'
     assert 'estimates_in_bounds' in values and 'saturated_axes' in values
+
+
+def test_loop_reliability_sets_what_the_odometry_subscription_requests(ros_context):
+    from rclpy.qos import ReliabilityPolicy
+    for value, expect in (('reliable', ReliabilityPolicy.RELIABLE),
+                          ('best_effort', ReliabilityPolicy.BEST_EFFORT)):
+        n = ControllerNode(context=ros_context,
+                           parameter_overrides=[Parameter('loop_reliability', value=value)])
+        try:
+            assert n._odom_sub.qos_profile.reliability == expect
+            assert n._cmd_pub.qos_profile.reliability == ReliabilityPolicy.RELIABLE
+        finally:
+            n.destroy_node()
+    with pytest.raises(ValueError, match='loop_reliability'):
+        qos.subscription(qos.STATE, 'sometimes')

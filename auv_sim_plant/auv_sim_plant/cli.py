@@ -153,6 +153,10 @@ def build_parser() -> argparse.ArgumentParser:
                    'or modified adaptation), bit-identical and faster; auto = lean where it '
                    'applies')
     p.add_argument('--clock', choices=CLOCK_MODES, default='lockstep')
+    p.add_argument('--loop-reliability', choices=('reliable', 'best_effort'),
+                   default='reliable',
+                   help='dds: what the loop subscriptions of controller, plant and recorder '
+                   'request; best_effort saves CPU at high rates (publishers stay reliable)')
     p.add_argument('--bag', type=Path, metavar='DIR',
                    help='bag directory (dds; default bags/<scenario>-<UTC time>)')
     p.add_argument('--no-bag', action='store_true', help='dds: keep no bag')
@@ -202,6 +206,7 @@ def config_from_args(args: argparse.Namespace) -> SimConfig:
     return SimConfig(scenario=args.scenario, plant=args.plant, law=args.law, gamma=args.gamma,
                      alpha0=args.alpha0, start=args.start, duration=duration, dt=args.dt,
                      clock=args.clock, blend_time=args.blend_time, overrides=overrides,
+                     loop_reliability=args.loop_reliability,
                      **_disturbances(args))
 
 

@@ -8,6 +8,7 @@ import numpy as np
 
 from auv_adaptive_control.parameters import NodeParameters, ParamSpec
 from auv_adaptive_control.timebase import seconds, to_ns
+from auv_adaptive_control.topics import LOOP_RELIABILITY
 from auv_adaptive_control.validation import choice, finite_scalar, finite_vector
 
 from .disturbances import (MAX_SEED, NO_MISMATCH, DisturbanceParams, Disturbances,
@@ -40,6 +41,7 @@ class PlantNodeConfig:
     max_wrench: float = 1e5          # a command component beyond this is refused
     frame_convention: str = 'ned'    # odometry in odom_ned/base_link_frd, or ENU/FLU
     clock_every: int = 1             # /clock with every this many steps (and every resend)
+    loop_reliability: str = 'reliable'   # what the cmd_wrench subscription requests
 
     @property
     def steps(self) -> int | None:
@@ -83,7 +85,8 @@ def _build(v: Mapping[str, Any]) -> PlantNodeConfig:
         disturbances=disturbances, mismatch=mismatch_factors(v['mismatch']),
         max_wrench=finite_scalar('max_wrench', v['max_wrench'], low=0.0, low_open=True),
         frame_convention=choice('frame_convention', v['frame_convention'], FRAME_CONVENTIONS),
-        clock_every=int(v['clock_every']))
+        clock_every=int(v['clock_every']),
+        loop_reliability=choice('loop_reliability', v['loop_reliability'], LOOP_RELIABILITY))
 
 
 def true_plant(cfg: PlantNodeConfig) -> PlantParams:
@@ -159,6 +162,10 @@ PLANT_PARAMETERS: NodeParameters[PlantNodeConfig] = NodeParameters(
         ParamSpec('clock_every', 5, '/clock goes out with every clock_every-th step (and '
                   'with every resend); 1: every step. Keep it at most the trajectory node\'s '
                   'horizon_steps / 4', read_only=True, low=1, high=100),
+        ParamSpec('loop_reliability', 'reliable', 'reliability the cmd_wrench subscription '
+                  'requests: reliable, or best_effort (less CPU at high rates, no '
+                  'retransmission; a lost command in lockstep costs one resend_period)',
+                  read_only=True, choices=LOOP_RELIABILITY),
     ),
     build=_build,
 )

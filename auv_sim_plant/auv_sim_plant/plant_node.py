@@ -64,7 +64,9 @@ class PlantNode(Node):
         self._odom_pub = self.create_publisher(Odometry, topics.ODOM, qos.STATE)
         self._clock_pub = self.create_publisher(Clock, topics.CLOCK, qos.CLOCK)
         self._cmd_sub = self.create_subscription(WrenchStamped, topics.CMD_WRENCH,
-                                                 self._on_cmd, qos.COMMAND)
+                                                 self._on_cmd,
+                                                 qos.subscription(qos.COMMAND,
+                                                                  cfg.loop_reliability))
         self._started = False
         self._last_sent_wall = 0.0
         self._start_timer = self.create_timer(0.05, self._try_start)

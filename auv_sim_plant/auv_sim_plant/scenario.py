@@ -8,6 +8,7 @@ from dataclasses import asdict, dataclass, field
 from typing import Any
 
 from auv_adaptive_control.controller_config import CONTROLLER_PARAMETERS, LAW_CLASSES
+from auv_adaptive_control.topics import LOOP_RELIABILITY
 from auv_adaptive_control.validation import choice, finite_scalar, finite_vector
 from auv_trajectory.config import TRAJECTORY_PARAMETERS
 from auv_trajectory.trajectories import SCENARIOS, sample
@@ -44,6 +45,8 @@ class SimConfig:
     noise_twist_std: tuple[float, ...] = (0.0, 0.0, 0.0, 0.0)
     mismatch: tuple[float, ...] = NO_MISMATCH           # true = nominal x factor
     seed: int = 0
+    # what the loop's subscriptions request (controller, plant, recorder; qos.subscription)
+    loop_reliability: str = 'reliable'
     # extra node parameters: {'plant': {'current': [...]}, ...}
     overrides: dict[str, dict[str, Any]] = field(default_factory=dict)
 
@@ -52,6 +55,7 @@ class SimConfig:
         choice('plant', self.plant, PLANT_MODELS)
         choice('start', self.start, STARTS)
         choice('clock', self.clock, CLOCK_MODES)
+        choice('loop_reliability', self.loop_reliability, LOOP_RELIABILITY)
         finite_scalar('alpha0', self.alpha0, low=0.0)
         finite_scalar('duration', self.duration, low=0.0, low_open=True)
         finite_scalar('dt', self.dt, low=0.0, low_open=True)
@@ -92,8 +96,10 @@ class SimConfig:
         pose0 = ([0.0, 0.0, 0.0, 0.0] if self.start == 'origin'
                  else [float(v) for v in sample(path_start.trajectory, 0.0).eta])
         traj.setdefault('blend_from', pose0)
+        qos = ({} if self.loop_reliability == 'reliable'
+               else {'loop_reliability': self.loop_reliability})
         plant = {'model': self.plant, 'dt': self.dt, 'duration': self.duration,
-                 'clock_mode': self.clock, 'initial_pose': pose0,
+                 'clock_mode': self.clock, 'initial_pose': pose0, **qos,
                  **self._disturbance_parameters(), **self.overrides.get('plant', {})}
         plant_cfg = PLANT_PARAMETERS.build_from(plant).plant
         controller = {'law': self.law, 'gamma_preset': self.gamma,
@@ -101,7 +107,7 @@ class SimConfig:
                       'nominal_mass': list(plant_cfg.mass),
                       'nominal_damping_linear': list(plant_cfg.damping_linear),
                       'nominal_damping_quadratic': list(plant_cfg.damping_quadratic),
-                      **self.overrides.get('controller', {})}
+                      **qos, **self.overrides.get('controller', {})}
         params = {'trajectory': traj, 'plant': plant, 'controller': controller}
         cores = tuple(spec.build_from(params[node]) for spec, node in (
             (TRAJECTORY_PARAMETERS, 'trajectory'), (PLANT_PARAMETERS, 'plant'),

@@ -46,3 +46,5 @@
     frame_convention: 'ned'
     # /clock goes out with every clock_every-th step (and with every resend); 1: every step. Keep it at most the trajectory node's horizon_steps / 4 [read-only]
     clock_every: 5
+    # reliability the cmd_wrench subscription requests: reliable, or best_effort (less CPU at high rates, no retransmission; a lost command in lockstep costs one resend_period) [read-only]
+    loop_reliability: 'reliable'
