@@ -31,15 +31,18 @@ def dt_of(rate_hz: int) -> float:
     return dt
 
 
-def bench_rate(rate_hz: int, duration: float, domain_id: int, executor: str) -> dict:
+def bench_rate(rate_hz: int, duration: float, domain_id: int, executor: str,
+               loop_reliability: str = 'reliable') -> dict:
     from auv_sim_plant.scenario import SimConfig
     dt = dt_of(rate_hz)
     # start on the reference: the loop's timing, not the transient, is what is measured
-    config = SimConfig(clock='realtime', dt=dt, duration=duration, start='reference')
+    config = SimConfig(clock='realtime', dt=dt, duration=duration, start='reference',
+                       loop_reliability=loop_reliability)
     work = Path(tempfile.mkdtemp(prefix='auv-bench-rt-'))
     bag = work / 'bag'
     result: dict = {'rate_hz': rate_hz, 'dt_s': dt, 'duration_s': duration,
-                    'executor': executor, 'domain_id': domain_id, 'loadavg_before': loadavg()}
+                    'executor': executor, 'loop_reliability': loop_reliability,
+                    'domain_id': domain_id, 'loadavg_before': loadavg()}
     try:
         run = run_loop(config, bag, domain_id=domain_id,
                        extra_env={'AUV_EXECUTOR': executor})
@@ -71,6 +74,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument('--duration', type=float, default=10.0, help='simulated = wall s per rate')
     ap.add_argument('--executor', default='single', choices=('single', 'events'),
                     help='AUV_EXECUTOR of the three project nodes (the recorder has its own)')
+    ap.add_argument('--loop-reliability', default='reliable', choices=('reliable', 'best_effort'),
+                    help='what the loop subscriptions of controller, plant and recorder request')
     ap.add_argument('--domain-id', type=int, default=None)
     ap.add_argument('--json', type=Path, default=RESULTS / 'realtime.json')
     args = ap.parse_args(argv)
@@ -80,7 +85,7 @@ def main(argv: list[str] | None = None) -> int:
     runs = []
     for rate in (int(r) for r in args.rates.split(',') if r):
         t = time.monotonic()
-        r = bench_rate(rate, args.duration, domain, args.executor)
+        r = bench_rate(rate, args.duration, domain, args.executor, args.loop_reliability)
         runs.append(r)
         lat = (r.get('latency_ms') or {})
         print(f'realtime {rate:5d} Hz: rate {r.get("achieved_rate_hz") or 0:7.1f} Hz, '
