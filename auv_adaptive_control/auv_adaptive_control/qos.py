@@ -31,8 +31,9 @@ STATE_NEWEST = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
 # of the controller, plant and recorder): every publisher stays reliable, so it still
 # matches any subscriber (a vehicle driver's default QoS is reliable), but a reliable
 # writer whose readers are all best effort runs no acknowledgement protocol. Measured at
-# 1 kHz (bench/realtime_loop.py --loop-reliability): 1.32-1.40 -> 1.19-1.25 cores; with
-# the recorder still reliable nothing was gained. The price: no retransmission to these
+# 1 kHz (bench/realtime_loop.py --loop-reliability, four alternating pairs): 1.28 -> 1.18
+# cores and 89.9 -> 92.6 % on time on average, within the run-to-run spread; with the
+# recorder still reliable nothing was gained. The price: no retransmission to these
 # subscribers (lockstep recovers a lost sample by the plant's resend, a bag may miss a
 # message when the machine is overloaded).
 def subscription(profile: QoSProfile, loop_reliability: str) -> QoSProfile:
