@@ -35,7 +35,7 @@ from rclpy.serialization import deserialize_message, serialize_message
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import String
 
-from auv_adaptive_control import qos, topics
+from auv_adaptive_control import qos
 from auv_adaptive_control.bag import BagWriter, qos_profile_map
 from auv_adaptive_control.bag.analysis import run_data_from_bag, run_log_from_bag
 from auv_adaptive_control.bag.cli import Progress, main as cli_main

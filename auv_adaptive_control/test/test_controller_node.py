@@ -14,7 +14,7 @@ from std_msgs.msg import Float64MultiArray
 
 from auv_adaptive_control import frames, qos
 from auv_adaptive_control.controller_node import ControllerNode
-from auv_adaptive_control.law import PAPER_PARAM_NAMES, AdaptiveController, PaperLawParams
+from auv_adaptive_control.law import PAPER_PARAM_NAMES, AdaptiveController
 from auv_adaptive_control.messages import (alpha_hat_names, fill_odometry, reference_message,
                                            reference_window, wrench_vector)
 from auv_adaptive_control.reference import ReferenceSample

@@ -147,7 +147,7 @@ class _Summary:
     """summarize()'s numbers, accumulated step by step over (4, N) arrays."""
 
     def __init__(self, n_runs: int, steps: int) -> None:
-        self.n, self.steps = n_runs, steps
+        self.steps = steps
         self.sq_late = np.zeros((4, n_runs))
         self.max_late = np.full((4, n_runs), -np.inf)
         self.late = 0
