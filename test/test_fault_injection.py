@@ -29,6 +29,7 @@ from geometry_msgs.msg import PoseStamped, WrenchStamped
 from nav_msgs.msg import Odometry
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter
+from rclpy.serialization import serialize_message
 
 from auv_adaptive_control import frames, qos
 from auv_adaptive_control.bag import BagReader
@@ -366,7 +367,9 @@ def test_plant_refuses_invalid_parameters_at_run_time_and_goes_on(ctx118):
     ((10.0, 5.0, 0.0), 'base_link', False),               # FLU: converted
     ((10.0, 5.0, 0.0), 'some_vehicle_frd', False),
 ])
-def test_plant_refuses_malformed_commands_with_zero_wrench(ctx118, force, frame, refused):
+@pytest.mark.parametrize('as_bytes', [True, False], ids=['raw', 'message'])
+def test_plant_refuses_malformed_commands_with_zero_wrench(ctx118, force, frame, refused,
+                                                           as_bytes):
     from auv_sim_plant.plant_node import PlantNode
     node = PlantNode(context=ctx118, parameter_overrides=[
         Parameter('clock_mode', value='realtime')])
@@ -374,11 +377,29 @@ def test_plant_refuses_malformed_commands_with_zero_wrench(ctx118, force, frame,
         msg = WrenchStamped()
         msg.header.frame_id = frame
         msg.wrench.force.x, msg.wrench.force.y, msg.wrench.force.z = force
-        node._on_cmd(msg)
+        node._on_cmd(serialize_message(msg) if as_bytes else msg)   # raw: what DDS hands it
         assert node.rejected_commands == int(refused)
         expect = np.zeros(4) if refused else wrench_vector(msg)[1]
         np.testing.assert_array_equal(node._tau, expect)
         assert np.all(np.isfinite(node._tau))
+    finally:
+        node.destroy_node()
+
+
+def test_plant_refuses_bytes_that_are_no_wrench_and_keeps_its_command(ctx118):
+    from auv_sim_plant.plant_node import PlantNode
+    node = PlantNode(context=ctx118, parameter_overrides=[
+        Parameter('clock_mode', value='realtime')])
+    try:
+        good = WrenchStamped()
+        good.header.frame_id = 'base_link_frd'
+        good.wrench.force.x = 7.0
+        node._on_cmd(serialize_message(good))
+        data = serialize_message(good)
+        for bad in (data[:-9], b'\x00\x00' + data[2:], data + bytes(8), b''):
+            node._on_cmd(bad)
+        assert node.rejected_commands == 4
+        assert node._tau.tolist() == [7.0, 0.0, 0.0, 0.0]     # the last good one stands
     finally:
         node.destroy_node()
 

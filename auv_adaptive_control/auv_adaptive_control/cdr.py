@@ -1,12 +1,14 @@
-"""The loop's big messages straight from and to their CDR bytes (raw subscriptions and
-raw publishes): the reference window and the odometry.
+"""The loop's messages straight from and to their CDR bytes (raw subscriptions and raw
+publishes): the reference window, the odometry, the wrench command and the estimate.
 
 Why: rclpy turns a 50-point MultiDOFJointTrajectory into ~500 Python objects, 2.2 ms
 here, longer than a 500 Hz period, so the controller was late for a cycle or two at
 every window; building and serialising one took the trajectory node 1.2 ms. Walking the
 bytes with struct and numpy takes ~0.1 ms either way. An Odometry (two 36-double
 covariances) costs rclpy ~47 us to deserialise and ~25 us to fill and serialise; here
-~10 us each.
+~10 us each. A WrenchStamped costs rclpy ~20 us to deserialise and ~13 us to fill and
+serialise, a Float64MultiArray ~20 us to build: small, but in lockstep every microsecond
+on the plant -> controller -> plant path is a step per second lost.
 
 The layout is the OMG CDR of ROS 2 (XCDR1, little-endian, the 4-byte encapsulation header
 first; every primitive aligned to its size counted from the end of that header; padding
@@ -234,13 +236,10 @@ def odometry_values(data: bytes) -> tuple[int, str, str, tuple[float, ...], tupl
     r = CdrReader(data)
     stamp = r.time()
     frame_id, child = r.string(), r.string()
-    pose = r.doubles(7)
-    r.doubles(36)
-    twist = r.doubles(6)
-    r.doubles(36)
+    values = r.doubles(85)      # pose, its covariance, twist, its covariance: contiguous
     if not r.done():
         raise ValueError('CDR message longer than an Odometry')
-    return stamp, frame_id, child, pose, twist
+    return stamp, frame_id, child, values[:7], values[43:49]
 
 
 def odometry_bytes(t_ns: int, frame_id: str, child_frame_id: str, pose, twist) -> bytes:
@@ -252,4 +251,39 @@ def odometry_bytes(t_ns: int, frame_id: str, child_frame_id: str, pose, twist) -
     w.string(child_frame_id)
     w.doubles((*pose, *ZERO_COVARIANCE))
     w.doubles((*twist, *ZERO_COVARIANCE))
+    return w.bytes()
+
+
+def wrench_values(data: bytes) -> tuple[int, str, tuple[float, ...], tuple[float, ...]]:
+    """(stamp ns, frame_id, force xyz, torque xyz) of a serialized
+    geometry_msgs/WrenchStamped."""
+    r = CdrReader(data)
+    stamp = r.time()
+    frame_id = r.string()
+    values = r.doubles(6)
+    if not r.done():
+        raise ValueError('CDR message longer than a WrenchStamped')
+    return stamp, frame_id, values[:3], values[3:]
+
+
+def wrench_bytes(t_ns: int, frame_id: str, force, torque) -> bytes:
+    """A serialized geometry_msgs/WrenchStamped (the inverse of :func:`wrench_values`)."""
+    w = CdrWriter()
+    w.time(t_ns)
+    w.string(frame_id)
+    w.doubles((*force, *torque))
+    return w.bytes()
+
+
+def float64_multi_array_bytes(label: str, values) -> bytes:
+    """A serialized std_msgs/Float64MultiArray with one layout dimension (``label``,
+    size = stride = len(values)), data_offset 0 and ``values``."""
+    w = CdrWriter()
+    w.u32(1)                        # layout.dim: one MultiArrayDimension
+    w.string(label)
+    w.u32(len(values))              # size
+    w.u32(len(values))              # stride
+    w.u32(0)                        # layout.data_offset
+    w.u32(len(values))
+    w.doubles(values)
     return w.bytes()

@@ -42,8 +42,8 @@ from trajectory_msgs.msg import MultiDOFJointTrajectory
 from . import frames, qos, topics
 from .controller_config import CONTROLLER_PARAMETERS, ControllerNodeConfig
 from .controller_core import ControllerCore
-from .messages import (alpha_hat_message, fill_wrench, odometry_fields, odometry_fields_ned,
-                       reference_window)
+from .messages import (alpha_hat_bytes, odometry_fields, odometry_fields_ned,
+                       reference_window, wrench_bytes)
 from .node_main import run_node, wait_for_acks
 from .reference import ReferenceWindow
 from .ros_parameters import declare
@@ -65,8 +65,9 @@ class ControllerNode(Node):
         self._pending: tuple[int, np.ndarray, np.ndarray] | None = None
         self._last_t_ns: int | None = None
         self._last_position: tuple[float, ...] | None = None
-        self._wrench = WrenchStamped()
-        self._wrench.header.frame_id = frames.BODY_FRAME
+        # commands and estimates go out as CDR bytes (cdr.py): the loop's critical path
+        self._wrench_frame = frames.BODY_FRAME
+        self._last_command: bytes | None = None
         self.rejected = dict.fromkeys(REJECTIONS, 0)
         self.estop = False
         self.freeze_requested = False
@@ -186,8 +187,8 @@ class ControllerNode(Node):
                 self._last_t_ns = self._last_position = None
                 self._ctrl.restart_time()
             elif t_ns == self._last_t_ns:
-                if not (self.estop or self._watchdog.tripped):
-                    self._cmd_pub.publish(self._wrench)   # a resent sample: same answer
+                if not (self.estop or self._watchdog.tripped) and self._last_command:
+                    self._cmd_pub.publish(self._last_command)   # a resent sample: same answer
                 return
             else:
                 self._reject('odom_out_of_order', f'stamp {t_ns} ns after {self._last_t_ns} ns')
@@ -198,7 +199,7 @@ class ControllerNode(Node):
             self._reject('odom_jump', jump)
             return
         self._watchdog.feed_odom(self._now_ns() / 1e9)
-        self._wrench.header.frame_id = odom.child_frame_id or frames.BODY_FRAME
+        self._wrench_frame = odom.child_frame_id or frames.BODY_FRAME
         eta, eta_dot = frames.state_from_odometry(position, orientation, linear, angular)
         self._pending = None
         self._answer(t_ns, eta, eta_dot, position)
@@ -223,9 +224,11 @@ class ControllerNode(Node):
         if not np.all(np.isfinite(tau)):
             self._reject('command_nonfinite', f'law gave {tau.tolist()} at {t_ns} ns')
             return
-        self._cmd_pub.publish(fill_wrench(self._wrench, t_ns, tau))
+        self._last_command = wrench_bytes(t_ns, tau, self._wrench_frame)
+        self._cmd_pub.publish(self._last_command)
         self._watchdog.armed = True
-        self._alpha_pub.publish(alpha_hat_message(self._ctrl.names, self._ctrl.theta_hat))
+        self._alpha_pub.publish(alpha_hat_bytes(','.join(self._ctrl.names),
+                                                     self._ctrl.theta_hat))
 
     # --- watchdog, safe output, diagnostics -------------------------------------------
     def _safe_output(self) -> None:
@@ -233,9 +236,8 @@ class ControllerNode(Node):
         is no answer to a new state, so a lockstep plant waiting for one ignores it,
         while a vehicle driver applies the newest command it receives."""
         if self.config.watchdog_action == 'zero' and self._last_t_ns is not None:
-            zero = WrenchStamped()
-            zero.header.frame_id = self._wrench.header.frame_id
-            self._cmd_pub.publish(fill_wrench(zero, self._last_t_ns, np.zeros(4)))
+            self._cmd_pub.publish(wrench_bytes(self._last_t_ns, np.zeros(4),
+                                               self._wrench_frame))
 
     def _on_watchdog_tick(self) -> None:
         was = self._watchdog.tripped

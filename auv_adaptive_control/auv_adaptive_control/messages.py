@@ -199,27 +199,49 @@ def fill_pose(msg: PoseStamped, t_ns: int, eta: np.ndarray) -> PoseStamped:
     return msg
 
 
-def fill_wrench(msg: WrenchStamped, t_ns: int, tau_body: np.ndarray) -> WrenchStamped:
-    """FRD body [X, Y, Z, N] into a wrench (roll and pitch moments zero), converted to
-    FLU if ``msg.header.frame_id`` (set by the caller) is not an *_frd frame."""
-    ns_to_stamp(t_ns, msg.header.stamp)
+def _wire_wrench(tau_body: np.ndarray, frame_id: str):
+    """(force, torque) to send for FRD body [X, Y, Z, N] (roll and pitch moments zero):
+    FLU unless ``frame_id`` is an *_frd frame."""
     force = (float(tau_body[0]), float(tau_body[1]), float(tau_body[2]))
     torque = (0.0, 0.0, float(tau_body[3]))
-    if not frames.is_frd(msg.header.frame_id):
+    if not frames.is_frd(frame_id):
         force, torque = frames.flu_to_frd(force, torque)
+    return force, torque
+
+
+def fill_wrench(msg: WrenchStamped, t_ns: int, tau_body: np.ndarray) -> WrenchStamped:
+    """FRD body [X, Y, Z, N] into a wrench, converted to FLU if ``msg.header.frame_id``
+    (set by the caller) is not an *_frd frame."""
+    ns_to_stamp(t_ns, msg.header.stamp)
+    force, torque = _wire_wrench(tau_body, msg.header.frame_id)
     _xyz(msg.wrench.force, force)
     _xyz(msg.wrench.torque, torque)
     return msg
 
 
-def wrench_vector(msg: WrenchStamped) -> tuple[int, np.ndarray]:
-    """(t_ns, FRD body [X, Y, Z, N]) of a wrench in an FRD or (else) FLU frame."""
-    f, m = msg.wrench.force, msg.wrench.torque
-    force, torque = (f.x, f.y, f.z), (m.x, m.y, m.z)
-    if not frames.is_frd(msg.header.frame_id):
+def wrench_bytes(t_ns: int, tau_body: np.ndarray, frame_id: str) -> bytes:
+    """:func:`fill_wrench`, serialised, for a raw publish."""
+    return cdr.wrench_bytes(t_ns, frame_id, *_wire_wrench(tau_body, frame_id))
+
+
+def wrench_fields(msg: WrenchStamped | bytes) -> tuple[int, str, np.ndarray]:
+    """(t_ns, frame_id, FRD body [X, Y, Z, N]) of a wrench message or of its CDR bytes
+    (ValueError if the bytes are not a WrenchStamped), in an FRD or (else) FLU frame."""
+    if isinstance(msg, (bytes, bytearray, memoryview)):
+        t_ns, frame_id, force, torque = cdr.wrench_values(bytes(msg))
+    else:
+        f, m = msg.wrench.force, msg.wrench.torque
+        t_ns, frame_id = stamp_to_ns(msg.header.stamp), msg.header.frame_id
+        force, torque = (f.x, f.y, f.z), (m.x, m.y, m.z)
+    if not frames.is_frd(frame_id):
         force, torque = frames.flu_to_frd(force, torque)
-    return stamp_to_ns(msg.header.stamp), np.array([force[0], force[1], force[2], torque[2]],
-                                                   dtype=float)
+    return t_ns, frame_id, np.array([force[0], force[1], force[2], torque[2]], dtype=float)
+
+
+def wrench_vector(msg: WrenchStamped | bytes) -> tuple[int, np.ndarray]:
+    """(t_ns, FRD body [X, Y, Z, N]) of a wrench in an FRD or (else) FLU frame."""
+    t_ns, _, tau = wrench_fields(msg)
+    return t_ns, tau
 
 
 def alpha_hat_message(names: Sequence[str], values: np.ndarray) -> Float64MultiArray:
@@ -230,6 +252,11 @@ def alpha_hat_message(names: Sequence[str], values: np.ndarray) -> Float64MultiA
                                           stride=len(names))]
     msg.data = [float(v) for v in values]
     return msg
+
+
+def alpha_hat_bytes(label: str, values: np.ndarray) -> bytes:
+    """:func:`alpha_hat_message`, serialised; ``label`` is the names joined by commas."""
+    return cdr.float64_multi_array_bytes(label, [float(v) for v in values])
 
 
 def alpha_hat_names(msg: Float64MultiArray) -> list[str]:

@@ -1,20 +1,23 @@
-"""The reference window and the odometry read from (and written to) their CDR bytes equal
-rclpy's (de)serialisation, and any byte string that is not one is refused with
-ValueError."""
+"""The reference window, the odometry, the wrench command and the estimate read from (and
+written to) their CDR bytes equal rclpy's (de)serialisation, and any byte string that is
+not one is refused with ValueError."""
 import math
 
 import numpy as np
 import pytest
-from geometry_msgs.msg import Transform, Twist
+from geometry_msgs.msg import Transform, Twist, WrenchStamped
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from rclpy.serialization import deserialize_message, serialize_message
 from nav_msgs.msg import Odometry
+from std_msgs.msg import Float64MultiArray
 from trajectory_msgs.msg import MultiDOFJointTrajectory, MultiDOFJointTrajectoryPoint
 
 from auv_adaptive_control.cdr import reference_arrays
-from auv_adaptive_control.messages import (fill_odometry, odometry_bytes, odometry_fields,
-                                           reference_bytes, reference_message, reference_window)
+from auv_adaptive_control.messages import (alpha_hat_bytes, alpha_hat_message, fill_odometry,
+                                           fill_wrench, odometry_bytes, odometry_fields,
+                                           reference_bytes, reference_message,
+                                           reference_window, wrench_bytes, wrench_fields)
 from auv_adaptive_control.reference import ReferenceSample
 
 finite = st.floats(-1e6, 1e6)
@@ -206,3 +209,62 @@ def test_garbage_odometry_bytes_are_refused_with_value_error_only(data):
         odometry_fields(b'\x00\x01\x00\x00' + data)
     except ValueError:
         pass
+
+
+@st.composite
+def wrenches(draw) -> WrenchStamped:
+    msg = WrenchStamped()
+    msg.header.stamp.sec = draw(st.integers(-2**31, 2**31 - 1))
+    msg.header.stamp.nanosec = draw(st.integers(0, 999_999_999))
+    msg.header.frame_id = draw(st.one_of(texts, st.sampled_from(['base_link_frd',
+                                                                  'base_link'])))
+    any_value = st.one_of(finite, specials)
+    for v in (msg.wrench.force, msg.wrench.torque):
+        v.x, v.y, v.z = (draw(any_value) for _ in range(3))
+    return msg
+
+
+@settings(max_examples=200)
+@given(wrenches())
+def test_wrench_bytes_read_as_the_message(msg):
+    data = serialize_message(msg)
+    ours, theirs = wrench_fields(data), wrench_fields(deserialize_message(data, WrenchStamped))
+    assert ours[:2] == theirs[:2]
+    np.testing.assert_array_equal(ours[2], theirs[2])      # NaN where NaN
+
+
+@settings(max_examples=100)
+@given(t_ns=st.integers(0, 2**31 * 10**9 - 1), tau=vectors,
+       frame=st.sampled_from(['base_link_frd', 'base_link', 'thruster_frame']))
+def test_written_wrench_is_what_fill_wrench_serialises(t_ns, tau, frame):
+    ours = wrench_bytes(t_ns, tau, frame)
+    msg = WrenchStamped()
+    msg.header.frame_id = frame
+    theirs = serialize_message(fill_wrench(msg, t_ns, tau))
+    assert len(ours) == len(theirs)
+    assert deserialize_message(ours, WrenchStamped) == deserialize_message(theirs, WrenchStamped)
+
+
+def test_every_truncation_of_a_wrench_is_refused():
+    data = wrench_bytes(5, np.ones(4), 'base_link_frd')
+    assert wrench_fields(data)[1] == 'base_link_frd'
+    for cut in range(len(data)):
+        with pytest.raises(ValueError):
+            wrench_fields(data[:cut])
+    with pytest.raises(ValueError, match='longer than'):
+        wrench_fields(data + b'\0' * 8)
+
+
+@settings(max_examples=100)
+@given(names=st.lists(st.text(alphabet='abcdefghij_0123456789', min_size=1, max_size=8),
+                      max_size=12),
+       data=st.data())
+def test_written_estimate_is_what_rclpy_serialises(names, data):
+    values = np.array(data.draw(st.lists(st.one_of(finite, specials), min_size=len(names),
+                                         max_size=len(names))), dtype=float)
+    ours = alpha_hat_bytes(','.join(names), values)
+    theirs = serialize_message(alpha_hat_message(names, values))
+    assert len(ours) == len(theirs)
+    got, want = (deserialize_message(b, Float64MultiArray) for b in (ours, theirs))
+    assert got.layout == want.layout
+    np.testing.assert_array_equal(np.array(got.data), np.array(want.data))

@@ -6,7 +6,7 @@ import math
 import numpy as np
 import pytest
 import rclpy
-from capture_publisher import CapturePublisher
+from capture_publisher import CapturePublisher, capture_controller_outputs
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from nav_msgs.msg import Odometry
@@ -113,7 +113,7 @@ def make_node():
                      Parameter('saturation', value=SATURATION)]
         overrides += [Parameter(k, value=v) for k, v in params.items()]
         n = ControllerNode(context=ctx, parameter_overrides=overrides)
-        n._cmd_pub, n._alpha_pub = CapturePublisher(), CapturePublisher()
+        capture_controller_outputs(n)
         n._diag_pub = CapturePublisher()
         nodes.append(n)
         return n

@@ -4,7 +4,7 @@ import math
 import numpy as np
 import pytest
 import rclpy
-from capture_publisher import CapturePublisher
+from capture_publisher import capture_controller_outputs
 from geometry_msgs.msg import WrenchStamped
 from nav_msgs.msg import Odometry
 from rclpy.executors import SingleThreadedExecutor
@@ -37,7 +37,7 @@ def odom(t_ns, eta=(0.0, 9.0, 9.0, 1.0), nu=(0.0, 0.0, 0.0, 0.0)):
 def node(ros_context):
     n = ControllerNode(context=ros_context,
                        parameter_overrides=[Parameter('use_sim_time', value=True)])
-    n._cmd_pub, n._alpha_pub = CapturePublisher(), CapturePublisher()
+    capture_controller_outputs(n)
     yield n
     n.destroy_node()
 
@@ -248,7 +248,7 @@ def test_enu_flu_odometry_gives_the_same_physical_command():
         try:
             n = ControllerNode(context=ctx,
                                parameter_overrides=[Parameter('use_sim_time', value=True)])
-            n._cmd_pub, n._alpha_pub = CapturePublisher(), CapturePublisher()
+            capture_controller_outputs(n)
             set_clock(n, 0)
             n._on_reference(reference_message(0, DT, samples(10), frames.WORLD_FRAME))
             eta_ned, nu_frd = np.array([1.0, 9.0, 9.5, 0.7]), np.array([0.2, 0.1, -0.1, 0.05])

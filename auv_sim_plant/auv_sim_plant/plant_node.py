@@ -14,6 +14,8 @@ A command is refused (counted in ``rejected_commands``, a throttled error logged
 wrench applied in its place, so a lockstep run still steps) if it has a non-finite value,
 a component beyond ``max_wrench`` in magnitude, or an empty frame_id (its convention,
 FRD or FLU, would be a guess). Any other frame id is fine: *_frd is FRD, the rest FLU.
+Bytes that do not parse as a WrenchStamped (the subscription is raw) are refused too and
+otherwise ignored: without a stamp they answer no state.
 
 Disturbances (``disturbances``): the true plant is the nominal one scaled by
 ``mismatch``; the current over each step comes from the (seeded) current process; the
@@ -34,7 +36,7 @@ from rclpy.task import Future
 from rosgraph_msgs.msg import Clock
 
 from auv_adaptive_control import frames, qos, topics
-from auv_adaptive_control.messages import odometry_bytes, wrench_vector
+from auv_adaptive_control.messages import odometry_bytes, wrench_fields
 from auv_adaptive_control.node_main import run_node, wait_for_acks
 from auv_adaptive_control.ros_parameters import declare
 from auv_adaptive_control.timebase import ns_to_stamp, seconds
@@ -63,10 +65,12 @@ class PlantNode(Node):
         self._clock_msg = Clock()
         self._odom_pub = self.create_publisher(Odometry, topics.ODOM, qos.STATE)
         self._clock_pub = self.create_publisher(Clock, topics.CLOCK, qos.CLOCK)
+        # raw: the command is parsed by cdr.py, cheaper than rclpy's deserialisation
         self._cmd_sub = self.create_subscription(WrenchStamped, topics.CMD_WRENCH,
                                                  self._on_cmd,
                                                  qos.subscription(qos.COMMAND,
-                                                                  cfg.loop_reliability))
+                                                                  cfg.loop_reliability),
+                                                 raw=True)
         self._started = False
         self._last_sent_wall = 0.0
         self._start_timer = self.create_timer(0.05, self._try_start)
@@ -108,19 +112,27 @@ class PlantNode(Node):
         return self.count_publishers(self._cmd_sub.topic_name)
 
     # --- commands and steps ------------------------------------------------------------
-    def _command_problem(self, msg: WrenchStamped, tau: np.ndarray) -> str | None:
+    def _command_problem(self, frame_id: str, tau: np.ndarray) -> str | None:
         if not np.all(np.isfinite(tau)):
             return f'a non-finite command {tau.tolist()}'
         if np.max(np.abs(tau)) > self.config.max_wrench:
             return (f'a command {tau.tolist()} beyond max_wrench '
                     f'{self.config.max_wrench:g}')
-        if not msg.header.frame_id:
+        if not frame_id:
             return 'a command with an empty frame_id'
         return None
 
-    def _on_cmd(self, msg: WrenchStamped) -> None:
-        stamp_ns, tau = wrench_vector(msg)
-        problem = self._command_problem(msg, tau)
+    def _on_cmd(self, msg: WrenchStamped | bytes) -> None:
+        """A command: CDR bytes from the raw subscription (or a message)."""
+        try:
+            stamp_ns, frame_id, tau = wrench_fields(msg)
+        except ValueError as exc:
+            self.rejected_commands += 1
+            self.get_logger().error(f'refused a command that is no WrenchStamped ({exc}); '
+                                    f'{self.rejected_commands} so far',
+                                    throttle_duration_sec=1.0)
+            return
+        problem = self._command_problem(frame_id, tau)
         if problem:
             self.rejected_commands += 1
             self.get_logger().error(f'refused {problem} ({self.rejected_commands} so far); '
