@@ -7,9 +7,12 @@ acceleration together. ``reference/pose`` repeats the window's first pose for vi
 
 Timing: with ``use_sim_time`` the node follows ``/clock`` (reliable subscription, so no
 tick is missed in lockstep) and publishes a new window whenever the clock enters the
-second half of the current one; trajectory time is ROS time. Without sim time it
-publishes on a wall timer at half-window intervals, and trajectory time starts when the
-node starts.
+second half of the current one; trajectory time is ROS time. A /clock that repeats the
+last stamp is a lockstep plant resending a state nobody answered: the window is sent
+again, so one lost to a subscription not yet matched (volatile QoS) cannot stall the run
+(seen when the plant started before the controller had matched this node). Without sim
+time it publishes on a wall timer at half-window intervals, and trajectory time starts
+when the node starts.
 
 Switching at run time: the scenario and path parameters may be set while the node runs
 (``ros2 param set``, i.e. the parameter services). A valid change that alters the
@@ -117,6 +120,7 @@ class TrajectoryNode(Node):
                                                qos.REFERENCE)
         self._pose_msg = PoseStamped()
         self._window_end_ns: int | None = None
+        self._last_clock_ns: int | None = None
         self._t_start_ns = 0
         self._trajectory = self.config.trajectory      # the one being switched to
         self._sampler: Sampler = path_sampler(self._trajectory)
@@ -158,7 +162,9 @@ class TrajectoryNode(Node):
         return self._sampler(t)
 
     def _on_clock(self, msg: Clock) -> None:
-        self.publish_window(stamp_to_ns(msg.clock))
+        now_ns = stamp_to_ns(msg.clock)
+        self.publish_window(now_ns, force=now_ns == self._last_clock_ns)   # a resend
+        self._last_clock_ns = now_ns
 
     def _on_timer(self) -> None:
         self.publish_window(self.get_clock().now().nanoseconds, force=True)

@@ -88,6 +88,19 @@ def assert_smooth(times, eta, eta_dot, eta_ddot):
     np.testing.assert_allclose(fd, mid, atol=1e-3)
 
 
+def test_a_repeated_clock_sends_the_window_again(node):
+    """The lockstep plant's resend repeats /clock: the window goes out again (the first
+    may have been lost to a late match), while an advancing clock within the window
+    sends nothing new."""
+    run(node, 0, 5 * DT)
+    assert len(node._ref_pub.messages) == 1
+    tick(node, 4 * DT)                      # the same stamp again: a resend
+    assert len(node._ref_pub.messages) == 2
+    assert reference_window(node._ref_pub.messages[1]).start_ns == 4 * DT
+    tick(node, 5 * DT)
+    assert len(node._ref_pub.messages) == 2
+
+
 def test_switch_at_run_time_is_smooth_and_converges_to_the_new_path(node):
     run(node, 0, 5 * 10**9)
     result = node.set_parameters([Parameter('scenario', value='paper-spiral')])[0]
