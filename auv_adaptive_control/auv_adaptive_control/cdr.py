@@ -19,6 +19,7 @@ rclpy's own (de)serialisation for random messages, and garbage and truncations.
 from __future__ import annotations
 
 import struct
+from functools import lru_cache
 
 import numpy as np
 
@@ -242,16 +243,34 @@ def odometry_values(data: bytes) -> tuple[int, str, str, tuple[float, ...], tupl
     return stamp, frame_id, child, values[:7], values[43:49]
 
 
+def _stamped_prefix(t_ns: int, strings_then_pad: bytes) -> bytes:
+    sec, nsec = divmod(t_ns, 1_000_000_000)
+    return CDR_LE + b'\x00\x00' + _TIME.pack(sec, nsec) + strings_then_pad
+
+
+@lru_cache(maxsize=64)
+def _strings_after_stamp(strings: tuple[str, ...]) -> bytes:
+    """The bytes after a header stamp of a message whose strings are followed by
+    doubles: the strings and the padding to the first double. The writers of the loop's
+    fixed-layout messages cache them (their frame ids do not change): a per-message
+    CdrWriter spent most of its time aligning."""
+    w = CdrWriter()
+    w.time(0)
+    for text in strings:
+        w.string(text)
+    w._align(8)
+    return w.bytes()[4 + _TIME.size:]
+
+
+_ODOMETRY_DOUBLES = struct.Struct('<85d')
+_WRENCH_DOUBLES = struct.Struct('<6d')
+
+
 def odometry_bytes(t_ns: int, frame_id: str, child_frame_id: str, pose, twist) -> bytes:
     """A serialized nav_msgs/Odometry with zero covariances (the inverse of
     :func:`odometry_values`)."""
-    w = CdrWriter()
-    w.time(t_ns)
-    w.string(frame_id)
-    w.string(child_frame_id)
-    w.doubles((*pose, *ZERO_COVARIANCE))
-    w.doubles((*twist, *ZERO_COVARIANCE))
-    return w.bytes()
+    return (_stamped_prefix(t_ns, _strings_after_stamp((frame_id, child_frame_id)))
+            + _ODOMETRY_DOUBLES.pack(*pose, *ZERO_COVARIANCE, *twist, *ZERO_COVARIANCE))
 
 
 def wrench_values(data: bytes) -> tuple[int, str, tuple[float, ...], tuple[float, ...]]:
@@ -268,22 +287,26 @@ def wrench_values(data: bytes) -> tuple[int, str, tuple[float, ...], tuple[float
 
 def wrench_bytes(t_ns: int, frame_id: str, force, torque) -> bytes:
     """A serialized geometry_msgs/WrenchStamped (the inverse of :func:`wrench_values`)."""
-    w = CdrWriter()
-    w.time(t_ns)
-    w.string(frame_id)
-    w.doubles((*force, *torque))
-    return w.bytes()
+    return (_stamped_prefix(t_ns, _strings_after_stamp((frame_id,)))
+            + _WRENCH_DOUBLES.pack(*force, *torque))
 
 
 def float64_multi_array_bytes(label: str, values) -> bytes:
     """A serialized std_msgs/Float64MultiArray with one layout dimension (``label``,
     size = stride = len(values)), data_offset 0 and ``values``."""
+    return _multi_array_prefix(label, len(values)) + struct.pack(f'<{len(values)}d', *values)
+
+
+@lru_cache(maxsize=16)
+def _multi_array_prefix(label: str, n: int) -> bytes:
+    """Everything of a one-dimension Float64MultiArray but its data (cached: label and
+    length are fixed for a law)."""
     w = CdrWriter()
     w.u32(1)                        # layout.dim: one MultiArrayDimension
     w.string(label)
-    w.u32(len(values))              # size
-    w.u32(len(values))              # stride
+    w.u32(n)                        # size
+    w.u32(n)                        # stride
     w.u32(0)                        # layout.data_offset
-    w.u32(len(values))
-    w.doubles(values)
+    w.u32(n)                        # data: n doubles
+    w._align(8)                     # even for none: Fast CDR pads an empty array too
     return w.bytes()

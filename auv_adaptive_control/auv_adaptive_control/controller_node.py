@@ -198,15 +198,16 @@ class ControllerNode(Node):
         if jump:
             self._reject('odom_jump', jump)
             return
-        self._watchdog.feed_odom(self._now_ns() / 1e9)
+        now = self._now_ns()
+        self._watchdog.feed_odom(now / 1e9)
         self._wrench_frame = odom.child_frame_id or frames.BODY_FRAME
         eta, eta_dot = frames.state_from_odometry(position, orientation, linear, angular)
         self._pending = None
-        self._answer(t_ns, eta, eta_dot, position)
+        self._answer(t_ns, eta, eta_dot, position, now)
 
     def _answer(self, t_ns: int, eta: np.ndarray, eta_dot: np.ndarray,
-                position: tuple[float, ...] | None = None) -> None:
-        now = self._now_ns()
+                position: tuple[float, ...] | None = None, now: int | None = None) -> None:
+        now = self._now_ns() if now is None else now
         timeout = self.config.stale_timeout_ns
         if now - t_ns > timeout:
             self._reject('odom_stale', f'stamp {t_ns} ns is {(now - t_ns) / 1e9:.3f} s old')

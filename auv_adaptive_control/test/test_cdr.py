@@ -268,3 +268,16 @@ def test_written_estimate_is_what_rclpy_serialises(names, data):
     got, want = (deserialize_message(b, Float64MultiArray) for b in (ours, theirs))
     assert got.layout == want.layout
     np.testing.assert_array_equal(np.array(got.data), np.array(want.data))
+
+
+@pytest.mark.parametrize('label', ['', 'a', 'ab', 'abc', 'abcd', 'abcde'])
+@pytest.mark.parametrize('n', [0, 1, 2])
+def test_estimate_bytes_for_every_padding_case(label, n):
+    names = ['x'] * n
+    ours = alpha_hat_bytes(label, np.arange(n, dtype=float))
+    msg = alpha_hat_message(names, np.arange(n, dtype=float))
+    msg.layout.dim[0].label = label
+    theirs = serialize_message(msg)
+    assert len(ours) == len(theirs)
+    assert deserialize_message(ours, Float64MultiArray) == deserialize_message(theirs,
+                                                                               Float64MultiArray)
