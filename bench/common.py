@@ -28,7 +28,8 @@ DOMAIN_IDS = range(100, 110)
 # Domain of each DDS part, so that a process left over by one part can never talk to the
 # next one (each part also stops its processes before it returns).
 DOMAIN = {'realtime': 100, 'lockstep': 105, 'case1': 106, 'pingpong': 107,
-          'pingpong_events': 108, 'realtime_events': 101, 'realtime_best_effort': 102}
+          'pingpong_events': 108, 'realtime_events': 101, 'realtime_best_effort': 102,
+          'realtime_unpinned': 103, 'lockstep_unpinned': 104, 'lockstep_floor': 109}
 
 
 def setup_paths() -> None:

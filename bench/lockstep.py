@@ -3,7 +3,8 @@ current step has arrived). Simulated steps per wall second from a short run, CPU
 process, and the paper's Case 1 (700 s at dt = 0.01 s, 70,000 steps) end to end: measured
 with --case1, otherwise extrapolated from the short run (and labelled so).
 
-    python bench/lockstep.py [--duration 20] [--case1] [--json FILE]
+    python bench/lockstep.py [--duration 20] [--case1] [--cpu-affinity auto|off|SPEC]
+                             [--json FILE]
 """
 from __future__ import annotations
 
@@ -23,16 +24,20 @@ CASE1_DURATION = 700.0
 CASE1_DT = 0.01
 
 
-def bench_lockstep(duration: float, domain_id: int, label: str) -> dict:
+def bench_lockstep(duration: float, domain_id: int, label: str, affinity: str) -> dict:
+    from auv_sim_plant.processes import cpu_affinity
     from auv_sim_plant.scenario import SimConfig
     config = SimConfig(clock='lockstep', dt=CASE1_DT, duration=duration)   # Case 1 set-up
+    cpus = cpu_affinity(affinity)
     work = Path(tempfile.mkdtemp(prefix='auv-bench-ls-'))
     bag = work / 'bag'
     result: dict = {'label': label, 'duration_s': duration, 'dt_s': CASE1_DT,
                     'steps': round(duration / CASE1_DT), 'domain_id': domain_id,
+                    'cpu_affinity': affinity,
+                    'cpus': {n: sorted(c) for n, c in cpus.items()},
                     'loadavg_before': loadavg()}
     try:
-        run = run_loop(config, bag, domain_id=domain_id, sample_period=0.05)
+        run = run_loop(config, bag, domain_id=domain_id, sample_period=0.05, cpus=cpus)
         result.update(status=run.status, exit_codes=run.exit_codes,
                       end_to_end_wall_s=run.wall_time_s)
         if run.status != 'done':
@@ -76,18 +81,20 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument('--duration', type=float, default=20.0, help='simulated s of the short run')
     ap.add_argument('--case1', action='store_true', help='also run the full Case 1 (700 s)')
     ap.add_argument('--no-short', action='store_true', help='only the full Case 1')
+    ap.add_argument('--cpu-affinity', default='auto',
+                    help='placement of the node processes (auv-sim --cpu-affinity)')
     ap.add_argument('--json', type=Path, default=RESULTS / 'lockstep.json')
     args = ap.parse_args(argv)
     doc: dict = {}
     short: dict = {}
     if not args.no_short:
-        short = bench_lockstep(args.duration, DOMAIN['lockstep'], 'short')
+        short = bench_lockstep(args.duration, DOMAIN['lockstep'], 'short', args.cpu_affinity)
         print(f'lockstep {args.duration:.0f} s: {short.get("steps_per_wall_s") or 0:.0f} '
               f'steps/s, {short.get("end_to_end_wall_s") or 0:.1f} s end to end'
               f'{"  ERROR " + short["error"] if "error" in short else ""}', flush=True)
         doc = {'short': short, 'case1_extrapolated': case1_extrapolation(short)}
     if args.case1:
-        case1 = bench_lockstep(CASE1_DURATION, DOMAIN['case1'], 'case1')
+        case1 = bench_lockstep(CASE1_DURATION, DOMAIN['case1'], 'case1', args.cpu_affinity)
         case1['extrapolated'] = False
         doc['case1'] = case1
         print(f'lockstep Case 1: {case1.get("end_to_end_wall_s") or 0:.1f} s end to end, '

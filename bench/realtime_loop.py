@@ -5,7 +5,8 @@ Per rate: achieved rate, share of cycles whose command was published before the 
 odometry, odometry -> command latency p50/p99, CPU (cores) and RSS of every process
 during the loop, total CPU.
 
-    python bench/realtime_loop.py [--rates 100,200,500,1000] [--duration 10] [--json FILE]
+    python bench/realtime_loop.py [--rates 100,200,500,1000] [--duration 10]
+                                  [--cpu-affinity auto|off|SPEC] [--json FILE]
 """
 from __future__ import annotations
 
@@ -32,8 +33,10 @@ def dt_of(rate_hz: int) -> float:
 
 
 def bench_rate(rate_hz: int, duration: float, domain_id: int, executor: str,
-               loop_reliability: str = 'reliable') -> dict:
+               loop_reliability: str = 'reliable', affinity: str = 'auto') -> dict:
+    from auv_sim_plant.processes import cpu_affinity
     from auv_sim_plant.scenario import SimConfig
+    cpus = cpu_affinity(affinity)
     dt = dt_of(rate_hz)
     # start on the reference: the loop's timing, not the transient, is what is measured
     config = SimConfig(clock='realtime', dt=dt, duration=duration, start='reference',
@@ -42,10 +45,11 @@ def bench_rate(rate_hz: int, duration: float, domain_id: int, executor: str,
     bag = work / 'bag'
     result: dict = {'rate_hz': rate_hz, 'dt_s': dt, 'duration_s': duration,
                     'executor': executor, 'loop_reliability': loop_reliability,
+                    'cpu_affinity': affinity, 'cpus': {n: sorted(c) for n, c in cpus.items()},
                     'domain_id': domain_id, 'loadavg_before': loadavg()}
     try:
         run = run_loop(config, bag, domain_id=domain_id,
-                       extra_env={'AUV_EXECUTOR': executor})
+                       extra_env={'AUV_EXECUTOR': executor}, cpus=cpus)
         result.update(status=run.status, exit_codes=run.exit_codes,
                       wall_time_s=run.wall_time_s)
         if run.status != 'done':
@@ -76,6 +80,8 @@ def main(argv: list[str] | None = None) -> int:
                     help='AUV_EXECUTOR of the three project nodes (the recorder has its own)')
     ap.add_argument('--loop-reliability', default='reliable', choices=('reliable', 'best_effort'),
                     help='what the loop subscriptions of controller, plant and recorder request')
+    ap.add_argument('--cpu-affinity', default='auto',
+                    help='placement of the node processes (auv-sim --cpu-affinity)')
     ap.add_argument('--domain-id', type=int, default=None)
     ap.add_argument('--json', type=Path, default=RESULTS / 'realtime.json')
     args = ap.parse_args(argv)
@@ -85,7 +91,8 @@ def main(argv: list[str] | None = None) -> int:
     runs = []
     for rate in (int(r) for r in args.rates.split(',') if r):
         t = time.monotonic()
-        r = bench_rate(rate, args.duration, domain, args.executor, args.loop_reliability)
+        r = bench_rate(rate, args.duration, domain, args.executor, args.loop_reliability,
+                       args.cpu_affinity)
         runs.append(r)
         lat = (r.get('latency_ms') or {})
         print(f'realtime {rate:5d} Hz: rate {r.get("achieved_rate_hz") or 0:7.1f} Hz, '
@@ -95,7 +102,8 @@ def main(argv: list[str] | None = None) -> int:
               f'cpu {r.get("cpu_cores_total") or float("nan"):.2f} cores '
               f'({time.monotonic() - t:.0f} s){"  ERROR " + r["error"] if "error" in r else ""}',
               flush=True)
-    write_json(args.json, {'executor': args.executor, 'runs': runs})
+    write_json(args.json, {'executor': args.executor, 'cpu_affinity': args.cpu_affinity,
+                           'runs': runs})
     return 0 if all('error' not in r for r in runs) else 1
 
 

@@ -27,6 +27,7 @@ from auv_trajectory.trajectories import SCENARIOS
 
 from .config import CLOCK_MODES
 from .dynamics import PLANT_MODELS
+from .processes import cpu_affinity
 from .scenario import NODES, STARTS, SimConfig
 
 # simulated seconds of a scenario when --duration is not given; None: until the path
@@ -157,6 +158,11 @@ def build_parser() -> argparse.ArgumentParser:
                    default='reliable',
                    help='dds: what the loop subscriptions of controller, plant and recorder '
                    'request; best_effort saves CPU at high rates (publishers stay reliable)')
+    p.add_argument('--cpu-affinity', default='auto', metavar='auto|off|NODE=CPU[+CPU],...',
+                   help='dds: CPUs of the node processes (Linux). auto (default): with 2 '
+                   'or more CPUs, plant and controller share one, trajectory and recorder '
+                   'the others; off: the scheduler places them; or explicit, e.g. '
+                   'plant=0,controller=0,recorder=1')
     p.add_argument('--bag', type=Path, metavar='DIR',
                    help='bag directory (dds; default bags/<scenario>-<UTC time>)')
     p.add_argument('--no-bag', action='store_true', help='dds: keep no bag')
@@ -240,8 +246,12 @@ def main(argv: Sequence[str] | None = None) -> int:
             parser.error(f'bag directory {bag} exists and is not empty')
         domain = args.domain_id if args.domain_id is not None else int(
             os.environ.get('ROS_DOMAIN_ID', '0'))
+        try:
+            cpus = cpu_affinity(args.cpu_affinity)
+        except ValueError as exc:
+            parser.error(f'--cpu-affinity: {exc}')
         result = run_dds(config, bag, domain_id=domain, discovery_range=args.discovery_range,
-                         timeout=args.timeout)
+                         timeout=args.timeout, cpus=cpus)
         if not result.ok or result.log is None:
             print(f'auv-sim: DDS run {result.status}; exit codes {result.exit_codes}',
                   file=sys.stderr)

@@ -13,6 +13,7 @@ import tempfile
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Mapping
 
 from auv_adaptive_control import __version__
 from auv_adaptive_control.metrics import RunLog
@@ -61,9 +62,11 @@ def default_timeout(config: SimConfig) -> float:
 
 def run_dds(config: SimConfig, bag_dir: Path | None, *, domain_id: int,
             discovery_range: str = 'LOCALHOST', namespace: str = 'auv',
-            timeout: float | None = None, log_dir: Path | None = None) -> DdsResult:
+            timeout: float | None = None, log_dir: Path | None = None,
+            cpus: Mapping[str, frozenset[int]] | None = None) -> DdsResult:
     """Run ``config`` over DDS. ``bag_dir`` None records to a temporary bag (deleted
-    after the summary is read)."""
+    after the summary is read). ``cpus``: node name -> CPUs to pin it to
+    (processes.cpu_affinity)."""
     from auv_adaptive_control.bag.analysis import run_log_from_bag   # needs rclpy
 
     node_params = config.node_parameters()
@@ -83,12 +86,10 @@ def run_dds(config: SimConfig, bag_dir: Path | None, *, domain_id: int,
     procs: dict[str, NodeProcess] = {}
     result = DdsResult(status='timeout')
     try:
-        procs['recorder'] = start_node('recorder', params_file, env, logs, namespace, sim_time)
-        procs['controller'] = start_node('controller', params_file, env, logs, namespace,
-                                         sim_time)
-        procs['trajectory'] = start_node('trajectory', params_file, env, logs, namespace,
-                                         sim_time)
-        procs['plant'] = start_node('plant', params_file, env, logs, namespace)
+        cpus = cpus or {}
+        for name in ('recorder', 'controller', 'trajectory', 'plant'):
+            procs[name] = start_node(name, params_file, env, logs, namespace,
+                                     () if name == 'plant' else sim_time, cpus.get(name))
         result.status = wait_any_exit(list(procs.values()), procs['plant'],
                                       timeout if timeout is not None else default_timeout(config))
         time.sleep(1.0)      # let the last command and estimate reach the recorder

@@ -80,8 +80,12 @@ class NodeProcess:
 
 
 def start_node(name: str, params_file: Path, env: Mapping[str, str], log_dir: Path,
-               namespace: str = 'auv', extra_ros_args: tuple[str, ...] = ()) -> NodeProcess:
-    """Start one node as ``python -m <module>`` (the interpreter of this process)."""
+               namespace: str = 'auv', extra_ros_args: tuple[str, ...] = (),
+               cpus: frozenset[int] | None = None) -> NodeProcess:
+    """Start one node as ``python -m <module>`` (the interpreter of this process), on
+    ``cpus`` if given (set at once, while the interpreter is still starting: the threads
+    rclpy and Fast DDS start later inherit it; no preexec_fn, which is unsafe when the
+    caller has threads, as the benchmarks' samplers do)."""
     log_dir.mkdir(parents=True, exist_ok=True)
     log_path = log_dir / f'{name}.log'
     log = open(log_path, 'w')
@@ -90,7 +94,73 @@ def start_node(name: str, params_file: Path, env: Mapping[str, str], log_dir: Pa
            *extra_ros_args]
     popen = subprocess.Popen(cmd, env=dict(env), stdout=log, stderr=subprocess.STDOUT,
                              stdin=subprocess.DEVNULL)
+    if cpus is not None:
+        _pin(popen.pid, cpus)
     return NodeProcess(name=name, popen=popen, log_path=log_path, _log=log)
+
+
+def _pin(pid: int, cpus: frozenset[int]) -> None:
+    """Every thread the process has now (normally just its main thread)."""
+    try:
+        tids = [int(t) for t in os.listdir(f'/proc/{pid}/task')]
+    except OSError:
+        tids = [pid]
+    for tid in tids:
+        try:
+            os.sched_setaffinity(tid, cpus)
+        except ProcessLookupError:      # a thread that ended meanwhile
+            pass
+
+
+# CPU placement of the node processes (Linux). In lockstep the plant and the controller
+# take turns: one step is plant -> controller -> plant, never both at once. On one CPU
+# they hand over without migrating, and the recorder and trajectory (woken by every
+# message) no longer preempt them (bench/lockstep.py measures both placements; README,
+# Performance). The other CPUs take the rest.
+CPU_AFFINITY_MODES = ('off', 'auto')
+LOOP_PAIR = ('plant', 'controller')
+
+
+def available_cpus() -> frozenset[int]:
+    if not hasattr(os, 'sched_getaffinity'):
+        return frozenset()
+    return frozenset(os.sched_getaffinity(0))
+
+
+def cpu_affinity(spec: str, cpus: frozenset[int] | None = None) -> dict[str, frozenset[int]]:
+    """Node name -> CPUs from ``spec``: 'off' (no pinning), 'auto' (with 2 or more CPUs:
+    plant and controller on the lowest, trajectory and recorder on the others; nothing
+    with fewer), or explicit 'node=cpu[+cpu...],...' (nodes not named are not pinned).
+    ValueError with the reason for an unknown node, a CPU this process may not use, or a
+    platform without CPU affinity."""
+    cpus = available_cpus() if cpus is None else cpus
+    if spec == 'off':
+        return {}
+    if spec == 'auto':
+        if len(cpus) < 2:
+            return {}
+        first = min(cpus)
+        rest = cpus - {first}
+        return {name: frozenset({first}) if name in LOOP_PAIR else rest
+                for name in NODE_MODULES}
+    if not cpus:
+        raise ValueError('CPU affinity is not available on this platform')
+    out: dict[str, frozenset[int]] = {}
+    for item in spec.split(','):
+        name, sep, values = item.partition('=')
+        name = name.strip()
+        if not sep or name not in NODE_MODULES:
+            raise ValueError(f'cpu affinity item {item!r}: expected node=cpu[+cpu...] with '
+                             f'node one of {", ".join(NODE_MODULES)}')
+        try:
+            chosen = frozenset(int(v) for v in values.split('+'))
+        except ValueError:
+            raise ValueError(f'cpu affinity item {item!r}: CPUs must be integers') from None
+        if not chosen <= cpus:
+            raise ValueError(f'cpu affinity item {item!r}: CPU(s) '
+                             f'{sorted(chosen - cpus)} not available (have {sorted(cpus)})')
+        out[name] = chosen
+    return out
 
 
 def wait_any_exit(processes: list[NodeProcess], watch: NodeProcess, timeout: float,

@@ -1,0 +1,62 @@
+"""CPU placement of the node processes (auv-sim --cpu-affinity): the spec is parsed and
+refused with a reason, and a started node (every thread of it) runs where it was put."""
+import os
+import time
+
+import pytest
+
+from auv_sim_plant.processes import cpu_affinity, ros_environment, start_node
+
+pytestmark = pytest.mark.skipif(not hasattr(os, 'sched_getaffinity'),
+                                reason='CPU affinity is Linux only')
+
+
+def test_auto_puts_plant_and_controller_together_and_the_rest_elsewhere():
+    got = cpu_affinity('auto', frozenset({0, 1, 2, 3}))
+    assert got['plant'] == got['controller'] == {0}
+    assert got['trajectory'] == got['recorder'] == {1, 2, 3}
+    assert cpu_affinity('auto', frozenset({3, 5})) == {
+        'plant': {3}, 'controller': {3}, 'trajectory': {5}, 'recorder': {5}}
+    assert cpu_affinity('auto', frozenset({0})) == {}      # one CPU: nothing to separate
+    assert cpu_affinity('off', frozenset({0, 1})) == {}
+
+
+def test_explicit_spec_and_its_refusals():
+    cpus = frozenset({0, 1})
+    assert cpu_affinity('plant=0,controller=0+1', cpus) == {'plant': {0}, 'controller': {0, 1}}
+    for spec, reason in (('plant=7', 'not available'), ('pilot=0', 'node one of'),
+                         ('plant', 'expected node=cpu'), ('plant=x', 'integers'),
+                         ('plant=0,,', 'expected node=cpu')):
+        with pytest.raises(ValueError, match=reason):
+            cpu_affinity(spec, cpus)
+
+
+def test_cli_refuses_a_bad_spec_before_starting_anything(capsys):
+    from auv_sim_plant.cli import main
+    with pytest.raises(SystemExit) as exc:
+        main(['--transport', 'dds', '--duration', '1', '--no-bag',
+              '--cpu-affinity', 'plant=999'])
+    assert exc.value.code == 2
+    assert 'not available' in capsys.readouterr().err
+
+
+def test_a_started_node_and_all_its_threads_run_on_the_given_cpu(tmp_path, domain_id):
+    cpu = min(os.sched_getaffinity(0))
+    params = tmp_path / 'params.yaml'
+    params.write_text('{}')
+    proc = start_node('controller', params, ros_environment(domain_id), tmp_path,
+                      cpus=frozenset({cpu}))
+    try:
+        deadline = time.monotonic() + 20
+        tasks: list[str] = []
+        while time.monotonic() < deadline and proc.poll() is None:
+            tasks = os.listdir(f'/proc/{proc.pid}/task')
+            if len(tasks) > 3:          # rclpy and Fast DDS have started their threads
+                break
+            time.sleep(0.1)
+        assert proc.poll() is None, proc.log_tail()
+        assert len(tasks) > 3
+        for tid in tasks:
+            assert os.sched_getaffinity(int(tid)) == {cpu}
+    finally:
+        proc.stop()
