@@ -83,12 +83,15 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument('--no-short', action='store_true', help='only the full Case 1')
     ap.add_argument('--cpu-affinity', default='auto',
                     help='placement of the node processes (auv-sim --cpu-affinity)')
+    ap.add_argument('--domain-id', type=int, default=None,
+                    help='ROS_DOMAIN_ID of the short run (default: the suite\'s lockstep one)')
     ap.add_argument('--json', type=Path, default=RESULTS / 'lockstep.json')
     args = ap.parse_args(argv)
     doc: dict = {}
     short: dict = {}
     if not args.no_short:
-        short = bench_lockstep(args.duration, DOMAIN['lockstep'], 'short', args.cpu_affinity)
+        domain = DOMAIN['lockstep'] if args.domain_id is None else args.domain_id
+        short = bench_lockstep(args.duration, domain, 'short', args.cpu_affinity)
         print(f'lockstep {args.duration:.0f} s: {short.get("steps_per_wall_s") or 0:.0f} '
               f'steps/s, {short.get("end_to_end_wall_s") or 0:.1f} s end to end'
               f'{"  ERROR " + short["error"] if "error" in short else ""}', flush=True)

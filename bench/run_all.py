@@ -23,8 +23,8 @@ import time
 from pathlib import Path
 from typing import Any
 
-from common import (BENCH, RESULTS, loadavg, machine_info, run_json_script, setup_paths,
-                    stop_pid, write_json)
+from common import (BENCH, DOMAIN, RESULTS, loadavg, machine_info, run_json_script,
+                    setup_paths, stop_pid, write_json)
 
 setup_paths()
 
@@ -256,7 +256,8 @@ def report(doc: dict) -> str:
         rows.append([
             f'{r["rate_hz"]} Hz ({r.get("executor", "single")}'
             + ('' if r.get('loop_reliability', 'reliable') == 'reliable'
-               else ', best-effort subscriptions') + ')',
+               else ', best-effort subscriptions')
+            + ('' if r.get('cpu_affinity', 'auto') == 'auto' else ', unpinned') + ')',
             f(r.get('achieved_rate_hz'), '.1f', ' Hz'),
             pct(r.get('on_time_share')), pct(r.get('within_dt_share')),
             f(get(r, 'latency_ms', 'p50'), '.3f'), f(get(r, 'latency_ms', 'p99'), '.2f'),
@@ -280,7 +281,8 @@ def report(doc: dict) -> str:
 
     ls = res.get('lockstep') or {}
     rows = []
-    for key, label in (('short', 'short run'), ('case1', 'Case 1, measured'),
+    for key, label in (('short', 'short run'), ('short_unpinned', 'short run, unpinned'),
+                       ('case1', 'Case 1, measured'),
                        ('case1_extrapolated', 'Case 1, extrapolated')):
         r = ls.get(key)
         if not r:
@@ -295,7 +297,26 @@ def report(doc: dict) -> str:
                    'latency p50 ms', 'CPU total', 'resends'], rows) if rows
             else not_run('lockstep', ls), '',
             'End to end: first process started to last process stopped (start-up, discovery, '
-            'recorder gate, run, stop, bag closed).', '']
+            'recorder gate, run, stop, bag closed). Placement: --cpu-affinity auto (plant and '
+            'controller on one CPU, trajectory and recorder on the other) unless "unpinned" '
+            '(the scheduler places them).', '']
+
+    fl = res.get('lockstep_floor') or {}
+    rows = [[v.get('payload', '-'), 'one CPU' if v.get('pinned') else 'unpinned',
+             f(v.get('round_trips'), 'd'), f(v.get('round_trips_per_s'), '.0f'),
+             f(v.get('cpu_cores'), '.2f'), '-' if 'error' not in v else f'ERROR {v["error"]}']
+            for v in fl.get('variants') or []]
+    best = max((v.get('round_trips_per_s') or 0 for v in fl.get('variants') or []
+                if v.get('payload') == 'raw'), default=0)
+    ls_rate = get(ls, 'short', 'steps_per_wall_s')
+    out += ['## 2b. Floor of lockstep: back-to-back ping-pong (bench/lockstep_floor.py)', '',
+            table(['payload', 'placement', 'round trips', 'round trips / s', 'CPU cores',
+                   'error'], rows) if rows else not_run('lockstep_floor', fl), '',
+            'Odometry -> WrenchStamped, each sent as soon as the previous one is in, LOOP QoS, '
+            'EventsExecutor: a lockstep step with no work in it. raw: CDR bytes both ways, as '
+            f'the nodes send them. Lockstep reaches {f(ls_rate, ".0f")} steps/s of this '
+            f'floor\'s {f(best or None, ".0f")}: the rest is the work of the nodes in the '
+            'step (parsing, checks, law, RK4, the estimate, the recorder\'s share).', '']
 
     off = res.get('offline') or {}
     s = off.get('single') or {}
@@ -413,10 +434,12 @@ def main(argv: list[str] | None = None) -> int:
                          'default; single: the SingleThreadedExecutor); the targets use events')
     ap.add_argument('--no-best-effort', action='store_true',
                     help='skip the real-time rows with best-effort loop subscriptions')
+    ap.add_argument('--no-unpinned', action='store_true',
+                    help='skip the comparison rows with --cpu-affinity off')
     ap.add_argument('--figure', type=Path, default=BENCH / 'figures' / 'latency.png',
                     help='where to draw the latency distributions of the real-time runs')
-    ap.add_argument('--skip', default='', help='parts to skip: realtime,lockstep,offline,'
-                                               'recorder,pingpong')
+    ap.add_argument('--skip', default='', help='parts to skip: realtime,lockstep,'
+                                               'lockstep_floor,offline,recorder,pingpong')
     ap.add_argument('--json', type=Path, default=RESULTS / 'bench.json')
     args = ap.parse_args(argv)
     skip = set(filter(None, args.skip.split(',')))
@@ -450,10 +473,23 @@ def main(argv: list[str] | None = None) -> int:
                                               '--loop-reliability', 'best_effort'],
                          'realtime-best-effort', 2 * (dur + 120))
             runs += part.get('runs') or []
+        if not args.no_unpinned:
+            # the placement lever (--cpu-affinity auto is the default): the same without it
+            part = _part('realtime_loop.py', ['--duration', f'{dur}', '--executor',
+                                              DEFAULT_EXECUTOR, '--rates', '500,1000',
+                                              '--cpu-affinity', 'off', '--domain-id',
+                                              str(DOMAIN['realtime_unpinned'])],
+                         'realtime-unpinned', 2 * (dur + 120))
+            runs += part.get('runs') or []
         res.setdefault('realtime', {})['runs'] = runs
     if 'lockstep' not in skip:
         dur = 10.0 if q else 20.0
         ls = _part('lockstep.py', ['--duration', f'{dur}'], 'lockstep', 600)
+        if not args.no_unpinned:
+            un = _part('lockstep.py', ['--duration', f'{dur}', '--cpu-affinity', 'off',
+                                       '--domain-id', str(DOMAIN['lockstep_unpinned'])],
+                       'lockstep-unpinned', 600)
+            ls['short_unpinned'] = un.get('short') or {'error': un.get('error', 'no result')}
         predicted = get(ls, 'case1_extrapolated', 'end_to_end_wall_s')
         want = args.full or (not q and not args.no_case1 and predicted is not None
                              and predicted < CASE1_AUTO_LIMIT_S)
@@ -466,6 +502,10 @@ def main(argv: list[str] | None = None) -> int:
                        max(1800.0, 3 * (predicted or 600)))
             ls['case1'] = c1.get('case1') or {'error': c1.get('error', 'no result')}
         res['lockstep'] = ls
+    if 'lockstep_floor' not in skip:
+        res['lockstep_floor'] = _part('lockstep_floor.py',
+                                      ['--count', '2000' if q else '5000'],
+                                      'lockstep-floor', 400)
     if 'offline' not in skip:
         res['offline'] = _part('offline_batch.py',
                                ['--repeats', '1' if q else '3',
