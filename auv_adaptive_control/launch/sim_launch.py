@@ -11,8 +11,9 @@ vehicle driver's topics.
 import os
 
 from ament_index_python.packages import get_package_share_directory
+from auv_adaptive_control.dds_profile import PROFILES_ENV, with_profile
 from launch import LaunchDescription
-from launch.actions import DeclareLaunchArgument
+from launch.actions import DeclareLaunchArgument, SetEnvironmentVariable
 from launch.conditions import IfCondition
 from launch.substitutions import LaunchConfiguration, PythonExpression
 from launch_ros.actions import Node
@@ -26,7 +27,11 @@ def generate_launch_description() -> LaunchDescription:
     ns = LaunchConfiguration('namespace')
     use_sim_time = LaunchConfiguration('use_sim_time')
     sim_time = {'use_sim_time': PythonExpression(["'", use_sim_time, "' == 'true'"])}
+    # the project's Fast DDS profile (auv_adaptive_control/dds_profile.py), unless the
+    # environment names one
+    profile = with_profile(os.environ).get(PROFILES_ENV)
     return LaunchDescription([
+        *([SetEnvironmentVariable(PROFILES_ENV, profile)] if profile else []),
         DeclareLaunchArgument('namespace', default_value='auv'),
         DeclareLaunchArgument('use_sim_time', default_value='true'),
         DeclareLaunchArgument('plant', default_value='true',

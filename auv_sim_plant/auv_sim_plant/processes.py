@@ -1,8 +1,8 @@
 """Starting and stopping the project's node processes, for auv-sim, tests and benchmarks.
 
-Every process gets ``ROS_AUTOMATIC_DISCOVERY_RANGE`` (LOCALHOST unless told otherwise)
-and the chosen ``ROS_DOMAIN_ID``; each is ended by its pid (SIGINT, then SIGKILL after a
-grace period), never by name.
+Every process gets ``ROS_AUTOMATIC_DISCOVERY_RANGE`` (LOCALHOST unless told otherwise),
+the chosen ``ROS_DOMAIN_ID`` and the project's Fast DDS profile (dds_profile.py); each
+is ended by its pid (SIGINT, then SIGKILL after a grace period), never by name.
 """
 from __future__ import annotations
 
@@ -16,6 +16,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Mapping
 
+from auv_adaptive_control.dds_profile import with_profile
+
 NODE_MODULES = {
     'trajectory': 'auv_trajectory.trajectory_node',
     'plant': 'auv_sim_plant.plant_node',
@@ -25,7 +27,9 @@ NODE_MODULES = {
 
 
 def ros_environment(domain_id: int, discovery_range: str = 'LOCALHOST') -> dict[str, str]:
-    env = dict(os.environ)
+    """This process's environment for a node: domain, discovery range, the project's
+    Fast DDS profile (unless one is set: dds_profile.py), the venv's ament index."""
+    env = with_profile(os.environ)
     env['ROS_DOMAIN_ID'] = str(domain_id)
     env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = discovery_range
     env.setdefault('AMENT_PREFIX_PATH', sys.prefix)

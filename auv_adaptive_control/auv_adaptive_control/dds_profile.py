@@ -1,0 +1,27 @@
+"""The project's Fast DDS profile (fastdds_profiles.xml), for the processes it starts.
+
+Why: a reliable writer learns that its last samples arrived from the readers'
+acknowledgements, which answer its heartbeats; Fast DDS sends the periodic one every
+3 s. A node that stops waits for those acknowledgements (node_main.wait_for_acks, so a
+normal stop loses nothing), and after the last step of a run the plant waited the full
+2 s time-out in 3 of 4 runs measured here. With a 100 ms heartbeat the last samples are
+acknowledged within one period. Nothing else changes: rmw_fastrtps applies each
+publisher's ROS QoS on top of the profile.
+
+A profile the user set (``FASTRTPS_DEFAULT_PROFILES_FILE``) is kept: theirs wins.
+"""
+from __future__ import annotations
+
+from collections.abc import Mapping
+from pathlib import Path
+
+PROFILES_ENV = 'FASTRTPS_DEFAULT_PROFILES_FILE'
+PROFILES_FILE = Path(__file__).with_name('fastdds_profiles.xml')
+
+
+def with_profile(env: Mapping[str, str]) -> dict[str, str]:
+    """``env`` with the project's profile file, unless ``env`` names one already."""
+    out = dict(env)
+    if not out.get(PROFILES_ENV) and PROFILES_FILE.is_file():
+        out[PROFILES_ENV] = str(PROFILES_FILE)
+    return out

@@ -1,0 +1,15 @@
+<?xml version="1.0" encoding="UTF-8" ?>
+<!-- The project's Fast DDS defaults (dds_profile.py says why). rmw_fastrtps applies the
+     ROS QoS of each publisher (reliability, history, depth, durability) on top, so only
+     what ROS does not set comes from here. -->
+<profiles xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
+  <data_writer profile_name="auv_default_writer" is_default_profile="true">
+    <times>
+      <!-- periodic heartbeat of reliable writers: 100 ms instead of 3 s -->
+      <heartbeatPeriod>
+        <sec>0</sec>
+        <nanosec>100000000</nanosec>
+      </heartbeatPeriod>
+    </times>
+  </data_writer>
+</profiles>
