@@ -30,6 +30,9 @@ demo: install
 test: install
 	$(VENV)/bin/pytest
 
+lint: venv
+	$(VENV)/bin/ruff check .
+
 clean:
 	rm -rf $(VENV) build */build */*.egg-info .pytest_cache
 

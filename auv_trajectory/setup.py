@@ -22,7 +22,8 @@ setup(
     zip_safe=False,
     maintainer='AUV adaptive control maintainers',
     maintainer_email='maintainers@auv-adaptive-control.invalid',
-    description='Desired trajectories for AUV tracking (the paper circle and spiral, quintic blend-in), published as timed reference windows',
+    description=('Desired trajectories for AUV tracking (the paper circle and spiral, '
+                 'quintic blend-in), published as timed reference windows'),
     license='Apache-2.0',
     entry_points={'console_scripts': []},
 )

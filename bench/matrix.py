@@ -130,7 +130,8 @@ def run_case(case: Case) -> dict[str, Any]:
     row = {
         'law': case.name, 'plant': case.config.plant, 'scenario': case.config.scenario,
         'disturbance': case.disturbance, 'duration_s': case.config.duration,
-        'settle_0.1_s': _worst(settle['0.1'], 'xyz'), 'settle_0.01_s': _worst(settle['0.01'], 'xyz'),
+        'settle_0.1_s': _worst(settle['0.1'], 'xyz'),
+        'settle_0.01_s': _worst(settle['0.01'], 'xyz'),
         'rms_error_after_50s_m': float(np.sqrt(np.mean(pos[late] ** 2))) if late.any() else None,
         'max_error_after_50s_m': float(np.max(pos[late])) if late.any() else None,
         'peak_force_N': float(np.max(np.abs(tau[:, :3]))),

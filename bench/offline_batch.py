@@ -67,7 +67,8 @@ def single(repeats: int) -> dict:
         med = runs[len(runs) // 2]
         out['samples'] = med['samples']
         out['engines'][engine] = {
-            'end_to_end_s_median': med['end_to_end_s'], 'end_to_end_s_best': runs[0]['end_to_end_s'],
+            'end_to_end_s_median': med['end_to_end_s'],
+            'end_to_end_s_best': runs[0]['end_to_end_s'],
             'loop_s_median': med['loop_s'],
             'steps_per_s_median': med['samples'] / med['end_to_end_s'],
             'real_time_factor_median': CASE1_DURATION / med['end_to_end_s'], 'runs': runs}

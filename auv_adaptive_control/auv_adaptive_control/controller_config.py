@@ -140,8 +140,9 @@ CONTROLLER_PARAMETERS: NodeParameters[ControllerNodeConfig] = NodeParameters(
         ParamSpec('stale_timeout', 0.5, 'odometry or reference older than this (s, node '
                   'clock) is not used: no command is published from it', low=1e-4,
                   high=60.0),
-        ParamSpec('watchdog_timeout', 0.5, 'seconds (node clock: sim time in simulation) without odometry or reference after '
-                  'which the watchdog trips: adaptation frozen, watchdog_action commanded',
+        ParamSpec('watchdog_timeout', 0.5, 'seconds (node clock: sim time in simulation) '
+                  'without odometry or reference after which the watchdog trips: adaptation '
+                  'frozen, watchdog_action commanded',
                   low=1e-3, high=60.0),
         ParamSpec('watchdog_action', 'zero', 'while tripped or e-stopped: zero (publish a '
                   'zero wrench) or hold (publish nothing: the driver keeps its last command)',

@@ -18,12 +18,12 @@ limits is clipped.
 Safety: a watchdog trips when odometry or reference stop arriving for
 ``watchdog_timeout`` on the node's clock (ROS time: the wall clock on a vehicle, sim
 time in simulation, so a stalled lockstep simulation is not mistaken for lost data and
-stays deterministic; it is checked at 10 Hz on a steady timer); while tripped, or while ``estop`` (std_msgs/Bool, latched) is
-true, adaptation is frozen and ``watchdog_action`` applies (zero wrench at 10 Hz, or
-nothing). Services ``~/reset_estimates`` (Trigger) and ``~/freeze_adaptation``
-(SetBool). Status on ``/diagnostics`` at 1 Hz. Frames: odometry in NED/FRD or REP-103
-ENU/FLU, converted at the boundary (frames.py); the wrench goes out in the body frame
-convention of the odometry's child frame.
+stays deterministic; it is checked at 10 Hz on a steady timer); while tripped, or while
+``estop`` (std_msgs/Bool, latched) is true, adaptation is frozen and ``watchdog_action``
+applies (zero wrench at 10 Hz, or nothing). Services ``~/reset_estimates`` (Trigger) and
+``~/freeze_adaptation`` (SetBool). Status on ``/diagnostics`` at 1 Hz. Frames: odometry
+in NED/FRD or REP-103 ENU/FLU, converted at the boundary (frames.py); the wrench goes
+out in the body frame convention of the odometry's child frame.
 """
 from __future__ import annotations
 

@@ -1,7 +1,8 @@
 """Launch the simulated loop: trajectory, plant and controller (and optionally the recorder).
 
     ros2 launch auv_adaptive_control sim_launch.py
-    ros2 launch auv_adaptive_control sim_launch.py clock_mode:=realtime record:=true bag_dir:=bags/run1
+    ros2 launch auv_adaptive_control sim_launch.py clock_mode:=realtime record:=true \
+        bag_dir:=bags/run1
 
 Parameters come from each package's config/*.yaml; the plant is the simulation's time
 source (/clock), the other nodes run on sim time. To drive a real vehicle, leave out the

@@ -79,9 +79,11 @@ def test_lyapunov_function_never_increases_in_the_nominal_case(k_d, lam, gamma, 
     ctrl = AdaptiveController(params)
     dt_ns, dt = 1_000_000, 1e-3
     x = np.array(start)
-    ref = lambda t: ReferenceSample(np.array([math.sin(0.3 * t), math.cos(0.2 * t), 0.1 * t, 0.2 * t]),
-                                    np.array([0.3 * math.cos(0.3 * t), -0.2 * math.sin(0.2 * t), 0.1, 0.2]),
-                                    np.array([-0.09 * math.sin(0.3 * t), -0.04 * math.cos(0.2 * t), 0, 0]))
+    def ref(t):
+        return ReferenceSample(
+            np.array([math.sin(0.3 * t), math.cos(0.2 * t), 0.1 * t, 0.2 * t]),
+            np.array([0.3 * math.cos(0.3 * t), -0.2 * math.sin(0.2 * t), 0.1, 0.2]),
+            np.array([-0.09 * math.sin(0.3 * t), -0.04 * math.cos(0.2 * t), 0, 0]))
     v_prev = v0 = None
     for k in range(1500):
         t = k * dt

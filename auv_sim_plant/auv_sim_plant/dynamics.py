@@ -41,7 +41,8 @@ class PlantParams:
         choice('model', self.model, PLANT_MODELS)
         object.__setattr__(self, 'mass', finite_vector('mass', self.mass, 4, positive=True))
         object.__setattr__(self, 'damping_linear',
-                           finite_vector('damping_linear', self.damping_linear, 4, nonnegative=True))
+                           finite_vector('damping_linear', self.damping_linear, 4,
+                                         nonnegative=True))
         object.__setattr__(self, 'damping_quadratic',
                            finite_vector('damping_quadratic', self.damping_quadratic, 4,
                                    nonnegative=True))

@@ -57,7 +57,7 @@ def run_offline(config: SimConfig, engine: str = 'auto') -> RunLog:
     n = steps + 1
     t_ns = np.arange(n, dtype=np.int64) * dt_ns
     eta_log, eta_d_log = np.zeros((n, 4)), np.zeros((n, 4))
-    eta_dot_log, eta_d_dot_log, eta_d_ddot_log = np.zeros((n, 4)), np.zeros((n, 4)), np.zeros((n, 4))
+    eta_dot_log, eta_d_dot_log, eta_d_ddot_log = (np.zeros((n, 4)) for _ in range(3))
     tau_log, theta_log = np.zeros((n, 4)), np.zeros((n, len(ctrl.names)))
     h = seconds(dt_ns)
     wall0 = time.perf_counter()

@@ -65,7 +65,8 @@ def test_body_frame_law_starting_away_blends_the_reference_in_by_default():
     away = SimConfig(law='slotine-li', plant='body', start='origin', duration=40.0)
     assert away.node_parameters()['trajectory']['blend_time'] == DEFAULT_BLEND_TIME
     log = run_offline(away)
-    np.testing.assert_allclose(log.eta_d[0], [0.0, 0.0, 0.0, 0.0], atol=1e-12)  # starts at the vehicle
+    # starts at the vehicle
+    np.testing.assert_allclose(log.eta_d[0], [0.0, 0.0, 0.0, 0.0], atol=1e-12)
     assert np.max(np.abs(log.tau_body[:, :3])) < 300.0       # no 10 kN start transient
     assert SimConfig(law='slotine-li', start='reference').node_parameters()['trajectory'][
         'blend_time'] == 0.0

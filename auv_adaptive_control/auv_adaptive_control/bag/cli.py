@@ -244,7 +244,8 @@ def _rerun_controller(args: argparse.Namespace) -> int:
             ': ' + ', '.join(f'{k}={json.dumps(v)}' for k, v in result.overrides.items())
             if result.overrides else ', recorded parameters')
         try:
-            print(f'figure: {rerun_figure(result.t_ns, result.recorded, result.rerun, args.plot, title)}')
+            figure = rerun_figure(result.t_ns, result.recorded, result.rerun, args.plot, title)
+            print(f'figure: {figure}')
         except MissingMatplotlib as exc:
             print(f'auv-bag rerun-controller: no figure written: {exc}', file=sys.stderr)
     return EXIT_OK

@@ -218,6 +218,10 @@ def rerun_controller(bag: str | Path, overrides: Mapping[str, Any], *,
                        ignored_recorded=ignored)
 
 
+def _cell(v: float | None) -> str:
+    return f'{v:12.4g}' if v is not None and math.isfinite(v) else f'{"-":>12}'
+
+
 def format_result(result: RerunResult) -> str:
     """A short table for the terminal."""
     d = result.differences()
@@ -239,8 +243,7 @@ def format_result(result: RerunResult) -> str:
     units = {'x': 'N', 'y': 'N', 'z': 'N', 'psi': 'N m'}
     for a in AXES:
         mx, rms = d['max_abs'][a], d['rms'][a]
-        fmt = (lambda v: f'{v:12.4g}' if v is not None and math.isfinite(v) else f'{"-":>12}')
-        lines.append(f'  {a:<5} {fmt(mx)} {fmt(rms)}  {units[a]}')
+        lines.append(f'  {a:<5} {_cell(mx)} {_cell(rms)}  {units[a]}')
     return '\n'.join(lines)
 
 
