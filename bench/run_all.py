@@ -378,6 +378,14 @@ def report(doc: dict) -> str:
             f'p50 latency / answer p50 = {ratio(get(loop500, "p50"), get(ans, "p50"))}, '
             f'p99 latency / answer p99 = {ratio(get(loop500, "p99"), get(ans, "p99"))}.', '']
 
+    nc = res.get('node_costs') or {}
+    rows = [[name, f(v, '.1f')] for name, v in (nc.get('us_per_call') or {}).items()]
+    out += ['## 6. Inside the nodes: one lockstep step, in one process (bench/node_costs.py)',
+            '', table(['call', 'us per call'], rows) if rows else not_run('node_costs', nc),
+            '', 'Callbacks called directly with the bytes the other node sends (publishers '
+            'replaced by sinks), median of blocks, warm caches; rclpy\'s own '
+            '(de)serialisation of the same messages for comparison.', '']
+
     out += ['## Targets (2-core machine; benchmarks, not tests)', '',
             table(['target', 'measured', 'status', 'note'],
                   [[t['target'], t['measured'], t['status'], t['note']]
@@ -439,7 +447,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument('--figure', type=Path, default=BENCH / 'figures' / 'latency.png',
                     help='where to draw the latency distributions of the real-time runs')
     ap.add_argument('--skip', default='', help='parts to skip: realtime,lockstep,'
-                                               'lockstep_floor,offline,recorder,pingpong')
+                                               'lockstep_floor,node_costs,offline,recorder,'
+                                               'pingpong')
     ap.add_argument('--json', type=Path, default=RESULTS / 'bench.json')
     args = ap.parse_args(argv)
     skip = set(filter(None, args.skip.split(',')))
@@ -506,6 +515,9 @@ def main(argv: list[str] | None = None) -> int:
         res['lockstep_floor'] = _part('lockstep_floor.py',
                                       ['--count', '2000' if q else '5000'],
                                       'lockstep-floor', 400)
+    if 'node_costs' not in skip:
+        res['node_costs'] = _part('node_costs.py', ['--repeats', '3' if q else '5'],
+                                  'node-costs', 300)
     if 'offline' not in skip:
         res['offline'] = _part('offline_batch.py',
                                ['--repeats', '1' if q else '3',
