@@ -2,7 +2,8 @@
 /proc sampling of node processes, JSON output.
 
 Every DDS process of the suite runs with ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST`` and a
-``ROS_DOMAIN_ID`` in 100-109 (the range reserved for benchmarks; tests use others).
+``ROS_DOMAIN_ID`` in 100-109 or 120-129 (the ranges reserved for benchmarks; tests use
+others).
 """
 from __future__ import annotations
 
@@ -23,13 +24,15 @@ BENCH = Path(__file__).resolve().parent
 REPO = BENCH.parent
 RESULTS = BENCH / 'results'
 PACKAGE_DIRS = [REPO / 'auv_adaptive_control', REPO / 'auv_sim_plant', REPO / 'auv_trajectory']
-DOMAIN_IDS = range(100, 110)
+DOMAIN_IDS = (*range(100, 110), *range(120, 130))
 
 # Domain of each DDS part, so that a process left over by one part can never talk to the
 # next one (each part also stops its processes before it returns).
 DOMAIN = {'realtime': 100, 'lockstep': 105, 'case1': 106, 'pingpong': 107,
           'pingpong_events': 108, 'realtime_events': 101, 'realtime_best_effort': 102,
-          'realtime_unpinned': 103, 'lockstep_unpinned': 104, 'lockstep_floor': 109}
+          'realtime_unpinned': 103, 'lockstep_unpinned': 104, 'lockstep_floor': 120,
+          'lockstep_best_effort': 121, 'case1_best_effort': 122}
+# bench_recorder.py: 109
 
 
 def setup_paths() -> None:
@@ -48,7 +51,8 @@ def setup_paths() -> None:
 
 def check_domain(domain_id: int) -> int:
     if domain_id not in DOMAIN_IDS:
-        raise ValueError(f'benchmark ROS_DOMAIN_ID must be in 100-109, got {domain_id}')
+        raise ValueError(f'benchmark ROS_DOMAIN_ID must be in 100-109 or 120-129, '
+                         f'got {domain_id}')
     return domain_id
 
 

@@ -4,7 +4,7 @@ process, and the paper's Case 1 (700 s at dt = 0.01 s, 70,000 steps) end to end:
 with --case1, otherwise extrapolated from the short run (and labelled so).
 
     python bench/lockstep.py [--duration 20] [--case1] [--cpu-affinity auto|off|SPEC]
-                             [--json FILE]
+                             [--loop-reliability reliable|best_effort] [--json FILE]
 """
 from __future__ import annotations
 
@@ -24,16 +24,18 @@ CASE1_DURATION = 700.0
 CASE1_DT = 0.01
 
 
-def bench_lockstep(duration: float, domain_id: int, label: str, affinity: str) -> dict:
+def bench_lockstep(duration: float, domain_id: int, label: str, affinity: str,
+                   loop_reliability: str = 'reliable') -> dict:
     from auv_sim_plant.processes import cpu_affinity
     from auv_sim_plant.scenario import SimConfig
-    config = SimConfig(clock='lockstep', dt=CASE1_DT, duration=duration)   # Case 1 set-up
+    config = SimConfig(clock='lockstep', dt=CASE1_DT, duration=duration,   # Case 1 set-up
+                       loop_reliability=loop_reliability)
     cpus = cpu_affinity(affinity)
     work = Path(tempfile.mkdtemp(prefix='auv-bench-ls-'))
     bag = work / 'bag'
     result: dict = {'label': label, 'duration_s': duration, 'dt_s': CASE1_DT,
                     'steps': round(duration / CASE1_DT), 'domain_id': domain_id,
-                    'cpu_affinity': affinity,
+                    'cpu_affinity': affinity, 'loop_reliability': loop_reliability,
                     'cpus': {n: sorted(c) for n, c in cpus.items()},
                     'loadavg_before': loadavg()}
     try:
@@ -83,21 +85,27 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument('--no-short', action='store_true', help='only the full Case 1')
     ap.add_argument('--cpu-affinity', default='auto',
                     help='placement of the node processes (auv-sim --cpu-affinity)')
+    ap.add_argument('--loop-reliability', default='reliable',
+                    choices=('reliable', 'best_effort'),
+                    help='what the loop subscriptions of controller, plant and recorder request')
     ap.add_argument('--domain-id', type=int, default=None,
-                    help='ROS_DOMAIN_ID of the short run (default: the suite\'s lockstep one)')
+                    help='ROS_DOMAIN_ID of the run (default: the suite\'s lockstep or case1 one)')
     ap.add_argument('--json', type=Path, default=RESULTS / 'lockstep.json')
     args = ap.parse_args(argv)
     doc: dict = {}
     short: dict = {}
     if not args.no_short:
         domain = DOMAIN['lockstep'] if args.domain_id is None else args.domain_id
-        short = bench_lockstep(args.duration, domain, 'short', args.cpu_affinity)
+        short = bench_lockstep(args.duration, domain, 'short', args.cpu_affinity,
+                               args.loop_reliability)
         print(f'lockstep {args.duration:.0f} s: {short.get("steps_per_wall_s") or 0:.0f} '
               f'steps/s, {short.get("end_to_end_wall_s") or 0:.1f} s end to end'
               f'{"  ERROR " + short["error"] if "error" in short else ""}', flush=True)
         doc = {'short': short, 'case1_extrapolated': case1_extrapolation(short)}
     if args.case1:
-        case1 = bench_lockstep(CASE1_DURATION, DOMAIN['case1'], 'case1', args.cpu_affinity)
+        domain = DOMAIN['case1'] if args.domain_id is None else args.domain_id
+        case1 = bench_lockstep(CASE1_DURATION, domain, 'case1', args.cpu_affinity,
+                               args.loop_reliability)
         case1['extrapolated'] = False
         doc['case1'] = case1
         print(f'lockstep Case 1: {case1.get("end_to_end_wall_s") or 0:.1f} s end to end, '

@@ -10,7 +10,7 @@ target met or not) and writes everything to bench/results/bench.json.
 
 Each part runs in its own process with a hard timeout; a part that fails is reported as
 such and the others still run. These are benchmarks, not tests: nothing here fails on
-speed. Every DDS process uses ROS_DOMAIN_ID 100-109 and LOCALHOST discovery.
+speed. Every DDS process uses ROS_DOMAIN_ID 100-109 or 120-129 and LOCALHOST discovery.
 """
 from __future__ import annotations
 
@@ -173,6 +173,15 @@ def targets(res: dict) -> list[dict[str, Any]]:
         note = 'extrapolated from the short run'
     add('lockstep: Case 1 (70,000 steps) end to end in under 40 s', f(v, '.1f', ' s'),
         None if v is None else v < 40.0, note)
+    # the opt-in lever, reported beside the default, not instead of it
+    ls = get(res, 'lockstep', 'short_best_effort', 'steps_per_wall_s')
+    if ls is not None:
+        add('lockstep: >= 2000 steps/s, best-effort subscriptions (opt-in)',
+            f(ls, '.0f', ' steps/s'), ls >= 2000, '--loop-reliability best_effort')
+    v = get(res, 'lockstep', 'case1_best_effort', 'end_to_end_wall_s')
+    if v is not None:
+        add('lockstep: Case 1 end to end in under 40 s, best-effort subscriptions (opt-in)',
+            f(v, '.1f', ' s'), v < 40.0, 'measured; --loop-reliability best_effort')
     lean, general = _single_case1(res)
     off = lean.get('end_to_end_s_median')
     add('offline: Case 1 (70,000 steps) in under 2 s, one run', f(off, '.2f', ' s'),
@@ -282,7 +291,9 @@ def report(doc: dict) -> str:
     ls = res.get('lockstep') or {}
     rows = []
     for key, label in (('short', 'short run'), ('short_unpinned', 'short run, unpinned'),
+                       ('short_best_effort', 'short run, best-effort subscriptions'),
                        ('case1', 'Case 1, measured'),
+                       ('case1_best_effort', 'Case 1, measured, best-effort subscriptions'),
                        ('case1_extrapolated', 'Case 1, extrapolated')):
         r = ls.get(key)
         if not r:
@@ -441,7 +452,7 @@ def main(argv: list[str] | None = None) -> int:
                          'rclpy.experimental.EventsExecutor in the three project nodes, their '
                          'default; single: the SingleThreadedExecutor); the targets use events')
     ap.add_argument('--no-best-effort', action='store_true',
-                    help='skip the real-time rows with best-effort loop subscriptions')
+                    help='skip the real-time and lockstep rows with best-effort loop subscriptions')
     ap.add_argument('--no-unpinned', action='store_true',
                     help='skip the comparison rows with --cpu-affinity off')
     ap.add_argument('--figure', type=Path, default=BENCH / 'figures' / 'latency.png',
@@ -499,6 +510,12 @@ def main(argv: list[str] | None = None) -> int:
                                        '--domain-id', str(DOMAIN['lockstep_unpinned'])],
                        'lockstep-unpinned', 600)
             ls['short_unpinned'] = un.get('short') or {'error': un.get('error', 'no result')}
+        if not args.no_best_effort:
+            be = _part('lockstep.py', ['--duration', f'{dur}', '--loop-reliability',
+                                       'best_effort', '--domain-id',
+                                       str(DOMAIN['lockstep_best_effort'])],
+                       'lockstep-best-effort', 600)
+            ls['short_best_effort'] = be.get('short') or {'error': be.get('error', 'no result')}
         predicted = get(ls, 'case1_extrapolated', 'end_to_end_wall_s')
         want = args.full or (not q and not args.no_case1 and predicted is not None
                              and predicted < CASE1_AUTO_LIMIT_S)
@@ -510,6 +527,13 @@ def main(argv: list[str] | None = None) -> int:
             c1 = _part('lockstep.py', ['--no-short', '--case1'], 'lockstep-case1',
                        max(1800.0, 3 * (predicted or 600)))
             ls['case1'] = c1.get('case1') or {'error': c1.get('error', 'no result')}
+            if not args.no_best_effort:
+                c1 = _part('lockstep.py', ['--no-short', '--case1', '--loop-reliability',
+                                           'best_effort', '--domain-id',
+                                           str(DOMAIN['case1_best_effort'])],
+                           'lockstep-case1-best-effort', max(1800.0, 3 * (predicted or 600)))
+                ls['case1_best_effort'] = c1.get('case1') or {
+                    'error': c1.get('error', 'no result')}
         res['lockstep'] = ls
     if 'lockstep_floor' not in skip:
         res['lockstep_floor'] = _part('lockstep_floor.py',
