@@ -57,6 +57,10 @@ def check_domain(domain_id: int) -> int:
 
 
 def dds_env(domain_id: int) -> dict[str, str]:
+    """The environment of a benchmark's own DDS processes (the ping-pongs): Fast DDS as
+    configured by the caller's environment (the node processes also get the project's
+    profile, auv_sim_plant.processes.ros_environment; its heartbeat period does not enter
+    a ping-pong's round trip)."""
     env = dict(os.environ)
     env['ROS_DOMAIN_ID'] = str(check_domain(domain_id))
     env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
@@ -243,6 +247,14 @@ class ProcSampler:
 
 
 # --- processes -----------------------------------------------------------------------------------
+def spin_until(ex, until, deadline: float) -> None:
+    """spin_once in a loop until ``until()`` or the monotonic ``deadline`` (rclpy 7.1.6's
+    EventsExecutor.spin() neither returns on SIGINT nor notices a future here)."""
+    import rclpy
+    while rclpy.ok() and not until() and time.monotonic() < deadline:
+        ex.spin_once(timeout_sec=0.1)
+
+
 def stop_pid(popen: subprocess.Popen, grace: float = 10.0) -> int | None:
     """SIGINT, then SIGKILL after ``grace`` s: by pid, never by name."""
     if popen.poll() is None:

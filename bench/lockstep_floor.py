@@ -21,7 +21,7 @@ import time
 from pathlib import Path
 
 from common import (DOMAIN, RESULTS, dds_env, proc_cpu_s, run_json_script, setup_paths,
-                    stop_pid, write_json)
+                    spin_until, stop_pid, write_json)
 
 setup_paths()
 
@@ -39,12 +39,6 @@ def _node(name: str):
     ex = EventsExecutor()
     ex.add_node(node)
     return node, ex
-
-
-def _spin(ex, until, deadline: float) -> None:
-    import rclpy
-    while rclpy.ok() and not until() and time.monotonic() < deadline:
-        ex.spin_once(timeout_sec=0.1)
 
 
 def _payloads(raw: bool):
@@ -72,7 +66,7 @@ def pong_main(args) -> int:
     node.create_subscription(Odometry, PING_TOPIC, lambda _msg: pub.publish(answer), qos.LOOP,
                              raw=args.payload == 'raw')
     try:
-        _spin(ex, lambda: False, time.monotonic() + args.timeout)
+        spin_until(ex, lambda: False, time.monotonic() + args.timeout)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
@@ -111,17 +105,17 @@ def ping_main(args) -> int:
         def matched() -> bool:
             return pub.get_subscription_count() >= 1 and sub.get_publisher_count() >= 1
 
-        _spin(ex, lambda: peer.poll() is not None or matched(),
+        spin_until(ex, lambda: peer.poll() is not None or matched(),
               min(deadline, time.monotonic() + MATCH_TIMEOUT_S))
         if not matched():
             result['error'] = 'pong not matched'
             return 1
         settle = time.monotonic() + 0.5
-        _spin(ex, lambda: time.monotonic() > settle, deadline)
+        spin_until(ex, lambda: time.monotonic() > settle, deadline)
         cpu0 = (proc_cpu_s(os.getpid()), proc_cpu_s(peer.pid))
         t0 = time.monotonic()
         pub.publish(ping)
-        _spin(ex, lambda: state['k'] >= args.count or peer.poll() is not None, deadline)
+        spin_until(ex, lambda: state['k'] >= args.count or peer.poll() is not None, deadline)
         wall = time.monotonic() - t0
         cpu1 = (proc_cpu_s(os.getpid()), proc_cpu_s(peer.pid))
         result.update(round_trips=state['k'], wall_s=wall,

@@ -25,7 +25,7 @@ import time
 from pathlib import Path
 
 from common import (DOMAIN, RESULTS, dds_env, percentiles, proc_cpu_s, run_json_script,
-                    setup_paths, stop_pid, write_json)
+                    setup_paths, spin_until, stop_pid, write_json)
 
 setup_paths()
 
@@ -48,14 +48,6 @@ def _split(ns: int) -> tuple[float, float]:
 
 def _join(sec: float, nsec: float) -> int:
     return int(sec) * 10**9 + int(nsec)
-
-
-def _spin(ex, until, deadline: float) -> None:
-    """spin_once in a loop (EventsExecutor's spin() neither returns on SIGINT nor notices
-    a future here), with a hard deadline."""
-    import rclpy
-    while rclpy.ok() and not until() and time.monotonic() < deadline:
-        ex.spin_once(timeout_sec=0.1)
 
 
 # --- pong ------------------------------------------------------------------------------------
@@ -90,7 +82,7 @@ def pong_main(args) -> int:
     ex = _executor(args.executor)
     ex.add_node(node)
     try:
-        _spin(ex, lambda: False, time.monotonic() + args.timeout)
+        spin_until(ex, lambda: False, time.monotonic() + args.timeout)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
@@ -171,17 +163,17 @@ def ping_main(args) -> int:
         ex = _executor(args.executor)
         ex.add_node(node)
         match_deadline = min(deadline, time.monotonic() + MATCH_TIMEOUT_S)
-        _spin(ex, lambda: peer.poll() is not None or (
+        spin_until(ex, lambda: peer.poll() is not None or (
             pub.get_subscription_count() >= 1 and sub.get_publisher_count() >= 1), match_deadline)
         if not (pub.get_subscription_count() >= 1 and sub.get_publisher_count() >= 1):
             result['error'] = 'pong not matched'
             return 1
         settle = time.monotonic() + 0.5
-        _spin(ex, lambda: time.monotonic() > settle, deadline)
+        spin_until(ex, lambda: time.monotonic() > settle, deadline)
         cpu0 = (proc_cpu_s(os.getpid()), proc_cpu_s(peer.pid))
         w0 = time.monotonic()
         node.create_timer(1.0 / args.rate, on_tick)
-        _spin(ex, lambda: state['k'] >= total or peer.poll() is not None, deadline)
+        spin_until(ex, lambda: state['k'] >= total or peer.poll() is not None, deadline)
         wall = time.monotonic() - w0
         cpu1 = (proc_cpu_s(os.getpid()), proc_cpu_s(peer.pid))
         result.update(

@@ -229,7 +229,7 @@ class ControllerNode(Node):
         self._cmd_pub.publish(self._last_command)
         self._watchdog.armed = True
         self._alpha_pub.publish(alpha_hat_bytes(','.join(self._ctrl.names),
-                                                     self._ctrl.theta_hat))
+                                                self._ctrl.theta_hat))
 
     # --- watchdog, safe output, diagnostics -------------------------------------------
     def _safe_output(self) -> None:
