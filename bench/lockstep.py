@@ -4,7 +4,7 @@ process, and the paper's Case 1 (700 s at dt = 0.01 s, 70,000 steps) end to end:
 with --case1, otherwise extrapolated from the short run (and labelled so).
 
     python bench/lockstep.py [--duration 20] [--case1] [--cpu-affinity auto|off|SPEC]
-                             [--loop-reliability reliable|best_effort] [--json FILE]
+                             [--loop-reliability auto|reliable|best_effort] [--json FILE]
 """
 from __future__ import annotations
 
@@ -85,13 +85,16 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument('--no-short', action='store_true', help='only the full Case 1')
     ap.add_argument('--cpu-affinity', default='auto',
                     help='placement of the node processes (auv-sim --cpu-affinity)')
-    ap.add_argument('--loop-reliability', default='reliable',
-                    choices=('reliable', 'best_effort'),
-                    help='what the loop subscriptions of controller, plant and recorder request')
+    ap.add_argument('--loop-reliability', default='auto',
+                    choices=('auto', 'reliable', 'best_effort'),
+                    help='what the loop subscriptions of controller, plant and recorder '
+                    'request; auto: as auv-sim decides for lockstep (best_effort)')
     ap.add_argument('--domain-id', type=int, default=None,
                     help='ROS_DOMAIN_ID of the run (default: the suite\'s lockstep or case1 one)')
     ap.add_argument('--json', type=Path, default=RESULTS / 'lockstep.json')
     args = ap.parse_args(argv)
+    from auv_sim_plant.cli import loop_reliability
+    args.loop_reliability = loop_reliability(args.loop_reliability, 'lockstep')
     doc: dict = {}
     short: dict = {}
     if not args.no_short:

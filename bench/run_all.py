@@ -173,15 +173,15 @@ def targets(res: dict) -> list[dict[str, Any]]:
         note = 'extrapolated from the short run'
     add('lockstep: Case 1 (70,000 steps) end to end in under 40 s', f(v, '.1f', ' s'),
         None if v is None else v < 40.0, note)
-    # the opt-in lever, reported beside the default, not instead of it
-    ls = get(res, 'lockstep', 'short_best_effort', 'steps_per_wall_s')
+    # the reliable setting, reported beside the default (best effort in lockstep)
+    ls = get(res, 'lockstep', 'short_reliable', 'steps_per_wall_s')
     if ls is not None:
-        add('lockstep: >= 2000 steps/s, best-effort subscriptions (opt-in)',
-            f(ls, '.0f', ' steps/s'), ls >= 2000, '--loop-reliability best_effort')
-    v = get(res, 'lockstep', 'case1_best_effort', 'end_to_end_wall_s')
+        add('lockstep: >= 2000 steps/s, reliable subscriptions',
+            f(ls, '.0f', ' steps/s'), ls >= 2000, '--loop-reliability reliable')
+    v = get(res, 'lockstep', 'case1_reliable', 'end_to_end_wall_s')
     if v is not None:
-        add('lockstep: Case 1 end to end in under 40 s, best-effort subscriptions (opt-in)',
-            f(v, '.1f', ' s'), v < 40.0, 'measured; --loop-reliability best_effort')
+        add('lockstep: Case 1 end to end in under 40 s, reliable subscriptions',
+            f(v, '.1f', ' s'), v < 40.0, 'measured; --loop-reliability reliable')
     lean, general = _single_case1(res)
     off = lean.get('end_to_end_s_median')
     add('offline: Case 1 (70,000 steps) in under 2 s, one run', f(off, '.2f', ' s'),
@@ -291,9 +291,9 @@ def report(doc: dict) -> str:
     ls = res.get('lockstep') or {}
     rows = []
     for key, label in (('short', 'short run'), ('short_unpinned', 'short run, unpinned'),
-                       ('short_best_effort', 'short run, best-effort subscriptions'),
+                       ('short_reliable', 'short run, reliable subscriptions'),
                        ('case1', 'Case 1, measured'),
-                       ('case1_best_effort', 'Case 1, measured, best-effort subscriptions'),
+                       ('case1_reliable', 'Case 1, measured, reliable subscriptions'),
                        ('case1_extrapolated', 'Case 1, extrapolated')):
         r = ls.get(key)
         if not r:
@@ -310,7 +310,8 @@ def report(doc: dict) -> str:
             'End to end: first process started to last process stopped (start-up, discovery, '
             'recorder gate, run, stop, bag closed). Placement: --cpu-affinity auto (plant and '
             'controller on one CPU, trajectory and recorder on the other) unless "unpinned" '
-            '(the scheduler places them).', '']
+            '(the scheduler places them); loop subscriptions best effort (auv-sim\'s '
+            'lockstep default, --loop-reliability auto) unless "reliable".', '']
 
     fl = res.get('lockstep_floor') or {}
     rows = [[v.get('payload', '-'), 'one CPU' if v.get('pinned') else 'unpinned',
@@ -452,7 +453,9 @@ def main(argv: list[str] | None = None) -> int:
                          'rclpy.experimental.EventsExecutor in the three project nodes, their '
                          'default; single: the SingleThreadedExecutor); the targets use events')
     ap.add_argument('--no-best-effort', action='store_true',
-                    help='skip the real-time and lockstep rows with best-effort loop subscriptions')
+                    help='skip the real-time rows with best-effort loop subscriptions')
+    ap.add_argument('--no-reliable-lockstep', action='store_true',
+                    help='skip the lockstep rows with reliable loop subscriptions')
     ap.add_argument('--no-unpinned', action='store_true',
                     help='skip the comparison rows with --cpu-affinity off')
     ap.add_argument('--figure', type=Path, default=BENCH / 'figures' / 'latency.png',
@@ -510,12 +513,12 @@ def main(argv: list[str] | None = None) -> int:
                                        '--domain-id', str(DOMAIN['lockstep_unpinned'])],
                        'lockstep-unpinned', 600)
             ls['short_unpinned'] = un.get('short') or {'error': un.get('error', 'no result')}
-        if not args.no_best_effort:
-            be = _part('lockstep.py', ['--duration', f'{dur}', '--loop-reliability',
-                                       'best_effort', '--domain-id',
-                                       str(DOMAIN['lockstep_best_effort'])],
-                       'lockstep-best-effort', 600)
-            ls['short_best_effort'] = be.get('short') or {'error': be.get('error', 'no result')}
+        if not args.no_reliable_lockstep:
+            rel = _part('lockstep.py', ['--duration', f'{dur}', '--loop-reliability',
+                                        'reliable', '--domain-id',
+                                        str(DOMAIN['lockstep_reliable'])],
+                        'lockstep-reliable', 600)
+            ls['short_reliable'] = rel.get('short') or {'error': rel.get('error', 'no result')}
         predicted = get(ls, 'case1_extrapolated', 'end_to_end_wall_s')
         want = args.full or (not q and not args.no_case1 and predicted is not None
                              and predicted < CASE1_AUTO_LIMIT_S)
@@ -527,12 +530,12 @@ def main(argv: list[str] | None = None) -> int:
             c1 = _part('lockstep.py', ['--no-short', '--case1'], 'lockstep-case1',
                        max(1800.0, 3 * (predicted or 600)))
             ls['case1'] = c1.get('case1') or {'error': c1.get('error', 'no result')}
-            if not args.no_best_effort:
+            if not args.no_reliable_lockstep:
                 c1 = _part('lockstep.py', ['--no-short', '--case1', '--loop-reliability',
-                                           'best_effort', '--domain-id',
-                                           str(DOMAIN['case1_best_effort'])],
-                           'lockstep-case1-best-effort', max(1800.0, 3 * (predicted or 600)))
-                ls['case1_best_effort'] = c1.get('case1') or {
+                                           'reliable', '--domain-id',
+                                           str(DOMAIN['case1_reliable'])],
+                           'lockstep-case1-reliable', max(1800.0, 3 * (predicted or 600)))
+                ls['case1_reliable'] = c1.get('case1') or {
                     'error': c1.get('error', 'no result')}
         res['lockstep'] = ls
     if 'lockstep_floor' not in skip:

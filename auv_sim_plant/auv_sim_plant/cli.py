@@ -154,10 +154,12 @@ def build_parser() -> argparse.ArgumentParser:
                    'or modified adaptation), bit-identical and faster; auto = lean where it '
                    'applies')
     p.add_argument('--clock', choices=CLOCK_MODES, default='lockstep')
-    p.add_argument('--loop-reliability', choices=('reliable', 'best_effort'),
-                   default='reliable',
+    p.add_argument('--loop-reliability', choices=('auto', 'reliable', 'best_effort'),
+                   default='auto',
                    help='dds: what the loop subscriptions of controller, plant and recorder '
-                   'request; best_effort saves CPU at high rates (publishers stay reliable)')
+                   'request (publishers stay reliable). auto (default): best_effort in '
+                   'lockstep (the faster; the plant resends what the loop loses, and a bag '
+                   'that lost a sample fails the run), reliable in realtime')
     p.add_argument('--cpu-affinity', default='auto', metavar='auto|off|NODE=CPU[+CPU],...',
                    help='dds: CPUs of the node processes (Linux). auto (default): with 2 '
                    'or more CPUs, plant and controller share one, trajectory and recorder '
@@ -199,6 +201,16 @@ def _disturbances(args: argparse.Namespace) -> dict[str, Any]:
     return out
 
 
+def loop_reliability(requested: str, clock: str) -> str:
+    """--loop-reliability: 'auto' is best_effort in lockstep (measured 1.1-1.7x the steps
+    per second of reliable: no acknowledgements for the writers to handle on the loop's
+    CPU; a sample the loop loses is resent by the plant, and dds_run reports a bag that
+    lost one as incomplete), reliable in real time (nothing resends there)."""
+    if requested != 'auto':
+        return requested
+    return 'best_effort' if clock == 'lockstep' else 'reliable'
+
+
 def config_from_args(args: argparse.Namespace) -> SimConfig:
     overrides: dict[str, dict[str, Any]] = {}
     if args.saturation is not None:
@@ -212,7 +224,7 @@ def config_from_args(args: argparse.Namespace) -> SimConfig:
     return SimConfig(scenario=args.scenario, plant=args.plant, law=args.law, gamma=args.gamma,
                      alpha0=args.alpha0, start=args.start, duration=duration, dt=args.dt,
                      clock=args.clock, blend_time=args.blend_time, overrides=overrides,
-                     loop_reliability=args.loop_reliability,
+                     loop_reliability=loop_reliability(args.loop_reliability, args.clock),
                      **_disturbances(args))
 
 

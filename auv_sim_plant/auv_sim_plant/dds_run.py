@@ -25,7 +25,7 @@ from .config import PLANT_PARAMETERS, true_plant
 
 @dataclass
 class DdsResult:
-    status: str                              # 'done', 'failed:<node>', 'timeout'
+    status: str                  # 'done', 'failed:<node>', 'timeout', 'incomplete: <why>'
     exit_codes: dict[str, int] = field(default_factory=dict)
     log: RunLog | None = None
     bag_dir: Path | None = None
@@ -35,6 +35,20 @@ class DdsResult:
     @property
     def ok(self) -> bool:
         return self.status == 'done' and all(c == 0 for c in self.exit_codes.values())
+
+
+def incomplete_lockstep_bag(config: SimConfig, log: RunLog) -> str | None:
+    """Why a lockstep run's bag lacks samples, or None. In lockstep every step's state
+    is answered, so a bag with fewer answered samples than steps + 1 lost messages on
+    the way to the recorder (possible with best-effort subscriptions): the run is
+    reported incomplete rather than summarised from what is left."""
+    if config.clock != 'lockstep' or not config.duration:
+        return None          # real time: a late controller skips samples by design
+    expected = round(config.duration / config.dt) + 1
+    if len(log.t_ns) != expected:
+        return (f'{len(log.t_ns)} of {expected} samples (odometry with its command) in the '
+                'bag')
+    return None
 
 
 def run_metadata(config: SimConfig, node_params: dict) -> dict[str, dict[str, str]]:
@@ -102,6 +116,9 @@ def run_dds(config: SimConfig, bag_dir: Path | None, *, domain_id: int,
     try:
         if result.status == 'done' and (bag / 'metadata.yaml').exists():
             result.log = run_log_from_bag(bag)
+            gap = incomplete_lockstep_bag(config, result.log)
+            if gap:
+                result.status = f'incomplete: {gap}'
     finally:
         if keep_bag:
             result.bag_dir = bag

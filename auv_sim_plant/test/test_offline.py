@@ -73,3 +73,28 @@ def test_body_frame_law_starting_away_blends_the_reference_in_by_default():
     assert SimConfig(law='paper').node_parameters()['trajectory']['blend_time'] == 0.0
     assert SimConfig(law='slotine-li', start='origin', blend_time=0.0).node_parameters()[
         'trajectory']['blend_time'] == 0.0
+
+
+def test_a_lockstep_bag_missing_a_sample_is_reported_incomplete():
+    from dataclasses import replace
+
+    from auv_sim_plant.dds_run import incomplete_lockstep_bag
+    config = SimConfig(duration=1.0, clock='lockstep')
+    log = run_offline(config)                   # what a complete lockstep bag gives
+    assert len(log.t_ns) == 101 and incomplete_lockstep_bag(config, log) is None
+    short = replace(log, t_ns=log.t_ns[:-1])
+    assert incomplete_lockstep_bag(config, short) == \
+        '100 of 101 samples (odometry with its command) in the bag'
+    # in real time a late controller skips samples by design: not a loss
+    assert incomplete_lockstep_bag(replace(config, clock='realtime'), short) is None
+
+
+def test_loop_reliability_auto_is_best_effort_in_lockstep_only():
+    from auv_sim_plant.cli import build_parser, config_from_args, loop_reliability
+    assert loop_reliability('auto', 'lockstep') == 'best_effort'
+    assert loop_reliability('auto', 'realtime') == 'reliable'
+    assert loop_reliability('reliable', 'lockstep') == 'reliable'
+    args = build_parser().parse_args(['--transport', 'dds', '--clock', 'lockstep'])
+    assert config_from_args(args).loop_reliability == 'best_effort'
+    args = build_parser().parse_args(['--transport', 'dds', '--clock', 'realtime'])
+    assert config_from_args(args).loop_reliability == 'reliable'
