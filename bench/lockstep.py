@@ -30,7 +30,7 @@ def bench_lockstep(duration: float, domain_id: int, label: str, affinity: str,
     from auv_sim_plant.scenario import SimConfig
     config = SimConfig(clock='lockstep', dt=CASE1_DT, duration=duration,   # Case 1 set-up
                        loop_reliability=loop_reliability)
-    cpus = cpu_affinity(affinity)
+    cpus = cpu_affinity(affinity, clock='lockstep')
     work = Path(tempfile.mkdtemp(prefix='auv-bench-ls-'))
     bag = work / 'bag'
     result: dict = {'label': label, 'duration_s': duration, 'dt_s': CASE1_DT,

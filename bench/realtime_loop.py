@@ -36,7 +36,7 @@ def bench_rate(rate_hz: int, duration: float, domain_id: int, executor: str,
                loop_reliability: str = 'reliable', affinity: str = 'auto') -> dict:
     from auv_sim_plant.processes import cpu_affinity
     from auv_sim_plant.scenario import SimConfig
-    cpus = cpu_affinity(affinity)
+    cpus = cpu_affinity(affinity, clock='realtime')
     dt = dt_of(rate_hz)
     # start on the reference: the loop's timing, not the transient, is what is measured
     config = SimConfig(clock='realtime', dt=dt, duration=duration, start='reference',

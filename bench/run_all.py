@@ -266,7 +266,8 @@ def report(doc: dict) -> str:
             f'{r["rate_hz"]} Hz ({r.get("executor", "single")}'
             + ('' if r.get('loop_reliability', 'reliable') == 'reliable'
                else ', best-effort subscriptions')
-            + ('' if r.get('cpu_affinity', 'auto') == 'auto' else ', unpinned') + ')',
+            + {'pair': ', plant and controller on one CPU', 'off': ', unpinned'}.get(
+                r.get('cpu_affinity', 'auto'), '') + ')',
             f(r.get('achieved_rate_hz'), '.1f', ' Hz'),
             pct(r.get('on_time_share')), pct(r.get('within_dt_share')),
             f(get(r, 'latency_ms', 'p50'), '.3f'), f(get(r, 'latency_ms', 'p99'), '.2f'),
@@ -456,8 +457,9 @@ def main(argv: list[str] | None = None) -> int:
                     help='skip the real-time rows with best-effort loop subscriptions')
     ap.add_argument('--no-reliable-lockstep', action='store_true',
                     help='skip the lockstep rows with reliable loop subscriptions')
-    ap.add_argument('--no-unpinned', action='store_true',
-                    help='skip the comparison rows with --cpu-affinity off')
+    ap.add_argument('--no-placement', action='store_true',
+                    help='skip the placement comparison rows (real time with --cpu-affinity '
+                    'pair, lockstep with off)')
     ap.add_argument('--figure', type=Path, default=BENCH / 'figures' / 'latency.png',
                     help='where to draw the latency distributions of the real-time runs')
     ap.add_argument('--skip', default='', help='parts to skip: realtime,lockstep,'
@@ -496,19 +498,20 @@ def main(argv: list[str] | None = None) -> int:
                                               '--loop-reliability', 'best_effort'],
                          'realtime-best-effort', 2 * (dur + 120))
             runs += part.get('runs') or []
-        if not args.no_unpinned:
-            # the placement lever (--cpu-affinity auto is the default): the same without it
+        if not args.no_placement:
+            # the placement lever: in real time auv-sim leaves placement to the
+            # scheduler (--cpu-affinity auto); the same with the lockstep placement
             part = _part('realtime_loop.py', ['--duration', f'{dur}', '--executor',
                                               DEFAULT_EXECUTOR, '--rates', '500,1000',
-                                              '--cpu-affinity', 'off', '--domain-id',
-                                              str(DOMAIN['realtime_unpinned'])],
-                         'realtime-unpinned', 2 * (dur + 120))
+                                              '--cpu-affinity', 'pair', '--domain-id',
+                                              str(DOMAIN['realtime_pair'])],
+                         'realtime-pair', 2 * (dur + 120))
             runs += part.get('runs') or []
         res.setdefault('realtime', {})['runs'] = runs
     if 'lockstep' not in skip:
         dur = 10.0 if q else 20.0
         ls = _part('lockstep.py', ['--duration', f'{dur}'], 'lockstep', 600)
-        if not args.no_unpinned:
+        if not args.no_placement:
             un = _part('lockstep.py', ['--duration', f'{dur}', '--cpu-affinity', 'off',
                                        '--domain-id', str(DOMAIN['lockstep_unpinned'])],
                        'lockstep-unpinned', 600)

@@ -11,14 +11,20 @@ pytestmark = pytest.mark.skipif(not hasattr(os, 'sched_getaffinity'),
                                 reason='CPU affinity is Linux only')
 
 
-def test_auto_puts_plant_and_controller_together_and_the_rest_elsewhere():
-    got = cpu_affinity('auto', frozenset({0, 1, 2, 3}))
+def test_pair_puts_plant_and_controller_together_and_the_rest_elsewhere():
+    got = cpu_affinity('pair', frozenset({0, 1, 2, 3}))
     assert got['plant'] == got['controller'] == {0}
     assert got['trajectory'] == got['recorder'] == {1, 2, 3}
-    assert cpu_affinity('auto', frozenset({3, 5})) == {
+    assert cpu_affinity('pair', frozenset({3, 5})) == {
         'plant': {3}, 'controller': {3}, 'trajectory': {5}, 'recorder': {5}}
-    assert cpu_affinity('auto', frozenset({0})) == {}      # one CPU: nothing to separate
+    assert cpu_affinity('pair', frozenset({0})) == {}      # one CPU: nothing to separate
     assert cpu_affinity('off', frozenset({0, 1})) == {}
+
+
+def test_auto_pins_the_pair_in_lockstep_only():
+    cpus = frozenset({0, 1})
+    assert cpu_affinity('auto', cpus, clock='lockstep') == cpu_affinity('pair', cpus)
+    assert cpu_affinity('auto', cpus, clock='realtime') == {}
 
 
 def test_explicit_spec_and_its_refusals():

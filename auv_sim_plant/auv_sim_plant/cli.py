@@ -160,11 +160,12 @@ def build_parser() -> argparse.ArgumentParser:
                    'request (publishers stay reliable). auto (default): best_effort in '
                    'lockstep (the faster; the plant resends what the loop loses, and a bag '
                    'that lost a sample fails the run), reliable in realtime')
-    p.add_argument('--cpu-affinity', default='auto', metavar='auto|off|NODE=CPU[+CPU],...',
-                   help='dds: CPUs of the node processes (Linux). auto (default): with 2 '
-                   'or more CPUs, plant and controller share one, trajectory and recorder '
-                   'the others; off: the scheduler places them; or explicit, e.g. '
-                   'plant=0,controller=0,recorder=1')
+    p.add_argument('--cpu-affinity', default='auto',
+                   metavar='auto|pair|off|NODE=CPU[+CPU],...',
+                   help='dds: CPUs of the node processes (Linux). pair: with 2 or more '
+                   'CPUs, plant and controller share one, trajectory and recorder the '
+                   'others; auto (default): pair in lockstep, off in realtime; off: the '
+                   'scheduler places them; or explicit, e.g. plant=0,controller=0,recorder=1')
     p.add_argument('--bag', type=Path, metavar='DIR',
                    help='bag directory (dds; default bags/<scenario>-<UTC time>)')
     p.add_argument('--no-bag', action='store_true', help='dds: keep no bag')
@@ -259,7 +260,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         domain = args.domain_id if args.domain_id is not None else int(
             os.environ.get('ROS_DOMAIN_ID', '0'))
         try:
-            cpus = cpu_affinity(args.cpu_affinity)
+            cpus = cpu_affinity(args.cpu_affinity, clock=config.clock)
         except ValueError as exc:
             parser.error(f'--cpu-affinity: {exc}')
         result = run_dds(config, bag, domain_id=domain, discovery_range=args.discovery_range,

@@ -119,9 +119,11 @@ def _pin(pid: int, cpus: frozenset[int]) -> None:
 # CPU placement of the node processes (Linux). In lockstep the plant and the controller
 # take turns: one step is plant -> controller -> plant, never both at once. On one CPU
 # they hand over without migrating, and the recorder and trajectory (woken by every
-# message) no longer preempt them (bench/lockstep.py measures both placements; README,
-# Performance). The other CPUs take the rest.
-CPU_AFFINITY_MODES = ('off', 'auto')
+# message) no longer preempt them: 'pair'. In real time the plant's timer does not wait
+# for the controller, and four full benchmark suites did not show the pair ahead at 1 kHz
+# (two ahead, two behind): 'auto' pins the pair in lockstep only. bench/lockstep.py and
+# bench/realtime_loop.py measure both placements (README, Performance).
+CPU_AFFINITY_MODES = ('off', 'auto', 'pair')
 LOOP_PAIR = ('plant', 'controller')
 
 
@@ -131,16 +133,20 @@ def available_cpus() -> frozenset[int]:
     return frozenset(os.sched_getaffinity(0))
 
 
-def cpu_affinity(spec: str, cpus: frozenset[int] | None = None) -> dict[str, frozenset[int]]:
-    """Node name -> CPUs from ``spec``: 'off' (no pinning), 'auto' (with 2 or more CPUs:
+def cpu_affinity(spec: str, cpus: frozenset[int] | None = None,
+                 clock: str = 'lockstep') -> dict[str, frozenset[int]]:
+    """Node name -> CPUs from ``spec``: 'off' (no pinning), 'pair' (with 2 or more CPUs:
     plant and controller on the lowest, trajectory and recorder on the others; nothing
-    with fewer), or explicit 'node=cpu[+cpu...],...' (nodes not named are not pinned).
-    ValueError with the reason for an unknown node, a CPU this process may not use, or a
-    platform without CPU affinity."""
+    with fewer), 'auto' ('pair' if ``clock`` is lockstep, else 'off'), or explicit
+    'node=cpu[+cpu...],...' (nodes not named are not pinned). ValueError with the reason
+    for an unknown node, a CPU this process may not use, or a platform without CPU
+    affinity."""
     cpus = available_cpus() if cpus is None else cpus
+    if spec == 'auto':
+        spec = 'pair' if clock == 'lockstep' else 'off'
     if spec == 'off':
         return {}
-    if spec == 'auto':
+    if spec == 'pair':
         if len(cpus) < 2:
             return {}
         first = min(cpus)
