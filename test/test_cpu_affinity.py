@@ -31,8 +31,8 @@ def test_explicit_spec_and_its_refusals():
     cpus = frozenset({0, 1})
     assert cpu_affinity('plant=0,controller=0+1', cpus) == {'plant': {0}, 'controller': {0, 1}}
     for spec, reason in (('plant=7', 'not available'), ('pilot=0', 'node one of'),
-                         ('plant', 'expected node=cpu'), ('plant=x', 'integers'),
-                         ('plant=0,,', 'expected node=cpu')):
+                         ('plant', 'or node=cpu'), ('plant=x', 'integers'),
+                         ('plant=0,,', 'or node=cpu')):
         with pytest.raises(ValueError, match=reason):
             cpu_affinity(spec, cpus)
 

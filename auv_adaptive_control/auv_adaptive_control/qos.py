@@ -35,7 +35,10 @@ STATE_NEWEST = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
 # cores and 89.9 -> 92.6 % on time on average, within the run-to-run spread; with the
 # recorder still reliable nothing was gained. The price: no retransmission to these
 # subscribers (lockstep recovers a lost sample by the plant's resend, a bag may miss a
-# message when the machine is overloaded).
+# message when the machine is overloaded). In lockstep the acknowledgements are what
+# reliable costs most (each wakes a writer thread on the loop's CPU): auv-sim picks best
+# effort there (auv_sim_plant.cli.loop_reliability) and fails a run whose bag lost a
+# sample (dds_run.incomplete_lockstep_bag).
 def subscription(profile: QoSProfile, loop_reliability: str) -> QoSProfile:
     """``profile`` as a subscription requests it under ``loop_reliability``."""
     if loop_reliability not in LOOP_RELIABILITY:

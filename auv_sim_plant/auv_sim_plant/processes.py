@@ -160,7 +160,8 @@ def cpu_affinity(spec: str, cpus: frozenset[int] | None = None,
         name, sep, values = item.partition('=')
         name = name.strip()
         if not sep or name not in NODE_MODULES:
-            raise ValueError(f'cpu affinity item {item!r}: expected node=cpu[+cpu...] with '
+            raise ValueError(f'cpu affinity item {item!r}: expected '
+                             f'{", ".join(CPU_AFFINITY_MODES)} or node=cpu[+cpu...],... with '
                              f'node one of {", ".join(NODE_MODULES)}')
         try:
             chosen = frozenset(int(v) for v in values.split('+'))
