@@ -255,6 +255,16 @@ def spin_until(ex, until, deadline: float) -> None:
         ex.spin_once(timeout_sec=0.1)
 
 
+def end_ping(node, peer: subprocess.Popen, result: dict, json_path: Path) -> None:
+    """The ping side of a ping-pong stops: its node and context, then its pong peer by
+    pid (the exit code into ``result``), then ``result`` is written."""
+    import rclpy
+    node.destroy_node()
+    rclpy.try_shutdown()
+    result['pong_exit'] = stop_pid(peer, grace=5.0)
+    write_json(json_path, result)
+
+
 def stop_pid(popen: subprocess.Popen, grace: float = 10.0) -> int | None:
     """SIGINT, then SIGKILL after ``grace`` s: by pid, never by name."""
     if popen.poll() is None:

@@ -21,7 +21,7 @@ import time
 from pathlib import Path
 
 from common import (DOMAIN, RESULTS, dds_env, proc_cpu_s, run_json_script, setup_paths,
-                    spin_until, stop_pid, write_json)
+                    end_ping, spin_until, write_json)
 
 setup_paths()
 
@@ -81,7 +81,6 @@ def ping_main(args) -> int:
     peer = subprocess.Popen([sys.executable, __file__, '--role', 'pong', '--payload',
                              args.payload, '--timeout', str(args.timeout + 10)],
                             env=dds_env(args.domain_id), stdin=subprocess.DEVNULL)
-    import rclpy
     from geometry_msgs.msg import WrenchStamped
     from nav_msgs.msg import Odometry
 
@@ -106,7 +105,7 @@ def ping_main(args) -> int:
             return pub.get_subscription_count() >= 1 and sub.get_publisher_count() >= 1
 
         spin_until(ex, lambda: peer.poll() is not None or matched(),
-              min(deadline, time.monotonic() + MATCH_TIMEOUT_S))
+                   min(deadline, time.monotonic() + MATCH_TIMEOUT_S))
         if not matched():
             result['error'] = 'pong not matched'
             return 1
@@ -129,10 +128,7 @@ def ping_main(args) -> int:
         result['error'] = f'{type(exc).__name__}: {exc}'
         return 1
     finally:
-        node.destroy_node()
-        rclpy.try_shutdown()
-        result['pong_exit'] = stop_pid(peer, grace=5.0)
-        write_json(args.json, result)
+        end_ping(node, peer, result, args.json)
 
 
 def driver_main(args) -> int:

@@ -25,7 +25,7 @@ import time
 from pathlib import Path
 
 from common import (DOMAIN, RESULTS, dds_env, percentiles, proc_cpu_s, run_json_script,
-                    setup_paths, spin_until, stop_pid, write_json)
+                    end_ping, setup_paths, spin_until, write_json)
 
 setup_paths()
 
@@ -192,10 +192,7 @@ def ping_main(args) -> int:
         result['error'] = f'{type(exc).__name__}: {exc}'
         return 1
     finally:
-        node.destroy_node()
-        rclpy.try_shutdown()
-        result['pong_exit'] = stop_pid(peer, grace=5.0)
-        write_json(args.json, result)
+        end_ping(node, peer, result, args.json)
 
 
 # --- driver ----------------------------------------------------------------------------------

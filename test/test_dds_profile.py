@@ -1,8 +1,8 @@
 """The project's Fast DDS profile: every node process gets it (unless the user set one),
 and with it a reliable writer's last sample is acknowledged within a node's stop-time
-wait (node_main.wait_for_acks, 2 s): with Fast DDS's 3 s heartbeat it was not, in 3 of 4
-runs, so every stop waited the full time. (Without the profile this probe prints False
-for every other sample: the piggybacked heartbeat comes with every second one.)"""
+wait (node_main.wait_for_acks, 2 s). Without the profile (Fast DDS's 3 s heartbeat) this
+probe prints False for every other sample: the piggybacked heartbeat comes with every
+second one, and a stop after such a sample waits the full time."""
 import subprocess
 import sys
 import xml.etree.ElementTree as ET

@@ -2,10 +2,12 @@
 
 Why: a reliable writer learns that its last samples arrived from the readers'
 acknowledgements, which answer its heartbeats; Fast DDS sends the periodic one every
-3 s. A node that stops waits for those acknowledgements (node_main.wait_for_acks, so a
-normal stop loses nothing), and after the last step of a run the plant waited the full
-2 s time-out in 3 of 4 runs measured here. With a 100 ms heartbeat the last samples are
-acknowledged within one period. Nothing else changes: rmw_fastrtps applies each
+3 s, and a piggybacked one comes only with every second sample. A node that stops waits
+for those acknowledgements (node_main.wait_for_acks, so a normal stop loses nothing), so
+a stop after an unacknowledged last sample waited the full 2 s time-out (the probe in
+test/test_dds_profile.py, run without the profile, sees False for every other sample;
+make bench shows the lockstep run's fixed overhead). With a 100 ms heartbeat the last
+samples are acknowledged within one period. Nothing else changes: rmw_fastrtps applies each
 publisher's ROS QoS on top of the profile.
 
 A profile the user set (``FASTRTPS_DEFAULT_PROFILES_FILE``) is kept: theirs wins.

@@ -12,12 +12,10 @@ class CapturePublisher:
     def __init__(self, msg_type=None):
         self.msg_type = msg_type
         self.messages = []
-        self.raw = []
 
     def publish(self, msg):
         if isinstance(msg, bytes):
             assert self.msg_type is not None, 'raw publish to a capture without a type'
-            self.raw.append(msg)
             self.messages.append(deserialize_message(msg, self.msg_type))
         else:
             self.messages.append(copy.deepcopy(msg))
