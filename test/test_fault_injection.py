@@ -399,7 +399,7 @@ def test_plant_refuses_bytes_that_are_no_wrench_and_keeps_its_command(ctx118):
         for bad in (data[:-9], b'\x00\x00' + data[2:], data + bytes(8), b''):
             node._on_cmd(bad)
         assert node.rejected_commands == 4
-        assert node._tau.tolist() == [7.0, 0.0, 0.0, 0.0]     # the last good one stands
+        assert list(node._tau) == [7.0, 0.0, 0.0, 0.0]     # the last good one stands
     finally:
         node.destroy_node()
 

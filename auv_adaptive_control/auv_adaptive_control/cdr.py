@@ -231,15 +231,64 @@ def reference_bytes(t0_ns: int, dt_ns: int, points, frame_id: str, joint: str) -
 ZERO_COVARIANCE = (0.0,) * 36
 
 
+class _KnownStrings:
+    """The strings of the loop's fixed-layout messages, parsed once.
+
+    A message of header, strings and then only doubles (Odometry, WrenchStamped) repeats
+    the bytes between its stamp and its first double from one message to the next (its
+    frame ids do not change). Once those bytes have been parsed, a message that carries
+    exactly the same bytes and the same length has exactly the same strings and layout:
+    its stamp and doubles are unpacked at their known offsets without walking it (the
+    walk, two strings with their checks, was most of a reader's time). Anything else (a
+    new frame id, uninitialised padding from another serializer, a truncation) takes the
+    full walk, so both paths accept and refuse the same messages (test_cdr.py)."""
+
+    def __init__(self, doubles: struct.Struct) -> None:
+        self._doubles = doubles
+        self._seen: dict[int, tuple[bytes, tuple[str, ...]]] = {}   # doubles' offset ->
+
+    def lookup(self, data: bytes) -> tuple[int, tuple[str, ...], tuple[float, ...]] | None:
+        """(stamp ns, strings, doubles) of ``data`` if its strings are known, else None."""
+        at = len(data) - self._doubles.size
+        seen = self._seen.get(at)
+        if seen is None or not data.startswith(seen[0], _STRINGS_AT) or \
+                data[:2] != CDR_LE:
+            return None
+        sec, nsec = _TIME.unpack_from(data, 4)
+        return sec * 1_000_000_000 + nsec, seen[1], self._doubles.unpack_from(data, at)
+
+    def learn(self, data: bytes, doubles_at: int, strings: tuple[str, ...]) -> None:
+        """Remember the strings of a message that was walked and accepted."""
+        if doubles_at + self._doubles.size != len(data):
+            return                          # trailing padding: not the fixed layout
+        if len(self._seen) >= 16:           # a stream of ever new frame ids: start over
+            self._seen.clear()
+        self._seen[doubles_at] = (bytes(data[_STRINGS_AT:doubles_at]), strings)
+
+
+_STRINGS_AT = 4 + _TIME.size                    # after the encapsulation and the stamp
+_ODOMETRY_DOUBLES = struct.Struct('<85d')       # pose, its covariance, twist, its covariance
+_WRENCH_DOUBLES = struct.Struct('<6d')
+_ODOMETRY_STRINGS = _KnownStrings(_ODOMETRY_DOUBLES)
+_WRENCH_STRINGS = _KnownStrings(_WRENCH_DOUBLES)
+
+
 def odometry_values(data: bytes) -> tuple[int, str, str, tuple[float, ...], tuple[float, ...]]:
     """(stamp ns, frame_id, child_frame_id, pose (x, y, z, qx, qy, qz, qw), twist
     (linear xyz, angular xyz)) of a serialized nav_msgs/Odometry; covariances skipped."""
+    known = _ODOMETRY_STRINGS.lookup(data)
+    if known is not None:
+        stamp, (frame_id, child), values = known
+        return stamp, frame_id, child, values[:7], values[43:49]
     r = CdrReader(data)
     stamp = r.time()
     frame_id, child = r.string(), r.string()
+    r._align(8)
+    doubles_at = r._pos
     values = r.doubles(85)      # pose, its covariance, twist, its covariance: contiguous
     if not r.done():
         raise ValueError('CDR message longer than an Odometry')
+    _ODOMETRY_STRINGS.learn(data, doubles_at, (frame_id, child))
     return stamp, frame_id, child, values[:7], values[43:49]
 
 
@@ -262,10 +311,6 @@ def _strings_after_stamp(strings: tuple[str, ...]) -> bytes:
     return w.bytes()[4 + _TIME.size:]
 
 
-_ODOMETRY_DOUBLES = struct.Struct('<85d')
-_WRENCH_DOUBLES = struct.Struct('<6d')
-
-
 def odometry_bytes(t_ns: int, frame_id: str, child_frame_id: str, pose, twist) -> bytes:
     """A serialized nav_msgs/Odometry with zero covariances (the inverse of
     :func:`odometry_values`)."""
@@ -276,12 +321,19 @@ def odometry_bytes(t_ns: int, frame_id: str, child_frame_id: str, pose, twist) -
 def wrench_values(data: bytes) -> tuple[int, str, tuple[float, ...], tuple[float, ...]]:
     """(stamp ns, frame_id, force xyz, torque xyz) of a serialized
     geometry_msgs/WrenchStamped."""
+    known = _WRENCH_STRINGS.lookup(data)
+    if known is not None:
+        stamp, (frame_id,), values = known
+        return stamp, frame_id, values[:3], values[3:]
     r = CdrReader(data)
     stamp = r.time()
     frame_id = r.string()
+    r._align(8)
+    doubles_at = r._pos
     values = r.doubles(6)
     if not r.done():
         raise ValueError('CDR message longer than a WrenchStamped')
+    _WRENCH_STRINGS.learn(data, doubles_at, (frame_id,))
     return stamp, frame_id, values[:3], values[3:]
 
 

@@ -7,8 +7,8 @@ from __future__ import annotations
 import numpy as np
 
 from .controller_config import ControllerNodeConfig
-from .frames import world_to_body
-from .law import AdaptiveController, LawOutput
+from .frames import rotate_to_body, world_to_body
+from .law import AdaptiveController, LawOutput, PaperLawParams
 from .reference import ReferenceSample
 
 
@@ -16,9 +16,9 @@ class ControllerCore:
     def __init__(self, config: ControllerNodeConfig) -> None:
         self.config = config
         self._ctrl = AdaptiveController(config.law, config.adaptation)
-        self.last_output: LawOutput | None = None
         self.saturated = np.zeros(4, dtype=bool)
         self._psi = 0.0
+        self._scalar = _has_scalar_form(config)
 
     @property
     def names(self) -> tuple[str, ...]:
@@ -42,6 +42,7 @@ class ControllerCore:
         self.config = config
         self._ctrl.params = config.law
         self._ctrl.adaptation = config.adaptation
+        self._scalar = _has_scalar_form(config)
 
     @property
     def frozen(self) -> bool:
@@ -87,9 +88,27 @@ class ControllerCore:
         limited = any(self.config.saturation)
         out = self._ctrl.update(t_ns, eta, eta_dot, ref,
                                 self._adapt_rows if limited else None)
-        self.last_output = out
         tau = self._body(out.tau)
         if limited:
             limits = np.asarray(self.config.saturation)
             tau = np.where(limits > 0, np.clip(tau, -limits, limits), tau)
         return tau
+
+    def step_values(self, t_ns: int, eta, eta_dot, ref) -> list[float]:
+        """:meth:`step` for a state and reference (eta_d, eta_d', eta_d'') given as
+        float sequences (the controller node's path), the wrench as a list: on floats
+        throughout for the paper law with unmodified adaptation and no saturation
+        (bit-equal to step(): test_controller_core.py), through step() otherwise."""
+        if not self._scalar:
+            sample = ReferenceSample(*(np.array(v, dtype=float) for v in ref))
+            return self.step(t_ns, np.array(eta, dtype=float), np.array(eta_dot, dtype=float),
+                             sample).tolist()
+        self._psi = eta[3]
+        tau = self._ctrl.update_values(t_ns, eta, eta_dot, *ref)
+        return list(rotate_to_body(eta[3], tau)) if self.rotates else tau
+
+
+def _has_scalar_form(config: ControllerNodeConfig) -> bool:
+    """Whether :meth:`ControllerCore.step_values` evaluates ``config`` on floats."""
+    return (isinstance(config.law, PaperLawParams) and not config.adaptation.active
+            and not any(config.saturation))

@@ -27,6 +27,8 @@ out in the body frame convention of the odometry's child frame.
 """
 from __future__ import annotations
 
+import math
+
 import rclpy
 
 import numpy as np
@@ -61,8 +63,9 @@ class ControllerNode(Node):
         super().__init__('controller', **kwargs)
         self._params = declare(self, CONTROLLER_PARAMETERS, self._on_config)
         self._ctrl = ControllerCore(self.config)
+        self._alpha_label = ','.join(self._ctrl.names)     # alpha_hat's layout label
         self._windows: list[tuple[int, ReferenceWindow]] = []   # (receive ns, window), newest first
-        self._pending: tuple[int, np.ndarray, np.ndarray] | None = None
+        self._pending: tuple[int, list[float], tuple[float, ...]] | None = None
         self._last_t_ns: int | None = None
         self._last_position: tuple[float, ...] | None = None
         # commands and estimates go out as CDR bytes (cdr.py): the loop's critical path
@@ -111,6 +114,7 @@ class ControllerNode(Node):
     # --- configuration and services ---------------------------------------------------
     def _on_config(self, config: ControllerNodeConfig) -> None:
         self._ctrl.reconfigure(config)      # new gains from the next sample; estimate kept
+        self._alpha_label = ','.join(self._ctrl.names)
         self._watchdog.timeout_s = config.watchdog_timeout
 
     def _update_freeze(self) -> None:
@@ -201,11 +205,11 @@ class ControllerNode(Node):
         now = self._now_ns()
         self._watchdog.feed_odom(now / 1e9)
         self._wrench_frame = odom.child_frame_id or frames.BODY_FRAME
-        eta, eta_dot = frames.state_from_odometry(position, orientation, linear, angular)
+        eta, eta_dot = frames.state_values_from_odometry(position, orientation, linear, angular)
         self._pending = None
         self._answer(t_ns, eta, eta_dot, position, now)
 
-    def _answer(self, t_ns: int, eta: np.ndarray, eta_dot: np.ndarray,
+    def _answer(self, t_ns: int, eta: list[float], eta_dot: tuple[float, ...],
                 position: tuple[float, ...] | None = None, now: int | None = None) -> None:
         now = self._now_ns() if now is None else now
         timeout = self.config.stale_timeout_ns
@@ -219,17 +223,17 @@ class ControllerNode(Node):
             return
         if self.estop:
             return
-        tau = self._ctrl.step(t_ns, eta, eta_dot, window.sample_at(t_ns))
+        tau = self._ctrl.step_values(t_ns, eta, eta_dot, window.values_at(t_ns))
         self._last_t_ns = t_ns
         self._last_position = tuple(eta[:3]) if position is None else position
-        if not np.all(np.isfinite(tau)):
-            self._reject('command_nonfinite', f'law gave {tau.tolist()} at {t_ns} ns')
+        if not all(map(math.isfinite, tau)):
+            self._reject('command_nonfinite', f'law gave {tau} at {t_ns} ns')
             return
         self._last_command = wrench_bytes(t_ns, tau, self._wrench_frame)
         self._cmd_pub.publish(self._last_command)
         self._watchdog.armed = True
-        self._alpha_pub.publish(alpha_hat_bytes(','.join(self._ctrl.names),
-                                                self._ctrl.theta_hat))
+        self._alpha_pub.publish(alpha_hat_bytes(self._alpha_label,
+                                                self._ctrl.theta_hat.tolist()))
 
     # --- watchdog, safe output, diagnostics -------------------------------------------
     def _safe_output(self) -> None:

@@ -91,10 +91,17 @@ def state_from_odometry(position, orientation, linear, angular) -> tuple[np.ndar
     The inverse of :func:`odometry_fields` followed by J(psi): node and offline run
     both call it, so they see bit-identical states.
     """
+    eta, eta_dot = state_values_from_odometry(position, orientation, linear, angular)
+    return np.array(eta, dtype=float), np.array(eta_dot, dtype=float)
+
+
+def state_values_from_odometry(position, orientation, linear, angular
+                               ) -> tuple[list[float], tuple[float, ...]]:
+    """:func:`state_from_odometry` as floats (eta as a list, eta' as a tuple)."""
     psi = quaternion_to_yaw(*orientation)
-    eta = np.array([position[0], position[1], position[2], psi], dtype=float)
-    nu = np.array([linear[0], linear[1], linear[2], angular[2]], dtype=float)
-    return eta, body_to_world(psi, nu)
+    eta = [float(position[0]), float(position[1]), float(position[2]), psi]
+    nu = (float(linear[0]), float(linear[1]), float(linear[2]), float(angular[2]))
+    return eta, rotate_to_world(psi, nu)
 
 
 def reference_fields(eta_d: np.ndarray, eta_d_dot: np.ndarray,

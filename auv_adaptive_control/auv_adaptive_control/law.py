@@ -121,14 +121,27 @@ def paper_law_axes(e_p, e_v, eta_d_dot, eta_d_ddot, alpha, lam, k_d, gamma
     return s, tau, rate
 
 
+def paper_law_values(eta, eta_dot, eta_d, eta_d_dot, eta_d_ddot, alpha, lam, k_d, gamma
+                     ) -> tuple[list, list, list, list]:
+    """:func:`tracking_errors` and :func:`paper_law_axes` on sequences indexed by axis:
+    (e_p, s, tau, alpha_hat') as lists. Floats for one state (the controller node's
+    path), or equal-shape numpy arrays for a batch of runs (auv_sim_plant.batch); the
+    same IEEE operations as the array form, so the numbers are bit-equal."""
+    e_p = [eta[i] - eta_d[i] for i in range(4)]
+    e_p[3] = wrap_angle(e_p[3])
+    e_v = [eta_dot[i] - eta_d_dot[i] for i in range(4)]
+    s, tau, rate = paper_law_axes(e_p, e_v, eta_d_dot, eta_d_ddot, alpha, lam, k_d, gamma)
+    return e_p, s, tau, rate
+
+
 def paper_law(eta: np.ndarray, eta_dot: np.ndarray, ref: ReferenceSample,
               alpha_hat: np.ndarray, params: PaperLawParams) -> LawOutput:
     """Eqs. 9-11: inertial force and adaptation rate for one state."""
-    e_p, e_v = tracking_errors(eta, eta_dot, ref)
     # float lists: for 4 axes, Python floats are several times faster than numpy calls
-    s, tau, rate = paper_law_axes(e_p.tolist(), e_v.tolist(), ref.eta_dot.tolist(),
-                                  ref.eta_ddot.tolist(), np.asarray(alpha_hat).tolist(),
-                                  params.lam, params.k_d, params.gamma)
+    _, s, tau, rate = paper_law_values(
+        np.asarray(eta).tolist(), np.asarray(eta_dot).tolist(), ref.eta.tolist(),
+        ref.eta_dot.tolist(), ref.eta_ddot.tolist(), np.asarray(alpha_hat).tolist(),
+        params.lam, params.k_d, params.gamma)
     s = np.array(s)
     return LawOutput(tau=np.array(tau), theta_rate=np.array(rate), s=s,
                      regressor=paper_regressor(ref), e_rows=s)
@@ -180,15 +193,7 @@ class AdaptiveController:
         ``mask(out)`` may say which regressor rows may adapt at this sample (computed
         from the law's output, e.g. the axes not in saturation).
         """
-        if self._last_t_ns is not None and self._last_rate is not None:
-            gap = t_ns - self._last_t_ns
-            if gap <= 0:
-                raise ValueError(f'sample time {t_ns} ns not after the last one '
-                                 f'{self._last_t_ns} ns')
-            if gap <= self.max_gap_ns and not self.frozen:
-                self.theta_hat = self.theta_hat + (gap / 1e9) * self._last_rate
-                if self.adaptation is not None:
-                    self.theta_hat = self.adaptation.project(self.theta_hat)
+        self._advance(t_ns)
         out = self.params.evaluate(eta, eta_dot, ref, self.theta_hat)
         rate = out.theta_rate
         if mask is not None or (self.adaptation is not None and self.adaptation.active):
@@ -198,6 +203,34 @@ class AdaptiveController:
         self._last_t_ns = t_ns
         self._last_rate = rate
         return out
+
+    def update_values(self, t_ns: int, eta, eta_dot, eta_d, eta_d_dot, eta_d_ddot
+                      ) -> list[float]:
+        """:meth:`update` of the paper law with unmodified adaptation and no mask, for a
+        state and reference given as float sequences: the law's (world-frame) force as
+        a list. The same operations as update(), without its arrays (the controller
+        node's path: a few microseconds per sample instead of about ten)."""
+        self._advance(t_ns)
+        p = self.params
+        _, _, tau, rate = paper_law_values(eta, eta_dot, eta_d, eta_d_dot, eta_d_ddot,
+                                           self.theta_hat.tolist(), p.lam, p.k_d, p.gamma)
+        self._last_t_ns = t_ns
+        self._last_rate = np.array(rate)
+        return tau
+
+    def _advance(self, t_ns: int) -> None:
+        """theta_hat from the last sample to ``t_ns``: one Euler step with the last rate,
+        unless frozen or across a gap longer than ``max_gap_ns``."""
+        if self._last_t_ns is None or self._last_rate is None:
+            return
+        gap = t_ns - self._last_t_ns
+        if gap <= 0:
+            raise ValueError(f'sample time {t_ns} ns not after the last one '
+                             f'{self._last_t_ns} ns')
+        if gap <= self.max_gap_ns and not self.frozen:
+            self.theta_hat = self.theta_hat + (gap / 1e9) * self._last_rate
+            if self.adaptation is not None:
+                self.theta_hat = self.adaptation.project(self.theta_hat)
 
 
 def adapted_rate(out: LawOutput, gamma: np.ndarray, theta: np.ndarray, prior: np.ndarray,

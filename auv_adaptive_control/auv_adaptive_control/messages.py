@@ -168,8 +168,14 @@ class _WindowSamples(Sequence[ReferenceSample]):
     def __getitem__(self, i):
         if isinstance(i, slice):
             return [self[j] for j in range(*i.indices(len(self)))]
-        eta, eta_dot, eta_ddot = frames.reference_lists_from_fields(*(r[i] for r in self._rows))
+        eta, eta_dot, eta_ddot = self.values(i)
         return ReferenceSample(np.array(eta), np.array(eta_dot), np.array(eta_ddot))
+
+    def values(self, i: int) -> tuple[list[float], list[float], list[float]]:
+        """Sample i as float lists (ReferenceWindow.values_at)."""
+        rows = self._rows
+        return frames.reference_lists_from_fields(rows[0][i], rows[1][i], rows[2][i],
+                                                  rows[3][i], rows[4][i], rows[5][i])
 
 
 def _message_arrays(msg: MultiDOFJointTrajectory) -> dict[str, np.ndarray]:
@@ -224,9 +230,10 @@ def wrench_bytes(t_ns: int, tau_body: np.ndarray, frame_id: str) -> bytes:
     return cdr.wrench_bytes(t_ns, frame_id, *_wire_wrench(tau_body, frame_id))
 
 
-def wrench_fields(msg: WrenchStamped | bytes) -> tuple[int, str, np.ndarray]:
-    """(t_ns, frame_id, FRD body [X, Y, Z, N]) of a wrench message or of its CDR bytes
-    (ValueError if the bytes are not a WrenchStamped), in an FRD or (else) FLU frame."""
+def wrench_fields(msg: WrenchStamped | bytes) -> tuple[int, str, list[float]]:
+    """(t_ns, frame_id, FRD body [X, Y, Z, N] as floats) of a wrench message or of its
+    CDR bytes (ValueError if the bytes are not a WrenchStamped), in an FRD or (else)
+    FLU frame."""
     if isinstance(msg, (bytes, bytearray, memoryview)):
         t_ns, frame_id, force, torque = cdr.wrench_values(bytes(msg))
     else:
@@ -235,13 +242,14 @@ def wrench_fields(msg: WrenchStamped | bytes) -> tuple[int, str, np.ndarray]:
         force, torque = (f.x, f.y, f.z), (m.x, m.y, m.z)
     if not frames.is_frd(frame_id):
         force, torque = frames.flu_to_frd(force, torque)
-    return t_ns, frame_id, np.array([force[0], force[1], force[2], torque[2]], dtype=float)
+    return t_ns, frame_id, [float(force[0]), float(force[1]), float(force[2]),
+                            float(torque[2])]
 
 
 def wrench_vector(msg: WrenchStamped | bytes) -> tuple[int, np.ndarray]:
     """(t_ns, FRD body [X, Y, Z, N]) of a wrench in an FRD or (else) FLU frame."""
     t_ns, _, tau = wrench_fields(msg)
-    return t_ns, tau
+    return t_ns, np.array(tau)
 
 
 def alpha_hat_message(names: Sequence[str], values: np.ndarray) -> Float64MultiArray:

@@ -48,6 +48,18 @@ class ReferenceWindow:
     def covers(self, t_ns: int) -> bool:
         return self.t_ns[0] <= t_ns <= self.t_ns[-1]
 
+    def values_at(self, t_ns: int) -> tuple[list[float], list[float], list[float]]:
+        """:meth:`sample_at` as float lists (eta_d, eta_d', eta_d''), for the controller
+        node's float path; a window that keeps its samples as floats (messages.py) gives
+        them without making arrays."""
+        i = bisect.bisect_left(self.t_ns, t_ns)
+        if i < len(self.t_ns) and self.t_ns[i] == t_ns:
+            values = getattr(self.samples, 'values', None)
+            if values is not None:
+                return values(i)
+        s = self.sample_at(t_ns)
+        return s.eta.tolist(), s.eta_dot.tolist(), s.eta_ddot.tolist()
+
     def sample_at(self, t_ns: int) -> ReferenceSample:
         """The sample at ``t_ns``: exact on a grid point, else linearly interpolated."""
         if not self.covers(t_ns):

@@ -13,9 +13,9 @@ QUATERNION_NORM_TOLERANCE = 1e-3
 
 def odometry_problem(position, orientation, linear, angular) -> str | None:
     values = (*position, *orientation, *linear, *angular)
-    if not all(math.isfinite(v) for v in values):
+    if not all(map(math.isfinite, values)):
         return 'non-finite value'
-    norm = math.sqrt(sum(q * q for q in orientation))
+    norm = math.hypot(*orientation)
     if abs(norm - 1.0) > QUATERNION_NORM_TOLERANCE:
         return f'orientation quaternion norm {norm:.6g} is not 1'
     return None

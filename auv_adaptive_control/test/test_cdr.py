@@ -13,6 +13,7 @@ from nav_msgs.msg import Odometry
 from std_msgs.msg import Float64MultiArray
 from trajectory_msgs.msg import MultiDOFJointTrajectory, MultiDOFJointTrajectoryPoint
 
+from auv_adaptive_control import cdr
 from auv_adaptive_control.cdr import reference_arrays
 from auv_adaptive_control.messages import (alpha_hat_bytes, alpha_hat_message, fill_odometry,
                                            fill_wrench, odometry_bytes, odometry_fields,
@@ -253,6 +254,38 @@ def test_every_truncation_of_a_wrench_is_refused():
             wrench_fields(data[:cut])
     with pytest.raises(ValueError, match='longer than'):
         wrench_fields(data + b'\0' * 8)
+
+
+def _outcome_of(read, data):
+    try:
+        return repr(read(data))
+    except ValueError as exc:
+        return f'ValueError: {exc}'
+
+
+@pytest.mark.parametrize('kind', ['odometry', 'wrench'])
+def test_known_strings_shortcut_reads_and_refuses_what_the_walk_does(kind):
+    """The fixed-layout shortcut (cdr._KnownStrings: strings already parsed, doubles at
+    their known offsets) gives exactly what walking the bytes gives, for the message it
+    learnt from and for every near miss: other frame ids of the same length, nonzero
+    padding, another encapsulation, truncations, trailing bytes, another stamp."""
+    if kind == 'odometry':
+        base = odometry_bytes(5, np.arange(4.0), np.ones(4), 'odom_ned', 'base_link_frd')
+        read, known = cdr.odometry_values, cdr._ODOMETRY_STRINGS
+    else:
+        base = wrench_bytes(5, np.arange(4.0), 'base_link_frd')
+        read, known = cdr.wrench_values, cdr._WRENCH_STRINGS
+    first_nul = base.index(b'\0', 16)
+    variants = [base, base.replace(b'base_link_frd', b'base_link_frx'),
+                base[:first_nul + 1] + b'\x07' + base[first_nul + 2:],    # padding byte
+                b'\x01\x00' + base[2:], base[:-8], base + b'\0' * 8,
+                base[:4] + b'\x09\0\0\0' + base[8:]]
+    for data in variants:
+        known._seen.clear()
+        walked = _outcome_of(read, data)
+        read(base)                                  # learn base's strings
+        assert known._seen, 'the layout was not learnt'
+        assert _outcome_of(read, data) == walked
 
 
 @settings(max_examples=100)

@@ -2,7 +2,7 @@
 noise seeds, vectorised over runs in numpy.
 
 The equations are the ones every other run uses, evaluated elementwise on arrays with
-one entry per run: :func:`dynamics.rk4`, :func:`law.paper_law_axes`, the quaternion
+one entry per run: :func:`dynamics.rk4`, :func:`law.paper_law_values`, the quaternion
 round trip of the odometry message (frames), the measurement noise and Gauss-Markov
 current drawn from the same seeded streams as disturbances.py (the same numbers: a
 block of draws equals the draws one at a time). The reference is the same for every run,
@@ -28,8 +28,8 @@ import numpy as np
 
 from auv_adaptive_control import frames
 from auv_adaptive_control.frames import (ARRAY_MATH, quaternion_to_yaw, rotate_to_body,
-                                         rotate_to_world, wrap_angle, yaw_to_quaternion)
-from auv_adaptive_control.law import AdaptiveController, paper_law_axes
+                                         rotate_to_world, yaw_to_quaternion)
+from auv_adaptive_control.law import AdaptiveController, paper_law_values
 from auv_adaptive_control.metrics import (AXES, RMS_AFTER_S, SETTLE_THRESHOLDS, TAU_SAMPLE_S,
                                           RunLog, summarize)
 from auv_adaptive_control.timebase import seconds
@@ -332,11 +332,8 @@ def run_batch(configs: Sequence[SimConfig], keep_log: bool = False) -> BatchResu
             # the controller (AdaptiveController.update, ControllerCore.step)
             if last_rate is not None and integrate:
                 theta = [th + gap_s * r for th, r in zip(theta, last_rate)]
-            e_p = [eta_m[i] - eta_d[i] for i in range(4)]
-            e_p[3] = wrap_angle(e_p[3])
-            e_v = [eta_dot_m[i] - eta_d_dot[i] for i in range(4)]
-            _, tau_law, last_rate = paper_law_axes(e_p, e_v, eta_d_dot, eta_d_ddot, theta,
-                                                   lam, k_d, gamma)
+            e_p, _, tau_law, last_rate = paper_law_values(eta_m, eta_dot_m, eta_d, eta_d_dot,
+                                                          eta_d_ddot, theta, lam, k_d, gamma)
             tau = list(rotate_to_body(psi, tau_law, xp)) if rotates else tau_law
             if one:
                 log.add(eta_m, eta_d, tau, theta, eta_dot_m, eta_d_dot, eta_d_ddot)

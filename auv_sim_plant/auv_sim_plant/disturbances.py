@@ -134,6 +134,13 @@ class Disturbances:
         return (np.asarray(eta, dtype=float) + self._pose_std * w[:4],
                 np.asarray(nu, dtype=float) + self._twist_std * w[4:])
 
+    def measure_values(self, eta, nu) -> tuple[list[float], list[float]]:
+        """:meth:`measure` as float lists (the same draws and numbers)."""
+        if not self.params.noisy:
+            return [float(v) for v in eta], [float(v) for v in nu]
+        eta_m, nu_m = self.measure(eta, nu)
+        return eta_m.tolist(), nu_m.tolist()
+
 
 def mismatch_factors(value) -> tuple[float, ...]:
     """The 12 scale factors, validated: finite and > 0."""

@@ -17,7 +17,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from auv_adaptive_control.frames import body_to_world, world_to_body
+from auv_adaptive_control.frames import body_to_world, rotate_to_body, world_to_body
 from auv_adaptive_control.validation import choice, finite_vector
 
 PLANT_MODELS = ('paper', 'body')
@@ -121,8 +121,12 @@ def rk4_step(x: np.ndarray, tau_body: np.ndarray, params: PlantParams, dt: float
              current=None) -> np.ndarray:
     """One fixed RK4 step of length ``dt`` with the wrench (and ``current``, if given,
     else ``params.current``) held constant over the step (ZOH)."""
-    return np.array(rk4(_floats(x), _floats(tau_body), params,
-                        _current(params, current), dt))
+    return np.array(rk4_values(x, tau_body, params, dt, current))
+
+
+def rk4_values(x, tau_body, params: PlantParams, dt: float, current=None) -> list[float]:
+    """:func:`rk4_step` for any sequences (the plant node keeps its state as floats)."""
+    return rk4(_floats(x), _floats(tau_body), params, _current(params, current), dt)
 
 
 def rk4(x, tau_body, params, vc, dt: float, xp=math) -> list:
@@ -170,3 +174,9 @@ def pose_and_body_twist(x: np.ndarray, params: PlantParams) -> tuple[np.ndarray,
     """(eta, nu): world pose and body twist, what odometry reports."""
     eta, vel = x[:4], x[4:]
     return eta, (world_to_body(eta[3], vel) if params.model == 'paper' else vel)
+
+
+def pose_and_body_twist_values(x, params: PlantParams) -> tuple[list[float], list[float]]:
+    """:func:`pose_and_body_twist` of a state given as floats, as float lists."""
+    eta, vel = list(x[:4]), list(x[4:])
+    return eta, (list(rotate_to_body(eta[3], vel)) if params.model == 'paper' else vel)

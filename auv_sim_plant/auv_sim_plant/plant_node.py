@@ -28,7 +28,6 @@ from __future__ import annotations
 import math
 import time
 
-import numpy as np
 from geometry_msgs.msg import WrenchStamped
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
@@ -42,7 +41,7 @@ from auv_adaptive_control.ros_parameters import declare
 from auv_adaptive_control.timebase import ns_to_stamp, seconds
 
 from .config import PLANT_PARAMETERS, PlantNodeConfig, make_disturbances, true_plant
-from .dynamics import initial_state, pose_and_body_twist, rk4_step
+from .dynamics import initial_state, pose_and_body_twist_values, rk4_values
 
 
 class PlantNode(Node):
@@ -53,10 +52,11 @@ class PlantNode(Node):
         self.done = Future()
         self._true_plant = true_plant(cfg)
         self._disturbances = make_disturbances(cfg)
-        self._x = initial_state(self._true_plant, cfg.initial_pose, cfg.initial_twist)
+        # floats, not arrays: per step, numpy's call overhead outweighs 8 numbers' math
+        self._x = initial_state(self._true_plant, cfg.initial_pose, cfg.initial_twist).tolist()
         self._k = 0
         self._measure()
-        self._tau = np.zeros(4)
+        self._tau = [0.0] * 4
         self._tau_wall = -math.inf
         self.rejected_commands = 0
         self._odom_frames = (
@@ -112,12 +112,11 @@ class PlantNode(Node):
         return self.count_publishers(self._cmd_sub.topic_name)
 
     # --- commands and steps ------------------------------------------------------------
-    def _command_problem(self, frame_id: str, tau: np.ndarray) -> str | None:
-        if not np.all(np.isfinite(tau)):
-            return f'a non-finite command {tau.tolist()}'
-        if np.max(np.abs(tau)) > self.config.max_wrench:
-            return (f'a command {tau.tolist()} beyond max_wrench '
-                    f'{self.config.max_wrench:g}')
+    def _command_problem(self, frame_id: str, tau: list[float]) -> str | None:
+        if not all(map(math.isfinite, tau)):
+            return f'a non-finite command {tau}'
+        if max(map(abs, tau)) > self.config.max_wrench:
+            return f'a command {tau} beyond max_wrench {self.config.max_wrench:g}'
         if not frame_id:
             return 'a command with an empty frame_id'
         return None
@@ -137,7 +136,7 @@ class PlantNode(Node):
             self.rejected_commands += 1
             self.get_logger().error(f'refused {problem} ({self.rejected_commands} so far); '
                                     'zero wrench instead', throttle_duration_sec=1.0)
-            tau = np.zeros(4)
+            tau = [0.0] * 4
         if self.config.clock_mode == 'realtime':
             self._tau, self._tau_wall = tau, time.monotonic()
             return
@@ -147,25 +146,25 @@ class PlantNode(Node):
 
     def _on_realtime_tick(self) -> None:
         fresh = time.monotonic() - self._tau_wall <= self.config.command_timeout
-        self._finish_or_step(self._tau if fresh else np.zeros(4))
+        self._finish_or_step(self._tau if fresh else [0.0] * 4)
 
-    def _finish_or_step(self, tau: np.ndarray) -> None:
+    def _finish_or_step(self, tau: list[float]) -> None:
         steps = self.config.steps
         if steps is not None and self._k >= steps:
             if not self.done.done():
                 self.get_logger().info(f'run complete at t = {seconds(self.t_ns):.3f} s')
                 self.done.set_result(True)
             return
-        self._x = rk4_step(self._x, tau, self._true_plant, seconds(self.config.dt_ns),
-                           current=self._disturbances.current(self._k))
+        self._x = rk4_values(self._x, tau, self._true_plant, seconds(self.config.dt_ns),
+                             current=self._disturbances.current(self._k))
         self._k += 1
         self._measure()
         self._publish_state()
 
     def _measure(self) -> None:
         """The measurement of the current state, drawn once (resends repeat it)."""
-        self._measured = self._disturbances.measure(
-            *pose_and_body_twist(self._x, self._true_plant))
+        self._measured = self._disturbances.measure_values(
+            *pose_and_body_twist_values(self._x, self._true_plant))
 
     def _publish_state(self, resend: bool = False) -> None:
         eta, nu = self._measured
