@@ -44,11 +44,14 @@ class LoopRun:
 def run_loop(config, bag: Path, *, domain_id: int, namespace: str = 'auv',
              timeout: float | None = None, sample_period: float = 0.1,
              extra_env: dict[str, str] | None = None,
-             cpus: dict[str, frozenset[int]] | None = None) -> LoopRun:
+             cpus: dict[str, frozenset[int]] | None = None,
+             rt_priority: int | None = None) -> LoopRun:
     """Run ``config`` (a SimConfig) over DDS, recording to ``bag`` (must not exist);
-    ``cpus``: node name -> CPUs (auv_sim_plant.processes.cpu_affinity)."""
+    ``cpus``: node name -> CPUs (auv_sim_plant.processes.cpu_affinity); ``rt_priority``:
+    SCHED_FIFO priority of plant and controller (processes.rt_priority)."""
     from auv_sim_plant.dds_run import default_timeout, run_metadata
-    from auv_sim_plant.processes import parameters_yaml, ros_environment, start_node, wait_any_exit
+    from auv_sim_plant.processes import (LOOP_PAIR, parameters_yaml, ros_environment,
+                                         start_node, wait_any_exit)
 
     check_domain(domain_id)
     node_params = config.node_parameters()
@@ -70,7 +73,8 @@ def run_loop(config, bag: Path, *, domain_id: int, namespace: str = 'auv',
         for name in NODE_ORDER_START:
             procs[name] = start_node(name, params_file, env, logs, namespace,
                                      () if name == 'plant' else sim_time,
-                                     (cpus or {}).get(name))
+                                     (cpus or {}).get(name),
+                                     rt_priority if name in LOOP_PAIR else None)
             run.sampler.add(name, procs[name].pid)
         run.status = wait_any_exit(list(procs.values()), procs['plant'],
                                    timeout if timeout is not None else default_timeout(config),

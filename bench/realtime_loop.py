@@ -6,7 +6,11 @@ odometry, odometry -> command latency p50/p99, CPU (cores) and RSS of every proc
 during the loop, total CPU.
 
     python bench/realtime_loop.py [--rates 100,200,500,1000] [--duration 10]
-                                  [--cpu-affinity auto|off|SPEC] [--json FILE]
+                                  [--cpu-affinity auto|off|SPEC] [--rt-priority auto|off|N]
+                                  [--json FILE]
+
+Plant and controller get SCHED_FIFO as auv-sim gives them (--rt-priority auto: priority
+40 where this user may set it, else normal scheduling, said in the output).
 """
 from __future__ import annotations
 
@@ -32,11 +36,22 @@ def dt_of(rate_hz: int) -> float:
     return dt
 
 
+def loop_priority(spec: str) -> tuple[int | None, str | None]:
+    """(SCHED_FIFO priority of the loop pair or None, why none although asked for) as
+    auv-sim --rt-priority decides it in real time."""
+    from auv_sim_plant.processes import realtime_refusal, rt_priority
+    priority = rt_priority(spec, clock='realtime')
+    refusal = None if priority is None else realtime_refusal(priority)
+    return (None, refusal) if refusal else (priority, None)
+
+
 def bench_rate(rate_hz: int, duration: float, domain_id: int, executor: str,
-               loop_reliability: str = 'reliable', affinity: str = 'auto') -> dict:
+               loop_reliability: str = 'reliable', affinity: str = 'auto',
+               priority: str = 'auto') -> dict:
     from auv_sim_plant.processes import cpu_affinity
     from auv_sim_plant.scenario import SimConfig
     cpus = cpu_affinity(affinity, clock='realtime')
+    fifo, refusal = loop_priority(priority)
     dt = dt_of(rate_hz)
     # start on the reference: the loop's timing, not the transient, is what is measured
     config = SimConfig(clock='realtime', dt=dt, duration=duration, start='reference',
@@ -46,10 +61,12 @@ def bench_rate(rate_hz: int, duration: float, domain_id: int, executor: str,
     result: dict = {'rate_hz': rate_hz, 'dt_s': dt, 'duration_s': duration,
                     'executor': executor, 'loop_reliability': loop_reliability,
                     'cpu_affinity': affinity, 'cpus': {n: sorted(c) for n, c in cpus.items()},
+                    'rt_priority_mode': priority, 'rt_priority': fifo,
+                    'rt_priority_refused': refusal,
                     'domain_id': domain_id, 'loadavg_before': loadavg()}
     try:
         run = run_loop(config, bag, domain_id=domain_id,
-                       extra_env={'AUV_EXECUTOR': executor}, cpus=cpus)
+                       extra_env={'AUV_EXECUTOR': executor}, cpus=cpus, rt_priority=fifo)
         result.update(status=run.status, exit_codes=run.exit_codes,
                       wall_time_s=run.wall_time_s)
         if run.status != 'done':
@@ -82,6 +99,9 @@ def main(argv: list[str] | None = None) -> int:
                     help='what the loop subscriptions of controller, plant and recorder request')
     ap.add_argument('--cpu-affinity', default='auto',
                     help='placement of the node processes (auv-sim --cpu-affinity)')
+    ap.add_argument('--rt-priority', default='auto',
+                    help='SCHED_FIFO priority of plant and controller (auv-sim --rt-priority: '
+                    'auto = 40 where permitted)')
     ap.add_argument('--domain-id', type=int, default=None)
     ap.add_argument('--json', type=Path, default=RESULTS / 'realtime.json')
     args = ap.parse_args(argv)
@@ -92,18 +112,21 @@ def main(argv: list[str] | None = None) -> int:
     for rate in (int(r) for r in args.rates.split(',') if r):
         t = time.monotonic()
         r = bench_rate(rate, args.duration, domain, args.executor, args.loop_reliability,
-                       args.cpu_affinity)
+                       args.cpu_affinity, args.rt_priority)
         runs.append(r)
         lat = (r.get('latency_ms') or {})
         print(f'realtime {rate:5d} Hz: rate {r.get("achieved_rate_hz") or 0:7.1f} Hz, '
               f'on time {100 * (r.get("on_time_share") or 0):5.1f} %, '
               f'latency p50 {lat.get("p50") or float("nan"):.3f} ms '
               f'p99 {lat.get("p99") or float("nan"):.3f} ms, '
-              f'cpu {r.get("cpu_cores_total") or float("nan"):.2f} cores '
+              f'cpu {r.get("cpu_cores_total") or float("nan"):.2f} cores, '
+              f'FIFO {r.get("rt_priority") or "off"} '
               f'({time.monotonic() - t:.0f} s){"  ERROR " + r["error"] if "error" in r else ""}',
               flush=True)
+        if r.get('rt_priority_refused'):
+            print(f'    no real-time priority: {r["rt_priority_refused"]}', flush=True)
     write_json(args.json, {'executor': args.executor, 'cpu_affinity': args.cpu_affinity,
-                           'runs': runs})
+                           'rt_priority': args.rt_priority, 'runs': runs})
     return 0 if all('error' not in r for r in runs) else 1
 
 

@@ -133,10 +133,12 @@ DEFAULT_EXECUTOR = 'events'     # the nodes' default (node_main.py, AUV_EXECUTOR
 
 
 def _rt(results: dict, rate: int) -> dict | None:
-    """The real-time run at ``rate`` with the nodes' defaults: their executor (else any)
-    and reliable subscriptions."""
+    """The real-time run at ``rate`` with auv-sim's defaults: the nodes' executor (else
+    any), reliable subscriptions, placement by the scheduler, --rt-priority auto."""
     runs = [r for r in get(results, 'realtime', 'runs') or [] if r.get('rate_hz') == rate
-            and r.get('loop_reliability', 'reliable') == 'reliable']
+            and r.get('loop_reliability', 'reliable') == 'reliable'
+            and r.get('cpu_affinity', 'auto') == 'auto'
+            and r.get('rt_priority_mode', 'auto') == 'auto']
     return next((r for r in runs if r.get('executor') == DEFAULT_EXECUTOR),
                 runs[0] if runs else None)
 
@@ -267,7 +269,9 @@ def report(doc: dict) -> str:
             + ('' if r.get('loop_reliability', 'reliable') == 'reliable'
                else ', best-effort subscriptions')
             + {'pair': ', plant and controller on one CPU', 'off': ', unpinned'}.get(
-                r.get('cpu_affinity', 'auto'), '') + ')',
+                r.get('cpu_affinity', 'auto'), '')
+            + (f', SCHED_FIFO {r["rt_priority"]}' if r.get('rt_priority')
+               else ', normal scheduling') + ')',
             f(r.get('achieved_rate_hz'), '.1f', ' Hz'),
             pct(r.get('on_time_share')), pct(r.get('within_dt_share')),
             f(get(r, 'latency_ms', 'p50'), '.3f'), f(get(r, 'latency_ms', 'p99'), '.2f'),
@@ -457,6 +461,9 @@ def main(argv: list[str] | None = None) -> int:
                     help='skip the real-time rows with best-effort loop subscriptions')
     ap.add_argument('--no-reliable-lockstep', action='store_true',
                     help='skip the lockstep rows with reliable loop subscriptions')
+    ap.add_argument('--no-rt-priority', action='store_true',
+                    help='skip the real-time rows without SCHED_FIFO for plant and controller '
+                    '(--rt-priority off)')
     ap.add_argument('--no-placement', action='store_true',
                     help='skip the placement comparison rows (real time with --cpu-affinity '
                     'pair, lockstep with off)')
@@ -497,6 +504,14 @@ def main(argv: list[str] | None = None) -> int:
                                               DEFAULT_EXECUTOR, '--rates', '500,1000',
                                               '--loop-reliability', 'best_effort'],
                          'realtime-best-effort', 2 * (dur + 120))
+            runs += part.get('runs') or []
+        if not args.no_rt_priority:
+            # the scheduling lever: the same without real-time priority for the pair
+            part = _part('realtime_loop.py', ['--duration', f'{dur}', '--executor',
+                                              DEFAULT_EXECUTOR, '--rates', '500,1000',
+                                              '--rt-priority', 'off', '--domain-id',
+                                              str(DOMAIN['realtime_normal'])],
+                         'realtime-normal-scheduling', 2 * (dur + 120))
             runs += part.get('runs') or []
         if not args.no_placement:
             # the placement lever: in real time auv-sim leaves placement to the

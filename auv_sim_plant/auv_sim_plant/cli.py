@@ -27,7 +27,7 @@ from auv_trajectory.trajectories import SCENARIOS
 
 from .config import CLOCK_MODES
 from .dynamics import PLANT_MODELS
-from .processes import cpu_affinity
+from .processes import cpu_affinity, realtime_refusal, rt_priority
 from .scenario import NODES, STARTS, SimConfig
 
 # simulated seconds of a scenario when --duration is not given; None: until the path
@@ -166,6 +166,12 @@ def build_parser() -> argparse.ArgumentParser:
                    'CPUs, plant and controller share one, trajectory and recorder the '
                    'others; auto (default): pair in lockstep, off in realtime; off: the '
                    'scheduler places them; or explicit, e.g. plant=0,controller=0,recorder=1')
+    p.add_argument('--rt-priority', default='auto', metavar='auto|off|1-99',
+                   help='dds: SCHED_FIFO priority of plant and controller (Linux; needs '
+                   'root, CAP_SYS_NICE or an rtprio limit). auto (default): 40 in realtime '
+                   'where permitted (else a note and normal scheduling), off in lockstep; '
+                   'off: normal scheduling; a number: that priority, or an error if not '
+                   'permitted')
     p.add_argument('--bag', type=Path, metavar='DIR',
                    help='bag directory (dds; default bags/<scenario>-<UTC time>)')
     p.add_argument('--no-bag', action='store_true', help='dds: keep no bag')
@@ -210,6 +216,23 @@ def loop_reliability(requested: str, clock: str) -> str:
     if requested != 'auto':
         return requested
     return 'best_effort' if clock == 'lockstep' else 'reliable'
+
+
+def loop_rt_priority(parser: argparse.ArgumentParser, spec: str, clock: str) -> int | None:
+    """--rt-priority as a priority or None; a refusal is an error when a number was
+    asked for, a note on stderr under auto (the run goes on with normal scheduling)."""
+    try:
+        priority = rt_priority(spec, clock)
+    except ValueError as exc:
+        parser.error(f'--rt-priority: {exc}')
+    refusal = None if priority is None else realtime_refusal(priority)
+    if refusal is None:
+        return priority
+    if spec != 'auto':
+        parser.error(f'--rt-priority: {refusal}')
+    print(f'auv-sim: note: plant and controller run without real-time priority: {refusal}',
+          file=sys.stderr)
+    return None
 
 
 def config_from_args(args: argparse.Namespace) -> SimConfig:
@@ -263,8 +286,9 @@ def main(argv: Sequence[str] | None = None) -> int:
             cpus = cpu_affinity(args.cpu_affinity, clock=config.clock)
         except ValueError as exc:
             parser.error(f'--cpu-affinity: {exc}')
+        priority = loop_rt_priority(parser, args.rt_priority, config.clock)
         result = run_dds(config, bag, domain_id=domain, discovery_range=args.discovery_range,
-                         timeout=args.timeout, cpus=cpus)
+                         timeout=args.timeout, cpus=cpus, rt_priority=priority)
         if not result.ok or result.log is None:
             print(f'auv-sim: DDS run {result.status}; exit codes {result.exit_codes}',
                   file=sys.stderr)
@@ -275,7 +299,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         summary = summarize(result.log)
         summary['run'] = {'wall_time_s': result.wall_time_s,
                           'steps_per_s': summary['samples'] / result.wall_time_s,
-                          'bag': str(result.bag_dir) if result.bag_dir else None}
+                          'bag': str(result.bag_dir) if result.bag_dir else None,
+                          'rt_priority': priority,
+                          'cpus': {name: sorted(c) for name, c in cpus.items()}}
         status = 0
     summary['config'] = {**config.as_dict(), 'transport': args.transport}
     text = json.dumps(summary, indent=2)

@@ -18,7 +18,8 @@ from typing import Mapping
 from auv_adaptive_control import __version__
 from auv_adaptive_control.metrics import RunLog
 
-from .processes import NodeProcess, parameters_yaml, ros_environment, start_node, wait_any_exit
+from .processes import (LOOP_PAIR, NodeProcess, parameters_yaml, ros_environment, start_node,
+                        wait_any_exit)
 from .scenario import SimConfig, parameter_names, true_parameters
 from .config import PLANT_PARAMETERS, true_plant
 
@@ -77,10 +78,12 @@ def default_timeout(config: SimConfig) -> float:
 def run_dds(config: SimConfig, bag_dir: Path | None, *, domain_id: int,
             discovery_range: str = 'LOCALHOST', namespace: str = 'auv',
             timeout: float | None = None, log_dir: Path | None = None,
-            cpus: Mapping[str, frozenset[int]] | None = None) -> DdsResult:
+            cpus: Mapping[str, frozenset[int]] | None = None,
+            rt_priority: int | None = None) -> DdsResult:
     """Run ``config`` over DDS. ``bag_dir`` None records to a temporary bag (deleted
     after the summary is read). ``cpus``: node name -> CPUs to pin it to
-    (processes.cpu_affinity)."""
+    (processes.cpu_affinity); ``rt_priority``: SCHED_FIFO priority of plant and
+    controller (processes.rt_priority; PermissionError if not permitted)."""
     from auv_adaptive_control.bag.analysis import run_log_from_bag   # needs rclpy
 
     node_params = config.node_parameters()
@@ -103,7 +106,8 @@ def run_dds(config: SimConfig, bag_dir: Path | None, *, domain_id: int,
         cpus = cpus or {}
         for name in ('recorder', 'controller', 'trajectory', 'plant'):
             procs[name] = start_node(name, params_file, env, logs, namespace,
-                                     () if name == 'plant' else sim_time, cpus.get(name))
+                                     () if name == 'plant' else sim_time, cpus.get(name),
+                                     rt_priority if name in LOOP_PAIR else None)
         result.status = wait_any_exit(list(procs.values()), procs['plant'],
                                       timeout if timeout is not None else default_timeout(config))
         time.sleep(1.0)      # let the last command and estimate reach the recorder

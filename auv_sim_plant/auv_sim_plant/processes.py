@@ -11,6 +11,7 @@ import os
 import signal
 import subprocess
 import sys
+import threading
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -85,11 +86,14 @@ class NodeProcess:
 
 def start_node(name: str, params_file: Path, env: Mapping[str, str], log_dir: Path,
                namespace: str = 'auv', extra_ros_args: tuple[str, ...] = (),
-               cpus: frozenset[int] | None = None) -> NodeProcess:
+               cpus: frozenset[int] | None = None,
+               rt_priority: int | None = None) -> NodeProcess:
     """Start one node as ``python -m <module>`` (the interpreter of this process), on
-    ``cpus`` if given (set at once, while the interpreter is still starting: the threads
-    rclpy and Fast DDS start later inherit it; no preexec_fn, which is unsafe when the
-    caller has threads, as the benchmarks' samplers do)."""
+    ``cpus`` if given and with SCHED_FIFO at ``rt_priority`` if given (both set at once,
+    while the interpreter is still starting: the threads rclpy and Fast DDS start later
+    inherit them; no preexec_fn, which is unsafe when the caller has threads, as the
+    benchmarks' samplers do). PermissionError (the process stopped) if the real-time
+    priority is not permitted."""
     log_dir.mkdir(parents=True, exist_ok=True)
     log_path = log_dir / f'{name}.log'
     log = open(log_path, 'w')
@@ -98,22 +102,90 @@ def start_node(name: str, params_file: Path, env: Mapping[str, str], log_dir: Pa
            *extra_ros_args]
     popen = subprocess.Popen(cmd, env=dict(env), stdout=log, stderr=subprocess.STDOUT,
                              stdin=subprocess.DEVNULL)
+    process = NodeProcess(name=name, popen=popen, log_path=log_path, _log=log)
     if cpus is not None:
-        _pin(popen.pid, cpus)
-    return NodeProcess(name=name, popen=popen, log_path=log_path, _log=log)
+        _each_thread(popen.pid, lambda tid: os.sched_setaffinity(tid, cpus))
+    if rt_priority is not None:
+        try:
+            _each_thread(popen.pid, lambda tid: os.sched_setscheduler(
+                tid, os.SCHED_FIFO, os.sched_param(rt_priority)))
+        except PermissionError:
+            process.stop(grace=2.0)
+            raise PermissionError(f'{name}: SCHED_FIFO priority {rt_priority} '
+                                  f'{REALTIME_NOT_PERMITTED}') from None
+    return process
 
 
-def _pin(pid: int, cpus: frozenset[int]) -> None:
-    """Every thread the process has now (normally just its main thread)."""
+def _each_thread(pid: int, apply) -> None:
+    """``apply(tid)`` for every thread the process has now (normally just its main
+    thread)."""
     try:
         tids = [int(t) for t in os.listdir(f'/proc/{pid}/task')]
     except OSError:
         tids = [pid]
     for tid in tids:
         try:
-            os.sched_setaffinity(tid, cpus)
+            apply(tid)
         except ProcessLookupError:      # a thread that ended meanwhile
             pass
+
+
+# Real-time scheduling of the loop (Linux), as ros2_control gives its control thread. In
+# real time the plant's timer and the controller's answer compete with the recorder,
+# the trajectory node and Fast DDS's threads; under SCHED_FIFO the loop pair preempts
+# them the moment a message or a timer wakes it. Measured here at 1 kHz (bench/
+# realtime_loop.py --rt-priority, alternating): 80-89 % of cycles on time without,
+# 97 % with. In lockstep the pair keeps its CPU busy all the time, where FIFO would
+# run into the kernel's real-time throttling (95 % of each second): 'auto' leaves it off.
+RT_PRIORITY_MODES = ('auto', 'off')
+RT_PRIORITY_DEFAULT = 40        # below the kernel's interrupt threads (FIFO 50)
+REALTIME_NOT_PERMITTED = ('is not permitted: it needs root, CAP_SYS_NICE or an rtprio '
+                          'limit at least as high (ulimit -r; /etc/security/limits.conf)')
+
+
+def rt_priority(spec: str, clock: str = 'realtime') -> int | None:
+    """SCHED_FIFO priority of the loop pair (plant, controller) from ``spec``: 'off'
+    (None: normal scheduling), 'auto' (RT_PRIORITY_DEFAULT in real time, None in
+    lockstep) or an integer 1-99. ValueError with the reason for anything else, or on a
+    platform without SCHED_FIFO."""
+    if spec == 'off' or (spec == 'auto' and clock != 'realtime'):
+        return None
+    if not hasattr(os, 'SCHED_FIFO'):
+        if spec == 'auto':
+            return None
+        raise ValueError('real-time scheduling (SCHED_FIFO) is not available on this '
+                         'platform')
+    if spec == 'auto':
+        return RT_PRIORITY_DEFAULT
+    try:
+        priority = int(spec)
+    except ValueError:
+        raise ValueError(f'expected {", ".join(RT_PRIORITY_MODES)} or a priority 1-99, '
+                         f'got {spec!r}') from None
+    low, high = os.sched_get_priority_min(os.SCHED_FIFO), os.sched_get_priority_max(os.SCHED_FIFO)
+    if not low <= priority <= high:
+        raise ValueError(f'SCHED_FIFO priority must be {low}-{high}, got {priority}')
+    return priority
+
+
+def realtime_refusal(priority: int) -> str | None:
+    """Why this process may not give SCHED_FIFO ``priority`` to its children, or None.
+    Tried on a short-lived thread of its own (the only sure test: capabilities, rtprio
+    limits and cgroups all decide), which ends with the answer."""
+    outcome: list[str | None] = []
+
+    def attempt() -> None:
+        try:
+            os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(priority))
+            outcome.append(None)
+        except OSError as exc:
+            outcome.append(f'SCHED_FIFO priority {priority} {REALTIME_NOT_PERMITTED} '
+                           f'({exc.strerror})')
+
+    thread = threading.Thread(target=attempt, name='rt-priority-probe')
+    thread.start()
+    thread.join()
+    return outcome[0] if outcome else 'the probe thread did not report'
 
 
 # CPU placement of the node processes (Linux). In lockstep the plant and the controller
