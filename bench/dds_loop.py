@@ -149,11 +149,18 @@ def loop_timing(bag: Path, namespace: str = 'auv') -> dict[str, Any]:
     out['odom_period_ms'] = percentiles(periods, (1, 50, 99))
     period_ns = (unique[1][0] - unique[0][0])       # dt, from the stamps
     lat, on_time, within_dt, missing = [], 0, 0, 0
+    run_now = longest_run = 0
+    leading: int | None = None
     for k, (stamp, pub, _rx) in enumerate(unique):
         c = cmd.get(stamp)
         if c is None:
             missing += 1
+            run_now += 1
+            longest_run = max(longest_run, run_now)
             continue
+        if leading is None:
+            leading = k
+        run_now = 0
         lat.append((c - pub) / 1e6)
         nxt = unique[k + 1][1] if k + 1 < n else None
         if nxt is None or c < nxt:
@@ -161,6 +168,9 @@ def loop_timing(bag: Path, namespace: str = 'auv') -> dict[str, Any]:
         if c - pub < period_ns:
             within_dt += 1
     out['missing_commands'] = missing
+    # where they are: a start-up gap (before the first command) or spread over the run
+    out['missing_before_first_command'] = n if leading is None else leading
+    out['longest_missing_run'] = longest_run
     out['on_time_share'] = on_time / n
     # stricter, independent of a late plant: the command within one nominal dt
     out['within_dt_share'] = within_dt / n

@@ -240,6 +240,14 @@ def recorder_section(rec: dict) -> str:
     return '\n'.join(lines)
 
 
+def _missing_where(r: dict) -> str:
+    """Where a run's missing commands are, if many of them are together."""
+    lead, longest = r.get('missing_before_first_command'), r.get('longest_missing_run')
+    if not longest or longest < 10:
+        return ''
+    return f' ({lead} before the first, longest gap {longest})'
+
+
 # --- report --------------------------------------------------------------------------------------
 def report(doc: dict) -> str:
     m, res = doc['machine'], doc['results']
@@ -279,7 +287,7 @@ def report(doc: dict) -> str:
             f(r.get('cpu_cores_total'), '.2f'),
             ' / '.join(f(get(per, n, 'rss_mib_max'), '.0f') for n in NODES),
             f(r.get('other_busy_cores'), '.2f'),
-            f(r.get('missing_commands'), 'd')
+            f(r.get('missing_commands'), 'd') + _missing_where(r)
             + ('' if 'error' not in r else f' ERROR {r["error"]}')])
     out += ['## 1. Real-time loop over DDS (4 processes, plant on a wall timer)', '',
             table(['rate', 'achieved', 'on time', 'within dt', 'latency p50 ms', 'p99 ms',

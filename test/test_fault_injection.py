@@ -404,6 +404,49 @@ def test_plant_refuses_bytes_that_are_no_wrench_and_keeps_its_command(ctx118):
         node.destroy_node()
 
 
+class _Sent:
+    """A publisher stand-in that counts subscribers as matched and keeps what is sent."""
+
+    def __init__(self) -> None:
+        self.sent: list = []
+
+    def publish(self, msg) -> None:
+        self.sent.append(msg)
+
+    def get_subscription_count(self) -> int:
+        return 2
+
+
+def test_realtime_plant_starts_its_clock_when_the_controller_answers(ctx118):
+    """In real time the plant sends t = 0, again after resend_period, and starts stepping
+    on its wall timer only once a command answers t = 0."""
+    from auv_adaptive_control.messages import wrench_bytes
+    from auv_sim_plant.plant_node import PlantNode
+    node = PlantNode(context=ctx118, parameter_overrides=[
+        Parameter('clock_mode', value='realtime'), Parameter('dt', value=0.01)])
+    executor = SingleThreadedExecutor(context=ctx118)
+    executor.add_node(node)
+    try:
+        node._odom_pub, node._clock_pub = _Sent(), _Sent()
+        node._cmd_sub_publisher_count = lambda: 1
+        node._try_start()                               # subscribers there: t = 0 out
+        assert len(node._odom_pub.sent) == 1 and node._step_timer is None
+        node._last_sent_wall -= node.config.resend_period + 1.0
+        node._try_start()                               # no answer yet: t = 0 again
+        assert len(node._odom_pub.sent) == 2 and node._step_timer is None
+        node._on_cmd(wrench_bytes(10_000_000, np.ones(4), 'base_link_frd'))
+        assert node._step_timer is None                 # answers no state sent: no start
+        node._on_cmd(wrench_bytes(0, np.ones(4), 'base_link_frd'))
+        assert node._step_timer is not None and node._k == 0
+        deadline = time.monotonic() + 2.0
+        while node._k < 3 and time.monotonic() < deadline:
+            executor.spin_once(timeout_sec=0.05)
+        assert node._k >= 3                             # the wall timer steps
+    finally:
+        executor.shutdown()
+        node.destroy_node()
+
+
 def test_controller_and_recorder_refuse_invalid_run_time_values(ctx118, tmp_path):
     from auv_adaptive_control.controller_node import ControllerNode
     from auv_adaptive_control.recorder_node import RecorderNode

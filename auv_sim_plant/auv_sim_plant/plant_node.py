@@ -7,8 +7,11 @@ step is taken only when the command stamped with the current time has arrived, s
 run is deterministic and as fast as DDS allows. If the command does not come within
 ``resend_period`` the current clock and odometry are sent again (a message lost to late
 discovery cannot stall the run; the controller answers a repeat with the same command).
-realtime: a wall timer steps every dt with the latest command (zero if older than
-``command_timeout``), as a vehicle would.
+realtime: t = 0 is published the same way (and resent) until the controller has answered
+it, so the run's clock starts with the whole loop up (a reference window that took
+discovery a few seconds to reach the controller once left the first 2.4 s of a 10 s run
+unanswered); from then a wall timer steps every dt with the latest command (zero if
+older than ``command_timeout``), as a vehicle would.
 
 A command is refused (counted in ``rejected_commands``, a throttled error logged, zero
 wrench applied in its place, so a lockstep run still steps) if it has a non-finite value,
@@ -92,8 +95,8 @@ class PlantNode(Node):
     def _try_start(self) -> None:
         cfg = self.config
         if self._started:
-            if cfg.clock_mode == 'lockstep' and \
-                    time.monotonic() - self._last_sent_wall > cfg.resend_period:
+            waiting = cfg.clock_mode == 'lockstep' or self._step_timer is None
+            if waiting and time.monotonic() - self._last_sent_wall > cfg.resend_period:
                 self.get_logger().warning(f'no command for t = {seconds(self.t_ns):.3f} s '
                                           f'after {cfg.resend_period} s; sending again')
                 self._publish_state(resend=True)
@@ -104,9 +107,7 @@ class PlantNode(Node):
         self._started = True
         self.get_logger().info(f'starting: {cfg.plant.model} plant, {cfg.clock_mode}, '
                                f'dt = {seconds(cfg.dt_ns)} s')
-        if cfg.clock_mode == 'realtime':
-            self._step_timer = self.create_timer(seconds(cfg.dt_ns), self._on_realtime_tick)
-        self._publish_state()
+        self._publish_state()       # realtime: the timer starts when this is answered
 
     def _cmd_sub_publisher_count(self) -> int:
         return self.count_publishers(self._cmd_sub.topic_name)
@@ -139,6 +140,10 @@ class PlantNode(Node):
             tau = [0.0] * 4
         if self.config.clock_mode == 'realtime':
             self._tau, self._tau_wall = tau, time.monotonic()
+            if self._step_timer is None and self._started and stamp_ns == self.t_ns:
+                self.get_logger().info('the controller answers: the clock starts')
+                self._step_timer = self.create_timer(seconds(self.config.dt_ns),
+                                                     self._on_realtime_tick)
             return
         if not self._started or stamp_ns != self.t_ns:
             return      # a repeat of an old command, or one for a state not yet sent
