@@ -1,9 +1,9 @@
 """CPU placement of the node processes (auv-sim --cpu-affinity): the spec is parsed and
 refused with a reason, and a started node (every thread of it) runs where it was put."""
 import os
-import time
 
 import pytest
+from process_waits import started_threads
 
 from auv_sim_plant.processes import cpu_affinity, ros_environment, start_node
 
@@ -53,16 +53,7 @@ def test_a_started_node_and_all_its_threads_run_on_the_given_cpu(tmp_path, domai
     proc = start_node('controller', params, ros_environment(domain_id), tmp_path,
                       cpus=frozenset({cpu}))
     try:
-        deadline = time.monotonic() + 20
-        tasks: list[str] = []
-        while time.monotonic() < deadline and proc.poll() is None:
-            tasks = os.listdir(f'/proc/{proc.pid}/task')
-            if len(tasks) > 3:          # rclpy and Fast DDS have started their threads
-                break
-            time.sleep(0.1)
-        assert proc.poll() is None, proc.log_tail()
-        assert len(tasks) > 3
-        for tid in tasks:
-            assert os.sched_getaffinity(int(tid)) == {cpu}
+        for tid in started_threads(proc):
+            assert os.sched_getaffinity(tid) == {cpu}
     finally:
         proc.stop()

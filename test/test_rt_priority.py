@@ -3,9 +3,9 @@ refused with a reason, the permission probe leaves this process as it was, a sta
 (every thread of it, those started later too) runs under SCHED_FIFO, and a priority that
 is not permitted is an error when asked for and a note under auto."""
 import os
-import time
 
 import pytest
+from process_waits import started_threads
 
 from auv_sim_plant import cli
 from auv_sim_plant.processes import (RT_PRIORITY_DEFAULT, realtime_refusal, ros_environment,
@@ -41,16 +41,7 @@ def test_a_started_node_and_all_its_threads_run_under_sched_fifo(tmp_path, domai
     proc = start_node('controller', params, ros_environment(domain_id), tmp_path,
                       rt_priority=RT_PRIORITY_DEFAULT)
     try:
-        deadline = time.monotonic() + 20
-        tasks: list[str] = []
-        while time.monotonic() < deadline and proc.poll() is None:
-            tasks = os.listdir(f'/proc/{proc.pid}/task')
-            if len(tasks) > 3:          # rclpy and Fast DDS have started their threads
-                break
-            time.sleep(0.1)
-        assert proc.poll() is None, proc.log_tail()
-        assert len(tasks) > 3
-        for tid in map(int, tasks):
+        for tid in started_threads(proc):
             assert os.sched_getscheduler(tid) == os.SCHED_FIFO
             assert os.sched_getparam(tid).sched_priority == RT_PRIORITY_DEFAULT
     finally:
