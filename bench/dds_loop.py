@@ -128,16 +128,22 @@ def loop_timing(bag: Path, namespace: str = 'auv') -> dict[str, Any]:
             elif stamp not in cmd or m.publish_time_ns < cmd[stamp]:
                 cmd[stamp] = m.publish_time_ns
     odom.sort(key=lambda r: r[1])
-    # a repeated stamp is a lockstep resend: keep the first of each
-    seen, unique = set(), []
+    # a repeated stamp is a resend (lockstep, and t = 0 in real time until the controller
+    # answers it): of each, the last copy sent before its command is the one answered
+    first_sent: dict[int, int] = {}
+    answered: dict[int, tuple[int, int, int]] = {}
     for r in odom:
-        if r[0] not in seen:
-            seen.add(r[0])
-            unique.append(r)
+        first_sent.setdefault(r[0], r[1])
+        c = cmd.get(r[0])
+        if r[0] not in answered or (c is not None and r[1] <= c):
+            answered[r[0]] = r
+    unique = sorted(answered.values(), key=lambda r: r[1])
     repeats = len(odom) - len(unique)
     n = len(unique)
     out: dict[str, Any] = {'topic_counts': counts, 'odom_samples': n, 'odom_repeats': repeats,
                            'commands': len(cmd)}
+    if unique:      # the start: from the first odometry sent to the copy the loop answered
+        out['start_wait_s'] = (unique[0][1] - first_sent[unique[0][0]]) / 1e9
     if n < 2:
         return out
     span_s = (unique[-1][1] - unique[0][1]) / 1e9

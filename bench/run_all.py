@@ -287,17 +287,21 @@ def report(doc: dict) -> str:
             f(r.get('cpu_cores_total'), '.2f'),
             ' / '.join(f(get(per, n, 'rss_mib_max'), '.0f') for n in NODES),
             f(r.get('other_busy_cores'), '.2f'),
-            f(r.get('missing_commands'), 'd') + _missing_where(r)
+            f(r.get('missing_commands'), 'd') + _missing_where(r),
+            f(r.get('start_wait_s'), '.2f')
             + ('' if 'error' not in r else f' ERROR {r["error"]}')])
     out += ['## 1. Real-time loop over DDS (4 processes, plant on a wall timer)', '',
             table(['rate', 'achieved', 'on time', 'within dt', 'latency p50 ms', 'p99 ms',
                    'CPU cores plant / controller / trajectory / recorder', 'CPU total',
                    'RSS MiB plant / controller / trajectory / recorder',
-                   'other load, cores', 'missing cmds'], rows) if rows
+                   'other load, cores', 'missing cmds', 'start wait s'], rows) if rows
             else not_run('realtime', rt), '',
             'On time: the command for odometry k was published before odometry k+1; within '
             'dt: less than one nominal period after odometry k. '
-            'Latency: DDS source timestamp of cmd_wrench - that of the odometry it answers. '
+            'Latency: DDS source timestamp of cmd_wrench - that of the odometry it answers '
+            '(of a resent sample, the copy sent last before the answer). Start wait: from '
+            'the first t = 0 odometry to the copy the controller answered, when the '
+            "plant's clock starts (not in the other columns). "
             'CPU and RSS sampled from /proc during the loop; "other load": the rest of the '
             'machine meanwhile.', '']
 
