@@ -3,7 +3,7 @@ current step has arrived). Simulated steps per wall second from a short run, CPU
 process, and the paper's Case 1 (700 s at dt = 0.01 s, 70,000 steps) end to end: measured
 with --case1, otherwise extrapolated from the short run (and labelled so).
 
-    python bench/lockstep.py [--duration 20] [--case1] [--cpu-affinity auto|off|SPEC]
+    python bench/lockstep.py [--duration 100] [--case1] [--cpu-affinity auto|off|SPEC]
                              [--loop-reliability auto|reliable|best_effort] [--json FILE]
 """
 from __future__ import annotations
@@ -80,7 +80,10 @@ def case1_extrapolation(short: dict) -> dict | None:
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument('--duration', type=float, default=20.0, help='simulated s of the short run')
+    # 10,000 steps: the first two thousand of a run cost about twice the CPU per step of
+    # the rest (a suite's 2000-step run: controller 405 us per step, its Case 1: 199 us)
+    ap.add_argument('--duration', type=float, default=100.0,
+                    help='simulated s of the short run')
     ap.add_argument('--case1', action='store_true', help='also run the full Case 1 (700 s)')
     ap.add_argument('--no-short', action='store_true', help='only the full Case 1')
     ap.add_argument('--cpu-affinity', default='auto',

@@ -536,7 +536,7 @@ def main(argv: list[str] | None = None) -> int:
             runs += part.get('runs') or []
         res.setdefault('realtime', {})['runs'] = runs
     if 'lockstep' not in skip:
-        dur = 10.0 if q else 20.0
+        dur = 30.0 if q else 100.0       # steps: 3000 or 10,000 (see lockstep.py)
         ls = _part('lockstep.py', ['--duration', f'{dur}'], 'lockstep', 600)
         if not args.no_placement:
             un = _part('lockstep.py', ['--duration', f'{dur}', '--cpu-affinity', 'off',
