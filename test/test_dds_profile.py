@@ -1,8 +1,9 @@
 """The project's Fast DDS profile: every node process gets it (unless the user set one),
-and with it a reliable writer's last sample is acknowledged within a node's stop-time
-wait (node_main.wait_for_acks, 2 s). Without the profile (Fast DDS's 3 s heartbeat) this
-probe prints False for every other sample: the piggybacked heartbeat comes with every
-second one, and a stop after such a sample waits the full time."""
+Fast DDS reads it without a parse error (a broken copy is reported), participants
+announce every 0.5 s, and with it a reliable writer's last sample is acknowledged within
+a node's stop-time wait (node_main.wait_for_acks, 2 s). Without the profile (Fast DDS's
+3 s heartbeat) this probe prints False for every other sample: the piggybacked heartbeat
+comes with every second one, and a stop after such a sample waits the full time."""
 import subprocess
 import sys
 import xml.etree.ElementTree as ET
@@ -58,6 +59,35 @@ def test_every_node_process_gets_the_profile_unless_one_is_set(domain_id):
         (0, 100_000_000)
     assert with_profile({PROFILES_ENV: '/their/profiles.xml'})[PROFILES_ENV] == \
         '/their/profiles.xml'
+
+
+NODE = '''
+import rclpy
+rclpy.init()
+rclpy.create_node('profile_probe').destroy_node()
+rclpy.shutdown()
+print('node made', flush=True)
+'''
+
+
+def _node_output(profile, domain_id: int) -> str:
+    env = {**ros_environment(domain_id), PROFILES_ENV: str(profile)}
+    out = subprocess.run([sys.executable, '-c', NODE], env=env, capture_output=True,
+                         text=True, timeout=60, check=False)
+    assert out.returncode == 0 and 'node made' in out.stdout, out.stderr
+    return out.stdout + out.stderr
+
+
+def test_fast_dds_reads_the_profile_without_errors_and_participants_announce_often(
+        domain_id, tmp_path):
+    assert 'XMLPARSER' not in _node_output(PROFILES_FILE, domain_id)
+    broken = tmp_path / 'broken.xml'
+    broken.write_text(PROFILES_FILE.read_text().replace('<sec>0</sec>', '<secs>0</secs>', 1))
+    assert 'XMLPARSER' in _node_output(broken, domain_id)      # what a bad profile shows
+    lease = ET.parse(PROFILES_FILE).getroot().find(
+        f'{NS}participant/{NS}rtps/{NS}builtin/{NS}discovery_config/{NS}leaseAnnouncement')
+    assert (int(lease.findtext(f'{NS}sec')), int(lease.findtext(f'{NS}nanosec'))) == \
+        (0, 500_000_000)
 
 
 def test_last_sample_is_acknowledged_before_the_stop_time_wait_ends(domain_id):

@@ -7,8 +7,17 @@ for those acknowledgements (node_main.wait_for_acks, so a normal stop loses noth
 a stop after an unacknowledged last sample waited the full 2 s time-out (the probe in
 test/test_dds_profile.py, run without the profile, sees False for every other sample;
 make bench shows the lockstep run's fixed overhead). With a 100 ms heartbeat the last
-samples are acknowledged within one period. Nothing else changes: rmw_fastrtps applies each
-publisher's ROS QoS on top of the profile.
+samples are acknowledged within one period.
+
+Participants announce themselves every 0.5 s instead of Fast DDS's 3 s: when two nodes
+miss each other's first announcements at start-up, they find each other at the next one.
+In real time that had kept the controller from answering t = 0 for 2.4-2.7 s (the plant
+waits for that answer; bench/realtime_loop.py reports it as start_wait_s): in 2 of 12
+runs of ``realtime_loop.py --rates 500,500,500,500 --duration 2`` without this part of
+the profile, never more than 0.29 s in 12 with it.
+
+Nothing else changes: rmw_fastrtps applies each publisher's ROS QoS, the domain and the
+discovery range on top of the profile.
 
 A profile the user set (``FASTRTPS_DEFAULT_PROFILES_FILE``) is kept: theirs wins.
 """

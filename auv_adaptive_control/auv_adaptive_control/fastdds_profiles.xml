@@ -3,6 +3,20 @@
      ROS QoS of each publisher (reliability, history, depth, durability) on top, so only
      what ROS does not set comes from here. -->
 <profiles xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
+  <participant profile_name="auv_default_participant" is_default_profile="true">
+    <rtps>
+      <builtin>
+        <discovery_config>
+          <!-- participant announcements every 0.5 s instead of 3 s: a peer that missed
+               the first ones is found within half a second -->
+          <leaseAnnouncement>
+            <sec>0</sec>
+            <nanosec>500000000</nanosec>
+          </leaseAnnouncement>
+        </discovery_config>
+      </builtin>
+    </rtps>
+  </participant>
   <data_writer profile_name="auv_default_writer" is_default_profile="true">
     <times>
       <!-- periodic heartbeat of reliable writers: 100 ms instead of 3 s -->
