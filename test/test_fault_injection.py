@@ -417,9 +417,10 @@ class _Sent:
         return 2
 
 
-def test_realtime_plant_starts_its_clock_when_the_controller_answers(ctx118):
+def test_realtime_plant_starts_its_clock_with_the_first_command(ctx118):
     """In real time the plant sends t = 0, again after resend_period, and starts stepping
-    on its wall timer only once a command answers t = 0."""
+    on its wall timer once a first command has come, whatever its stamp (another
+    controller may stamp its commands with its own clock)."""
     from auv_adaptive_control.messages import wrench_bytes
     from auv_sim_plant.plant_node import PlantNode
     node = PlantNode(context=ctx118, parameter_overrides=[
@@ -434,9 +435,7 @@ def test_realtime_plant_starts_its_clock_when_the_controller_answers(ctx118):
         node._last_sent_wall -= node.config.resend_period + 1.0
         node._try_start()                               # no answer yet: t = 0 again
         assert len(node._odom_pub.sent) == 2 and node._step_timer is None
-        node._on_cmd(wrench_bytes(10_000_000, np.ones(4), 'base_link_frd'))
-        assert node._step_timer is None                 # answers no state sent: no start
-        node._on_cmd(wrench_bytes(0, np.ones(4), 'base_link_frd'))
+        node._on_cmd(wrench_bytes(123_456_789, np.ones(4), 'base_link_frd'))
         assert node._step_timer is not None and node._k == 0
         deadline = time.monotonic() + 2.0
         while node._k < 3 and time.monotonic() < deadline:

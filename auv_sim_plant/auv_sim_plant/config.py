@@ -141,8 +141,9 @@ PLANT_PARAMETERS: NodeParameters[PlantNodeConfig] = NodeParameters(
                   'wait for before the first step, so no sample is lost to discovery',
                   read_only=True, low=0, high=100),
         ParamSpec('resend_period', 0.25, 'wall seconds without the command for the current '
-                  'state (lockstep; realtime: for t = 0, before the clock starts) after which '
-                  'the current clock and odometry are sent again', low=1e-3, high=60.0),
+                  'state (lockstep) or without a first command (realtime, before the clock '
+                  'starts) after which the current clock and odometry are sent again',
+                  low=1e-3, high=60.0),
         ParamSpec('command_timeout', 0.5, 'realtime: a command older than this (wall s) is '
                   'replaced by zero wrench', low=1e-3, high=60.0),
         ParamSpec('max_wrench', 1e5, 'a command with a force (N) or moment (N m) component '

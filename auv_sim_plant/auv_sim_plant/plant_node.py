@@ -7,11 +7,13 @@ step is taken only when the command stamped with the current time has arrived, s
 run is deterministic and as fast as DDS allows. If the command does not come within
 ``resend_period`` the current clock and odometry are sent again (a message lost to late
 discovery cannot stall the run; the controller answers a repeat with the same command).
-realtime: t = 0 is published the same way (and resent) until the controller has answered
-it, so the run's clock starts with the whole loop up (a reference window that took
-discovery a few seconds to reach the controller once left the first 2.4 s of a 10 s run
-unanswered); from then a wall timer steps every dt with the latest command (zero if
-older than ``command_timeout``), as a vehicle would.
+realtime: t = 0 is published the same way (and resent) until a first command arrives,
+whatever its stamp (a controller of another make need not stamp its commands with the
+state they answer), so the run's clock starts with the loop up rather than open loop
+while discovery completes (the controller can answer only once the reference has
+reached it: in one benchmark suite 2.4-2.8 s after the plant was ready); from then a
+wall timer steps every dt with the latest command (zero if older than
+``command_timeout``), as a vehicle would.
 
 A command is refused (counted in ``rejected_commands``, a throttled error logged, zero
 wrench applied in its place, so a lockstep run still steps) if it has a non-finite value,
@@ -107,7 +109,7 @@ class PlantNode(Node):
         self._started = True
         self.get_logger().info(f'starting: {cfg.plant.model} plant, {cfg.clock_mode}, '
                                f'dt = {seconds(cfg.dt_ns)} s')
-        self._publish_state()       # realtime: the timer starts when this is answered
+        self._publish_state()       # realtime: the timer starts with the first command
 
     def _cmd_sub_publisher_count(self) -> int:
         return self.count_publishers(self._cmd_sub.topic_name)
@@ -140,8 +142,8 @@ class PlantNode(Node):
             tau = [0.0] * 4
         if self.config.clock_mode == 'realtime':
             self._tau, self._tau_wall = tau, time.monotonic()
-            if self._step_timer is None and self._started and stamp_ns == self.t_ns:
-                self.get_logger().info('the controller answers: the clock starts')
+            if self._step_timer is None and self._started:
+                self.get_logger().info('first command in: the clock starts')
                 self._step_timer = self.create_timer(seconds(self.config.dt_ns),
                                                      self._on_realtime_tick)
             return

@@ -36,7 +36,7 @@
     duration: 0.0
     # subscribers on odom (controller, recorder) to wait for before the first step, so no sample is lost to discovery [read-only]
     min_odom_subscribers: 1
-    # wall seconds without the command for the current state (lockstep; realtime: for t = 0, before the clock starts) after which the current clock and odometry are sent again
+    # wall seconds without the command for the current state (lockstep) or without a first command (realtime, before the clock starts) after which the current clock and odometry are sent again
     resend_period: 0.25
     # realtime: a command older than this (wall s) is replaced by zero wrench
     command_timeout: 0.5
