@@ -36,22 +36,13 @@ def dt_of(rate_hz: int) -> float:
     return dt
 
 
-def loop_priority(spec: str) -> tuple[int | None, str | None]:
-    """(SCHED_FIFO priority of the loop pair or None, why none although asked for) as
-    auv-sim --rt-priority decides it in real time."""
-    from auv_sim_plant.processes import realtime_refusal, rt_priority
-    priority = rt_priority(spec, clock='realtime')
-    refusal = None if priority is None else realtime_refusal(priority)
-    return (None, refusal) if refusal else (priority, None)
-
-
 def bench_rate(rate_hz: int, duration: float, domain_id: int, executor: str,
                loop_reliability: str = 'reliable', affinity: str = 'auto',
                priority: str = 'auto') -> dict:
-    from auv_sim_plant.processes import cpu_affinity
+    from auv_sim_plant.processes import cpu_affinity, permitted_rt_priority
     from auv_sim_plant.scenario import SimConfig
     cpus = cpu_affinity(affinity, clock='realtime')
-    fifo, refusal = loop_priority(priority)
+    fifo, refusal = permitted_rt_priority(priority)      # as auv-sim --rt-priority decides
     dt = dt_of(rate_hz)
     # start on the reference: the loop's timing, not the transient, is what is measured
     config = SimConfig(clock='realtime', dt=dt, duration=duration, start='reference',

@@ -49,7 +49,8 @@ def test_a_started_node_and_all_its_threads_run_under_sched_fifo(tmp_path, domai
 
 
 def test_cli_errors_when_asked_and_notes_under_auto(monkeypatch, capsys):
-    monkeypatch.setattr(cli, 'realtime_refusal', lambda p: f'priority {p} is not permitted')
+    from auv_sim_plant import processes
+    monkeypatch.setattr(processes, 'realtime_refusal', lambda p: f'priority {p} is not permitted')
     parser = cli.build_parser()
     with pytest.raises(SystemExit) as exc:
         cli.loop_rt_priority(parser, '30', 'realtime')

@@ -27,7 +27,7 @@ from auv_trajectory.trajectories import SCENARIOS
 
 from .config import CLOCK_MODES
 from .dynamics import PLANT_MODELS
-from .processes import cpu_affinity, realtime_refusal, rt_priority
+from .processes import cpu_affinity, permitted_rt_priority
 from .scenario import NODES, STARTS, SimConfig
 
 # simulated seconds of a scenario when --duration is not given; None: until the path
@@ -222,10 +222,9 @@ def loop_rt_priority(parser: argparse.ArgumentParser, spec: str, clock: str) -> 
     """--rt-priority as a priority or None; a refusal is an error when a number was
     asked for, a note on stderr under auto (the run goes on with normal scheduling)."""
     try:
-        priority = rt_priority(spec, clock)
+        priority, refusal = permitted_rt_priority(spec, clock)
     except ValueError as exc:
         parser.error(f'--rt-priority: {exc}')
-    refusal = None if priority is None else realtime_refusal(priority)
     if refusal is None:
         return priority
     if spec != 'auto':

@@ -168,6 +168,15 @@ def rt_priority(spec: str, clock: str = 'realtime') -> int | None:
     return priority
 
 
+def permitted_rt_priority(spec: str, clock: str = 'realtime') -> tuple[int | None, str | None]:
+    """(the SCHED_FIFO priority to use or None, why none although one was asked for):
+    :func:`rt_priority` of ``spec``, then :func:`realtime_refusal` of it. ValueError as
+    rt_priority. auv-sim and the benchmarks decide it this way."""
+    priority = rt_priority(spec, clock)
+    refusal = None if priority is None else realtime_refusal(priority)
+    return (None, refusal) if refusal else (priority, None)
+
+
 def realtime_refusal(priority: int) -> str | None:
     """Why this process may not give SCHED_FIFO ``priority`` to its children, or None.
     Tried on a short-lived thread of its own (the only sure test: capabilities, rtprio
