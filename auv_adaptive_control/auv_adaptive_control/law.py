@@ -111,14 +111,28 @@ def paper_law_axes(e_p, e_v, eta_d_dot, eta_d_ddot, alpha, lam, k_d, gamma
     """
     s, tau, rate = [], [], []
     for i in range(4):
-        s_i = e_v[i] + lam[i] * e_p[i]
-        y_m = eta_d_ddot[i]
-        y_d = abs(eta_d_dot[i]) * eta_d_dot[i]
+        s_i, tau_i, rate_m, rate_d = paper_law_axis(
+            e_p[i], e_v[i], eta_d_dot[i], eta_d_ddot[i], alpha[2 * i], alpha[2 * i + 1],
+            lam[i], k_d[i], gamma[2 * i], gamma[2 * i + 1])
         s.append(s_i)
-        tau.append(y_m * alpha[2 * i] + y_d * alpha[2 * i + 1] - k_d[i] * s_i)
-        rate.append(-gamma[2 * i] * (y_m * s_i))
-        rate.append(-gamma[2 * i + 1] * (y_d * s_i))
+        tau.append(tau_i)
+        rate.append(rate_m)
+        rate.append(rate_d)
     return s, tau, rate
+
+
+def paper_law_axis(e_p, e_v, eta_d_dot, eta_d_ddot, alpha_m, alpha_d, lam, k_d, gamma_m,
+                   gamma_d) -> tuple:
+    """Eqs. 9-11 on one axis: (s, tau, m_ii rate, d_ii rate), with the regressor row
+    [eta_d'', |eta_d'| eta_d'] against alpha = (m_ii, d_ii).
+
+    Floats for one axis, or numpy arrays that broadcast together: a batch evaluates
+    every axis of every run in one call, with (4, N) arrays (auv_sim_plant.batch).
+    """
+    s = e_v + lam * e_p
+    y_d = abs(eta_d_dot) * eta_d_dot
+    return (s, eta_d_ddot * alpha_m + y_d * alpha_d - k_d * s,
+            -gamma_m * (eta_d_ddot * s), -gamma_d * (y_d * s))
 
 
 def paper_law_values(eta, eta_dot, eta_d, eta_d_dot, eta_d_ddot, alpha, lam, k_d, gamma

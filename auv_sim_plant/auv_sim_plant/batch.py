@@ -1,13 +1,17 @@
 """Many offline runs of the paper's law at once: parameter sweeps and Monte Carlo over
 noise seeds, vectorised over runs in numpy.
 
-The equations are the ones every other run uses, evaluated elementwise on arrays with
-one entry per run: :func:`dynamics.rk4`, :func:`law.paper_law_values`, the quaternion
-round trip of the odometry message (frames), the measurement noise and Gauss-Markov
-current drawn from the same seeded streams as disturbances.py (the same numbers: a
-block of draws equals the draws one at a time). The reference is the same for every run,
-so it is sampled once per step. A batch of one run works on plain floats (``math``
-instead of numpy): the fastest way through one run of a supported configuration.
+The equations are the ones every other run uses. Many runs are held as stacked arrays
+(entries x runs: the state (8, N), a pose (4, N)) so that one numpy call evaluates an
+equation for every axis of every run: :func:`dynamics.stacked_rk4` (with
+:func:`dynamics.damped_acceleration`, the per-axis equation of :func:`dynamics.rates`),
+:func:`law.tracking_errors` and :func:`law.paper_law_axis` (the per-axis equation of
+:func:`law.paper_law_values`), the quaternion round trip of the odometry message
+(frames), the measurement noise and Gauss-Markov current drawn from the same seeded
+streams as disturbances.py (the same numbers: a block of draws equals the draws one at
+a time). The reference is the same for every run, so it is sampled once per step. A
+batch of one run works on plain floats with the float forms (``rk4``,
+``paper_law_values``): the fastest way through one run of a supported configuration.
 
 Each run's summary equals ``summarize(run_offline(config))`` (test_batch.py, to 1e-9).
 What a batch supports, checked with a reason: the paper law with unmodified gradient
@@ -27,22 +31,26 @@ from typing import Any, Callable, Sequence
 import numpy as np
 
 from auv_adaptive_control import frames
-from auv_adaptive_control.frames import (ARRAY_MATH, quaternion_to_yaw, rotate_to_body,
+from auv_adaptive_control.frames import (quaternion_to_yaw, rotate_to_body,
                                          rotate_to_world, yaw_to_quaternion)
-from auv_adaptive_control.law import AdaptiveController, paper_law_values
+from auv_adaptive_control.law import (AdaptiveController, paper_law_axis, paper_law_values,
+                                      tracking_errors)
 from auv_adaptive_control.metrics import (AXES, RMS_AFTER_S, SETTLE_THRESHOLDS, TAU_SAMPLE_S,
                                           RunLog, summarize)
+from auv_adaptive_control.reference import ReferenceSample
 from auv_adaptive_control.timebase import seconds
 from auv_trajectory.trajectories import sample
 
 from .config import true_plant
-from .disturbances import gm_coefficients, random_streams
-from .dynamics import initial_state, rk4
+from .disturbances import gm_coefficients, gm_step, random_streams
+from .dynamics import initial_state, rk4, stacked_rk4
 from .offline import SimulationDiverged
 from .scenario import SimConfig, true_parameters
 
-DRAW_BLOCK = 1024            # steps of noise and current drawn per generator call
+DRAW_BLOCK = 64              # steps of noise and current drawn per generator call
+TRANSPOSE_RUNS = 128         # runs per slice of the step-major copy of a block
 MAX_GAP_NS = AdaptiveController.max_gap_ns   # the estimate does not integrate across more
+NO_CURRENT = (0.0, 0.0, 0.0)
 
 
 @dataclass
@@ -124,23 +132,69 @@ def check_batchable(runs: Sequence[_Run]) -> None:
 
 class _Streams:
     """Standard normal draws of each run's generator, ``width`` per step, in blocks:
-    per step a list of ``width`` floats (one run) or of (N,) arrays (views, no copies)."""
+    per step a list of ``width`` floats (one run) or a (width, N) array (a view into a
+    buffer that the next block overwrites: use it within the step)."""
 
     def __init__(self, generators: list[np.random.Generator], width: int) -> None:
-        self._gens, self._width = generators, width
+        self._gens = generators
         self._one = len(generators) == 1
-        self._block: np.ndarray | None = None
+        # each run's block as its generator fills it, and the same numbers step-major
+        self._drawn = np.empty((len(generators), DRAW_BLOCK, width))
+        self._by_step = np.empty((DRAW_BLOCK, width, len(generators)))
+        self._floats: list[list[float]] = []
         self._row = DRAW_BLOCK
 
     def next(self) -> list:
         if self._row == DRAW_BLOCK:
-            # (runs, block, width) -> (block, width, runs)
-            self._block = np.stack([g.standard_normal((DRAW_BLOCK, self._width))
-                                    for g in self._gens], axis=-1)
-            self._row = 0
-        row = self._block[self._row]
+            self._draw_block()
+        row = self._row
         self._row += 1
-        return row[:, 0].tolist() if self._one else list(row)
+        return self._floats[row] if self._one else self._by_step[row]
+
+    def _draw_block(self) -> None:
+        for generator, out in zip(self._gens, self._drawn):
+            generator.standard_normal(out=out)     # the draws of DRAW_BLOCK steps in order
+        if self._one:
+            self._floats = self._drawn[0].tolist()
+        else:
+            # transposed in slices of runs that stay in cache (a whole-block transpose
+            # of (runs, block, width) costs more than drawing the numbers)
+            for j in range(0, len(self._gens), TRANSPOSE_RUNS):
+                np.copyto(self._by_step[:, :, j:j + TRANSPOSE_RUNS],
+                          self._drawn[j:j + TRANSPOSE_RUNS].transpose(1, 2, 0))
+        self._row = 0
+
+
+class _RepeatedAngles:
+    """frames.ARRAY_MATH that computes cos and sin of an array once: a step asks for
+    them twice at the true yaw (the measured twist, the plant's first RK4 stage) and
+    twice at the measured yaw (the world-frame twist, the body-frame wrench), and
+    np.cos of 1000 angles costs ten additions. An argument is recognised by identity:
+    the batch never changes an array in place, and the memo holds its arguments, so an
+    id is not reused while it is remembered."""
+
+    atan2 = staticmethod(np.arctan2)
+    _SIZE = 4                        # the angles of a step: true, half, measured, ...
+
+    def __init__(self) -> None:
+        self._cos: list[tuple[np.ndarray, np.ndarray]] = []
+        self._sin: list[tuple[np.ndarray, np.ndarray]] = []
+
+    def cos(self, angle: np.ndarray) -> np.ndarray:
+        return self._remembered(self._cos, np.cos, angle)
+
+    def sin(self, angle: np.ndarray) -> np.ndarray:
+        return self._remembered(self._sin, np.sin, angle)
+
+    def _remembered(self, memo: list, fn: Callable, angle: np.ndarray) -> np.ndarray:
+        for seen, value in memo:
+            if seen is angle:
+                return value
+        value = fn(angle)
+        memo.append((angle, value))
+        if len(memo) > self._SIZE:
+            del memo[0]
+        return value
 
 
 class _Summary:
@@ -158,9 +212,8 @@ class _Summary:
                            for label, thr in SETTLE_THRESHOLDS.items()}
         self.err = self.tau = None
 
-    def add(self, k: int, t_s: float, err: list, tau: list) -> None:
-        e = np.abs(np.array(err))
-        f = np.array(tau)
+    def add(self, k: int, t_s: float, err: np.ndarray, tau: np.ndarray) -> None:
+        e, f = np.abs(err), tau
         for label, thr in self.thresholds.items():
             self.last_above[label][e >= thr] = k
         if t_s >= RMS_AFTER_S:
@@ -205,40 +258,55 @@ class _Summary:
 class _BatchDisturbances:
     """disturbances.Disturbances for every run at once: the same seeded streams, the same
     draws in the same order (measurement noise once per state, the Gauss-Markov current
-    once per step after the first)."""
+    once per step after the first). One run: float lists; more: stacked arrays, (4, N)
+    for a pose or twist and (3, N) for the current."""
 
-    def __init__(self, runs: Sequence[_Run], per_entry, column, h: float) -> None:
+    def __init__(self, runs: Sequence[_Run], h: float) -> None:
         dist = [r.plant_cfg.disturbances for r in runs]
+        self._one = len(runs) == 1
+
+        def values(get: Callable[[_Run], Sequence[float]], size: int) -> Any:
+            stacked = _per_run(runs, get, size)
+            return stacked[:, 0].tolist() if self._one else stacked
+
         self.noisy, self.gauss_markov = dist[0].noisy, dist[0].gauss_markov
         streams = [random_streams(d.seed) for d in dist]
         self._noise = _Streams([s[1] for s in streams], 8) if self.noisy else None
-        self._pose_std = per_entry(lambda r: r.plant_cfg.disturbances.noise_pose_std, 4)
-        self._twist_std = per_entry(lambda r: r.plant_cfg.disturbances.noise_twist_std, 4)
-        self._mean = per_entry(lambda r: r.plant_cfg.plant.current, 3)
-        self._current = list(self._mean)
+        self._pose_std = values(lambda r: r.plant_cfg.disturbances.noise_pose_std, 4)
+        self._twist_std = values(lambda r: r.plant_cfg.disturbances.noise_twist_std, 4)
+        self._mean = values(lambda r: r.plant_cfg.plant.current, 3)
+        self._current = self._mean
         if self.gauss_markov:
-            a_b = [gm_coefficients(d.current_gm_time_constant, d.current_gm_sigma, h)
-                   for d in dist]
-            self._a, self._b = column([v[0] for v in a_b]), column([v[1] for v in a_b])
-            sigma = column([d.current_gm_sigma for d in dist])
-            first = [s[0].standard_normal(3) for s in streams]    # as in __init__
-            self._current = [self._mean[i] + sigma * column([w[i] for w in first])
-                             for i in range(3)]
+            a_b_sigma = values(lambda r: (*gm_coefficients(
+                r.plant_cfg.disturbances.current_gm_time_constant,
+                r.plant_cfg.disturbances.current_gm_sigma, h),
+                r.plant_cfg.disturbances.current_gm_sigma), 3)
+            self._a, self._b, sigma = a_b_sigma
+            first = np.array([s[0].standard_normal(3) for s in streams]).T   # as in __init__
+            if self._one:
+                self._current = [m + sigma * w for m, w in zip(self._mean, first[:, 0])]
+            else:
+                self._current = self._mean + sigma * first
             self._current_noise = _Streams([s[0] for s in streams], 3)
 
-    def measure(self, eta: list, nu: list) -> tuple[list, list]:
+    def measure(self, eta, nu) -> tuple:
         if not self.noisy:
             return eta, nu
         w = self._noise.next()
-        return ([eta[i] + self._pose_std[i] * w[i] for i in range(4)],
-                [nu[i] + self._twist_std[i] * w[4 + i] for i in range(4)])
+        if self._one:
+            return ([eta[i] + self._pose_std[i] * w[i] for i in range(4)],
+                    [nu[i] + self._twist_std[i] * w[4 + i] for i in range(4)])
+        return eta + self._pose_std * w[:4], nu + self._twist_std * w[4:]
 
-    def current(self, k: int) -> list:
+    def current(self, k: int):
         """The world current over step k (steps taken in order, as the plant takes them)."""
         if self.gauss_markov and k > 0:
-            w, mean = self._current_noise.next(), self._mean
-            self._current = [mean[i] + self._a * (self._current[i] - mean[i]) + self._b * w[i]
-                             for i in range(3)]
+            w = self._current_noise.next()
+            if self._one:
+                self._current = [gm_step(c, m, self._a, self._b, w_i)
+                                 for c, m, w_i in zip(self._current, self._mean, w)]
+            else:
+                self._current = gm_step(self._current, self._mean, self._a, self._b, w)
         return self._current
 
 
@@ -277,89 +345,157 @@ def run_batch(configs: Sequence[SimConfig], keep_log: bool = False) -> BatchResu
     they may vary in) and summarise each run."""
     runs = [_setup(c) for c in configs]
     check_batchable(runs)
-    n_runs = len(runs)
-    one = n_runs == 1
-    if keep_log and not one:
+    if keep_log and len(runs) > 1:
         raise ValueError('keep_log is for a batch of one run (logs of many runs are large)')
-    xp = math if one else ARRAY_MATH
+    return _one_run(runs[0], keep_log) if len(runs) == 1 else _many_runs(runs)
 
-    def column(values: list[float]) -> Any:
-        return float(values[0]) if one else np.array(values, dtype=float)
 
-    def per_entry(get: Callable[[_Run], Sequence[float]], size: int) -> list:
-        return [column([float(get(r)[i]) for r in runs]) for i in range(size)]
+@dataclass(frozen=True)
+class _Common:
+    """What every run of a batch shares: steps, model, reference, frame of the law."""
 
-    first = runs[0]
-    dt_ns, steps = first.plant_cfg.dt_ns, first.plant_cfg.steps
-    h = seconds(dt_ns)
-    body_model = first.plant.model == 'body'
-    plant = SimpleNamespace(model=first.plant.model,
-                            mass=per_entry(lambda r: r.plant.mass, 4),
-                            damping_linear=per_entry(lambda r: r.plant.damping_linear, 4),
-                            damping_quadratic=per_entry(lambda r: r.plant.damping_quadratic, 4))
-    x = per_entry(lambda r: initial_state(r.plant, r.plant_cfg.initial_pose,
-                                          r.plant_cfg.initial_twist), 8)
-    lam = per_entry(lambda r: r.controller.law.lam, 4)
-    k_d = per_entry(lambda r: r.controller.law.k_d, 4)
-    gamma = per_entry(lambda r: r.controller.law.gamma, 8)
-    theta = per_entry(lambda r: r.controller.law.theta0, 8)
-    rotates = first.controller.inertial_to_body      # the paper law's force is world-frame
-    disturbances = _BatchDisturbances(runs, per_entry, column, h)
-    no_current = (0.0, 0.0, 0.0)
+    dt_ns: int
+    steps: int
+    h: float                         # the step in seconds
+    body_model: bool
+    rotates: bool                    # the paper law's force is world-frame: to the body
+    integrate: bool                  # the step is not a gap the estimate freezes across
 
-    n = steps + 1
-    t_s = np.arange(n) * h
-    summary = None if one else _Summary(n_runs, steps)
-    log = _OneRunLog(keep_log) if one else None
-    diverged = np.zeros(n_runs, dtype=bool)
-    integrate = dt_ns <= MAX_GAP_NS
-    gap_s = dt_ns / 1e9
+    @classmethod
+    def of(cls, first: _Run) -> '_Common':
+        dt_ns = first.plant_cfg.dt_ns
+        return cls(dt_ns, first.plant_cfg.steps, seconds(dt_ns), first.plant.model == 'body',
+                   first.controller.inertial_to_body, dt_ns <= MAX_GAP_NS)
+
+    @property
+    def law_frame(self) -> str:
+        return 'world' if self.rotates else 'body'
+
+    def reference(self, trajectory, k: int) -> tuple[list[float], list[float], list[float]]:
+        """The reference at step k, through its message (as the controller sees it)."""
+        s = sample(trajectory, seconds(k * self.dt_ns))
+        return frames.reference_lists_from_fields(
+            *frames.reference_fields(s.eta, s.eta_dot, s.eta_ddot))
+
+
+def _per_run(runs: Sequence[_Run], get: Callable[[_Run], Sequence[float]], size: int
+             ) -> np.ndarray:
+    """(size, N): entry i of ``get(run)`` for every run."""
+    return np.array([[float(get(r)[i]) for r in runs] for i in range(size)])
+
+
+def _plant_of(runs: Sequence[_Run], values: Callable) -> SimpleNamespace:
+    return SimpleNamespace(model=runs[0].plant.model,
+                           mass=values(lambda r: r.plant.mass, 4),
+                           damping_linear=values(lambda r: r.plant.damping_linear, 4),
+                           damping_quadratic=values(lambda r: r.plant.damping_quadratic, 4))
+
+
+def _initial_state(r: _Run) -> np.ndarray:
+    return initial_state(r.plant, r.plant_cfg.initial_pose, r.plant_cfg.initial_twist)
+
+
+def _one_run(run: _Run, keep_log: bool) -> BatchResult:
+    """A batch of one run, on floats: the lean engine of run_offline."""
+    common = _Common.of(run)
+    steps, h, law = common.steps, common.h, run.controller.law
+
+    def floats(get: Callable[[_Run], Sequence[float]], size: int) -> list[float]:
+        return [float(v) for v in get(run)[:size]]
+
+    plant = _plant_of([run], floats)
+    x = _initial_state(run).tolist()
+    lam, k_d, gamma, theta = list(law.lam), list(law.k_d), list(law.gamma), list(law.theta0)
+    disturbances = _BatchDisturbances([run], h)
+    log = _OneRunLog(keep_log)
+    gap_s = common.dt_ns / 1e9
     last_rate: list | None = None
     wall0 = time.perf_counter()
+    for k in range(steps + 1):
+        # the plant's measurement (pose_and_body_twist, Disturbances.measure)
+        nu = x[4:] if common.body_model else list(rotate_to_body(x[3], x[4:]))
+        eta, nu = disturbances.measure(x[:4], nu)
+        # the odometry message and back (frames.odometry_fields, state_from_odometry)
+        psi = quaternion_to_yaw(*yaw_to_quaternion(eta[3]))
+        eta_m = [eta[0], eta[1], eta[2], psi]
+        eta_dot_m = rotate_to_world(psi, nu)
+        eta_d, eta_d_dot, eta_d_ddot = common.reference(run.trajectory, k)
+        # the controller (AdaptiveController.update, ControllerCore.step)
+        if last_rate is not None and common.integrate:
+            theta = [th + gap_s * r for th, r in zip(theta, last_rate)]
+        _, _, tau_law, last_rate = paper_law_values(eta_m, eta_dot_m, eta_d, eta_d_dot,
+                                                    eta_d_ddot, theta, lam, k_d, gamma)
+        tau = list(rotate_to_body(psi, tau_law)) if common.rotates else tau_law
+        log.add(eta_m, eta_d, tau, theta, eta_dot_m, eta_d_dot, eta_d_ddot)
+        if k == steps:
+            break
+        # the plant's step, with the current over step k
+        current = disturbances.current(k) if common.body_model else NO_CURRENT
+        x = rk4(x, tau, plant, current, h)
+        if not math.isfinite(sum(x)):             # (a NaN or inf in x; cheaper than 8 checks)
+            raise SimulationDiverged(f'the state became non-finite at t = '
+                                     f'{seconds((k + 1) * common.dt_ns):.2f} s (paper law)')
+    wall = time.perf_counter() - wall0
+    run_log = log.run_log(run, common.dt_ns, theta, common.law_frame)
+    return BatchResult([summarize(run_log)], np.zeros(1, dtype=bool), steps, wall,
+                       run_log if keep_log else None)
+
+
+def _many_runs(runs: Sequence[_Run]) -> BatchResult:
+    """Every run at once: each quantity a stacked array, (entries, N), so that one numpy
+    call evaluates an equation for every axis of every run (numpy's cost per call, not
+    per number, is what a step of a batch of a thousand runs spends)."""
+    first, n_runs = runs[0], len(runs)
+    common = _Common.of(first)
+    steps, h = common.steps, common.h
+    xp = _RepeatedAngles()
+
+    def values(get: Callable[[_Run], Sequence[float]], size: int) -> np.ndarray:
+        return _per_run(runs, get, size)
+
+    plant = _plant_of(runs, values)
+    x = values(_initial_state, 8)
+    lam, k_d = values(lambda r: r.controller.law.lam, 4), values(lambda r: r.controller.law.k_d, 4)
+    gamma = values(lambda r: r.controller.law.gamma, 8)
+    theta = values(lambda r: r.controller.law.theta0, 8)
+    # regressor columns (m_ii, d_ii) of axis i are parameters 2i and 2i + 1
+    gamma_m, gamma_d, theta_m, theta_d = gamma[0::2], gamma[1::2], theta[0::2], theta[1::2]
+    disturbances = _BatchDisturbances(runs, h)
+    references = [ReferenceSample(*(np.array(v)[:, None] for v in
+                                    common.reference(first.trajectory, k)))
+                  for k in range(steps + 1)]                   # (4, 1): the same for all runs
+    t_s = np.arange(steps + 1) * h
+    summary = _Summary(n_runs, steps)
+    diverged = np.zeros(n_runs, dtype=bool)
+    gap_s = common.dt_ns / 1e9
+    rate_m = rate_d = None
+    wall0 = time.perf_counter()
     with np.errstate(all='ignore'):          # a diverged run's NaN is reported, not warned
-        for k in range(n):
-            # the plant's measurement (pose_and_body_twist, Disturbances.measure)
-            nu = x[4:] if body_model else list(rotate_to_body(x[3], x[4:], xp))
+        for k, ref in enumerate(references):
+            nu = x[4:] if common.body_model else np.array(rotate_to_body(x[3], x[4:], xp))
             eta, nu = disturbances.measure(x[:4], nu)
-            # the odometry message and back (frames.odometry_fields, state_from_odometry)
             psi = quaternion_to_yaw(*yaw_to_quaternion(eta[3], xp), xp)
-            eta_m = [eta[0], eta[1], eta[2], psi]
-            eta_dot_m = rotate_to_world(psi, nu, xp)
-            # the reference, shared by all runs, through its message too
-            s = sample(first.trajectory, seconds(k * dt_ns))
-            eta_d, eta_d_dot, eta_d_ddot = frames.reference_lists_from_fields(
-                *frames.reference_fields(s.eta, s.eta_dot, s.eta_ddot))
-            # the controller (AdaptiveController.update, ControllerCore.step)
-            if last_rate is not None and integrate:
-                theta = [th + gap_s * r for th, r in zip(theta, last_rate)]
-            e_p, _, tau_law, last_rate = paper_law_values(eta_m, eta_dot_m, eta_d, eta_d_dot,
-                                                          eta_d_ddot, theta, lam, k_d, gamma)
-            tau = list(rotate_to_body(psi, tau_law, xp)) if rotates else tau_law
-            if one:
-                log.add(eta_m, eta_d, tau, theta, eta_dot_m, eta_d_dot, eta_d_ddot)
-            else:
-                summary.add(k, float(t_s[k]), e_p, tau_law)
+            eta_m = np.concatenate((eta[:3], psi[None]))
+            eta_dot_m = np.array(rotate_to_world(psi, nu, xp))
+            if rate_m is not None and common.integrate:
+                theta_m, theta_d = theta_m + gap_s * rate_m, theta_d + gap_s * rate_d
+            e_p, e_v = tracking_errors(eta_m, eta_dot_m, ref)
+            _, tau_law, rate_m, rate_d = paper_law_axis(e_p, e_v, ref.eta_dot, ref.eta_ddot,
+                                                        theta_m, theta_d, lam, k_d,
+                                                        gamma_m, gamma_d)
+            tau = np.array(rotate_to_body(psi, tau_law, xp)) if common.rotates else tau_law
+            summary.add(k, float(t_s[k]), e_p, tau_law)
             if k == steps:
                 break
-            # the plant's step, with the current over step k
-            current = disturbances.current(k) if body_model else no_current
-            x = rk4(x, tau, plant, current, h, xp)
-            if one:
-                if not math.isfinite(sum(x)):     # (a NaN or inf in x; cheaper than 8 checks)
-                    raise SimulationDiverged(f'the state became non-finite at t = '
-                                             f'{seconds((k + 1) * dt_ns):.2f} s (paper law)')
-            elif k % 256 == 0:
-                diverged |= ~np.isfinite(np.array(x)).all(axis=0)
-        if not one:
-            diverged |= ~np.isfinite(np.array(x)).all(axis=0)
+            current = disturbances.current(k) if common.body_model else NO_CURRENT
+            x = stacked_rk4(x, tau, plant, current, h, xp)
+            if k % 256 == 0:
+                diverged |= ~np.isfinite(x).all(axis=0)
+        diverged |= ~np.isfinite(x).all(axis=0)
     wall = time.perf_counter() - wall0
-
-    law_frame = 'world' if rotates else 'body'
-    if one:
-        run_log = log.run_log(first, dt_ns, theta, law_frame)
-        return BatchResult([summarize(run_log)], diverged, steps, wall,
-                           run_log if keep_log else None)
+    theta = np.empty((8, n_runs))
+    theta[0::2], theta[1::2] = theta_m, theta_d
     names = first.controller.law.names
     summaries = [summary.result(i, t_s, theta, names, true_parameters('paper', r.plant),
-                                law_frame) for i, r in enumerate(runs)]
+                                common.law_frame) for i, r in enumerate(runs)]
     return BatchResult(summaries, diverged, steps, wall)

@@ -17,7 +17,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from auv_adaptive_control.frames import body_to_world, rotate_to_body, world_to_body
+from auv_adaptive_control.frames import (body_to_world, rotate_to_body, rotate_to_world,
+                                         world_to_body)
 from auv_adaptive_control.validation import choice, finite_vector
 
 PLANT_MODELS = ('paper', 'body')
@@ -83,25 +84,65 @@ def rates(x, tau_body, params, vc, xp=math) -> tuple:
     m0, m1, m2, m3 = params.mass
     l0, l1, l2, l3 = params.damping_linear
     q0, q1, q2, q3 = params.damping_quadratic
-    c, s = xp.cos(psi), xp.sin(psi)
     if params.model == 'paper':
         # world-frame force J(psi) tau_body; damping D(eta') eta' per world axis
+        f0, f1, f2, f3 = rotate_to_world(psi, tau_body, xp)
         return (v0, v1, v2, v3,
-                (c * t0 - s * t1 - (l0 + q0 * abs(v0)) * v0) / m0,
-                (s * t0 + c * t1 - (l1 + q1 * abs(v1)) * v1) / m1,
-                (t2 - (l2 + q2 * abs(v2)) * v2) / m2,
-                (t3 - (l3 + q3 * abs(v3)) * v3) / m3)
-    # body model: x = [eta, nu]; Coriolis of the rigid body with added mass
-    cx, cy, cn = -m1 * v1 * v3, m0 * v0 * v3, (m1 - m0) * v0 * v1
-    # nu_r = nu - J^T V_c
-    r0 = v0 - (c * vc[0] + s * vc[1])
-    r1 = v1 - (-s * vc[0] + c * vc[1])
-    r2 = v2 - vc[2]
-    return (c * v0 - s * v1, s * v0 + c * v1, v2, v3,
-            (t0 - cx - (l0 + q0 * abs(r0)) * r0) / m0,
-            (t1 - cy - (l1 + q1 * abs(r1)) * r1) / m1,
-            (t2 - 0.0 - (l2 + q2 * abs(r2)) * r2) / m2,
-            (t3 - cn - (l3 + q3 * abs(v3)) * v3) / m3)
+                damped_acceleration(f0, v0, l0, q0, m0),
+                damped_acceleration(f1, v1, l1, q1, m1),
+                damped_acceleration(f2, v2, l2, q2, m2),
+                damped_acceleration(f3, v3, l3, q3, m3))
+    # body model: x = [eta, nu]
+    nu = (v0, v1, v2, v3)
+    cx, cy, cn = coriolis(params.mass, nu)
+    r0, r1, r2 = relative_velocity(psi, nu, vc, xp)
+    return (*rotate_to_world(psi, nu, xp),
+            damped_acceleration(t0 - cx, r0, l0, q0, m0),
+            damped_acceleration(t1 - cy, r1, l1, q1, m1),
+            damped_acceleration(t2, r2, l2, q2, m2),
+            damped_acceleration(t3 - cn, v3, l3, q3, m3))
+
+
+def damped_acceleration(force, vel, linear, quadratic, mass):
+    """M^-1 (force - D(vel) vel) on one axis, D(v) = linear + quadratic |v|: floats, or
+    arrays that broadcast (every axis of every run of a batch at once, in
+    :func:`stacked_rates`)."""
+    return (force - (linear + quadratic * abs(vel)) * vel) / mass
+
+
+def coriolis(mass, nu) -> tuple:
+    """C(nu) nu of the rigid body with added mass, (surge, sway, yaw) entries (heave has
+    none in 4 DOF), from the diagonal ``mass`` and body twist ``nu``."""
+    m0, m1 = mass[0], mass[1]
+    v0, v1, _, v3 = nu
+    return -m1 * v1 * v3, m0 * v0 * v3, (m1 - m0) * v0 * v1
+
+
+def relative_velocity(psi, nu, vc, xp=math) -> tuple:
+    """nu_r = nu - J(psi)^T V_c, linear entries (surge, sway, heave), for the world
+    current ``vc`` (3)."""
+    c0, c1, c2, _ = rotate_to_body(psi, (vc[0], vc[1], vc[2], 0.0), xp)
+    return nu[0] - c0, nu[1] - c1, nu[2] - c2
+
+
+def stacked_rates(x: np.ndarray, tau_body: np.ndarray, params, vc, xp) -> np.ndarray:
+    """:func:`rates` of a batch of runs held as stacked arrays: ``x`` (8, N),
+    ``tau_body`` (4, N), ``params`` with (4, N) arrays (or anything that broadcasts),
+    ``vc`` three (N,) arrays; returns x' (8, N). The same operations as :func:`rates`
+    entry by entry (bit-equal), with the four axes' damping in one call."""
+    psi, vel = x[3], x[4:]
+    if params.model == 'paper':
+        force, relative = np.array(rotate_to_world(psi, tau_body, xp)), vel
+        position_rates = vel
+    else:
+        cx, cy, cn = coriolis(params.mass, vel)
+        t0, t1, t2, t3 = tau_body
+        force = np.array((t0 - cx, t1 - cy, t2, t3 - cn))
+        relative = np.array((*relative_velocity(psi, vel, vc, xp), vel[3]))
+        position_rates = np.array(rotate_to_world(psi, vel, xp))
+    return np.concatenate((position_rates,
+                           damped_acceleration(force, relative, params.damping_linear,
+                                               params.damping_quadratic, params.mass)))
 
 
 def derivative(x: np.ndarray, tau_body: np.ndarray, params: PlantParams,
@@ -138,6 +179,18 @@ def rk4(x, tau_body, params, vc, dt: float, xp=math) -> list:
     k4 = rates([a + dt * b for a, b in zip(x, k3)], tau_body, params, vc, xp)
     h6 = dt / 6.0
     return [a + h6 * (b + 2.0 * c + 2.0 * d + e) for a, b, c, d, e in zip(x, k1, k2, k3, k4)]
+
+
+def stacked_rk4(x: np.ndarray, tau_body: np.ndarray, params, vc, dt: float, xp
+                ) -> np.ndarray:
+    """:func:`rk4` on the stacked arrays of :func:`stacked_rates` (the same operations
+    in the same order, entry by entry: bit-equal)."""
+    h2 = 0.5 * dt
+    k1 = stacked_rates(x, tau_body, params, vc, xp)
+    k2 = stacked_rates(x + h2 * k1, tau_body, params, vc, xp)
+    k3 = stacked_rates(x + h2 * k2, tau_body, params, vc, xp)
+    k4 = stacked_rates(x + dt * k3, tau_body, params, vc, xp)
+    return x + dt / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
 
 
 def inverse_dynamics(eta: np.ndarray, eta_dot: np.ndarray, eta_ddot: np.ndarray,
