@@ -225,34 +225,43 @@ class _Summary:
             self.tau_20 = f.copy()
         self.err, self.tau = e, f
 
-    def result(self, i: int, t_s: np.ndarray, theta: list, names, theta_true,
-               law_frame: str) -> dict[str, Any]:
-        def axes(values) -> dict[str, float | None]:
-            return {a: (None if v is None else float(v)) for a, v in zip(AXES, values)}
+    def results(self, t_s: np.ndarray, theta: np.ndarray, names, theta_true: list,
+                law_frame: str) -> list[dict[str, Any]]:
+        """Every run's summary: ``theta`` (P, N) the final estimates, ``theta_true`` a
+        list of each run's true parameters."""
+        def axes(values: np.ndarray | None) -> list[dict[str, float | None]]:
+            """(4, N) -> N dicts by axis (all None without values)."""
+            if values is None:
+                return [dict.fromkeys(AXES)] * len(theta_true)
+            return [dict(zip(AXES, run)) for run in values.T.tolist()]
 
-        def settle(label: str) -> dict[str, float | None]:
-            out = []
-            for k in self.last_above[label][:, i]:
-                out.append(0.0 if k < 0 else None if k == self.steps else float(t_s[k]))
-            return axes(out)
+        t_list = t_s.tolist()
+
+        def settle(label: str) -> list[dict[str, float | None]]:
+            # never above: 0; above at the last sample: not settled (None)
+            return [{a: 0.0 if k < 0 else None if k == self.steps else t_list[k]
+                     for a, k in zip(AXES, run)} for run in self.last_above[label].T.tolist()]
 
         late = self.late > 0
-        return {
-            'settle_time_s': {label: settle(label) for label in SETTLE_THRESHOLDS},
-            'rms_error_after_50s': axes(np.sqrt(self.sq_late[:, i] / self.late) if late
-                                        else [None] * 4),
-            'max_abs_error_after_50s': axes(self.max_late[:, i] if late else [None] * 4),
-            'final_abs_error': axes(self.err[:, i]),
-            'peak_abs_tau': axes(self.peak_tau[:, i]),
-            'tau_at_20s': axes(self.tau_20[:, i] if self.tau_20 is not None else [None] * 4),
-            'tau_final': axes(self.tau[:, i]),
-            'tau_frame': law_frame,
-            'alpha_hat_final': {n: float(np.asarray(v).reshape(-1)[i])
-                                for n, v in zip(names, theta)},
-            'alpha_true': {n: float(v) for n, v in zip(names, theta_true)},
-            'samples': self.steps + 1,
-            'duration_s': float(t_s[-1] - t_s[0]),
+        columns = {
+            'settle_time_s': [dict(zip(SETTLE_THRESHOLDS, per_label)) for per_label in
+                              zip(*(settle(label) for label in SETTLE_THRESHOLDS))],
+            'rms_error_after_50s': axes(np.sqrt(self.sq_late / self.late) if late else None),
+            'max_abs_error_after_50s': axes(self.max_late if late else None),
+            'final_abs_error': axes(self.err),
+            'peak_abs_tau': axes(self.peak_tau),
+            'tau_at_20s': axes(self.tau_20),
+            'tau_final': axes(self.tau),
+            'alpha_hat_final': [dict(zip(names, run)) for run in theta.T.tolist()],
+            'alpha_true': [dict(zip(names, map(float, run))) for run in theta_true],
         }
+        fixed = {'tau_frame': law_frame, 'samples': self.steps + 1,
+                 'duration_s': float(t_s[-1] - t_s[0])}
+        keys = ('settle_time_s', 'rms_error_after_50s', 'max_abs_error_after_50s',
+                'final_abs_error', 'peak_abs_tau', 'tau_at_20s', 'tau_final', 'tau_frame',
+                'alpha_hat_final', 'alpha_true', 'samples', 'duration_s')
+        return [{k: fixed[k] if k in fixed else columns[k][i] for k in keys}
+                for i in range(len(theta_true))]
 
 
 class _BatchDisturbances:
@@ -381,7 +390,7 @@ class _Common:
 def _per_run(runs: Sequence[_Run], get: Callable[[_Run], Sequence[float]], size: int
              ) -> np.ndarray:
     """(size, N): entry i of ``get(run)`` for every run."""
-    return np.array([[float(get(r)[i]) for r in runs] for i in range(size)])
+    return np.array([[float(v) for v in get(r)[:size]] for r in runs]).T.copy()
 
 
 def _plant_of(runs: Sequence[_Run], values: Callable) -> SimpleNamespace:
@@ -461,9 +470,10 @@ def _many_runs(runs: Sequence[_Run]) -> BatchResult:
     # regressor columns (m_ii, d_ii) of axis i are parameters 2i and 2i + 1
     gamma_m, gamma_d, theta_m, theta_d = gamma[0::2], gamma[1::2], theta[0::2], theta[1::2]
     disturbances = _BatchDisturbances(runs, h)
-    references = [ReferenceSample(*(np.array(v)[:, None] for v in
-                                    common.reference(first.trajectory, k)))
-                  for k in range(steps + 1)]                   # (4, 1): the same for all runs
+    # (steps + 1, 3, 4, 1): eta_d, eta_d', eta_d'' as columns, the same for all runs
+    reference = np.array([common.reference(first.trajectory, k)
+                          for k in range(steps + 1)])[..., None]
+    references = [ReferenceSample(*r) for r in reference]
     t_s = np.arange(steps + 1) * h
     summary = _Summary(n_runs, steps)
     diverged = np.zeros(n_runs, dtype=bool)
@@ -495,7 +505,7 @@ def _many_runs(runs: Sequence[_Run]) -> BatchResult:
     wall = time.perf_counter() - wall0
     theta = np.empty((8, n_runs))
     theta[0::2], theta[1::2] = theta_m, theta_d
-    names = first.controller.law.names
-    summaries = [summary.result(i, t_s, theta, names, true_parameters('paper', r.plant),
-                                common.law_frame) for i, r in enumerate(runs)]
+    summaries = summary.results(t_s, theta, first.controller.law.names,
+                                [true_parameters('paper', r.plant) for r in runs],
+                                common.law_frame)
     return BatchResult(summaries, diverged, steps, wall)

@@ -4,6 +4,7 @@ offline run builds the cores from the very same dicts, so both run one configura
 """
 from __future__ import annotations
 
+import copy
 from dataclasses import asdict, dataclass, field
 from typing import Any
 
@@ -66,7 +67,11 @@ class SimConfig:
         object.__setattr__(self, 'mismatch', mismatch_factors(self.mismatch))
         for node in self.overrides:
             choice('override node', node, NODES)
-        self.node_parameters()      # every node refuses what it would refuse at start
+        # a copy, so that the caller's dict changing later cannot change this configuration
+        object.__setattr__(self, 'overrides', copy.deepcopy(self.overrides))
+        # every node refuses what it would refuse at start; the cores are frozen, so
+        # they are kept (a batch of a thousand runs would build each twice)
+        object.__setattr__(self, '_cores', self.parameters_and_cores()[1])
 
     def as_dict(self) -> dict[str, Any]:
         return asdict(self)
@@ -86,7 +91,7 @@ class SimConfig:
     def cores(self) -> tuple[Any, Any, Any]:
         """The validated configs (trajectory, plant, controller) the nodes build from
         :meth:`node_parameters`."""
-        return self.parameters_and_cores()[1]
+        return self._cores
 
     def parameters_and_cores(self) -> tuple[dict[str, dict[str, Any]], tuple[Any, Any, Any]]:
         """(:meth:`node_parameters`, :meth:`cores`), built once."""
@@ -101,7 +106,8 @@ class SimConfig:
         plant = {'model': self.plant, 'dt': self.dt, 'duration': self.duration,
                  'clock_mode': self.clock, 'initial_pose': pose0, **qos,
                  **self._disturbance_parameters(), **self.overrides.get('plant', {})}
-        plant_cfg = PLANT_PARAMETERS.build_from(plant).plant
+        plant_core = PLANT_PARAMETERS.build_from(plant)
+        plant_cfg = plant_core.plant
         controller = {'law': self.law, 'gamma_preset': self.gamma,
                       'alpha0_fraction': self.alpha0,
                       'nominal_mass': list(plant_cfg.mass),
@@ -109,9 +115,8 @@ class SimConfig:
                       'nominal_damping_quadratic': list(plant_cfg.damping_quadratic),
                       **qos, **self.overrides.get('controller', {})}
         params = {'trajectory': traj, 'plant': plant, 'controller': controller}
-        cores = tuple(spec.build_from(params[node]) for spec, node in (
-            (TRAJECTORY_PARAMETERS, 'trajectory'), (PLANT_PARAMETERS, 'plant'),
-            (CONTROLLER_PARAMETERS, 'controller')))
+        cores = (TRAJECTORY_PARAMETERS.build_from(traj), plant_core,
+                 CONTROLLER_PARAMETERS.build_from(controller))
         return params, cores
 
     def _disturbance_parameters(self) -> dict[str, Any]:
