@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import math
 from types import SimpleNamespace
+from typing import Iterable
 
 import numpy as np
 
@@ -104,16 +105,20 @@ def state_values_from_odometry(position, orientation, linear, angular
     return eta, rotate_to_world(psi, nu)
 
 
+def _floats(a) -> Iterable[float]:
+    # tolist(): one call for the floats of an array, not one numpy scalar each
+    return a.tolist() if isinstance(a, np.ndarray) else map(float, a)
+
+
 def reference_fields(eta_d: np.ndarray, eta_d_dot: np.ndarray,
                      eta_d_ddot: np.ndarray) -> tuple[tuple[float, ...], ...]:
     """Numbers of one reference point: (translation, rotation xyzw, velocity linear,
     velocity angular, acceleration linear, acceleration angular), all world frame."""
-    return ((float(eta_d[0]), float(eta_d[1]), float(eta_d[2])),
-            yaw_to_quaternion(float(eta_d[3])),
-            (float(eta_d_dot[0]), float(eta_d_dot[1]), float(eta_d_dot[2])),
-            (0.0, 0.0, float(eta_d_dot[3])),
-            (float(eta_d_ddot[0]), float(eta_d_ddot[1]), float(eta_d_ddot[2])),
-            (0.0, 0.0, float(eta_d_ddot[3])))
+    x, y, z, psi = _floats(eta_d)
+    u, v, w, r = _floats(eta_d_dot)
+    du, dv, dw, dr = _floats(eta_d_ddot)
+    return ((x, y, z), yaw_to_quaternion(psi), (u, v, w), (0.0, 0.0, r), (du, dv, dw),
+            (0.0, 0.0, dr))
 
 
 def reference_lists_from_fields(translation, rotation, lin_vel, ang_vel, lin_acc,

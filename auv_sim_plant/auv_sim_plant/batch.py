@@ -39,7 +39,7 @@ from auv_adaptive_control.metrics import (AXES, RMS_AFTER_S, SETTLE_THRESHOLDS, 
                                           RunLog, summarize)
 from auv_adaptive_control.reference import ReferenceSample
 from auv_adaptive_control.timebase import seconds
-from auv_trajectory.trajectories import sample
+from auv_trajectory.trajectories import sample_values
 
 from .config import true_plant
 from .disturbances import gm_coefficients, gm_step, random_streams
@@ -382,9 +382,8 @@ class _Common:
 
     def reference(self, trajectory, k: int) -> tuple[list[float], list[float], list[float]]:
         """The reference at step k, through its message (as the controller sees it)."""
-        s = sample(trajectory, seconds(k * self.dt_ns))
         return frames.reference_lists_from_fields(
-            *frames.reference_fields(s.eta, s.eta_dot, s.eta_ddot))
+            *frames.reference_fields(*sample_values(trajectory, seconds(k * self.dt_ns))))
 
 
 def _per_run(runs: Sequence[_Run], get: Callable[[_Run], Sequence[float]], size: int

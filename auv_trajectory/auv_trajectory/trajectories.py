@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, Sequence
 
 import numpy as np
 
@@ -109,16 +109,22 @@ class TrajectoryParams:
         return getattr(self.path, 'end_time', None)
 
 
-def _paper_path(p: TrajectoryParams, t: float) -> ReferenceSample:
+def _paper_path_values(p: TrajectoryParams, t: float) -> tuple[tuple[float, ...], ...]:
+    """(eta_d, eta_d', eta_d'') of the paper's circle or spiral, as floats."""
     r, w = p.radius, p.angular_rate
     sn, cs = math.sin(w * t), math.cos(w * t)
     if p.scenario == 'paper-circle':
         z, zd = p.depth, 0.0
     else:
         z, zd = p.spiral_start_depth + p.descent_rate * t, p.descent_rate
-    return ReferenceSample(eta=np.array([r * sn, r * cs, z, p.heading]),
-                           eta_dot=np.array([r * w * cs, -r * w * sn, zd, 0.0]),
-                           eta_ddot=np.array([-r * w * w * sn, -r * w * w * cs, 0.0, 0.0]))
+    return ((r * sn, r * cs, z, p.heading),
+            (r * w * cs, -r * w * sn, zd, 0.0),
+            (-r * w * w * sn, -r * w * w * cs, 0.0, 0.0))
+
+
+def _paper_path(p: TrajectoryParams, t: float) -> ReferenceSample:
+    rows = np.array(_paper_path_values(p, t))      # one array, three row views
+    return ReferenceSample(eta=rows[0], eta_dot=rows[1], eta_ddot=rows[2])
 
 
 def _path_sample(p: TrajectoryParams, t: float) -> ReferenceSample:
@@ -154,3 +160,14 @@ def sample(p: TrajectoryParams, t: float) -> ReferenceSample:
     eta_dot = (db / big_t) * gap + b * path.eta_dot
     eta_ddot = (ddb / big_t ** 2) * gap + 2.0 * (db / big_t) * path.eta_dot + b * path.eta_ddot
     return ReferenceSample(eta=eta, eta_dot=eta_dot, eta_ddot=eta_ddot)
+
+
+def sample_values(p: TrajectoryParams, t: float) -> tuple[Sequence[float], ...]:
+    """:func:`sample` as three sequences of floats (eta_d, eta_d', eta_d''): the same
+    numbers, without arrays where :func:`sample` returns the paper's path as it is (the
+    lean offline engine samples the reference at every step)."""
+    if p.path is None and (p.blend_time <= 0.0
+                           or (t >= p.blend_time and p.blend_psi_offset == 0.0)):
+        return _paper_path_values(p, t)
+    s = sample(p, t)
+    return s.eta.tolist(), s.eta_dot.tolist(), s.eta_ddot.tolist()

@@ -4,7 +4,8 @@ import numpy as np
 import pytest
 from hypothesis import given, strategies as st
 
-from auv_trajectory.trajectories import TrajectoryParams, sample, smoothstep5
+from auv_trajectory.trajectories import (SCENARIOS, TrajectoryParams, sample, sample_values,
+                                         smoothstep5)
 
 CASES = [TrajectoryParams(scenario='paper-circle'), TrajectoryParams(scenario='paper-spiral'),
          TrajectoryParams(scenario='paper-spiral', blend_time=30.0,
@@ -38,6 +39,22 @@ def test_blend_starts_at_rest_at_the_start_pose_and_joins_the_path_smoothly():
         a, b = sample(p, t), sample(path, t)
         np.testing.assert_allclose(a.eta_dot, b.eta_dot, atol=1e-5)
         np.testing.assert_allclose(a.eta_ddot, b.eta_ddot, atol=1e-5)
+
+
+VALUE_CASES = CASES + [TrajectoryParams(scenario=s) for s in SCENARIOS
+                       if not s.startswith('paper')] + [
+    TrajectoryParams(scenario='paper-circle', blend_time=10.0, blend_from=(0.0, 0.0, 0.0, 0.0)),
+    TrajectoryParams(scenario='paper-circle', blend_time=10.0, blend_from=(0, 0, 0, 6.5))]
+
+
+@pytest.mark.parametrize('params', VALUE_CASES)
+def test_sample_values_are_the_numbers_of_sample(params):
+    # before, across and after a blend; the lean engine's fast path returns tuples
+    for t in (0.0, 0.01, 9.99, 10.0, 10.01, 55.5, 300.0):
+        s = sample(params, t)
+        got = sample_values(params, t)
+        assert [list(map(float, v)) for v in got] == [s.eta.tolist(), s.eta_dot.tolist(),
+                                                      s.eta_ddot.tolist()], t
 
 
 def test_smoothstep_end_conditions():
