@@ -31,7 +31,7 @@ from typing import Any, Callable, Sequence
 import numpy as np
 
 from auv_adaptive_control import frames
-from auv_adaptive_control.frames import (quaternion_to_yaw, rotate_to_body,
+from auv_adaptive_control.frames import (ARRAY_MATH, quaternion_to_yaw, rotate_to_body,
                                          rotate_to_world, yaw_to_quaternion)
 from auv_adaptive_control.law import (AdaptiveController, paper_law_axis, paper_law_values,
                                       tracking_errors)
@@ -163,38 +163,6 @@ class _Streams:
                 np.copyto(self._by_step[:, :, j:j + TRANSPOSE_RUNS],
                           self._drawn[j:j + TRANSPOSE_RUNS].transpose(1, 2, 0))
         self._row = 0
-
-
-class _RepeatedAngles:
-    """frames.ARRAY_MATH that computes cos and sin of an array once: a step asks for
-    them twice at the true yaw (the measured twist, the plant's first RK4 stage) and
-    twice at the measured yaw (the world-frame twist, the body-frame wrench), and
-    np.cos of 1000 angles costs ten additions. An argument is recognised by identity:
-    the batch never changes an array in place, and the memo holds its arguments, so an
-    id is not reused while it is remembered."""
-
-    atan2 = staticmethod(np.arctan2)
-    _SIZE = 4                        # the angles of a step: true, half, measured, ...
-
-    def __init__(self) -> None:
-        self._cos: list[tuple[np.ndarray, np.ndarray]] = []
-        self._sin: list[tuple[np.ndarray, np.ndarray]] = []
-
-    def cos(self, angle: np.ndarray) -> np.ndarray:
-        return self._remembered(self._cos, np.cos, angle)
-
-    def sin(self, angle: np.ndarray) -> np.ndarray:
-        return self._remembered(self._sin, np.sin, angle)
-
-    def _remembered(self, memo: list, fn: Callable, angle: np.ndarray) -> np.ndarray:
-        for seen, value in memo:
-            if seen is angle:
-                return value
-        value = fn(angle)
-        memo.append((angle, value))
-        if len(memo) > self._SIZE:
-            del memo[0]
-        return value
 
 
 class _Summary:
@@ -456,7 +424,7 @@ def _many_runs(runs: Sequence[_Run]) -> BatchResult:
     first, n_runs = runs[0], len(runs)
     common = _Common.of(first)
     steps, h = common.steps, common.h
-    xp = _RepeatedAngles()
+    xp = ARRAY_MATH
 
     def values(get: Callable[[_Run], Sequence[float]], size: int) -> np.ndarray:
         return _per_run(runs, get, size)
