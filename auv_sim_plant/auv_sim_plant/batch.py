@@ -254,11 +254,12 @@ class _BatchDisturbances:
         self._mean = values(lambda r: r.plant_cfg.plant.current, 3)
         self._current = self._mean
         if self.gauss_markov:
-            a_b_sigma = values(lambda r: (*gm_coefficients(
-                r.plant_cfg.disturbances.current_gm_time_constant,
-                r.plant_cfg.disturbances.current_gm_sigma, h),
-                r.plant_cfg.disturbances.current_gm_sigma), 3)
-            self._a, self._b, sigma = a_b_sigma
+            def a_b_sigma(r: _Run) -> tuple[float, float, float]:
+                d = r.plant_cfg.disturbances
+                return (*gm_coefficients(d.current_gm_time_constant, d.current_gm_sigma, h),
+                        d.current_gm_sigma)
+
+            self._a, self._b, sigma = values(a_b_sigma, 3)
             first = np.array([s[0].standard_normal(3) for s in streams]).T   # as in __init__
             if self._one:
                 self._current = [m + sigma * w for m, w in zip(self._mean, first[:, 0])]
@@ -448,7 +449,7 @@ def _many_runs(runs: Sequence[_Run]) -> BatchResult:
     rate_m = rate_d = None
     wall0 = time.perf_counter()
     with np.errstate(all='ignore'):          # a diverged run's NaN is reported, not warned
-        for k, ref in enumerate(references):
+        for k, ref in enumerate(references):     # the steps of _one_run, stacked
             nu = x[4:] if common.body_model else np.array(rotate_to_body(x[3], x[4:], xp))
             eta, nu = disturbances.measure(x[:4], nu)
             psi = quaternion_to_yaw(*yaw_to_quaternion(eta[3], xp), xp)

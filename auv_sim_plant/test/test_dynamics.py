@@ -1,12 +1,13 @@
 import math
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
 from hypothesis import given, settings, strategies as st
 
-from auv_adaptive_control.frames import body_to_world
+from auv_adaptive_control.frames import ARRAY_MATH, body_to_world
 from auv_sim_plant.dynamics import (PlantParams, derivative, initial_state,
-                                    pose_and_body_twist, rk4_step)
+                                    pose_and_body_twist, rk4, rk4_step, stacked_rk4)
 
 PAPER, BODY = PlantParams(model='paper'), PlantParams(model='body')
 
@@ -92,3 +93,25 @@ def test_odometry_twist_is_body_frame_for_both_models():
 def test_invalid_plant_parameters_are_refused(kwargs, match):
     with pytest.raises(ValueError, match=match):
         PlantParams(**kwargs)
+
+
+@pytest.mark.parametrize('model', ['paper', 'body'])
+def test_stacked_rk4_is_rk4_of_each_run_bit_for_bit(model):
+    # the batch's form (every axis of every run per numpy call) against the float form
+    # the plant node runs, for runs that differ in state, wrench, parameters and current
+    rng = np.random.default_rng(7)
+    n = 5
+    x = rng.normal(0.0, 1.0, (8, n))
+    tau = rng.normal(0.0, 50.0, (4, n))
+    runs = [PlantParams(model=model, mass=tuple(rng.uniform(20, 150, 4)),
+                        damping_linear=tuple(rng.uniform(0, 10, 4)),
+                        damping_quadratic=tuple(rng.uniform(10, 400, 4)))
+            for _ in range(n)]
+    current = rng.normal(0.0, 0.2, (3, n)) if model == 'body' else np.zeros((3, n))
+    stacked = SimpleNamespace(model=model, **{
+        f: np.array([getattr(p, f) for p in runs]).T
+        for f in ('mass', 'damping_linear', 'damping_quadratic')})
+    got = stacked_rk4(x, tau, stacked, current, 0.01, ARRAY_MATH)
+    for i, p in enumerate(runs):
+        want = rk4(x[:, i].tolist(), tau[:, i].tolist(), p, current[:, i].tolist(), 0.01)
+        assert got[:, i].tolist() == want, i
