@@ -1,9 +1,11 @@
 """Benchmark 2: lockstep simulation over DDS (the plant steps when the command for the
-current step has arrived). Simulated steps per wall second from a short run, CPU per
-process, and the paper's Case 1 (700 s at dt = 0.01 s, 70,000 steps) end to end: measured
-with --case1, otherwise extrapolated from the short run (and labelled so).
+current step has arrived). Simulated steps per wall second from short runs (the median
+of --repeats, every rate kept), CPU per process, and the paper's Case 1 (700 s at
+dt = 0.01 s, 70,000 steps) end to end: measured with --case1, otherwise extrapolated from
+the short run (and labelled so).
 
-    python bench/lockstep.py [--duration 100] [--case1] [--cpu-affinity auto|off|SPEC]
+    python bench/lockstep.py [--duration 100] [--repeats 3] [--case1]
+                             [--cpu-affinity auto|off|SPEC]
                              [--loop-reliability auto|reliable|best_effort] [--json FILE]
 """
 from __future__ import annotations
@@ -68,6 +70,19 @@ def bench_lockstep(duration: float, domain_id: int, label: str, affinity: str,
     return result
 
 
+def median_run(runs: list[dict]) -> dict:
+    """The run of median steps per wall second (a failed run counts as the slowest),
+    with every run's rate beside it: this machine's speed varies from minute to minute,
+    and one short run can land in a slow minute."""
+    ranked = sorted(runs, key=lambda r: r.get('steps_per_wall_s') or 0.0)
+    median = dict(ranked[(len(ranked) - 1) // 2])
+    median['repeats_steps_per_wall_s'] = [r.get('steps_per_wall_s') for r in runs]
+    if any('error' in r for r in runs):
+        median.setdefault('error', 'a repeat failed: ' + '; '.join(
+            r['error'] for r in runs if 'error' in r))
+    return median
+
+
 def case1_extrapolation(short: dict) -> dict | None:
     rate, overhead = short.get('steps_per_wall_s'), short.get('fixed_overhead_s')
     if not rate or overhead is None:
@@ -84,6 +99,8 @@ def main(argv: list[str] | None = None) -> int:
     # the rest (a suite's 2000-step run: controller 405 us per step, its Case 1: 199 us)
     ap.add_argument('--duration', type=float, default=100.0,
                     help='simulated s of the short run')
+    ap.add_argument('--repeats', type=int, default=3,
+                    help='short runs, one after the other; the median is reported')
     ap.add_argument('--case1', action='store_true', help='also run the full Case 1 (700 s)')
     ap.add_argument('--no-short', action='store_true', help='only the full Case 1')
     ap.add_argument('--cpu-affinity', default='auto',
@@ -102,11 +119,15 @@ def main(argv: list[str] | None = None) -> int:
     short: dict = {}
     if not args.no_short:
         domain = DOMAIN['lockstep'] if args.domain_id is None else args.domain_id
-        short = bench_lockstep(args.duration, domain, 'short', args.cpu_affinity,
-                               args.loop_reliability)
-        print(f'lockstep {args.duration:.0f} s: {short.get("steps_per_wall_s") or 0:.0f} '
-              f'steps/s, {short.get("end_to_end_wall_s") or 0:.1f} s end to end'
-              f'{"  ERROR " + short["error"] if "error" in short else ""}', flush=True)
+        runs = []
+        for _ in range(args.repeats):
+            run = bench_lockstep(args.duration, domain, 'short', args.cpu_affinity,
+                                 args.loop_reliability)
+            print(f'lockstep {args.duration:.0f} s: {run.get("steps_per_wall_s") or 0:.0f} '
+                  f'steps/s, {run.get("end_to_end_wall_s") or 0:.1f} s end to end'
+                  f'{"  ERROR " + run["error"] if "error" in run else ""}', flush=True)
+            runs.append(run)
+        short = median_run(runs)
         doc = {'short': short, 'case1_extrapolated': case1_extrapolation(short)}
     if args.case1:
         domain = DOMAIN['case1'] if args.domain_id is None else args.domain_id

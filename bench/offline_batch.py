@@ -10,9 +10,11 @@ over worker processes (one numpy batch per worker): a sweep of alpha_hat(0) = al
 alpha, alpha0 ~ U(0.25, 1.5), and a Monte Carlo over noise seeds (pose 1 cm / 2 mrad,
 twist 1 cm/s / 2 mrad/s). run-steps per second = N x samples per run / wall time from
 handing the configurations to the pool to having every summary back (set-up of each run
-included; the pool is started and warmed before the clock starts).
+included; the pool is started and warmed before the clock starts); each batch is run
+--batch-repeats times and the median reported, with every repeat's rate.
 
-    python bench/offline_batch.py [--batch 1,10,100,1000] [--run-duration 60] [--json FILE]
+    python bench/offline_batch.py [--batch 1,10,100,1000] [--run-duration 60]
+                                  [--batch-repeats 3] [--json FILE]
 """
 from __future__ import annotations
 
@@ -88,8 +90,29 @@ def _experiments(n: int, run_duration: float, rng) -> dict[str, list[dict]]:
     }
 
 
+def _timed_batch(pool, chunks: list[list[dict]], pids: set[int]) -> dict:
+    """One batch handed to the pool and every summary back, timed, with the workers' CPU."""
+    cpu0 = {p: proc_cpu_s(p) for p in pids}
+    busy0 = system_busy_s()
+    t = time.perf_counter()
+    res = list(pool.map(run_chunk, chunks))
+    wall = time.perf_counter() - t
+    busy1 = system_busy_s()
+    cpu1 = {p: proc_cpu_s(p) for p in pids}
+    workers_cpu = sum(cpu1[p] - cpu0[p] for p in pids
+                      if cpu0[p] is not None and cpu1[p] is not None)
+    run_steps = sum(r[0] for r in res)
+    return {'run_steps': run_steps, 'wall_s': wall, 'run_steps_per_s': run_steps / wall,
+            'loop_run_steps_per_s': run_steps / max(r[1] for r in res),
+            'workers_cpu_cores': workers_cpu / wall,
+            'machine_busy_cores': (busy1 - busy0) / wall
+            if busy0 is not None and busy1 is not None else None,
+            'final_error_m_max': max(r[2] for r in res),
+            'diverged': sum(r[3] for r in res)}
+
+
 def batch(sizes: list[int], run_duration: float, workers: int, seed: int,
-          monte_carlo_sizes: set[int]) -> dict:
+          monte_carlo_sizes: set[int], batch_repeats: int = 3) -> dict:
     import numpy as np
     rng = np.random.default_rng(seed)
     out = {'run_duration_s': run_duration, 'dt_s': 0.01, 'workers': workers, 'seed': seed,
@@ -110,27 +133,17 @@ def batch(sizes: list[int], run_duration: float, workers: int, seed: int,
                     continue
                 parts = min(workers, n)
                 chunks = [jobs[i::parts] for i in range(parts)]
-                cpu0 = {p: proc_cpu_s(p) for p in pids}
-                busy0 = system_busy_s()
-                t = time.perf_counter()
-                res = list(pool.map(run_chunk, chunks))
-                wall = time.perf_counter() - t
-                busy1 = system_busy_s()
-                cpu1 = {p: proc_cpu_s(p) for p in pids}
-                workers_cpu = sum(cpu1[p] - cpu0[p] for p in pids
-                                  if cpu0[p] is not None and cpu1[p] is not None)
-                run_steps = sum(r[0] for r in res)
-                out['sizes'].append({
-                    'n': n, 'experiment': name, 'processes': parts, 'run_steps': run_steps,
-                    'wall_s': wall, 'run_steps_per_s': run_steps / wall,
-                    'loop_run_steps_per_s': run_steps / max(r[1] for r in res),
-                    'workers_cpu_cores': workers_cpu / wall,
-                    'machine_busy_cores': (busy1 - busy0) / wall
-                    if busy0 is not None and busy1 is not None else None,
-                    'final_error_m_max': max(r[2] for r in res),
-                    'diverged': sum(r[3] for r in res)})
+                repeats = [_timed_batch(pool, chunks, pids) for _ in range(batch_repeats)]
+                ranked = sorted(repeats, key=lambda r: r['run_steps_per_s'])
+                median = ranked[(len(ranked) - 1) // 2]
+                out['sizes'].append({'n': n, 'experiment': name, 'processes': parts, **median,
+                                     'repeats_run_steps_per_s':
+                                         [r['run_steps_per_s'] for r in repeats]})
+                wall, run_steps = median['wall_s'], median['run_steps']
+                rates = ', '.join(f'{r["run_steps_per_s"]:.0f}' for r in repeats)
                 print(f'offline batch N = {n:5d} {name:11s}: {run_steps / wall:10.0f} '
-                      f'run-steps/s ({wall:.1f} s, {parts} processes)', flush=True)
+                      f'run-steps/s ({wall:.1f} s, {parts} processes; median of {rates})',
+                      flush=True)
     return out
 
 
@@ -142,6 +155,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument('--monte-carlo', default='1000',
                     help='batch sizes that also run the Monte Carlo over noise seeds')
     ap.add_argument('--repeats', type=int, default=3, help='repeats of the single Case 1 run')
+    ap.add_argument('--batch-repeats', type=int, default=3,
+                    help='repeats of each batch, one after the other; the median is reported')
     ap.add_argument('--workers', type=int, default=os.cpu_count() or 1)
     ap.add_argument('--seed', type=int, default=20140101)
     ap.add_argument('--json', type=Path, default=RESULTS / 'offline.json')
@@ -150,7 +165,8 @@ def main(argv: list[str] | None = None) -> int:
     doc['single'] = single(args.repeats)
     doc['batch'] = batch([int(n) for n in args.batch.split(',') if n], args.run_duration,
                          args.workers, args.seed,
-                         {int(n) for n in args.monte_carlo.split(',') if n})
+                         {int(n) for n in args.monte_carlo.split(',') if n},
+                         args.batch_repeats)
     write_json(args.json, doc)
     return 0
 

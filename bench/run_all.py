@@ -165,8 +165,14 @@ def targets(res: dict) -> list[dict[str, Any]]:
     cpu = get(r500, 'cpu_cores_total')
     add('real time 500 Hz: total CPU under one core', f(cpu, '.2f', ' cores'),
         None if cpu is None else cpu < 1.0)
-    ls = get(res, 'lockstep', 'short', 'steps_per_wall_s')
-    add('lockstep: >= 2000 steps/s', f(ls, '.0f', ' steps/s'), None if ls is None else ls >= 2000)
+    def median_note(runs: list | None, fmt: str) -> str:
+        return (f'median of {len(runs)} ({", ".join(f(v, fmt) for v in runs)})'
+                if runs and len(runs) > 1 else '')
+
+    short = get(res, 'lockstep', 'short') or {}
+    ls = short.get('steps_per_wall_s')
+    add('lockstep: >= 2000 steps/s', f(ls, '.0f', ' steps/s'), None if ls is None else ls >= 2000,
+        median_note(short.get('repeats_steps_per_wall_s'), '.0f'))
     c1 = get(res, 'lockstep', 'case1')
     if c1 and 'error' not in c1 and c1.get('end_to_end_wall_s'):
         v, note = c1['end_to_end_wall_s'], 'measured'
@@ -176,10 +182,13 @@ def targets(res: dict) -> list[dict[str, Any]]:
     add('lockstep: Case 1 (70,000 steps) end to end in under 40 s', f(v, '.1f', ' s'),
         None if v is None else v < 40.0, note)
     # the reliable setting, reported beside the default (best effort in lockstep)
-    ls = get(res, 'lockstep', 'short_reliable', 'steps_per_wall_s')
+    short = get(res, 'lockstep', 'short_reliable') or {}
+    ls = short.get('steps_per_wall_s')
     if ls is not None:
         add('lockstep: >= 2000 steps/s, reliable subscriptions',
-            f(ls, '.0f', ' steps/s'), ls >= 2000, '--loop-reliability reliable')
+            f(ls, '.0f', ' steps/s'), ls >= 2000, '; '.join(x for x in (
+                '--loop-reliability reliable',
+                median_note(short.get('repeats_steps_per_wall_s'), '.0f')) if x))
     v = get(res, 'lockstep', 'case1_reliable', 'end_to_end_wall_s')
     if v is not None:
         add('lockstep: Case 1 end to end in under 40 s, reliable subscriptions',
@@ -196,8 +205,9 @@ def targets(res: dict) -> list[dict[str, Any]]:
         v = get(b, 'run_steps_per_s')
         add(f'offline: batch of 1000 runs >= 2 million run-steps/s ({exp})',
             f(v, '.3g', ' run-steps/s'), None if v is None else v >= 2e6,
-            f'numpy-vectorised over runs, {f(get(b, "processes"), "d")} processes, set-up '
-            'included')
+            '; '.join(x for x in (
+                f'numpy-vectorised over runs, {f(get(b, "processes"), "d")} processes, '
+                'set-up included', median_note(get(b, 'repeats_run_steps_per_s'), '.3g')) if x))
     loop = get(r500, 'latency_ms', 'p50')
     kind = get(r500, 'executor') or 'single'
     rtt = get(res, 'pingpong', 'executors', kind, 'rtt_ms', 'p50')
@@ -319,16 +329,19 @@ def report(doc: dict) -> str:
                      f(r.get('end_to_end_wall_s'), '.1f'), f(r.get('fixed_overhead_s'), '.1f'),
                      f(get(r, 'latency_ms', 'p50'), '.3f'), f(r.get('cpu_cores_total'), '.2f'),
                      f(r.get('odom_repeats'), 'd') + (f' ERROR {r["error"]}' if 'error' in r
-                                                      else '')])
+                                                      else ''),
+                     ', '.join(f(v, '.0f') for v in r.get('repeats_steps_per_wall_s') or [])
+                     or '-'])
     out += ['## 2. Lockstep over DDS (dt 0.01 s, Case 1 set-up)', '',
             table(['run', 'steps', 'steps / wall s', 'end to end s', 'fixed overhead s',
-                   'latency p50 ms', 'CPU total', 'resends'], rows) if rows
-            else not_run('lockstep', ls), '',
+                   'latency p50 ms', 'CPU total', 'resends', 'repeats, steps / wall s'], rows)
+            if rows else not_run('lockstep', ls), '',
             'End to end: first process started to last process stopped (start-up, discovery, '
-            'recorder gate, run, stop, bag closed). Placement: --cpu-affinity auto (plant and '
-            'controller on one CPU, trajectory and recorder on the other) unless "unpinned" '
-            '(the scheduler places them); loop subscriptions best effort (auv-sim\'s '
-            'lockstep default, --loop-reliability auto) unless "reliable".', '']
+            'recorder gate, run, stop, bag closed). Short runs: the median of the repeats '
+            '(run one after the other; its row is that run\'s). Placement: --cpu-affinity '
+            'auto (plant and controller on one CPU, trajectory and recorder on the other) '
+            'unless "unpinned" (the scheduler places them); loop subscriptions best effort '
+            '(auv-sim\'s lockstep default, --loop-reliability auto) unless "reliable".', '']
 
     fl = res.get('lockstep_floor') or {}
     rows = [[v.get('payload', '-'), 'one CPU' if v.get('pinned') else 'unpinned',
@@ -360,18 +373,22 @@ def report(doc: dict) -> str:
                      f(r['run_steps'], 'd'), f(r['wall_s'], '.2f'),
                      f(r['run_steps_per_s'], '.0f'),
                      f(r['run_steps'] / (r['wall_s'] or 1) * 0.01, '.0f'),
-                     f(r.get('workers_cpu_cores'), '.2f'), f(r.get('machine_busy_cores'), '.2f')])
+                     f(r.get('workers_cpu_cores'), '.2f'), f(r.get('machine_busy_cores'), '.2f'),
+                     ', '.join(f(v, '.3g') for v in r.get('repeats_run_steps_per_s') or [])
+                     or '-'])
     experiments = b.get('experiments') or {}
     out += ['## 3. Offline (no DDS)', '',
             table(['run', 'run-steps', 'wall s', 'run-steps / s', 'real-time factor',
-                   'workers CPU, cores', 'machine busy, cores'], rows)
+                   'workers CPU, cores', 'machine busy, cores', 'repeats, run-steps / s'],
+                  rows)
             if rows else not_run('offline', off),
             '', f'Batch: {b.get("engine", "-")}; {f(b.get("run_duration_s"), "g")} s per run '
                 f'at dt 0.01 s; sweep: {experiments.get("sweep", "-")}; Monte Carlo: '
                 f'{experiments.get("monte-carlo", "-")}; up to {b.get("workers", "-")} worker '
                 f'processes (pool start {f(b.get("pool_start_s"), ".2f")} s, not timed). Wall '
                 'time from handing out the configurations to the last summary (set-up of each '
-                'run included). Single run: median of the repeats, run_offline end to end '
+                'run included); a batch row is the median of its repeats (one after the '
+                'other). Single run: median of the repeats, run_offline end to end '
                 '(set-up, run, RunLog); both engines give the same bits.', '']
 
     rec = res.get('recorder')
@@ -537,16 +554,16 @@ def main(argv: list[str] | None = None) -> int:
         res.setdefault('realtime', {})['runs'] = runs
     if 'lockstep' not in skip:
         dur = 30.0 if q else 100.0       # steps: 3000 or 10,000 (see lockstep.py)
-        ls = _part('lockstep.py', ['--duration', f'{dur}'], 'lockstep', 600)
+        short = ['--duration', f'{dur}', '--repeats', '1' if q else '3']
+        ls = _part('lockstep.py', short, 'lockstep', 600)
         if not args.no_placement:
-            un = _part('lockstep.py', ['--duration', f'{dur}', '--cpu-affinity', 'off',
-                                       '--domain-id', str(DOMAIN['lockstep_unpinned'])],
+            un = _part('lockstep.py', short + ['--cpu-affinity', 'off',
+                                               '--domain-id', str(DOMAIN['lockstep_unpinned'])],
                        'lockstep-unpinned', 600)
             ls['short_unpinned'] = un.get('short') or {'error': un.get('error', 'no result')}
         if not args.no_reliable_lockstep:
-            rel = _part('lockstep.py', ['--duration', f'{dur}', '--loop-reliability',
-                                        'reliable', '--domain-id',
-                                        str(DOMAIN['lockstep_reliable'])],
+            rel = _part('lockstep.py', short + ['--loop-reliability', 'reliable', '--domain-id',
+                                                str(DOMAIN['lockstep_reliable'])],
                         'lockstep-reliable', 600)
             ls['short_reliable'] = rel.get('short') or {'error': rel.get('error', 'no result')}
         predicted = get(ls, 'case1_extrapolated', 'end_to_end_wall_s')
@@ -578,6 +595,7 @@ def main(argv: list[str] | None = None) -> int:
     if 'offline' not in skip:
         res['offline'] = _part('offline_batch.py',
                                ['--repeats', '1' if q else '3',
+                                '--batch-repeats', '1' if q else '3',
                                 '--run-duration', '5' if q else '60'], 'offline', 1800)
     if 'recorder' not in skip:
         rec = run_recorder(q, 900)
