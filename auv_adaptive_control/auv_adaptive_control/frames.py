@@ -55,13 +55,23 @@ def rotation_j(psi: float) -> np.ndarray:
 
 def rotate_to_world(psi, vec, xp=math) -> tuple:
     """J(psi) vec, entry by entry, for a 4-vector [x, y, z, yaw]."""
-    c, s = xp.cos(psi), xp.sin(psi)
-    return (c * vec[0] - s * vec[1], s * vec[0] + c * vec[1], vec[2], vec[3])
+    return cs_to_world(xp.cos(psi), xp.sin(psi), vec)
 
 
 def rotate_to_body(psi, vec, xp=math) -> tuple:
     """J(psi)^T vec, entry by entry, for a 4-vector [x, y, z, yaw]."""
-    c, s = xp.cos(psi), xp.sin(psi)
+    return cs_to_body(xp.cos(psi), xp.sin(psi), vec)
+
+
+def cs_to_world(c, s, vec) -> tuple:
+    """:func:`rotate_to_world` from c = cos(psi), s = sin(psi): for a caller that turns
+    several vectors by one angle (the batch, where cos of 1000 angles costs ten
+    additions)."""
+    return (c * vec[0] - s * vec[1], s * vec[0] + c * vec[1], vec[2], vec[3])
+
+
+def cs_to_body(c, s, vec) -> tuple:
+    """:func:`rotate_to_body` from c = cos(psi), s = sin(psi)."""
     return (c * vec[0] + s * vec[1], -s * vec[0] + c * vec[1], vec[2], vec[3])
 
 

@@ -31,8 +31,8 @@ from typing import Any, Callable, Sequence
 import numpy as np
 
 from auv_adaptive_control import frames
-from auv_adaptive_control.frames import (ARRAY_MATH, quaternion_to_yaw, rotate_to_body,
-                                         rotate_to_world, yaw_to_quaternion)
+from auv_adaptive_control.frames import (ARRAY_MATH, cs_to_body, cs_to_world, quaternion_to_yaw,
+                                         rotate_to_body, rotate_to_world, yaw_to_quaternion)
 from auv_adaptive_control.law import (AdaptiveController, paper_law_axis, paper_law_values,
                                       tracking_errors)
 from auv_adaptive_control.metrics import (AXES, RMS_AFTER_S, SETTLE_THRESHOLDS, TAU_SAMPLE_S,
@@ -183,7 +183,7 @@ class _Summary:
     def add(self, k: int, t_s: float, err: np.ndarray, tau: np.ndarray) -> None:
         e, f = np.abs(err), tau
         for label, thr in self.thresholds.items():
-            self.last_above[label][e >= thr] = k
+            np.putmask(self.last_above[label], e >= thr, k)
         if t_s >= RMS_AFTER_S:
             self.sq_late += e * e
             np.maximum(self.max_late, e, out=self.max_late)
@@ -450,23 +450,26 @@ def _many_runs(runs: Sequence[_Run]) -> BatchResult:
     wall0 = time.perf_counter()
     with np.errstate(all='ignore'):          # a diverged run's NaN is reported, not warned
         for k, ref in enumerate(references):     # the steps of _one_run, stacked
-            nu = x[4:] if common.body_model else np.array(rotate_to_body(x[3], x[4:], xp))
+            # cos and sin of the true and of the measured yaw, each used twice
+            true_cs = xp.cos(x[3]), xp.sin(x[3])
+            nu = x[4:] if common.body_model else np.array(cs_to_body(*true_cs, x[4:]))
             eta, nu = disturbances.measure(x[:4], nu)
             psi = quaternion_to_yaw(*yaw_to_quaternion(eta[3], xp), xp)
             eta_m = np.concatenate((eta[:3], psi[None]))
-            eta_dot_m = np.array(rotate_to_world(psi, nu, xp))
+            measured_cs = xp.cos(psi), xp.sin(psi)
+            eta_dot_m = np.array(cs_to_world(*measured_cs, nu))
             if rate_m is not None and common.integrate:
                 theta_m, theta_d = theta_m + gap_s * rate_m, theta_d + gap_s * rate_d
             e_p, e_v = tracking_errors(eta_m, eta_dot_m, ref)
             _, tau_law, rate_m, rate_d = paper_law_axis(e_p, e_v, ref.eta_dot, ref.eta_ddot,
                                                         theta_m, theta_d, lam, k_d,
                                                         gamma_m, gamma_d)
-            tau = np.array(rotate_to_body(psi, tau_law, xp)) if common.rotates else tau_law
+            tau = np.array(cs_to_body(*measured_cs, tau_law)) if common.rotates else tau_law
             summary.add(k, float(t_s[k]), e_p, tau_law)
             if k == steps:
                 break
             current = disturbances.current(k) if common.body_model else NO_CURRENT
-            x = stacked_rk4(x, tau, plant, current, h, xp)
+            x = stacked_rk4(x, tau, plant, current, h, xp, true_cs)
             if k % 256 == 0:
                 diverged |= ~np.isfinite(x).all(axis=0)
         diverged |= ~np.isfinite(x).all(axis=0)

@@ -17,8 +17,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from auv_adaptive_control.frames import (body_to_world, rotate_to_body, rotate_to_world,
-                                         world_to_body)
+from auv_adaptive_control.frames import (body_to_world, cs_to_body, cs_to_world,
+                                         rotate_to_body, world_to_body)
 from auv_adaptive_control.validation import choice, finite_vector
 
 PLANT_MODELS = ('paper', 'body')
@@ -86,7 +86,7 @@ def rates(x, tau_body, params, vc, xp=math) -> tuple:
     q0, q1, q2, q3 = params.damping_quadratic
     if params.model == 'paper':
         # world-frame force J(psi) tau_body; damping D(eta') eta' per world axis
-        f0, f1, f2, f3 = rotate_to_world(psi, tau_body, xp)
+        f0, f1, f2, f3 = cs_to_world(xp.cos(psi), xp.sin(psi), tau_body)
         return (v0, v1, v2, v3,
                 damped_acceleration(f0, v0, l0, q0, m0),
                 damped_acceleration(f1, v1, l1, q1, m1),
@@ -94,9 +94,10 @@ def rates(x, tau_body, params, vc, xp=math) -> tuple:
                 damped_acceleration(f3, v3, l3, q3, m3))
     # body model: x = [eta, nu]
     nu = (v0, v1, v2, v3)
+    c, s = xp.cos(psi), xp.sin(psi)
     cx, cy, cn = coriolis(params.mass, nu)
-    r0, r1, r2 = relative_velocity(psi, nu, vc, xp)
-    return (*rotate_to_world(psi, nu, xp),
+    r0, r1, r2 = relative_velocity(c, s, nu, vc)
+    return (*cs_to_world(c, s, nu),
             damped_acceleration(t0 - cx, r0, l0, q0, m0),
             damped_acceleration(t1 - cy, r1, l1, q1, m1),
             damped_acceleration(t2, r2, l2, q2, m2),
@@ -118,28 +119,31 @@ def coriolis(mass, nu) -> tuple:
     return -m1 * v1 * v3, m0 * v0 * v3, (m1 - m0) * v0 * v1
 
 
-def relative_velocity(psi, nu, vc, xp=math) -> tuple:
+def relative_velocity(c, s, nu, vc) -> tuple:
     """nu_r = nu - J(psi)^T V_c, linear entries (surge, sway, heave), for the world
-    current ``vc`` (3)."""
-    c0, c1, c2, _ = rotate_to_body(psi, (vc[0], vc[1], vc[2], 0.0), xp)
+    current ``vc`` (3), with c = cos(psi), s = sin(psi)."""
+    c0, c1, c2, _ = cs_to_body(c, s, (vc[0], vc[1], vc[2], 0.0))
     return nu[0] - c0, nu[1] - c1, nu[2] - c2
 
 
-def stacked_rates(x: np.ndarray, tau_body: np.ndarray, params, vc, xp) -> np.ndarray:
+def stacked_rates(x: np.ndarray, tau_body: np.ndarray, params, vc, xp,
+                  cos_sin: tuple | None = None) -> np.ndarray:
     """:func:`rates` of a batch of runs held as stacked arrays: ``x`` (8, N),
     ``tau_body`` (4, N), ``params`` with (4, N) arrays (or anything that broadcasts),
     ``vc`` three (N,) arrays; returns x' (8, N). The same operations as :func:`rates`
-    entry by entry (bit-equal), with the four axes' damping in one call."""
-    psi, vel = x[3], x[4:]
+    entry by entry (bit-equal), with the four axes' damping in one call. ``cos_sin``:
+    cos and sin of x[3], if the caller has them."""
+    vel = x[4:]
+    c, s = (xp.cos(x[3]), xp.sin(x[3])) if cos_sin is None else cos_sin
     if params.model == 'paper':
-        force, relative = np.array(rotate_to_world(psi, tau_body, xp)), vel
+        force, relative = np.array(cs_to_world(c, s, tau_body)), vel
         position_rates = vel
     else:
         cx, cy, cn = coriolis(params.mass, vel)
         t0, t1, t2, t3 = tau_body
         force = np.array((t0 - cx, t1 - cy, t2, t3 - cn))
-        relative = np.array((*relative_velocity(psi, vel, vc, xp), vel[3]))
-        position_rates = np.array(rotate_to_world(psi, vel, xp))
+        relative = np.array((*relative_velocity(c, s, vel, vc), vel[3]))
+        position_rates = np.array(cs_to_world(c, s, vel))
     return np.concatenate((position_rates,
                            damped_acceleration(force, relative, params.damping_linear,
                                                params.damping_quadratic, params.mass)))
@@ -181,12 +185,12 @@ def rk4(x, tau_body, params, vc, dt: float, xp=math) -> list:
     return [a + h6 * (b + 2.0 * c + 2.0 * d + e) for a, b, c, d, e in zip(x, k1, k2, k3, k4)]
 
 
-def stacked_rk4(x: np.ndarray, tau_body: np.ndarray, params, vc, dt: float, xp
-                ) -> np.ndarray:
+def stacked_rk4(x: np.ndarray, tau_body: np.ndarray, params, vc, dt: float, xp,
+                cos_sin: tuple | None = None) -> np.ndarray:
     """:func:`rk4` on the stacked arrays of :func:`stacked_rates` (the same operations
-    in the same order, entry by entry: bit-equal)."""
+    in the same order, entry by entry: bit-equal); ``cos_sin`` of x[3], if known."""
     h2 = 0.5 * dt
-    k1 = stacked_rates(x, tau_body, params, vc, xp)
+    k1 = stacked_rates(x, tau_body, params, vc, xp, cos_sin)
     k2 = stacked_rates(x + h2 * k1, tau_body, params, vc, xp)
     k3 = stacked_rates(x + h2 * k2, tau_body, params, vc, xp)
     k4 = stacked_rates(x + dt * k3, tau_body, params, vc, xp)
