@@ -113,6 +113,8 @@ def main(argv: list[str] | None = None) -> int:
                     help='ROS_DOMAIN_ID of the run (default: the suite\'s lockstep or case1 one)')
     ap.add_argument('--json', type=Path, default=RESULTS / 'lockstep.json')
     args = ap.parse_args(argv)
+    if args.repeats < 1:
+        ap.error(f'--repeats must be at least 1, got {args.repeats}')
     from auv_sim_plant.cli import loop_reliability
     args.loop_reliability = loop_reliability(args.loop_reliability, 'lockstep')
     doc: dict = {}

@@ -161,6 +161,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument('--seed', type=int, default=20140101)
     ap.add_argument('--json', type=Path, default=RESULTS / 'offline.json')
     args = ap.parse_args(argv)
+    if args.batch_repeats < 1:
+        ap.error(f'--batch-repeats must be at least 1, got {args.batch_repeats}')
     doc = {'loadavg_before': loadavg()}
     doc['single'] = single(args.repeats)
     doc['batch'] = batch([int(n) for n in args.batch.split(',') if n], args.run_duration,
