@@ -527,30 +527,25 @@ def main(argv: list[str] | None = None) -> int:
             runs += part.get('runs') or []
             if 'error' in part and not part.get('runs'):
                 res.setdefault('realtime', {})['error'] = part['error']
-        if not args.no_best_effort:
-            # the opt-in lever (loop_reliability: best_effort), at the two high rates
-            part = _part('realtime_loop.py', ['--duration', f'{dur}', '--executor',
-                                              DEFAULT_EXECUTOR, '--rates', '500,1000',
-                                              '--loop-reliability', 'best_effort'],
-                         'realtime-best-effort', 2 * (dur + 120))
-            runs += part.get('runs') or []
-        if not args.no_rt_priority:
+        # beside the defaults, one lever changed at a time, at the two high rates
+        levers = (
+            # the opt-in lever (loop_reliability: best_effort)
+            (args.no_best_effort, ['--loop-reliability', 'best_effort'],
+             'realtime-best-effort'),
             # the scheduling lever: the same without real-time priority for the pair
-            part = _part('realtime_loop.py', ['--duration', f'{dur}', '--executor',
-                                              DEFAULT_EXECUTOR, '--rates', '500,1000',
-                                              '--rt-priority', 'off', '--domain-id',
-                                              str(DOMAIN['realtime_normal'])],
-                         'realtime-normal-scheduling', 2 * (dur + 120))
-            runs += part.get('runs') or []
-        if not args.no_placement:
+            (args.no_rt_priority, ['--rt-priority', 'off', '--domain-id',
+                                   str(DOMAIN['realtime_normal'])],
+             'realtime-normal-scheduling'),
             # the placement lever: in real time auv-sim leaves placement to the
             # scheduler (--cpu-affinity auto); the same with the lockstep placement
-            part = _part('realtime_loop.py', ['--duration', f'{dur}', '--executor',
-                                              DEFAULT_EXECUTOR, '--rates', '500,1000',
-                                              '--cpu-affinity', 'pair', '--domain-id',
-                                              str(DOMAIN['realtime_pair'])],
-                         'realtime-pair', 2 * (dur + 120))
-            runs += part.get('runs') or []
+            (args.no_placement, ['--cpu-affinity', 'pair', '--domain-id',
+                                 str(DOMAIN['realtime_pair'])], 'realtime-pair'))
+        for skipped_lever, extra, name in levers:
+            if not skipped_lever:
+                part = _part('realtime_loop.py', ['--duration', f'{dur}', '--executor',
+                                                  DEFAULT_EXECUTOR, '--rates', '500,1000',
+                                                  *extra], name, 2 * (dur + 120))
+                runs += part.get('runs') or []
         res.setdefault('realtime', {})['runs'] = runs
     if 'lockstep' not in skip:
         dur = 30.0 if q else 100.0       # steps: 3000 or 10,000 (see lockstep.py)
