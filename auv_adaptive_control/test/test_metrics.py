@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
 
-from auv_adaptive_control.metrics import RunLog, max_abs_difference, settle_times, summarize
+from auv_adaptive_control.metrics import RunLog, Summary, max_abs_difference, summarize
 
 
 def log_with_error(err_x, dt=0.01):
@@ -14,12 +14,29 @@ def log_with_error(err_x, dt=0.01):
 
 
 def test_settle_time_is_last_time_at_or_above_threshold():
-    t = np.array([0.0, 1.0, 2.0, 3.0])
-    err = np.zeros((4, 4))
-    err[:, 0] = [1.0, 0.1, 0.05, 0.0]      # exactly 0.1 counts as "at or above"
-    err[:, 1] = [0.0, 0.0, 0.0, 0.5]       # still above at the end
-    s = settle_times(t, err, (0.1, 0.1, 0.1, 0.01))
-    assert s == {'x': 1.0, 'y': None, 'z': 0.0, 'psi': 0.0}
+    log = log_with_error(np.zeros(4), dt=1.0)
+    log.eta[:, 0] = [1.0, 0.1, 0.05, 0.0]      # exactly 0.1 counts as "at or above"
+    log.eta[:, 1] = [0.0, 0.0, 0.0, 0.5]       # still above at the end
+    assert summarize(log)['settle_time_s']['0.1'] == {'x': 1.0, 'y': None, 'z': 0.0, 'psi': 0.0}
+
+
+def test_a_summary_fed_in_blocks_of_stacked_runs_is_each_runs_summary():
+    """The batch's use: N runs side by side, a few steps at a time."""
+    rng = np.random.default_rng(3)
+    logs = [log_with_error(np.r_[np.full(2000, 1.0), rng.normal(0, 0.05, 5501)])
+            for _ in range(3)]
+    for log in logs:
+        log.tau_body = rng.normal(0.0, 10.0, log.tau_body.shape)
+        log.law_frame = 'world'
+    t = logs[0].t_ns / 1e9
+    err = np.stack([log.errors() for log in logs], axis=2)
+    tau = np.stack([log.law_force() for log in logs], axis=2)
+    summary = Summary(3)
+    for k in range(0, len(t), 256):
+        summary.add(t[k:k + 256], err[k:k + 256], tau[k:k + 256])
+    got = summary.results(np.ones((2, 3)), ['a', 'b'], [[1.0, 2.0]] * 3, 'world')
+    for log, s in zip(logs, got):
+        assert max_abs_difference(s, summarize(log)) < 1e-12
 
 
 def test_summary_keys_and_rms_after_50s():

@@ -1,17 +1,13 @@
 """The three cores in one process, no DDS: the same step-by-step exchange as a lockstep
 run over DDS, through the same wire conversions, hence the same numbers.
 
-Disturbances are applied as plant_node applies them: the mismatched true plant is
-integrated, the current over step k is ``current(k)``, and one measurement is drawn per
-state (the logged pose is the measured one).
+One run of the closed loop (loop.py) on plain floats, with the controller the node runs
+(ControllerCore.step_values: every law, saturation, modified adaptation, the overflow
+guard). Disturbances are applied as plant_node applies them: the mismatched true plant
+is integrated, the current over step k is ``current(k)``, and one measurement is drawn
+per state (the logged pose is the measured one).
 
-Two engines give the same numbers: ``general`` drives the ControllerCore exactly as the
-node does (every law and option); ``lean`` (auv_sim_plant.batch, a batch of one run)
-evaluates the same equations on plain floats for the paper law without saturation or
-modified adaptation, 2-3x faster, and its RunLog is bit-identical (test_batch.py).
-``auto`` takes the lean engine where it applies.
-
-The general engine also runs vehicles as people have them: the 6-DOF body plant
+Vehicles as people have them run through the same loop: the 6-DOF body plant
 (``plant`` body6: roll and pitch logged, left to the vehicle's own righting moment),
 thrusters in the loop (allocation and the thruster model) and odometry at a sensor's
 rate and delay (sampling.py: the controller answers each sample when it arrives, with
@@ -25,19 +21,19 @@ import time
 import numpy as np
 
 from auv_adaptive_control import frames
-from auv_adaptive_control.allocation import controller_wrench6
 from auv_adaptive_control.controller_core import ControllerCore
 from auv_adaptive_control.metrics import RunLog
 from auv_adaptive_control.timebase import seconds
-from auv_trajectory.trajectories import sample
+from auv_trajectory.trajectories import sample_values
 
 from .config import make_disturbances, true_plant
-from .dynamics import initial_state, pose_and_body_twist, rk4_step
+from .loop import Loop, SimulationDiverged, VehiclePlant, run_loop
 from .sampling import OdometryLine, sampling_steps
 from .scenario import SimConfig, true_parameters
-from .vehicle import FOUR_DOF_ROWS, Body6Run, Thrusters
 
+__all__ = ['ENGINES', 'SimulationDiverged', 'run_offline']
 
+# one engine: the names of the engines it replaced are accepted for the same run
 ENGINES = ('auto', 'general', 'lean')
 
 
@@ -45,89 +41,82 @@ def run_offline(config: SimConfig, engine: str = 'auto') -> RunLog:
     """Simulate ``config`` and return samples k = 0..N (t_N = duration)."""
     if engine not in ENGINES:
         raise ValueError(f'engine must be one of {", ".join(ENGINES)}, got {engine!r}')
-    if engine != 'general':
-        from .batch import run_batch, unsupported   # batch imports this module
-        reason = unsupported([config])
-        if reason is None:
-            result = run_batch([config], keep_log=True)
-            log = result.log
-            log.info = {'wall_time_s': result.wall_time_s,
-                        'steps_per_s': result.run_steps_per_s or None, 'engine': 'lean'}
-            return log
-        if engine == 'lean':
-            raise ValueError(f'the lean engine does not simulate this configuration: {reason}')
     traj, plant_cfg, ctrl_cfg = config.cores()
-    plant, dt_ns = true_plant(plant_cfg), plant_cfg.dt_ns
-    disturbances = make_disturbances(plant_cfg)
+    dt_ns = plant_cfg.dt_ns
     if traj.dt_ns != dt_ns:
         raise ValueError(f'trajectory dt ({traj.dt_ns} ns) must equal the plant dt '
                          f'({dt_ns} ns) for the offline run')
-    steps = plant_cfg.steps
-    ctrl = ControllerCore(ctrl_cfg)
+    plant = true_plant(plant_cfg)
+    label = f' ({config.law} law)'
+    ctrl = _CoreController(ControllerCore(ctrl_cfg), dt_ns, label)
+    vehicle = VehiclePlant(config, plant, (plant_cfg.initial_pose, plant_cfg.initial_twist),
+                           dt_ns, label)
+    log = _RunRecorder(ctrl.core, vehicle)
     h = seconds(dt_ns)
-    # odometry at the sensor's rate and delay; the command is held between samples
-    line = OdometryLine(*sampling_steps(config.odom_rate, config.odom_delay, h))
-    thrusters = Thrusters(config.thrusters) if config.thrusters != 'none' else None
-    body6 = (Body6Run(config.vehicle, plant_cfg.initial_pose, plant_cfg.initial_twist)
-             if config.plant == 'body6' else None)
-    x = initial_state(plant, plant_cfg.initial_pose, plant_cfg.initial_twist)
-    n = steps + 1
-    t_ns = np.arange(n, dtype=np.int64) * dt_ns
-    eta_log, eta_d_log = np.zeros((n, 4)), np.zeros((n, 4))
-    eta_dot_log, eta_d_dot_log, eta_d_ddot_log = (np.zeros((n, 4)) for _ in range(3))
-    tau_log, theta_log = np.zeros((n, 4)), np.zeros((n, len(ctrl.names)))
-    attitude_log = np.zeros((n, 2)) if body6 is not None else None
-    tau = np.zeros(4)           # until the first odometry sample arrives
+    loop = Loop(steps=plant_cfg.steps, plant=vehicle, disturbances=make_disturbances(plant_cfg),
+                reference=reference_of(traj.trajectory, dt_ns), controller=ctrl,
+                record=log.add, line=OdometryLine(*sampling_steps(config.odom_rate,
+                                                                  config.odom_delay, h)),
+                idle=[0.0] * 4)
     wall0 = time.perf_counter()
-    for k in range(n):
-        truth = (body6.pose_and_body_twist() if body6 is not None
-                 else pose_and_body_twist(x, plant))
-        eta, nu = disturbances.measure(*truth)
-        eta_m, eta_dot_m = frames.state_from_odometry(*frames.odometry_fields(eta, nu))
-        ref = _reference(traj, k * dt_ns)
-        arrived = line.push(k, (eta_m, eta_dot_m))
-        if arrived is not None:
-            k_taken, (eta_c, eta_dot_c) = arrived
-            ref_c = ref if k_taken == k else _reference(traj, k_taken * dt_ns)
-            tau = ctrl.step(k_taken * dt_ns, eta_c, eta_dot_c, ref_c)
-        eta_log[k], eta_d_log[k], tau_log[k], theta_log[k] = eta_m, ref.eta, tau, ctrl.theta_hat
-        eta_dot_log[k], eta_d_dot_log[k], eta_d_ddot_log[k] = eta_dot_m, ref.eta_dot, ref.eta_ddot
-        if attitude_log is not None:
-            attitude_log[k] = body6.attitude
-        if k < steps:
-            current = disturbances.current(k)
-            if thrusters is None and body6 is None:
-                x = rk4_step(x, tau, plant, h, current=current)
-            else:
-                wrench6 = (controller_wrench6(tau) if thrusters is None
-                           else thrusters.wrench6(tau, h))
-                if body6 is not None:
-                    body6.step(wrench6, h)
-                    x = body6.x
-                else:
-                    x = rk4_step(x, wrench6[FOUR_DOF_ROWS], plant, h, current=current)
-            if not np.all(np.isfinite(x)):
-                raise SimulationDiverged(f'the state became non-finite at t = '
-                                         f'{seconds((k + 1) * dt_ns):.2f} s ({config.law} law)')
+    run_loop(loop)
     wall = time.perf_counter() - wall0
-    return RunLog(t_ns=t_ns, eta=eta_log, eta_d=eta_d_log, tau_body=tau_log,
-                  theta_hat=theta_log, names=ctrl.names,
-                  theta_true=true_parameters(config.law, plant),
-                  law_frame=ctrl.law_frame,
-                  info={'wall_time_s': wall, 'steps_per_s': n / wall if wall > 0 else None,
-                        'engine': 'general'},
-                  eta_dot=eta_dot_log, eta_d_dot=eta_d_dot_log, eta_d_ddot=eta_d_ddot_log,
-                  attitude=attitude_log)
+    n = plant_cfg.steps + 1
+    return log.run_log(dt_ns, true_parameters(config.law, plant),
+                       {'wall_time_s': wall, 'steps_per_s': n / wall if wall > 0 else None,
+                        'engine': 'offline'})
 
 
-def _reference(traj, t_ns: int):
-    """The reference at ``t_ns`` as the controller receives it (through the wire
-    conversions of the reference message)."""
-    s = sample(traj.trajectory, seconds(t_ns))
-    return type(s)(*frames.reference_from_fields(
-        *frames.reference_fields(s.eta, s.eta_dot, s.eta_ddot)))
+def reference_of(trajectory, dt_ns: int):
+    """Step -> (eta_d, eta_d', eta_d'') as the controller receives them (through the
+    wire conversions of the reference message), float lists."""
+    def reference(k: int):
+        return frames.reference_lists_from_fields(
+            *frames.reference_fields(*sample_values(trajectory, seconds(k * dt_ns))))
+    return reference
 
 
-class SimulationDiverged(ValueError):
-    """The closed loop blew up (e.g. unmodified adaptation under noise): a result, said
-    plainly, not a crash inside the maths."""
+class _CoreController:
+    """The ControllerCore as the controller node drives it (step_values); an update it
+    rejects (non-finite or overflowing: the node stops commanding) ends the run."""
+
+    def __init__(self, core: ControllerCore, dt_ns: int, label: str) -> None:
+        self.core, self.dt_ns, self.label = core, dt_ns, label
+
+    def step(self, k: int, eta, eta_dot, ref, cos_sin=None) -> list[float]:
+        tau = self.core.step_values(k * self.dt_ns, eta, eta_dot, ref)
+        if tau is None:
+            raise SimulationDiverged(f'the controller stopped at t = '
+                                     f'{seconds(k * self.dt_ns):.2f} s{self.label}: '
+                                     f'{self.core.fault}')
+        return tau
+
+
+class _RunRecorder:
+    """Every sample of one run, for its RunLog."""
+
+    def __init__(self, core: ControllerCore, vehicle: VehiclePlant) -> None:
+        self.core, self.vehicle = core, vehicle
+        self.rows: tuple[list, ...] = ([], [], [], [], [], [], [])
+        self.attitude: list | None = [] if vehicle.body6 is not None else None
+
+    def add(self, k: int, eta, eta_dot, ref, tau) -> None:
+        eta_l, eta_dot_l, eta_d_l, eta_d_dot_l, eta_d_ddot_l, tau_l, theta_l = self.rows
+        eta_l.append(eta)
+        eta_dot_l.append(eta_dot)
+        eta_d_l.append(ref[0])
+        eta_d_dot_l.append(ref[1])
+        eta_d_ddot_l.append(ref[2])
+        tau_l.append(tau)
+        theta_l.append(self.core.theta_hat)        # replaced by each update, never changed
+        if self.attitude is not None:
+            self.attitude.append(self.vehicle.attitude)
+
+    def run_log(self, dt_ns: int, theta_true, info: dict) -> RunLog:
+        eta, eta_dot, eta_d, eta_d_dot, eta_d_ddot, tau, theta = (
+            np.array(rows, dtype=float) for rows in self.rows)
+        return RunLog(t_ns=np.arange(len(eta), dtype=np.int64) * dt_ns, eta=eta, eta_d=eta_d,
+                      tau_body=tau, theta_hat=theta, names=self.core.names,
+                      theta_true=theta_true, law_frame=self.core.law_frame, info=info,
+                      eta_dot=eta_dot, eta_d_dot=eta_d_dot, eta_d_ddot=eta_d_ddot,
+                      attitude=None if self.attitude is None else np.array(self.attitude))

@@ -1,0 +1,176 @@
+"""The closed loop of an offline run, once: measure the plant, pass the measurement
+through the odometry message, let the controller answer the samples that reach it,
+record, and step the plant with the current over the step.
+
+The same step function runs one run (offline.py: plain floats, the ControllerCore as
+the nodes run it, every law and vehicle option) and a batch of runs (batch.py: stacked
+numpy arrays, entries x runs, so that one numpy call evaluates an equation for every
+axis of every run). What differs is the numbers the components hold (``xp``, the
+array namespace: :data:`FLOATS` or :data:`ARRAYS`) and which controller and recorder
+are plugged in; the plant equations (dynamics.py), the disturbances (disturbances.py),
+the odometry round trip (frames) and the summary (metrics) are the same code.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from types import SimpleNamespace
+from typing import Any, Callable, Protocol
+
+import numpy as np
+
+from auv_adaptive_control.allocation import controller_wrench6
+from auv_adaptive_control.frames import (cs_to_body, cs_to_world, quaternion_to_yaw,
+                                         rotate_to_body, yaw_to_quaternion)
+from auv_adaptive_control.timebase import seconds
+
+from .disturbances import Disturbances
+from .dynamics import initial_state, rk4, stacked_rk4
+from .sampling import OdometryLine
+from .vehicle import FOUR_DOF_ROWS, Body6Run, Thrusters
+
+# the numbers of one run (floats) and of a batch (arrays with a runs axis); ``stack``
+# makes a vector (list, or an (entries, N) array) of entries
+FLOATS = SimpleNamespace(sin=math.sin, cos=math.cos, atan2=math.atan2, stack=list, one=True)
+ARRAYS = SimpleNamespace(sin=np.sin, cos=np.cos, atan2=np.arctan2, stack=np.array, one=False)
+CHECK_EVERY = 256            # steps between the batch's checks for diverged runs
+
+
+class SimulationDiverged(ValueError):
+    """The closed loop blew up (e.g. unmodified adaptation under noise): a result, said
+    plainly, not a crash inside the maths."""
+
+
+class Controller(Protocol):
+    def step(self, k: int, eta: Any, eta_dot: Any, ref: Any, cos_sin: tuple) -> Any:
+        """The body wrench answering the measurement taken at step ``k`` (``cos_sin``: of
+        its yaw)."""
+
+
+class Plant(Protocol):
+    def observe(self) -> tuple[Any, Any]:
+        """The true pose and body twist (what odometry measures)."""
+
+    def step(self, tau: Any, current: Any, k: int) -> None:
+        """Step k -> k + 1 with the body wrench ``tau`` and world current held."""
+
+
+def odometry(eta, nu, xp=FLOATS) -> tuple[Any, Any, tuple[Any, Any]]:
+    """(eta, eta', (cos, sin) of the yaw) as the controller reads them from the odometry
+    message of the pose ``eta`` and body twist ``nu`` (frames.odometry_fields, then
+    state_from_odometry): the yaw through its quaternion, the twist turned to the world
+    frame. The cosine and sine are for a controller that turns its force to the body
+    frame by the same yaw."""
+    psi = quaternion_to_yaw(*yaw_to_quaternion(eta[3], xp), xp)
+    cs = xp.cos(psi), xp.sin(psi)
+    return xp.stack([eta[0], eta[1], eta[2], psi]), xp.stack(cs_to_world(*cs, nu)), cs
+
+
+@dataclass
+class Loop:
+    """The parts of a closed loop of ``steps`` plant steps (samples k = 0..steps)."""
+
+    steps: int
+    plant: Plant
+    disturbances: Disturbances
+    reference: Callable[[int], Any]          # step -> the reference as the controller takes it
+    controller: Controller
+    record: Callable[[int, Any, Any, Any, Any], None]   # k, eta, eta', reference, tau
+    line: OdometryLine
+    xp: Any = field(default_factory=lambda: FLOATS)
+    idle: Any = None                         # the command until the first sample arrives
+
+
+def run_loop(loop: Loop) -> None:
+    """Run ``loop`` from step 0 to its last sample."""
+    plant, disturbances, line, ctrl = loop.plant, loop.disturbances, loop.line, loop.controller
+    reference, record, xp, steps = loop.reference, loop.record, loop.xp, loop.steps
+    tau = loop.idle
+    for k in range(steps + 1):
+        sample = odometry(*disturbances.measure_values(*plant.observe()), xp)
+        ref = reference(k)
+        arrived = line.push(k, sample)
+        if arrived is not None:         # odometry at a sensor's rate and delay (sampling.py)
+            k_taken, (eta_c, eta_dot_c, cs) = arrived
+            tau = ctrl.step(k_taken, eta_c, eta_dot_c,
+                            ref if k_taken == k else reference(k_taken), cs)
+        eta_m, eta_dot_m, _ = sample
+        record(k, eta_m, eta_dot_m, ref, tau)
+        if k < steps:
+            plant.step(tau, disturbances.current(k), k)
+
+
+class WrenchPlant:
+    """The 4-DOF wrench plant (dynamics.py, ``paper`` or ``body``): state x (8 floats,
+    or (8, N) for a batch). One run raises SimulationDiverged when the state becomes
+    non-finite; a batch marks the run in ``diverged`` and goes on with the others."""
+
+    def __init__(self, x, params, dt_ns: int, xp=FLOATS, label: str = '') -> None:
+        self.x, self.params, self.dt_ns, self.h, self.xp = x, params, dt_ns, seconds(dt_ns), xp
+        self.body = params.model == 'body'
+        self.label = label
+        self.diverged = None if xp.one else np.zeros(x.shape[1], dtype=bool)
+        self._cs: tuple | None = None
+
+    def observe(self) -> tuple[Any, Any]:
+        x, xp = self.x, self.xp
+        if xp.one:
+            return x[:4], (x[4:] if self.body else list(rotate_to_body(x[3], x[4:])))
+        self._cs = cs = (xp.cos(x[3]), xp.sin(x[3]))      # used again by the step
+        return x[:4], (x[4:] if self.body else xp.stack(cs_to_body(*cs, x[4:])))
+
+    def step(self, tau, current, k: int) -> None:
+        if not self.xp.one:
+            self.x = stacked_rk4(self.x, tau, self.params, current, self.h, self.xp, self._cs)
+            if k % CHECK_EVERY == 0:
+                self.check()
+            return
+        try:
+            x = rk4(self.x, tau, self.params, current, self.h)
+        except (ValueError, OverflowError):       # math.cos(inf) in a diverging step
+            x = [math.nan]
+        if not math.isfinite(sum(x)):             # (a NaN or inf in x; cheaper than 8 checks)
+            raise SimulationDiverged(f'the state became non-finite at t = '
+                                     f'{seconds((k + 1) * self.dt_ns):.2f} s{self.label}')
+        self.x = x
+
+    def check(self) -> None:
+        """A batch: mark the runs whose state is no longer finite."""
+        self.diverged |= ~np.isfinite(self.x).all(axis=0)
+
+
+class VehiclePlant:
+    """One run of a vehicle as people have it: the 6-DOF body plant and/or thrusters in
+    the loop (allocation, then the thruster model), fed by the body wrench [X, Y, Z, N]."""
+
+    def __init__(self, config, params, x0, dt_ns: int, label: str = '') -> None:
+        self.thrusters = Thrusters(config.thrusters) if config.thrusters != 'none' else None
+        self.body6 = (Body6Run(config.vehicle, *x0) if config.plant == 'body6' else None)
+        self.four = (None if self.body6 is not None
+                     else WrenchPlant(_four_dof_state(params, *x0), params, dt_ns, label=label))
+        self.h, self.dt_ns, self.label = seconds(dt_ns), dt_ns, label
+
+    @property
+    def attitude(self) -> tuple[float, float] | None:
+        return None if self.body6 is None else self.body6.attitude
+
+    def observe(self) -> tuple[Any, Any]:
+        if self.body6 is None:
+            return self.four.observe()
+        eta, nu = self.body6.pose_and_body_twist()
+        return eta.tolist(), nu.tolist()
+
+    def step(self, tau, current, k: int) -> None:
+        wrench6 = (controller_wrench6(tau) if self.thrusters is None
+                   else self.thrusters.wrench6(tau, self.h))
+        if self.body6 is None:
+            self.four.step(wrench6[FOUR_DOF_ROWS].tolist(), current, k)
+            return
+        self.body6.step(wrench6, self.h)           # the 6-DOF plant takes no current
+        if not np.all(np.isfinite(self.body6.x)):
+            raise SimulationDiverged(f'the state became non-finite at t = '
+                                     f'{seconds((k + 1) * self.dt_ns):.2f} s{self.label}')
+
+
+def _four_dof_state(params, pose, twist) -> list[float]:
+    return initial_state(params, pose, twist).tolist()
