@@ -179,10 +179,8 @@ def build_parser() -> argparse.ArgumentParser:
                      'delay (docs/sensor-rates.md)')
     p.add_argument('--transport', choices=('offline', 'dds'), default='offline')
     p.add_argument('--engine', choices=('auto', 'general', 'lean'), default='auto',
-                   help='offline: general = the ControllerCore as the node runs it (every '
-                   'law); lean = the same equations on floats (paper law with unmodified '
-                   'adaptation), bit-identical and faster; auto = lean where it '
-                   'applies')
+                   help='offline: accepted for scripts that pass it; every name runs the '
+                   'one offline loop (the ControllerCore as the node runs it, every law)')
     p.add_argument('--clock', choices=CLOCK_MODES, default='lockstep')
     p.add_argument('--loop-reliability', choices=('auto', 'reliable', 'best_effort'),
                    default='auto',
@@ -401,7 +399,7 @@ def _main(argv: Sequence[str] | None) -> int:
         except SimulationDiverged as exc:
             print(f'auv-sim: {exc}', file=sys.stderr)
             return 1
-        except ValueError as exc:               # e.g. --engine lean for another law
+        except ValueError as exc:               # a configuration the run refuses
             parser.error(str(exc))
         status = 0
     else:
