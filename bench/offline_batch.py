@@ -1,17 +1,16 @@
 """Benchmark 3: the offline simulator (the three cores in one process, no DDS).
 
 One run: the paper's Case 1 (700 s at 0.01 s, 70,001 samples) with
-``auv_sim_plant.offline.run_offline``, end to end (set-up, the run, the RunLog), with
-each engine: ``lean`` (what ``auto``, the default, picks for the paper law: the equations
-on floats) and ``general`` (the ControllerCore as the node runs it); both give the same
-bits (auv_sim_plant/test/test_batch.py).
-Batch: N runs vectorised over runs in numpy (``auv_sim_plant.batch.run_batch``), split
-over worker processes (one numpy batch per worker): a sweep of alpha_hat(0) = alpha0 x
-alpha, alpha0 ~ U(0.25, 1.5), and a Monte Carlo over noise seeds (pose 1 cm / 2 mrad,
-twist 1 cm/s / 2 mrad/s). run-steps per second = N x samples per run / wall time from
-handing the configurations to the pool to having every summary back (set-up of each run
-included; the pool is started and warmed before the clock starts); each batch is run
---batch-repeats times and the median reported, with every repeat's rate.
+``auv_sim_plant.offline.run_offline``, end to end (set-up, the run, the RunLog): the
+closed loop of auv_sim_plant/loop.py on floats, with the ControllerCore as the node runs
+it. Batch: N runs, the same loop on arrays stacked over runs
+(``auv_sim_plant.batch.run_batch``), split over worker processes (one numpy batch per
+worker): a sweep of alpha_hat(0) = alpha0 x alpha, alpha0 ~ U(0.25, 1.5), and a Monte
+Carlo over noise seeds (pose 1 cm / 2 mrad, twist 1 cm/s / 2 mrad/s). run-steps per
+second = N x samples per run / wall time from handing the configurations to the pool
+to having every summary back (set-up of each run included; the pool is started and
+warmed before the clock starts); each batch is run --batch-repeats times and the median
+reported, with every repeat's rate.
 
     python bench/offline_batch.py [--batch 1,10,100,1000] [--run-duration 60]
                                   [--batch-repeats 3] [--json FILE]
@@ -57,11 +56,11 @@ def single(repeats: int) -> dict:
     from auv_sim_plant.offline import run_offline
     from auv_sim_plant.scenario import SimConfig
     out: dict = {'duration_s': CASE1_DURATION, 'dt_s': 0.01, 'repeats': repeats, 'engines': {}}
-    for engine in ('lean', 'general'):
+    for engine in ('offline',):          # one engine (the key keeps the results' layout)
         runs = []
         for _ in range(repeats):
             t = time.perf_counter()
-            log = run_offline(SimConfig(duration=CASE1_DURATION), engine=engine)
+            log = run_offline(SimConfig(duration=CASE1_DURATION))
             end_to_end = time.perf_counter() - t
             runs.append({'loop_s': log.info['wall_time_s'], 'end_to_end_s': end_to_end,
                          'samples': len(log.t_ns)})
@@ -75,7 +74,7 @@ def single(repeats: int) -> dict:
             'steps_per_s_median': med['samples'] / med['end_to_end_s'],
             'real_time_factor_median': CASE1_DURATION / med['end_to_end_s'], 'runs': runs}
         e = out['engines'][engine]
-        print(f'offline Case 1 ({engine} engine): {e["end_to_end_s_median"]:.2f} s end to end, '
+        print(f'offline Case 1: {e["end_to_end_s_median"]:.2f} s end to end, '
               f'{e["steps_per_s_median"]:.0f} steps/s, real-time factor '
               f'{e["real_time_factor_median"]:.0f}', flush=True)
     return out
@@ -116,8 +115,8 @@ def batch(sizes: list[int], run_duration: float, workers: int, seed: int,
     import numpy as np
     rng = np.random.default_rng(seed)
     out = {'run_duration_s': run_duration, 'dt_s': 0.01, 'workers': workers, 'seed': seed,
-           'engine': 'auv_sim_plant.batch.run_batch (numpy, vectorised over runs), one '
-                     'batch per worker process',
+           'engine': 'auv_sim_plant.batch.run_batch (the offline loop on numpy arrays '
+                     'stacked over runs), one batch per worker process',
            'experiments': {'sweep': 'alpha0 ~ U(0.25, 1.5); paper-circle, paper plant and law',
                            'monte-carlo': 'noise seeds; pose 1 cm / 2 mrad, twist 1 cm/s / '
                                           '2 mrad/s; paper-circle, paper plant and law'},

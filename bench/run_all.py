@@ -148,9 +148,9 @@ def _rt(results: dict, rate: int) -> dict | None:
                 runs[0] if runs else None)
 
 
-def _single_case1(res: dict) -> tuple[dict, dict]:
+def _single_case1(res: dict) -> dict:
     engines = get(res, 'offline', 'single', 'engines') or {}
-    return engines.get('lean') or {}, engines.get('general') or {}
+    return engines.get('offline') or {}
 
 
 def targets(res: dict) -> list[dict[str, Any]]:
@@ -198,12 +198,10 @@ def targets(res: dict) -> list[dict[str, Any]]:
     if v is not None:
         add('lockstep: Case 1 end to end in under 40 s, reliable subscriptions',
             f(v, '.1f', ' s'), v < 40.0, 'measured; --loop-reliability reliable')
-    lean, general = _single_case1(res)
-    off = lean.get('end_to_end_s_median')
+    off = _single_case1(res).get('end_to_end_s_median')
     add('offline: Case 1 (70,000 steps) in under 2 s, one run', f(off, '.2f', ' s'),
         None if off is None else off < 2.0,
-        'end to end, default engine (lean: paper law on floats, bit-identical to the '
-        f'general engine, which takes {f(general.get("end_to_end_s_median"), ".2f", " s")})')
+        'end to end: the offline loop on floats with the ControllerCore as the node runs it')
     for exp in ('sweep', 'monte-carlo'):
         b = next((s for s in get(res, 'offline', 'batch', 'sizes') or []
                   if s['n'] == 1000 and s.get('experiment', 'sweep') == exp), None)
@@ -386,7 +384,7 @@ def report(doc: dict) -> str:
     s = off.get('single') or {}
     rows = []
     for engine, e in (s.get('engines') or {}).items():
-        rows.append([f'Case 1, one run ({engine} engine)', f(s.get('samples'), 'd'),
+        rows.append([f'Case 1, one run ({engine})', f(s.get('samples'), 'd'),
                      f(e.get('end_to_end_s_median'), '.2f'), f(e.get('steps_per_s_median'), '.0f'),
                      f(e.get('real_time_factor_median'), '.0f'), '-', '-', '-'])
     b = off.get('batch') or {}
@@ -411,7 +409,7 @@ def report(doc: dict) -> str:
                 'time from handing out the configurations to the last summary (set-up of each '
                 'run included); a batch row is the median of its repeats (one after the '
                 'other). Single run: median of the repeats, run_offline end to end '
-                '(set-up, run, RunLog); both engines give the same bits.', '']
+                '(set-up, run, RunLog).', '']
 
     rec = res.get('recorder')
     out += ['## 4. Recorder (bench/bench_recorder.py, bench/results/recorder.json)', '']

@@ -30,6 +30,7 @@ class ControllerCore:
         self.actuator_limited: list[bool] = [False] * 4
         self._psi = 0.0
         self._scalar = _has_scalar_form(config)
+        self._tau_values: list[float] = []   # the float path's body wrench, before clipping
         self.fault: str | None = None        # why the last update was reverted
 
     @property
@@ -97,7 +98,8 @@ class ControllerCore:
 
     def _adapt_rows_values(self, tau_law: list[float]) -> list[bool] | None:
         """:meth:`_adapt_rows` on floats, for the paper law's float path (None: all)."""
-        tau = rotate_to_body(self._psi, tau_law) if self.rotates else tau_law
+        tau = list(rotate_to_body(self._psi, tau_law)) if self.rotates else tau_law
+        self._tau_values = tau                  # the body wrench, for step_values
         self.saturated = [abs(t) > lim or limited for t, lim, limited
                           in zip(tau, self.config.saturation, self.actuator_limited)]
         return paper_law_rows(self.saturated)
@@ -134,8 +136,8 @@ class ControllerCore:
         snapshot = self._ctrl.snapshot()
         if self._scalar:
             self._psi = eta[3]
-            raw = self._ctrl.update_values(t_ns, eta, eta_dot, *ref, self._adapt_rows_values)
-            tau = list(rotate_to_body(eta[3], raw)) if self.rotates else raw
+            self._ctrl.update_values(t_ns, eta, eta_dot, *ref, self._adapt_rows_values)
+            tau = self._tau_values
         else:
             sample = ReferenceSample(*(np.array(v, dtype=float) for v in ref))
             with np.errstate(all='ignore'):       # an overflow is reported below
@@ -152,13 +154,20 @@ class ControllerCore:
     def _overflow(self, tau: list[float]) -> str | None:
         """Why the last update is unusable (non-finite or beyond the overflow limits:
         NaN fails every comparison), or None."""
-        if not all(abs(t) <= WRENCH_OVERFLOW for t in tau):
+        if not _within(tau, WRENCH_OVERFLOW):
             return f'the law gave {tau}'
         rate = self._ctrl.snapshot()[2]
         values = self.theta_hat.tolist() + ([] if rate is None else rate.tolist())
-        if not all(abs(v) <= ESTIMATE_OVERFLOW for v in values):
+        if not _within(values, ESTIMATE_OVERFLOW):
             return 'the estimate overflowed'
         return None
+
+
+def _within(values: list[float], limit: float) -> bool:
+    """Every |v| <= limit (False for a NaN). The sum of the magnitudes bounds each of them
+    (rounding never takes a sum of non-negative floats below a term): one pass in C for
+    the usual case, the entries one by one only when the sum is beyond the limit."""
+    return sum(map(abs, values)) <= limit or all(abs(v) <= limit for v in values)
 
 
 def paper_law_rows(saturated: list[bool]) -> list[bool] | None:

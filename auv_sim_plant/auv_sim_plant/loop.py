@@ -140,8 +140,9 @@ class WrenchPlant:
 
 
 class VehiclePlant:
-    """One run of a vehicle as people have it: the 6-DOF body plant and/or thrusters in
-    the loop (allocation, then the thruster model), fed by the body wrench [X, Y, Z, N]."""
+    """One run's plant: the 4-DOF wrench plant, or a vehicle as people have it: the 6-DOF
+    body plant and/or thrusters in the loop (allocation, then the thruster model), fed by
+    the body wrench [X, Y, Z, N]."""
 
     def __init__(self, config, params, x0, dt_ns: int, label: str = '') -> None:
         self.thrusters = Thrusters(config.thrusters) if config.thrusters != 'none' else None
@@ -161,6 +162,9 @@ class VehiclePlant:
         return eta.tolist(), nu.tolist()
 
     def step(self, tau, current, k: int) -> None:
+        if self.thrusters is None and self.body6 is None:
+            self.four.step(tau, current, k)         # the wrench plant as it is
+            return
         wrench6 = (controller_wrench6(tau) if self.thrusters is None
                    else self.thrusters.wrench6(tau, self.h))
         if self.body6 is None:

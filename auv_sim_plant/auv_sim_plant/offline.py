@@ -49,9 +49,11 @@ def run_offline(config: SimConfig, engine: str = 'auto') -> RunLog:
     plant = true_plant(plant_cfg)
     label = f' ({config.law} law)'
     ctrl = _CoreController(ControllerCore(ctrl_cfg), dt_ns, label)
-    vehicle = VehiclePlant(config, plant, (plant_cfg.initial_pose, plant_cfg.initial_twist),
-                           dt_ns, label)
+    x0 = plant_cfg.initial_pose, plant_cfg.initial_twist
+    vehicle = VehiclePlant(config, plant, x0, dt_ns, label)
     log = _RunRecorder(ctrl.core, vehicle)
+    if vehicle.thrusters is None and vehicle.body6 is None:
+        vehicle = vehicle.four                    # the wrench plant itself: one call less
     h = seconds(dt_ns)
     loop = Loop(steps=plant_cfg.steps, plant=vehicle, disturbances=make_disturbances(plant_cfg),
                 reference=reference_of(traj.trajectory, dt_ns), controller=ctrl,
@@ -97,24 +99,18 @@ class _RunRecorder:
 
     def __init__(self, core: ControllerCore, vehicle: VehiclePlant) -> None:
         self.core, self.vehicle = core, vehicle
-        self.rows: tuple[list, ...] = ([], [], [], [], [], [], [])
+        self.rows: list[tuple] = []
         self.attitude: list | None = [] if vehicle.body6 is not None else None
 
     def add(self, k: int, eta, eta_dot, ref, tau) -> None:
-        eta_l, eta_dot_l, eta_d_l, eta_d_dot_l, eta_d_ddot_l, tau_l, theta_l = self.rows
-        eta_l.append(eta)
-        eta_dot_l.append(eta_dot)
-        eta_d_l.append(ref[0])
-        eta_d_dot_l.append(ref[1])
-        eta_d_ddot_l.append(ref[2])
-        tau_l.append(tau)
-        theta_l.append(self.core.theta_hat)        # replaced by each update, never changed
+        # the estimate used at sample k: replaced by each update, never changed in place
+        self.rows.append((eta, eta_dot, *ref, tau, self.core.theta_hat))
         if self.attitude is not None:
             self.attitude.append(self.vehicle.attitude)
 
     def run_log(self, dt_ns: int, theta_true, info: dict) -> RunLog:
         eta, eta_dot, eta_d, eta_d_dot, eta_d_ddot, tau, theta = (
-            np.array(rows, dtype=float) for rows in self.rows)
+            np.array(column, dtype=float) for column in zip(*self.rows))
         return RunLog(t_ns=np.arange(len(eta), dtype=np.int64) * dt_ns, eta=eta, eta_d=eta_d,
                       tau_body=tau, theta_hat=theta, names=self.core.names,
                       theta_true=theta_true, law_frame=self.core.law_frame, info=info,

@@ -38,6 +38,8 @@ class OdometryLine:
                              f'{delay_steps}')
         self.every, self.delay_steps = every, delay_steps
         self._line: deque[tuple[int, Any]] = deque()
+        if every == 1 and delay_steps == 0:
+            self.push = self._at_once                 # type: ignore[method-assign]
 
     def push(self, k: int, sample: Any) -> tuple[int, Any] | None:
         """Step ``k`` with the measurement ``sample`` of its state: (k_taken, sample) of
@@ -47,3 +49,8 @@ class OdometryLine:
         if self._line and self._line[0][0] + self.delay_steps <= k:
             return self._line.popleft()
         return None
+
+    @staticmethod
+    def _at_once(k: int, sample: Any) -> tuple[int, Any]:
+        """:meth:`push` of a line that passes every sample on at once."""
+        return k, sample
