@@ -121,3 +121,16 @@ def test_auv_sim_engine_flag(tmp_path):
     assert auv_sim(['--law', 'slotine-li', '--plant', 'body', '--duration', '5', '--engine',
                     'lean', '--quiet', '--summary', str(out)]) == 0
     assert '"engine": "offline"' in out.read_text()
+
+
+def test_the_offline_run_and_its_loop_do_not_import_the_batch():
+    """batch.py builds on offline.py and loop.py, never the other way round."""
+    import ast
+    import importlib
+    from pathlib import Path
+
+    for name in ('auv_sim_plant.offline', 'auv_sim_plant.loop'):
+        tree = ast.parse(Path(importlib.import_module(name).__file__).read_text())
+        imported = {n.module for n in ast.walk(tree) if isinstance(n, ast.ImportFrom)}
+        imported |= {a.name for n in ast.walk(tree) if isinstance(n, ast.Import) for a in n.names}
+        assert not {m for m in imported if m and m.split('.')[-1] == 'batch'}, name
