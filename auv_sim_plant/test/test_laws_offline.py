@@ -6,7 +6,7 @@ from auv_adaptive_control.metrics import summarize
 from auv_sim_plant.offline import run_offline
 from auv_sim_plant.scenario import SimConfig
 
-# each test simulates hundreds to thousands of seconds with the general engine
+# each test simulates hundreds to thousands of seconds
 pytestmark = pytest.mark.slow
 
 
