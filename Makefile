@@ -3,7 +3,7 @@
 PYTHON ?= python3
 VENV ?= .venv
 PY := $(VENV)/bin/python
-PACKAGES := ./auv_adaptive_control ./auv_trajectory ./auv_sim_plant
+PACKAGES := ./auv_common ./auv_adaptive_control ./auv_trajectory ./auv_sim_plant
 # ament index of the venv, so `ros2 run`-style lookups (and message definitions) resolve
 export AMENT_PREFIX_PATH := $(abspath $(VENV))
 export ROS_AUTOMATIC_DISCOVERY_RANGE ?= LOCALHOST
@@ -46,7 +46,7 @@ paper-table: install
 	$(PY) bench/paper_table.py --readme README.md
 
 config: venv
-	PYTHONPATH=auv_adaptive_control:auv_sim_plant:auv_trajectory $(PY) -m auv_sim_plant.write_config
+	PYTHONPATH=auv_common:auv_adaptive_control:auv_sim_plant:auv_trajectory $(PY) -m auv_sim_plant.write_config
 
 bench: install
 	$(PY) bench/run_all.py

@@ -9,6 +9,7 @@
   <maintainer email="maintainers@auv-adaptive-control.invalid">AUV adaptive control maintainers</maintainer>
   <license>Apache-2.0</license>
 
+  <exec_depend>auv_common</exec_depend>
   <exec_depend>rclpy</exec_depend>
   <exec_depend>ament_index_python</exec_depend>
   <exec_depend>rosidl_runtime_py</exec_depend>

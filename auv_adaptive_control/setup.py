@@ -12,12 +12,10 @@ setup(
     name=PACKAGE,
     version='0.1.0',
     packages=find_packages(exclude=['test']),
-    package_data={PACKAGE: ['fastdds_profiles.xml']},
     data_files=[
         ('share/ament_index/resource_index/packages', [f'resource/{PACKAGE}']),
         (f'share/{PACKAGE}', ['package.xml']),
         (f'share/{PACKAGE}/config', glob('config/*.yaml')),
-        (f'share/{PACKAGE}/config/thrusters', glob('config/thrusters/*.yaml')),
         (f'share/{PACKAGE}/launch', glob('launch/*_launch.py')),
         (f'lib/{PACKAGE}', NODE_EXECUTABLES),
     ],

@@ -7,6 +7,12 @@
   <maintainer email="maintainers@auv-adaptive-control.invalid">AUV adaptive control maintainers</maintainer>
   <license>Apache-2.0</license>
 
+  <exec_depend>auv_common</exec_depend>
+  <exec_depend>launch</exec_depend>
+  <exec_depend>launch_ros</exec_depend>
+  <exec_depend>ament_index_python</exec_depend>
+  <exec_depend>std_srvs</exec_depend>
+  <exec_depend>diagnostic_msgs</exec_depend>
   <exec_depend>auv_adaptive_control</exec_depend>
   <exec_depend>auv_trajectory</exec_depend>
   <exec_depend>rclpy</exec_depend>

@@ -7,7 +7,7 @@
   <maintainer email="maintainers@auv-adaptive-control.invalid">AUV adaptive control maintainers</maintainer>
   <license>Apache-2.0</license>
 
-  <exec_depend>auv_adaptive_control</exec_depend>
+  <exec_depend>auv_common</exec_depend>
   <exec_depend>rclpy</exec_depend>
   <exec_depend>builtin_interfaces</exec_depend>
   <exec_depend>geometry_msgs</exec_depend>

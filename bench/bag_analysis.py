@@ -59,7 +59,7 @@ def analyze_command(bag: Path, out: Path) -> float:
 
 def in_process(bag: Path) -> float:
     from auv_adaptive_control.bag.analysis import run_data_from_bag
-    from auv_adaptive_control.metrics import summarize
+    from auv_common.core.metrics import summarize
     t = time.perf_counter()
     summarize(run_data_from_bag(bag).log)
     return time.perf_counter() - t

@@ -109,7 +109,7 @@ def header_stamp_ns(data: bytes) -> int:
 def loop_timing(bag: Path, namespace: str = 'auv') -> dict[str, Any]:
     """Rate, on-time share, latency and transport times of the loop recorded in ``bag``."""
     from auv_adaptive_control.bag.reader import BagReader, decode
-    from auv_adaptive_control.timebase import stamp_to_ns
+    from auv_common.core.timebase import stamp_to_ns
 
     odom_topic, cmd_topic = f'/{namespace}/odom', f'/{namespace}/cmd_wrench'
     odom: list[tuple[int, int, int]] = []      # (stamp, publish, receive) ns

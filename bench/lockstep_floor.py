@@ -59,7 +59,7 @@ def pong_main(args) -> int:
     from nav_msgs.msg import Odometry
     from rclpy.executors import ExternalShutdownException
 
-    from auv_adaptive_control import qos
+    from auv_common.ros import qos
     node, ex = _node('floor_pong')
     _, answer = _payloads(args.payload == 'raw')
     pub = node.create_publisher(WrenchStamped, PONG_TOPIC, qos.LOOP)
@@ -84,7 +84,7 @@ def ping_main(args) -> int:
     from geometry_msgs.msg import WrenchStamped
     from nav_msgs.msg import Odometry
 
-    from auv_adaptive_control import qos
+    from auv_common.ros import qos
     result: dict = {'payload': args.payload, 'pinned': args.pinned, 'count': args.count}
     deadline = time.monotonic() + args.timeout
     node, ex = _node('floor_ping')

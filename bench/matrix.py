@@ -28,8 +28,8 @@ from typing import Any
 import numpy as np
 
 from auv_adaptive_control.controller_config import CONTROLLER_PARAMETERS
-from auv_adaptive_control.frames import world_to_body
-from auv_adaptive_control.metrics import summarize
+from auv_common.core.frames import world_to_body
+from auv_common.core.metrics import summarize
 from auv_adaptive_control.slotine_li import SLOTINE_LI_GAMMA_RECOMMENDED
 from auv_sim_plant.config import PLANT_PARAMETERS, true_plant
 from auv_sim_plant.offline import SimulationDiverged, run_offline
@@ -158,7 +158,7 @@ def excitation(case: Case, log) -> dict[str, float]:
     sqrt((W^-1)_ii) is the relative error of parameter i that 1 N of force error would
     leave; well below 0.05 means the path tells it apart from the others, large means it
     is unexcited or collinear (e.g. linear vs quadratic damping at near-constant speed)."""
-    from auv_adaptive_control.reference import ReferenceSample
+    from auv_common.core.reference import ReferenceSample
     law = CONTROLLER_PARAMETERS.build_from(case.config.node_parameters()['controller']).law
     true = np.asarray(log.theta_true)
     scale = np.maximum(np.abs(true), np.mean(np.abs(true)))

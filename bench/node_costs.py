@@ -47,11 +47,11 @@ def measure(calls: int, repeats: int) -> dict[str, float]:
     from rclpy.parameter import Parameter
     from rclpy.serialization import deserialize_message, serialize_message
 
-    from auv_adaptive_control import frames
+    from auv_common.core import frames
     from auv_adaptive_control.controller_node import ControllerNode
-    from auv_adaptive_control.messages import (fill_odometry, fill_wrench, odometry_bytes,
-                                               reference_bytes, wrench_bytes)
-    from auv_adaptive_control.reference import ReferenceSample
+    from auv_common.ros.messages import (fill_odometry, fill_wrench, odometry_bytes,
+                                         reference_bytes, wrench_bytes)
+    from auv_common.core.reference import ReferenceSample
     from auv_sim_plant.plant_node import PlantNode
 
     n = calls * repeats

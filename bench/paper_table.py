@@ -14,7 +14,7 @@ import sys
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
-from auv_adaptive_control.metrics import summarize
+from auv_common.core.metrics import summarize
 from auv_sim_plant.offline import run_offline
 from auv_sim_plant.scenario import SimConfig
 

@@ -58,7 +58,7 @@ def pong_main(args) -> int:
     from rclpy.executors import ExternalShutdownException
     from rclpy.node import Node
 
-    from auv_adaptive_control import qos
+    from auv_common.ros import qos
 
     rclpy.init()
     node = Node('bench_pong')
@@ -99,9 +99,9 @@ def ping_main(args) -> int:
     from nav_msgs.msg import Odometry
     from rclpy.node import Node
 
-    from auv_adaptive_control import qos
-    from auv_adaptive_control.messages import fill_odometry
-    from auv_adaptive_control.timebase import stamp_to_ns
+    from auv_common.ros import qos
+    from auv_common.ros.messages import fill_odometry
+    from auv_common.core.timebase import stamp_to_ns
 
     t_start = time.monotonic()
     deadline = t_start + args.timeout

@@ -16,7 +16,7 @@ from concurrent.futures import ProcessPoolExecutor
 
 from common import table_command
 
-from auv_adaptive_control.metrics import summarize
+from auv_common.core.metrics import summarize
 from auv_sim_plant.offline import SimulationDiverged, run_offline
 from auv_sim_plant.scenario import SimConfig
 

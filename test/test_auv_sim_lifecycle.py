@@ -18,7 +18,7 @@ from pathlib import Path
 
 import pytest
 
-from auv_adaptive_control.metrics import max_abs_difference, summarize
+from auv_common.core.metrics import max_abs_difference, summarize
 from auv_sim_plant.dds_run import run_dds
 from auv_sim_plant.offline import run_offline
 from auv_sim_plant.scenario import SimConfig

@@ -21,7 +21,7 @@ from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from std_msgs.msg import Bool
 from std_srvs.srv import Trigger
 
-from auv_adaptive_control import qos
+from auv_common.ros import qos
 from auv_sim_plant.processes import parameters_yaml, ros_environment, start_node
 from process_waits import wait_until
 from test_fault_injection import Observer

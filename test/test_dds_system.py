@@ -10,7 +10,7 @@ import sys
 import numpy as np
 import pytest
 
-from auv_adaptive_control.metrics import max_abs_difference, summarize
+from auv_common.core.metrics import max_abs_difference, summarize
 from auv_sim_plant.dds_run import run_dds
 from auv_sim_plant.offline import run_offline
 from auv_sim_plant.scenario import SimConfig
@@ -100,7 +100,7 @@ def test_lockstep_body6_at_a_sensor_rate_equals_offline(tmp_path, domain_id):
     offline run's measurement of that step, its command the one offline applies once the
     sample has arrived, to 1e-9; the odometry carries the vehicle's roll and pitch."""
     from auv_adaptive_control.bag.reader import BagReader
-    from auv_adaptive_control.messages import odometry_fields
+    from auv_common.ros.messages import odometry_fields
     from auv_sim_plant.dds_run import published_sample_steps
 
     cfg = SimConfig(scenario='paper-circle', plant='body6', law='slotine-li', start='origin',

@@ -31,11 +31,12 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter
 from rclpy.serialization import serialize_message
 
-from auv_adaptive_control import frames, qos
+from auv_common.core import frames
+from auv_common.ros import qos
 from auv_adaptive_control.bag import BagReader
 from auv_adaptive_control.bag.reader import decode
-from auv_adaptive_control.messages import wrench_vector
-from auv_adaptive_control.timebase import stamp_to_ns
+from auv_common.ros.messages import wrench_vector
+from auv_common.core.timebase import stamp_to_ns
 from auv_sim_plant.dds_run import run_metadata
 from auv_sim_plant.processes import NodeProcess, parameters_yaml, ros_environment, start_node
 from auv_sim_plant.scenario import SimConfig
@@ -421,7 +422,7 @@ def test_realtime_plant_starts_its_clock_with_the_first_command(ctx118):
     """In real time the plant sends t = 0, again after resend_period, and starts stepping
     on its wall timer once a first command has come, whatever its stamp (another
     controller may stamp its commands with its own clock)."""
-    from auv_adaptive_control.messages import wrench_bytes
+    from auv_common.ros.messages import wrench_bytes
     from auv_sim_plant.plant_node import PlantNode
     node = PlantNode(context=ctx118, parameter_overrides=[
         Parameter('clock_mode', value='realtime'), Parameter('dt', value=0.01)])

@@ -10,7 +10,7 @@ from pathlib import Path
 
 import pytest
 
-from auv_adaptive_control import topics
+from auv_common.ros import topics
 from auv_adaptive_control.allocator_node import ACHIEVABLE, NORMALIZED, SETPOINTS
 
 LAYOUT = Path(__file__).resolve().parents[1] / 'docs' / 'foxglove' / 'auv_layout.json'

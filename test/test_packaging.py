@@ -80,15 +80,29 @@ def test_installed_yaml_declares_exactly_the_node_defaults(package, filename, sp
     spec.build(values)                         # and they are valid
 
 
-def test_launch_file_is_installed_and_names_real_executables():
-    launch = Path(get_package_share_directory('auv_adaptive_control')) / 'launch' / 'sim_launch.py'
+def _launch_text(package: str, name: str) -> str:
+    launch = Path(get_package_share_directory(package)) / 'launch' / name
     text = launch.read_text()
     compile(text, str(launch), 'exec')
+    return text
+
+
+def test_launch_file_is_installed_and_names_real_executables():
+    text = _launch_text('auv_sim_plant', 'sim_launch.py')
     for package, executable in EXECUTABLES:
         assert f"package='{package}', executable='{executable}'" in text
+    assert 'sim_launch.py' in _launch_text('auv_sim_plant', 'vehicle_launch.py')
 
 
-@pytest.mark.parametrize('package', ['auv_adaptive_control', 'auv_sim_plant', 'auv_trajectory'])
+def test_the_controller_launch_starts_only_its_own_package():
+    text = _launch_text('auv_adaptive_control', 'controller_launch.py')
+    for executable in ('controller_node', 'allocator_node', 'recorder_node'):
+        assert f"executable='{executable}'" in text
+    assert "package='auv_sim_plant'" not in text and "package='auv_trajectory'" not in text
+
+
+@pytest.mark.parametrize('package', ['auv_common', 'auv_adaptive_control', 'auv_sim_plant',
+                                     'auv_trajectory'])
 def test_package_xml_is_format_3_ament_python(package):
     root = ET.parse(Path(get_package_share_directory(package)) / 'package.xml').getroot()
     assert root.get('format') == '3' and root.findtext('name') == package
@@ -103,7 +117,7 @@ def test_package_xml_is_format_3_ament_python(package):
 # launch_ros; rosidl_runtime_py is a core package, ros-jazzy-rosidl-runtime-py) and
 # rosdep/python.yaml (the python3-* and pip keys; python3-rosbags-pip and
 # mcap-ros2-support are pip keys). There is no key for plain mcap, nor for zstandard.
-OWN_PACKAGES = {'auv_adaptive_control', 'auv_sim_plant', 'auv_trajectory'}
+OWN_PACKAGES = {'auv_common', 'auv_adaptive_control', 'auv_sim_plant', 'auv_trajectory'}
 ROS_PACKAGES = {'rclpy', 'ament_index_python', 'rosidl_runtime_py', 'rcl_interfaces',
                 'builtin_interfaces',
                 'rosgraph_msgs', 'std_msgs', 'geometry_msgs', 'nav_msgs', 'trajectory_msgs',

@@ -16,7 +16,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .validation import choice, finite_scalar, finite_vector
+from auv_common.core.validation import choice, finite_scalar, finite_vector
 
 MODES = ('none', 'projection', 'leakage', 'deadzone')
 MAX_PROJECTION_FACTOR = 100.0

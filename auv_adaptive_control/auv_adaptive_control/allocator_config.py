@@ -4,10 +4,10 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any, Mapping
 
-from .allocation import Allocator
-from .parameters import NodeParameters, ParamSpec
-from .thrusters import PRESETS, layout
-from .validation import finite_scalar
+from auv_common.core.allocation import Allocator
+from auv_common.core.parameters import NodeParameters, ParamSpec
+from auv_common.core.thrusters import PRESETS, layout
+from auv_common.core.validation import finite_scalar
 
 
 @dataclass(frozen=True)

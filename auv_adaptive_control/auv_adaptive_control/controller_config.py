@@ -8,11 +8,11 @@ from .adaptation import MODES as ADAPTATION_MODES
 from .adaptation import AdaptationParams, projection_bounds
 from .gain_rule import MAX_PERIOD, gains_for_rate
 from .law import GAMMA_PRESETS, PAPER_K_D, PAPER_LAMBDA, PaperLawParams
-from .parameters import NodeParameters, ParamSpec
-from .safety import InputLimits
+from auv_common.core.parameters import NodeParameters, ParamSpec
+from auv_common.core.input_checks import InputLimits
 from .slotine_li import SLOTINE_LI_GAMMA_RECOMMENDED, PDParams, SlotineLiParams
-from .timebase import to_ns
-from .validation import choice, finite_scalar, finite_vector
+from auv_common.core.timebase import to_ns
+from auv_common.core.validation import choice, finite_scalar, finite_vector
 
 # Table 1: the vehicle the controller is told about (scaled by alpha0_fraction at start)
 NOMINAL_MASS = (100.0, 109.0, 125.0, 28.8)

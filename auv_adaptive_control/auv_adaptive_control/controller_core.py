@@ -7,9 +7,9 @@ from __future__ import annotations
 import numpy as np
 
 from .controller_config import ControllerNodeConfig
-from .frames import rotate_to_body, world_to_body
+from auv_common.core.frames import rotate_to_body, world_to_body
 from .law import AdaptiveController, LawOutput, PaperLawParams
-from .reference import ReferenceSample
+from auv_common.core.reference import ReferenceSample
 
 # beyond these the law or the estimate has overflowed (no physical vehicle is near them):
 # the update is reverted and adaptation frozen (ControllerCore.step_values)

@@ -29,7 +29,7 @@ from typing import Sequence
 
 import numpy as np
 
-from .validation import finite_scalar, finite_vector
+from auv_common.core.validation import finite_scalar, finite_vector
 
 GAIN_MARGIN = 2.0
 MAX_PERIOD = 10.0                # s

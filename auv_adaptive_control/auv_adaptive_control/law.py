@@ -13,9 +13,9 @@ from typing import Any, Callable
 
 import numpy as np
 
-from .frames import wrap_angle
-from .reference import ReferenceSample
-from .validation import finite_vector
+from auv_common.core.frames import wrap_angle
+from auv_common.core.reference import ReferenceSample
+from auv_common.core.validation import finite_vector
 
 PAPER_PARAM_NAMES: tuple[str, ...] = ('m11', 'd11', 'm22', 'd22', 'm33', 'd33', 'm44', 'd44')
 # Table 1: masses and the quadratic damping coefficients (the regressor's columns)

@@ -21,7 +21,7 @@ from rclpy.parameter import parameter_value_to_python
 from rclpy.parameter_client import AsyncParameterClient
 from rclpy.qos import qos_profile_parameter_events
 
-from . import topics
+from auv_common.ros import topics
 
 SCAN_PERIOD_S = 0.5
 CALL_TIMEOUT_S = 2.0

@@ -44,16 +44,17 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from rclpy.event_handler import QoSSubscriptionEventType
 from rclpy.signals import SignalHandlerOptions
 
-from . import __version__, qos, topics
+from auv_common.ros import qos, topics
+from . import __version__
 from .bag.reader import BagError, message_class
 from .bag.writer import BagWriter, message_definition, qos_profile_map, type_hash
 from .bag.writer_thread import ThreadedBagWriter
 from .parameter_snapshot import ParameterSnapshotReader, Snapshot, own_parameters
-from .parameters import NodeParameters, ParamSpec
+from auv_common.core.parameters import NodeParameters, ParamSpec
 from .recorder_core import (RELIABLE_VOLATILE, RequestedQos, TopicLoss, TopicSelection,
                             loss_summary, recording_record, requested_qos)
-from .ros_parameters import declare
-from .validation import choice, finite_scalar
+from auv_common.ros.ros_parameters import declare
+from auv_common.core.validation import choice, finite_scalar
 
 WAIT_S = 0.1            # longest wait of the loop: how soon a stop request is seen
 DRAIN_BUDGET_S = 0.5    # at stop, time allowed to take messages DDS already delivered

@@ -14,10 +14,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .frames import world_to_body
+from auv_common.core.frames import world_to_body
 from .law import PAPER_K_D, PAPER_LAMBDA, LawOutput, tracking_errors
-from .reference import ReferenceSample
-from .validation import finite_vector
+from auv_common.core.reference import ReferenceSample
+from auv_common.core.validation import finite_vector
 
 SLOTINE_LI_PARAM_NAMES: tuple[str, ...] = ('m11', 'm22', 'm33', 'm44', 'Xu', 'Yv', 'Zw', 'Nr',
                                            'Xuu', 'Yvv', 'Zww', 'Nrr')

@@ -10,10 +10,10 @@ from nav_msgs.msg import Odometry
 from rclpy.serialization import serialize_message
 from trajectory_msgs.msg import MultiDOFJointTrajectory, MultiDOFJointTrajectoryPoint
 
-from auv_adaptive_control import messages
+from auv_common.ros import messages
 from auv_adaptive_control.bag import bulk
 from auv_adaptive_control.bag.analysis import pair_estimates
-from auv_adaptive_control.reference import ReferenceSample
+from auv_common.core.reference import ReferenceSample
 
 RNG = np.random.default_rng(7)
 FRAMES = [('odom_ned', 'base_link_frd'), ('odom', 'base_link'), ('map', 'auv/base_link'),

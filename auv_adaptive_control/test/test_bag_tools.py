@@ -35,12 +35,12 @@ from rclpy.serialization import deserialize_message, serialize_message
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import String
 
-from auv_adaptive_control import qos
+from auv_common.ros import qos
 from auv_adaptive_control.bag import BagWriter, qos_profile_map
 from auv_adaptive_control.bag.analysis import run_data_from_bag, run_log_from_bag
 from auv_adaptive_control.bag.cli import Progress, main as cli_main
-from auv_adaptive_control.metrics import max_abs_difference, summarize
-from auv_adaptive_control.timebase import stamp_to_ns
+from auv_common.core.metrics import max_abs_difference, summarize
+from auv_common.core.timebase import stamp_to_ns
 
 PACKAGE_ROOT = Path(__file__).resolve().parents[1]          # .../auv_adaptive_control
 LOCKSTEP_DOMAIN = 94                                         # this module's domains: 94, 95

@@ -30,7 +30,7 @@ from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 from trajectory_msgs.msg import MultiDOFJointTrajectory, MultiDOFJointTrajectoryPoint
 
-from auv_adaptive_control import qos, topics
+from auv_common.ros import qos, topics
 from auv_adaptive_control.bag import (BagError, BagReader, BagWriteError, BagWriter, decode,
                                       qos_profile_map, repair, type_hash)
 from auv_adaptive_control.bag.cli import main as cli_main

@@ -8,7 +8,7 @@ import pytest
 
 from auv_adaptive_control.controller_config import CONTROLLER_PARAMETERS
 from auv_adaptive_control.controller_core import ControllerCore
-from auv_adaptive_control.reference import ReferenceSample
+from auv_common.core.reference import ReferenceSample
 
 DT_NS = 10_000_000
 

@@ -14,11 +14,11 @@ from rclpy.parameter import Parameter
 from rclpy.serialization import serialize_message
 from std_msgs.msg import Bool
 
-from auv_adaptive_control import frames
+from auv_common.core import frames
 from auv_adaptive_control.controller_node import ControllerNode
-from auv_adaptive_control.messages import fill_odometry, reference_message, wrench_vector
-from auv_adaptive_control.reference import ReferenceSample
-from auv_adaptive_control.timebase import ns_to_stamp
+from auv_common.ros.messages import fill_odometry, reference_message, wrench_vector
+from auv_common.core.reference import ReferenceSample
+from auv_common.core.timebase import ns_to_stamp
 
 # the law overflows on 1e300-sized inputs: expected, the node must cope
 pytestmark = [pytest.mark.filterwarnings('ignore::RuntimeWarning'), pytest.mark.dds]
@@ -217,7 +217,7 @@ def test_bad_quaternion_in_an_enu_frame_is_rejected(make_node, q):
 
 def test_plant_restart_under_sim_time_starts_a_new_time_history(make_node):
     """The in-process reproducer of test_fault_injection's plant restart."""
-    from auv_adaptive_control.messages import fill_odometry as fill
+    from auv_common.ros.messages import fill_odometry as fill
 
     def odom(t_ns):
         msg = Odometry()

@@ -5,7 +5,7 @@ import pytest
 
 from auv_adaptive_control.law import (GAMMA_PRESETS, PAPER_ALPHA_TRUE, AdaptiveController,
                                       PaperLawParams, paper_law, paper_regressor)
-from auv_adaptive_control.reference import ReferenceSample, ReferenceWindow
+from auv_common.core.reference import ReferenceSample, ReferenceWindow
 
 
 def ref(eta=(1.0, 2.0, 3.0, 0.5), d=(0.1, -0.2, 1.0, 0.01), dd=(-0.01, 0.02, 0.0, 0.0)):

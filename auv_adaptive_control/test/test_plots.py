@@ -12,7 +12,7 @@ import pytest
 
 from auv_adaptive_control.bag.analysis import RunData
 from auv_adaptive_control.law import PAPER_ALPHA_TRUE, PAPER_PARAM_NAMES
-from auv_adaptive_control.metrics import RunLog
+from auv_common.core.metrics import RunLog
 
 plots = pytest.importorskip('auv_adaptive_control.bag.plots')
 pytest.importorskip('matplotlib')

@@ -15,7 +15,7 @@ from rclpy.qos import DurabilityPolicy
 from rclpy.serialization import serialize_message
 from std_msgs.msg import String
 
-from auv_adaptive_control import qos, topics
+from auv_common.ros import qos, topics
 from auv_adaptive_control.bag import BagReader, BagWriter
 from auv_adaptive_control.bag.writer_thread import ThreadedBagWriter
 from auv_adaptive_control.parameter_snapshot import own_parameters

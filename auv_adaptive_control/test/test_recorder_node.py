@@ -38,7 +38,8 @@ from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Bool, Float64MultiArray, String
 from trajectory_msgs.msg import MultiDOFJointTrajectory, MultiDOFJointTrajectoryPoint
 
-from auv_adaptive_control import __version__, qos, topics
+from auv_common.ros import qos, topics
+from auv_adaptive_control import __version__
 from auv_adaptive_control.bag import (BagError, BagReader, decode, qos_profile_map, repair,
                                       type_hash)
 from auv_adaptive_control.bag.cli import main as cli_main

@@ -6,9 +6,9 @@ import pytest
 from hypothesis import given, settings, strategies as st
 
 from auv_adaptive_control.adaptation import AdaptationParams, projection_bounds
-from auv_adaptive_control.frames import body_to_world, world_to_body
+from auv_common.core.frames import body_to_world, world_to_body
 from auv_adaptive_control.law import AdaptiveController
-from auv_adaptive_control.reference import ReferenceSample
+from auv_common.core.reference import ReferenceSample
 from auv_adaptive_control.slotine_li import (SlotineLiParams, reference_velocities,
                                              slotine_li_regressor)
 from auv_sim_plant.dynamics import PlantParams, rk4_step

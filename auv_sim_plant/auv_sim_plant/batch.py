@@ -30,16 +30,16 @@ from typing import Any, Callable, Sequence
 
 import numpy as np
 
-from auv_adaptive_control import frames
+from auv_common.core import frames
 from auv_adaptive_control.controller_core import paper_law_rows
-from auv_adaptive_control.frames import (ARRAY_MATH, cs_to_body, cs_to_world, quaternion_to_yaw,
-                                         rotate_to_body, rotate_to_world, yaw_to_quaternion)
+from auv_common.core.frames import (ARRAY_MATH, cs_to_body, cs_to_world, quaternion_to_yaw,
+                                    rotate_to_body, rotate_to_world, yaw_to_quaternion)
 from auv_adaptive_control.law import (AdaptiveController, paper_law_axis, paper_law_values,
                                       tracking_errors)
-from auv_adaptive_control.metrics import (AXES, RMS_AFTER_S, SETTLE_THRESHOLDS, TAU_SAMPLE_S,
-                                          RunLog, summarize)
-from auv_adaptive_control.reference import ReferenceSample
-from auv_adaptive_control.timebase import seconds
+from auv_common.core.metrics import (AXES, RMS_AFTER_S, SETTLE_THRESHOLDS, TAU_SAMPLE_S, RunLog,
+                                     summarize)
+from auv_common.core.reference import ReferenceSample
+from auv_common.core.timebase import seconds
 from auv_trajectory.trajectories import sample_values
 
 from .config import true_plant

@@ -20,10 +20,10 @@ from typing import Any, Sequence
 
 from auv_adaptive_control.adaptation import MODES as ADAPTATION_MODES
 from auv_adaptive_control.controller_config import LAWS, SATURATION_PRESETS
-from auv_adaptive_control.metrics import summarize
-from auv_adaptive_control.outputs import missing_parent
-from auv_adaptive_control.ros_domain import domain_id_warning, resolve_domain_id
-from auv_adaptive_control.timebase import to_ns
+from auv_common.core.metrics import summarize
+from auv_common.core.outputs import missing_parent
+from auv_common.ros.ros_domain import domain_id_warning, resolve_domain_id
+from auv_common.core.timebase import to_ns
 from auv_trajectory.config import TRAJECTORY_PARAMETERS
 from auv_trajectory.trajectories import SCENARIOS
 

@@ -6,11 +6,11 @@ from typing import Any, Mapping
 
 import numpy as np
 
-from auv_adaptive_control.parameters import NodeParameters, ParamSpec
-from auv_adaptive_control.thrusters import ThrusterLayout, layout
-from auv_adaptive_control.timebase import seconds, to_ns
-from auv_adaptive_control.topics import LOOP_RELIABILITY
-from auv_adaptive_control.validation import choice, finite_scalar, finite_vector
+from auv_common.core.parameters import NodeParameters, ParamSpec
+from auv_common.core.thrusters import ThrusterLayout, layout
+from auv_common.core.timebase import seconds, to_ns
+from auv_common.ros.topics import LOOP_RELIABILITY
+from auv_common.core.validation import choice, finite_scalar, finite_vector
 
 from .disturbances import (MAX_SEED, NO_MISMATCH, DisturbanceParams, Disturbances,
                            apply_mismatch, mismatch_factors)

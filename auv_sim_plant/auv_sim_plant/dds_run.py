@@ -16,7 +16,7 @@ from pathlib import Path
 from typing import Callable, Mapping
 
 from auv_adaptive_control import __version__
-from auv_adaptive_control.metrics import RunLog
+from auv_common.core.metrics import RunLog
 
 from .processes import (LOOP_PAIR, NodeProcess, parameters_yaml, ros_environment, start_node,
                         start_reaper, wait_any_exit)

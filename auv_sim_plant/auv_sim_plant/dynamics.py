@@ -17,9 +17,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from auv_adaptive_control.frames import (body_to_world, cs_to_body, cs_to_world,
-                                         rotate_to_body, world_to_body)
-from auv_adaptive_control.validation import choice, finite_vector
+from auv_common.core.frames import (body_to_world, cs_to_body, cs_to_world, rotate_to_body,
+                                    world_to_body)
+from auv_common.core.validation import choice, finite_vector
 
 PLANT_MODELS = ('paper', 'body')
 # Table 1

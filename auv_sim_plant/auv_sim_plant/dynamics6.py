@@ -20,7 +20,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from auv_adaptive_control.validation import finite_scalar, finite_vector
+from auv_common.core.validation import finite_scalar, finite_vector
 
 GRAVITY = 9.81
 

@@ -24,11 +24,11 @@ import time
 
 import numpy as np
 
-from auv_adaptive_control import frames
-from auv_adaptive_control.allocation import controller_wrench6
+from auv_common.core import frames
+from auv_common.core.allocation import controller_wrench6
 from auv_adaptive_control.controller_core import ControllerCore
-from auv_adaptive_control.metrics import RunLog
-from auv_adaptive_control.timebase import seconds
+from auv_common.core.metrics import RunLog
+from auv_common.core.timebase import seconds
 from auv_trajectory.trajectories import sample
 
 from .config import make_disturbances, true_plant

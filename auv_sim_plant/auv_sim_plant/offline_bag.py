@@ -13,15 +13,13 @@ from pathlib import Path
 
 import numpy as np
 
-from auv_adaptive_control import qos, topics
+from auv_common.ros import qos, topics
 from auv_adaptive_control.bag import BagWriter, qos_profile_map
-from auv_adaptive_control.cdr import CDR_LE
-from auv_adaptive_control.frames import (ARRAY_MATH, BODY_FRAME, WORLD_FRAME,
-                                         rotate_to_body)
-from auv_adaptive_control.messages import (alpha_hat_bytes, odometry_bytes, reference_bytes,
-                                           wrench_bytes)
-from auv_adaptive_control.metrics import RunLog
-from auv_adaptive_control.reference import ReferenceSample
+from auv_common.ros.cdr import CDR_LE
+from auv_common.core.frames import ARRAY_MATH, BODY_FRAME, WORLD_FRAME, rotate_to_body
+from auv_common.ros.messages import (alpha_hat_bytes, odometry_bytes, reference_bytes, wrench_bytes)
+from auv_common.core.metrics import RunLog
+from auv_common.core.reference import ReferenceSample
 
 from .dds_run import run_metadata
 from .scenario import SimConfig

@@ -64,12 +64,13 @@ from rclpy.node import Node
 from rclpy.task import Future
 from rosgraph_msgs.msg import Clock
 
-from auv_adaptive_control import frames, qos, topics
-from auv_adaptive_control.allocation import controller_wrench6
-from auv_adaptive_control.messages import odometry_bytes, wrench_fields
-from auv_adaptive_control.node_main import run_node, wait_for_acks
-from auv_adaptive_control.ros_parameters import declare
-from auv_adaptive_control.timebase import ns_to_stamp, seconds
+from auv_common.core import frames
+from auv_common.ros import qos, topics
+from auv_common.core.allocation import controller_wrench6
+from auv_common.ros.messages import odometry_bytes, wrench_fields
+from auv_common.ros.node_main import run_node, wait_for_acks
+from auv_common.ros.ros_parameters import declare
+from auv_common.core.timebase import ns_to_stamp, seconds
 
 from .config import PLANT_PARAMETERS, PlantNodeConfig, make_disturbances, true_plant
 from .dynamics import initial_state, pose_and_body_twist_values, rk4_values

@@ -20,7 +20,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Callable, Mapping
 
-from auv_adaptive_control.dds_profile import with_profile
+from auv_common.ros.dds_profile import with_profile
 
 NODE_MODULES = {
     'trajectory': 'auv_trajectory.trajectory_node',

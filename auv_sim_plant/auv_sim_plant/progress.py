@@ -11,7 +11,7 @@ import sys
 import time
 from typing import Any, TextIO
 
-from auv_adaptive_control.dds_profile import with_profile
+from auv_common.ros.dds_profile import with_profile
 
 REFRESH_S = 0.5
 

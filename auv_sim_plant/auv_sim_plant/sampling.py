@@ -8,7 +8,7 @@ from __future__ import annotations
 from collections import deque
 from typing import Any
 
-from auv_adaptive_control.validation import finite_scalar
+from auv_common.core.validation import finite_scalar
 
 MAX_DELAY_S = 10.0
 

@@ -9,8 +9,8 @@ from dataclasses import asdict, dataclass, field
 from typing import Any
 
 from auv_adaptive_control.controller_config import CONTROLLER_PARAMETERS, LAW_CLASSES
-from auv_adaptive_control.topics import LOOP_RELIABILITY
-from auv_adaptive_control.validation import choice, finite_scalar, finite_vector
+from auv_common.ros.topics import LOOP_RELIABILITY
+from auv_common.core.validation import choice, finite_scalar, finite_vector
 from auv_trajectory.config import TRAJECTORY_PARAMETERS
 from auv_trajectory.trajectories import SCENARIOS, sample
 

@@ -19,8 +19,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from auv_adaptive_control.thrusters import ThrusterLayout
-from auv_adaptive_control.validation import finite_scalar
+from auv_common.core.thrusters import ThrusterLayout
+from auv_common.core.validation import finite_scalar
 
 MAX_TIME_CONSTANT = 10.0      # s
 

@@ -5,8 +5,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from auv_adaptive_control.allocation import Allocator, controller_wrench6
-from auv_adaptive_control.thrusters import DOFS, layout
+from auv_common.core.allocation import Allocator, controller_wrench6
+from auv_common.core.thrusters import DOFS, layout
 
 from .dynamics6 import VEHICLES, Body6Params, initial_state, rk4_step
 from .thruster_model import ThrusterPlant

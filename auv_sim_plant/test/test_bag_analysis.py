@@ -15,14 +15,14 @@ from nav_msgs.msg import Odometry
 from rclpy.serialization import serialize_message
 from std_msgs.msg import String
 
-from auv_adaptive_control import messages, qos, topics
+from auv_common.ros import messages, qos, topics
 from auv_adaptive_control.bag import BagReader, BagWriter, qos_profile_map
 from auv_adaptive_control.bag.cli import main as bag_main
 from auv_adaptive_control.controller_config import LAWS
 from auv_adaptive_control.controller_core import ControllerCore
-from auv_adaptive_control.frames import ARRAY_MATH, WORLD_FRAME, rotate_to_body
-from auv_adaptive_control.metrics import max_abs_difference, summarize
-from auv_adaptive_control.reference import ReferenceSample
+from auv_common.core.frames import ARRAY_MATH, WORLD_FRAME, rotate_to_body
+from auv_common.core.metrics import max_abs_difference, summarize
+from auv_common.core.reference import ReferenceSample
 from auv_sim_plant.offline import run_offline
 from auv_sim_plant.offline_bag import WINDOW_POINTS, write_offline_bag
 from auv_sim_plant.scenario import SimConfig

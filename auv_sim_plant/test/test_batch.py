@@ -3,7 +3,7 @@ the general engine, the ControllerCore as the node runs it, computes."""
 import numpy as np
 import pytest
 
-from auv_adaptive_control.metrics import max_abs_difference, summarize
+from auv_common.core.metrics import max_abs_difference, summarize
 from auv_sim_plant.batch import run_batch, unsupported
 from auv_sim_plant.cli import main as auv_sim
 from auv_sim_plant.offline import SimulationDiverged, run_offline

@@ -16,10 +16,10 @@ from nav_msgs.msg import Odometry
 from rclpy.parameter import Parameter
 from rclpy.serialization import deserialize_message
 
-from auv_adaptive_control import frames
+from auv_common.core import frames
 from auv_adaptive_control.controller_config import CONTROLLER_PARAMETERS
 from auv_adaptive_control.controller_core import ControllerCore
-from auv_adaptive_control.timebase import seconds
+from auv_common.core.timebase import seconds
 from auv_sim_plant.cli import attach_negative_values, build_parser, config_from_args
 from auv_sim_plant.cli import main as auv_sim
 from auv_sim_plant.config import PLANT_PARAMETERS, make_disturbances, true_plant

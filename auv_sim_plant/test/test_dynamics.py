@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 from hypothesis import given, settings, strategies as st
 
-from auv_adaptive_control.frames import ARRAY_MATH, body_to_world
+from auv_common.core.frames import ARRAY_MATH, body_to_world
 from auv_sim_plant.dynamics import (PlantParams, derivative, initial_state,
                                     pose_and_body_twist, rk4, rk4_step, stacked_rk4)
 

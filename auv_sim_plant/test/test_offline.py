@@ -2,7 +2,7 @@
 import numpy as np
 import pytest
 
-from auv_adaptive_control.metrics import summarize
+from auv_common.core.metrics import summarize
 from auv_sim_plant.cli import main as auv_sim
 from auv_sim_plant.offline import run_offline
 from auv_sim_plant.scenario import SimConfig

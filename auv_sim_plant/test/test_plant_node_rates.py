@@ -12,8 +12,8 @@ from nav_msgs.msg import Odometry
 from rclpy.parameter import Parameter
 from rclpy.serialization import deserialize_message
 
-from auv_adaptive_control.messages import odometry_roll_pitch, wrench_bytes
-from auv_adaptive_control.timebase import stamp_to_ns
+from auv_common.ros.messages import odometry_roll_pitch, wrench_bytes
+from auv_common.core.timebase import stamp_to_ns
 
 os.environ.setdefault('AMENT_PREFIX_PATH', sys.prefix)
 os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
@@ -119,7 +119,7 @@ def test_bad_rates_and_6dof_options_are_refused(overrides, words):
 def test_thrusters_drive_the_plant_through_the_thruster_model(ctx):
     from std_msgs.msg import Float64MultiArray
 
-    from auv_adaptive_control.thrusters import layout
+    from auv_common.core.thrusters import layout
     from auv_sim_plant.dynamics import initial_state, rk4_values
     from auv_sim_plant.thruster_model import ThrusterPlant, ThrusterPlantParams
     from auv_sim_plant.vehicle import FOUR_DOF_ROWS

@@ -4,8 +4,8 @@ import math
 import numpy as np
 import pytest
 
-from auv_adaptive_control.allocation import Allocator
-from auv_adaptive_control.thrusters import layout
+from auv_common.core.allocation import Allocator
+from auv_common.core.thrusters import layout
 from auv_sim_plant.thruster_model import ThrusterPlant, ThrusterPlantParams
 
 HEAVY = layout('bluerov2-heavy')

@@ -6,7 +6,7 @@ import math
 import numpy as np
 import pytest
 
-from auv_adaptive_control.metrics import summarize
+from auv_common.core.metrics import summarize
 from auv_sim_plant.batch import unsupported
 from auv_sim_plant.offline import SimulationDiverged, run_offline
 from auv_sim_plant.scenario import SimConfig

@@ -5,9 +5,9 @@ import math
 from dataclasses import dataclass
 from typing import Any, Mapping
 
-from auv_adaptive_control.parameters import NodeParameters, ParamSpec
-from auv_adaptive_control.timebase import to_ns
-from auv_adaptive_control.validation import finite_scalar
+from auv_common.core.parameters import NodeParameters, ParamSpec
+from auv_common.core.timebase import to_ns
+from auv_common.core.validation import finite_scalar
 
 from .trajectories import DEFAULT_WAYPOINTS, SCENARIOS, TrajectoryParams
 

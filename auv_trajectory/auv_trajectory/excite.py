@@ -26,8 +26,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from auv_adaptive_control.reference import ReferenceSample
-from auv_adaptive_control.validation import finite_scalar, finite_vector
+from auv_common.core.reference import ReferenceSample
+from auv_common.core.validation import finite_scalar, finite_vector
 
 from .profiles import smoothstep5
 

@@ -13,9 +13,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from auv_adaptive_control.frames import wrap_angle
-from auv_adaptive_control.reference import ReferenceSample
-from auv_adaptive_control.validation import finite_scalar, finite_vector
+from auv_common.core.frames import wrap_angle
+from auv_common.core.reference import ReferenceSample
+from auv_common.core.validation import finite_scalar, finite_vector
 
 from .profiles import (TURN_ACROSS, TURN_ALONG, heading_of, poly_derivatives, smoothstep5,
                        smoothstep5_integral)

@@ -12,9 +12,9 @@ from typing import Any, Sequence
 
 import numpy as np
 
-from auv_adaptive_control.frames import wrap_angle
-from auv_adaptive_control.reference import ReferenceSample
-from auv_adaptive_control.validation import choice, finite_scalar, finite_vector
+from auv_common.core.frames import wrap_angle
+from auv_common.core.reference import ReferenceSample
+from auv_common.core.validation import choice, finite_scalar, finite_vector
 
 from .excite import Excite
 from .paths import Helix, Lawnmower, WaypointPath

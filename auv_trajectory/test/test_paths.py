@@ -10,7 +10,7 @@ import pytest
 import yaml
 from hypothesis import assume, given, settings, strategies as st
 
-from auv_adaptive_control.frames import world_to_body, wrap_angle
+from auv_common.core.frames import world_to_body, wrap_angle
 from auv_trajectory.config import TRAJECTORY_PARAMETERS
 from auv_trajectory.excite import Excite
 from auv_trajectory.paths import Lawnmower, WaypointPath

@@ -10,8 +10,8 @@ import rclpy
 from rclpy.parameter import Parameter
 from rosgraph_msgs.msg import Clock
 
-from auv_adaptive_control.messages import reference_window
-from auv_adaptive_control.timebase import ns_to_stamp
+from auv_common.ros.messages import reference_window
+from auv_common.core.timebase import ns_to_stamp
 from auv_trajectory.trajectory_node import Switch, TrajectoryNode, path_sampler, switch_to
 from auv_trajectory.trajectories import TrajectoryParams, sample
 

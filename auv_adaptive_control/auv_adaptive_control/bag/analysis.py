@@ -15,9 +15,9 @@ from typing import Any, Callable, Mapping
 
 import numpy as np
 
-from .. import topics
-from ..messages import odometry_roll_pitch
-from ..metrics import RunLog
+from auv_common.ros import topics
+from auv_common.ros.messages import odometry_roll_pitch
+from auv_common.core.metrics import RunLog
 from . import bulk
 from .reader import BagError, BagReader, TopicInfo, TopicMessages
 

@@ -17,7 +17,8 @@ from typing import Callable, Sequence
 
 import numpy as np
 
-from .. import cdr, frames
+from auv_common.ros import cdr
+from auv_common.core import frames
 
 _STAMP_AT = 4                   # after the encapsulation header
 _PREFIX_AT = _STAMP_AT + 8      # strings and layout start after the stamp
@@ -164,7 +165,7 @@ def _odometry_walk(raw: bytes):
 def _odometry_rclpy(raw: bytes):
     from nav_msgs.msg import Odometry
     from rclpy.serialization import deserialize_message
-    from ..messages import odometry_fields
+    from auv_common.ros.messages import odometry_fields
     f = odometry_fields(deserialize_message(raw, Odometry))
     return f.stamp_ns, (f.frame_id, f.child_frame_id), (
         *f.position, *f.orientation, *(0.0,) * 36, *f.linear, *f.angular, *(0.0,) * 36)

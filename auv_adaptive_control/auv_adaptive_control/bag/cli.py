@@ -16,8 +16,8 @@ import time
 from pathlib import Path
 from typing import Any, Callable, Sequence, TextIO
 
-from ..outputs import missing_parent
-from ..ros_domain import domain_id_warning, resolve_domain_id
+from auv_common.core.outputs import missing_parent
+from auv_common.ros.ros_domain import domain_id_warning, resolve_domain_id
 from .reader import BagError, BagReader
 from .repair import repair
 
@@ -140,7 +140,7 @@ def _fmt_num(v: Any) -> str:
 
 def summary_table(summary: dict[str, Any]) -> str:
     """The per-axis numbers of a run summary as a few readable lines."""
-    from ..metrics import AXES
+    from auv_common.core.metrics import AXES
     rows = [('settle 0.1 m / 0.01 rad (s)', summary['settle_time_s']['0.1']),
             ('settle 1 cm / 1 mrad (s)', summary['settle_time_s']['0.01']),
             ('RMS error after 50 s', summary['rms_error_after_50s']),
@@ -164,7 +164,7 @@ def summary_table(summary: dict[str, Any]) -> str:
 
 
 def _analyze(args: argparse.Namespace) -> int:
-    from ..metrics import summarize
+    from auv_common.core.metrics import summarize
     from .analysis import config_of, run_data_from_bag
     progress = Progress('auv-bag analyze', args.quiet)
     try:

@@ -19,9 +19,9 @@ from typing import Any, Callable
 
 import yaml
 
-from .. import topics
-from ..ros_domain import check_domain_id
-from ..timebase import ns_to_stamp
+from auv_common.ros import topics
+from auv_common.ros.ros_domain import check_domain_id
+from auv_common.core.timebase import ns_to_stamp
 from .analysis import _leaf
 from .reader import BagError, BagReader, message_class
 

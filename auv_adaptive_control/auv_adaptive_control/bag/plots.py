@@ -14,7 +14,7 @@ from typing import Any, Mapping, Sequence
 
 import numpy as np
 
-from ..metrics import AXES, RMS_AFTER_S
+from auv_common.core.metrics import AXES, RMS_AFTER_S
 from .analysis import RunData, config_of
 
 INSTALL_HINT = ("figures need matplotlib: pip install 'auv_adaptive_control[plots]' "

@@ -15,11 +15,11 @@ from pathlib import Path
 from typing import Any, Callable, Mapping
 
 import numpy as np
-from .. import topics
+from auv_common.ros import topics
 from ..controller_config import CONTROLLER_PARAMETERS, ControllerNodeConfig
 from ..controller_core import ControllerCore
-from ..metrics import AXES
-from ..reference import ReferenceSample
+from auv_common.core.metrics import AXES
+from auv_common.core.reference import ReferenceSample
 from . import bulk
 from .analysis import _leaf
 from .reader import BagError, BagReader, TopicInfo

@@ -14,7 +14,7 @@ from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescr
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
-from .parameters import NodeParameters, ParamSpec
+from auv_common.core.parameters import NodeParameters, ParamSpec
 
 Core = TypeVar('Core')
 # rclpy's own parameters that no project node lets change at run time, and why

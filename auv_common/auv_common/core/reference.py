@@ -12,7 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .frames import wrap_angle
+from auv_common.core.frames import wrap_angle
 
 
 @dataclass(frozen=True)

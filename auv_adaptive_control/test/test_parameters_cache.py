@@ -3,7 +3,7 @@ and a refused value is refused every time."""
 import pytest
 
 from auv_adaptive_control.controller_config import CONTROLLER_PARAMETERS
-from auv_adaptive_control.parameters import BUILD_CACHE_SIZE, NodeParameters, ParamSpec
+from auv_common.core.parameters import BUILD_CACHE_SIZE, NodeParameters, ParamSpec
 
 
 def test_equal_values_give_the_same_core_and_different_values_another():

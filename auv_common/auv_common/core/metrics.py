@@ -11,7 +11,7 @@ from typing import Any, Sequence
 
 import numpy as np
 
-from .frames import ARRAY_MATH, rotate_to_world, wrap_angle
+from auv_common.core.frames import ARRAY_MATH, rotate_to_world, wrap_angle
 
 AXES = ('x', 'y', 'z', 'psi')
 ATTITUDE_AXES = ('roll', 'pitch')       # 6-DOF plant only

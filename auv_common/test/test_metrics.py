@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
 
-from auv_adaptive_control.metrics import RunLog, max_abs_difference, settle_times, summarize
+from auv_common.core.metrics import RunLog, max_abs_difference, settle_times, summarize
 
 
 def log_with_error(err_x, dt=0.01):

@@ -4,9 +4,7 @@ from __future__ import annotations
 
 import pytest
 
-from auv_adaptive_control.bag.cli import main as bag_main
-from auv_adaptive_control.ros_domain import (check_domain_id, domain_id_warning,
-                                             resolve_domain_id)
+from auv_common.ros.ros_domain import check_domain_id, domain_id_warning, resolve_domain_id
 
 
 def test_the_option_wins_then_the_environment_then_the_fallback() -> None:
@@ -32,17 +30,3 @@ def test_edges_and_the_ephemeral_warning() -> None:
     assert check_domain_id(0, 'd') == 0 and check_domain_id(232, 'd') == 232
     assert domain_id_warning(101) is None and domain_id_warning(215) is None
     assert 'ephemeral' in domain_id_warning(102) and 'ephemeral' in domain_id_warning(214)
-
-
-@pytest.mark.parametrize('args,env,reason', [
-    (['--domain-id', '500'], None, '--domain-id must be 0-232'),
-    ([], '900', 'ROS_DOMAIN_ID must be 0-232'),
-])
-def test_play_refuses_a_bad_domain_before_reading_the_bag(
-        tmp_path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str],
-        args: list[str], env: str | None, reason: str) -> None:
-    if env is not None:
-        monkeypatch.setenv('ROS_DOMAIN_ID', env)
-    assert bag_main(['play', str(tmp_path / 'no-such-bag'), *args]) == 2
-    err = capsys.readouterr().err
-    assert reason in err and 'Traceback' not in err

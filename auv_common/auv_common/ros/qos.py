@@ -19,7 +19,7 @@ import math
 
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
-from .topics import LOOP_RELIABILITY
+from auv_common.ros.topics import LOOP_RELIABILITY
 
 HISTORY_S = 2.0
 MAX_RATE_HZ = 1000.0

@@ -1,11 +1,11 @@
 """Launch the simulated loop: trajectory, plant and controller (and optionally the recorder).
 
-    ros2 launch auv_adaptive_control sim_launch.py
-    ros2 launch auv_adaptive_control sim_launch.py clock_mode:=realtime record:=true \
+    ros2 launch auv_sim_plant sim_launch.py
+    ros2 launch auv_sim_plant sim_launch.py clock_mode:=realtime record:=true \
         bag_dir:=bags/run1
-    ros2 launch auv_adaptive_control sim_launch.py plant_model:=body6 vehicle:=bluerov2-heavy \
+    ros2 launch auv_sim_plant sim_launch.py plant_model:=body6 vehicle:=bluerov2-heavy \
         odom_rate:=5.0 odom_delay:=0.1 gains:=auto law:=slotine-li
-    ros2 launch auv_adaptive_control sim_launch.py clock_mode:=realtime thrusters:=vectored4
+    ros2 launch auv_sim_plant sim_launch.py clock_mode:=realtime thrusters:=vectored4
 
 Parameters come from each package's config/*.yaml; the plant is the simulation's time
 source (/clock), the other nodes run on sim time, and the controller activates itself
@@ -23,7 +23,7 @@ odom/trail).
 import os
 
 from ament_index_python.packages import get_package_share_directory
-from auv_adaptive_control.dds_profile import PROFILES_ENV, with_profile
+from auv_common.ros.dds_profile import PROFILES_ENV, with_profile
 from launch import LaunchDescription
 from launch.actions import DeclareLaunchArgument, SetEnvironmentVariable
 from launch.conditions import IfCondition

@@ -22,7 +22,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .thrusters import DOFS, ThrusterLayout
+from auv_common.core.thrusters import DOFS, ThrusterLayout
 
 MAX_PIVOTS = 500      # the programmes have at most ~30 columns; Bland's rule terminates
 _EPS = 1e-12

@@ -3,7 +3,7 @@ import math
 import numpy as np
 from hypothesis import given, strategies as st
 
-from auv_adaptive_control import frames
+from auv_common.core import frames
 
 angles = st.floats(min_value=-50.0, max_value=50.0, allow_nan=False)
 vec4 = st.lists(st.floats(min_value=-1e3, max_value=1e3), min_size=4, max_size=4)

@@ -1,7 +1,7 @@
 """Thruster geometry (pure): where each thruster sits, which way it pushes, how hard.
 
 A layout is read from YAML (the presets are installed in
-``share/auv_adaptive_control/config/thrusters``). Positions and directions are in the
+``share/auv_common/config/thrusters``). Positions and directions are in the
 body frame (FRD, origin at the centre of gravity); a thruster's force f (N, positive
 along ``direction``) gives the body wrench [d f, (r x d) f]. The configuration matrix
 B (one row per controlled DOF, one column per thruster) maps thruster forces to the
@@ -10,16 +10,14 @@ wrench on the DOF the layout controls.
 from __future__ import annotations
 
 import math
-import sys
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Mapping
 
 import numpy as np
 
-from .validation import finite_scalar, finite_vector
+from auv_common.core.validation import finite_scalar, finite_vector
 
-PACKAGE = 'auv_adaptive_control'
 # DOF of a 6-DOF body wrench [X, Y, Z, K, M, N], in that order
 DOFS = ('x', 'y', 'z', 'roll', 'pitch', 'yaw')
 # the controller's 4-DOF wrench [X, Y, Z, N] on the 6-DOF list
@@ -157,14 +155,10 @@ def load_layout(path: str | Path) -> ThrusterLayout:
 
 
 def preset_directory() -> Path:
-    """``share/auv_adaptive_control/config/thrusters`` of this install (the ament index
-    when it knows the package, else this interpreter's prefix, as pip installs it)."""
-    try:
-        from ament_index_python.packages import get_package_share_directory
-        share = Path(get_package_share_directory(PACKAGE))
-    except (ImportError, LookupError, OSError):
-        share = Path(sys.prefix) / 'share' / PACKAGE
-    return share / 'config' / 'thrusters'
+    """The presets shipped inside the package (also installed, for reading and copying,
+    in ``share/auv_common/config/thrusters``): found without the ament index, so the
+    core needs no ROS."""
+    return Path(__file__).resolve().parents[1] / 'config' / 'thrusters'
 
 
 def layout(name_or_path: str) -> ThrusterLayout:
