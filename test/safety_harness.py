@@ -17,13 +17,11 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Callable, Iterator
 
-import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import Transform, Twist, WrenchStamped
 from lifecycle_msgs.msg import Transition
 from lifecycle_msgs.srv import ChangeState, GetState
 from nav_msgs.msg import Odometry
-from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter, parameter_value_to_python
 from rclpy.parameter_client import AsyncParameterClient
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
@@ -33,6 +31,7 @@ from trajectory_msgs.msg import MultiDOFJointTrajectory, MultiDOFJointTrajectory
 from auv_sim_plant.processes import (NodeProcess, parameters_yaml, permitted_rt_priority,
                                      ros_environment, start_node)
 from process_waits import wait_until
+from spun_node import SpunNode
 from vehicle_emulator import VehicleEmulator
 
 MAX_GAP_S = 0.6           # the longest silence allowed on cmd_wrench once the loop runs
@@ -100,17 +99,14 @@ def _sent_s(info) -> float:
     return info['source_timestamp'] / 1e9
 
 
-class Observer:
+class Observer(SpunNode):
     """An rclpy node in this process (``/auv/safety_observer``), spun on a thread."""
 
     def __init__(self, domain: int) -> None:
-        self.ctx = rclpy.Context()
-        rclpy.init(context=self.ctx, domain_id=domain)
-        self.node = rclpy.create_node('safety_observer', namespace='/auv', context=self.ctx)
+        super().__init__('safety_observer', domain)
         self._lock = threading.Lock()
         self._commands: list[Command] = []
         self._statuses: list[Status] = []
-        self.errors: list[str] = []     # raised while spinning (the observer's own faults)
         self.node.create_subscription(WrenchStamped, 'cmd_wrench', self._on_cmd, RECORD_QOS)
         self.node.create_subscription(DiagnosticArray, '/diagnostics', self._on_diag,
                                       RECORD_QOS)
@@ -119,19 +115,7 @@ class Observer:
         self._get_state = self.node.create_client(GetState, f'{CONTROLLER}/get_state')
         self._release = self.node.create_client(Trigger, f'{CONTROLLER}/release_estop')
         self._params = AsyncParameterClient(self.node, CONTROLLER)
-        self._executor = SingleThreadedExecutor(context=self.ctx)
-        self._executor.add_node(self.node)
-        self._thread = threading.Thread(target=self._spin, daemon=True)
-        self._thread.start()
-
-    def _spin(self) -> None:
-        while self.ctx.ok():
-            try:
-                self._executor.spin_once(timeout_sec=0.05)
-            except Exception as exc:   # noqa: BLE001 - kept: check_run fails on it
-                if not self.ctx.ok():  # shutting down
-                    return
-                self.errors.append(repr(exc))
+        self.start()
 
     def _on_cmd(self, msg: WrenchStamped, info) -> None:
         f, t = msg.wrench.force, msg.wrench.torque
@@ -234,10 +218,6 @@ class Observer:
         future = self._params.set_parameters([Parameter(name, value=value)])
         return self._result(future, 'set_parameters', WAIT_S).results[0]
 
-    def close(self) -> None:
-        rclpy.try_shutdown(context=self.ctx)
-        self._thread.join(timeout=5)
-        self.node.destroy_node()
 
 
 # --- the node processes -------------------------------------------------------------

@@ -42,6 +42,7 @@ from auv_sim_plant.processes import NodeProcess, parameters_yaml, ros_environmen
 from auv_sim_plant.scenario import SimConfig
 from auv_trajectory.trajectories import TrajectoryParams, sample
 from process_waits import wait_until
+from spun_node import SpunNode
 
 pytestmark = pytest.mark.dds
 
@@ -52,13 +53,11 @@ DELIVERY_S = 0.3            # DDS delivery and scheduling margin at the observer
 SIM_TIME = ('-p', 'use_sim_time:=true')
 
 
-class Observer:
+class Observer(SpunNode):
     """An rclpy node in this process, spun on a thread; keeps (wall time, message)."""
 
     def __init__(self, domain: int) -> None:
-        self.ctx = rclpy.Context()
-        rclpy.init(context=self.ctx, domain_id=domain)
-        self.node = rclpy.create_node('fault_observer', namespace='/auv', context=self.ctx)
+        super().__init__('fault_observer', domain)
         self.cmds: list[tuple[float, int, np.ndarray]] = []
         self.odoms: list[tuple[float, int]] = []
         self.diags: list[tuple[float, DiagnosticStatus]] = []
@@ -69,17 +68,7 @@ class Observer:
         self.node.create_subscription(WrenchStamped, 'cmd_wrench', self._on_cmd, qos.COMMAND)
         self.node.create_subscription(Odometry, 'odom', self._on_odom, qos.STATE)
         self.node.create_subscription(DiagnosticArray, '/diagnostics', self._on_diag, 10)
-        self.executor = SingleThreadedExecutor(context=self.ctx)
-        self.executor.add_node(self.node)
-        self._thread = threading.Thread(target=self._spin, daemon=True)
-        self._thread.start()
-
-    def _spin(self) -> None:
-        while self.ctx.ok():
-            try:
-                self.executor.spin_once(timeout_sec=0.05)
-            except Exception:          # shutting down
-                return
+        self.start()
 
     def _on_cmd(self, msg: WrenchStamped) -> None:
         t_ns, tau = wrench_vector(msg)
@@ -106,10 +95,6 @@ class Observer:
         with self._lock:
             return list(self.cmds), list(self.odoms), list(self.diags)
 
-    def close(self) -> None:
-        rclpy.try_shutdown(context=self.ctx)
-        self._thread.join(timeout=5)
-        self.node.destroy_node()
 
 
 class Loop:

@@ -24,11 +24,9 @@ from pathlib import Path
 from typing import Iterator
 
 import pytest
-import rclpy
 from geometry_msgs.msg import WrenchStamped
 from nav_msgs.msg import Odometry
 from rclpy.duration import Duration
-from rclpy.executors import SingleThreadedExecutor
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from std_msgs.msg import Bool
 from trajectory_msgs.msg import MultiDOFJointTrajectory
@@ -40,6 +38,7 @@ from auv_sim_plant.processes import NodeProcess, parameters_yaml, ros_environmen
 from auv_sim_plant.scenario import SimConfig
 from bag_readers import counts_mcap, counts_rosbags
 from process_waits import wait_until
+from spun_node import SpunNode
 
 pytestmark = pytest.mark.dds
 
@@ -52,14 +51,12 @@ STALL_S = 1.0
 STALL_MARGIN_S = 0.2
 
 
-class Observer:
+class Observer(SpunNode):
     """Subscribed beside the recorder: every command and odometry sample as bytes, with
     its arrival time; also the e-stop button."""
 
     def __init__(self, domain: int) -> None:
-        self.ctx = rclpy.Context()
-        rclpy.init(context=self.ctx, domain_id=domain)
-        self.node = rclpy.create_node('observer', namespace='/auv', context=self.ctx)
+        super().__init__('observer', domain)
         deep = QoSProfile(depth=10_000, reliability=ReliabilityPolicy.RELIABLE)
         self._lock = threading.Lock()
         self.commands: list[bytes] = []
@@ -71,17 +68,7 @@ class Observer:
         self.node.create_subscription(MultiDOFJointTrajectory, 'reference',
                                       self._on_reference, deep, raw=True)
         self.estop = self.node.create_publisher(Bool, 'estop', 10)    # default QoS
-        self._executor = SingleThreadedExecutor(context=self.ctx)
-        self._executor.add_node(self.node)
-        self._thread = threading.Thread(target=self._spin, daemon=True)
-        self._thread.start()
-
-    def _spin(self) -> None:
-        while self.ctx.ok():
-            try:
-                self._executor.spin_once(timeout_sec=0.05)
-            except Exception:         # noqa: BLE001 - the context is shutting down
-                return
+        self.start()
 
     def _on_cmd(self, data: bytes) -> None:
         with self._lock:
@@ -98,10 +85,6 @@ class Observer:
         with self._lock:
             return list(self.commands), list(self.odometry)
 
-    def close(self) -> None:
-        rclpy.try_shutdown(context=self.ctx)
-        self._thread.join(timeout=5)
-        self.node.destroy_node()
 
 
 class Process:
