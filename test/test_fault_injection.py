@@ -39,7 +39,7 @@ from auv_adaptive_control.timebase import stamp_to_ns
 from auv_sim_plant.dds_run import run_metadata
 from auv_sim_plant.processes import NodeProcess, parameters_yaml, ros_environment, start_node
 from auv_sim_plant.scenario import SimConfig
-from auv_trajectory.trajectories import TrajectoryParams, sample
+from auv_trajectory.trajectories import make_trajectory, sample
 from process_waits import wait_until
 
 pytestmark = pytest.mark.dds
@@ -284,7 +284,7 @@ def test_trajectory_stopped_watchdog_acts_restarted_resumes_smoothly(loop_on):
     after = [c for c in nonzero(cmds) if c[0] > t_restart]
     # smooth resumption. The reference: trajectory time is ROS time, so the restarted
     # node goes on along the same path, no jump (every pose, before and after, on it).
-    path = TrajectoryParams()                         # paper-circle, the run's scenario
+    path = make_trajectory()                         # paper-circle, the run's scenario
     with obs._lock:
         poses = list(obs.ref_poses)
     assert any(w < t_stop for w, _, _ in poses) and any(w > t_restart for w, _, _ in poses)

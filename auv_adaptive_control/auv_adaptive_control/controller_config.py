@@ -7,19 +7,19 @@ from typing import Any, Mapping
 from .adaptation import MODES as ADAPTATION_MODES
 from .adaptation import AdaptationParams, projection_bounds
 from .gain_rule import MAX_PERIOD, gains_for_rate
-from .law import GAMMA_PRESETS, PAPER_K_D, PAPER_LAMBDA, PaperLawParams
+from .law import GAMMA_PRESETS, PAPER_K_D, PAPER_LAMBDA
+from .laws import LawGains, LawParams, all_laws, get_law, law_names
 from .parameters import NodeParameters, ParamSpec
 from .safety import InputLimits
-from .slotine_li import SLOTINE_LI_GAMMA_RECOMMENDED, PDParams, SlotineLiParams
 from .timebase import to_ns
 from .validation import choice, finite_scalar, finite_vector
+from .vehicle_parameters import DAMPING_LINEAR, DAMPING_QUADRATIC, MASS
 
 # Table 1: the vehicle the controller is told about (scaled by alpha0_fraction at start)
-NOMINAL_MASS = (100.0, 109.0, 125.0, 28.8)
-NOMINAL_DAMPING_LINEAR = (10.0, 0.0, 10.0, 1.8)
-NOMINAL_DAMPING_QUADRATIC = (222.15, 400.18, 225.76, 11.78)
+NOMINAL_MASS = MASS
+NOMINAL_DAMPING_LINEAR = DAMPING_LINEAR
+NOMINAL_DAMPING_QUADRATIC = DAMPING_QUADRATIC
 
-LAWS = ('paper', 'slotine-li', 'pd', 'computed-torque')
 WATCHDOG_ACTIONS = ('zero', 'hold')
 # body-frame |X|, |Y|, |Z| (N), |N| (N m). vehicle: a few hundred newtons, what thrusters
 # of a Table-1-size vehicle (about 100 kg) give. paper: more than twice the largest force
@@ -30,21 +30,15 @@ SATURATION_PRESETS = {'vehicle': (250.0, 250.0, 250.0, 50.0),
 SATURATION_CHOICES = (*SATURATION_PRESETS, 'custom')
 MAX_SATURATION = 1e6
 MAX_K_D, MAX_LAMBDA, MAX_GAMMA = 1e5, 1e3, 1e6
-LAW_CLASSES = {'paper': PaperLawParams, 'slotine-li': SlotineLiParams, 'pd': PDParams,
-               'computed-torque': SlotineLiParams}
-GAMMA_CHOICES = ('default', 'paper', 'recommended', 'custom')
-# (law, preset) -> Gamma; 'default' is the paper's printed Gamma for the paper law
-GAMMAS = {('paper', 'paper'): GAMMA_PRESETS['paper'],
-          ('paper', 'recommended'): GAMMA_PRESETS['recommended'],
-          ('paper', 'default'): GAMMA_PRESETS['paper'],
-          ('slotine-li', 'recommended'): SLOTINE_LI_GAMMA_RECOMMENDED,
-          ('slotine-li', 'default'): SLOTINE_LI_GAMMA_RECOMMENDED}
+# every law's Gamma presets, 'default' first, and custom (the gamma parameter)
+GAMMA_CHOICES = ('default', *dict.fromkeys(p for law in all_laws() for p in law.gamma_presets
+                                           if p != 'default'), 'custom')
 
 
 @dataclass(frozen=True)
 class ControllerNodeConfig:
     law_name: str
-    law: Any                         # PaperLawParams | SlotineLiParams | PDParams
+    law: LawParams                   # built by the law of law_name (laws/)
     adaptation: AdaptationParams
     saturation: tuple[float, ...]    # body-frame |X|, |Y|, |Z|, |N| limits, each > 0
     stale_timeout_ns: int
@@ -72,22 +66,13 @@ def nominal_theta(law_name: str, v: Mapping[str, Any]) -> list[float]:
                         nonnegative=True)
     quad = finite_vector('nominal_damping_quadratic', v['nominal_damping_quadratic'], 4,
                          nonnegative=True)
-    return LAW_CLASSES[law_name].theta_of(mass, lin, quad)
+    return get_law(law_name).theta_of(mass, lin, quad)
 
 
 def _gamma(law_name: str, v: Mapping[str, Any]) -> tuple[float, ...]:
     preset = choice('gamma_preset', v['gamma_preset'], GAMMA_CHOICES)
     custom = _bounded_vector('gamma', v['gamma'], MAX_GAMMA)   # checked even when unused
-    if law_name in ('pd',):
-        return ()
-    if law_name == 'computed-torque':
-        return (0.0,) * 12
-    if preset == 'custom':
-        return custom
-    if (law_name, preset) not in GAMMAS:
-        raise ValueError(f'gamma_preset {preset!r} does not exist for law {law_name!r}; use '
-                         + ', '.join(p for (law, p) in GAMMAS if law == law_name) + ' or custom')
-    return GAMMAS[(law_name, preset)]
+    return get_law(law_name).gamma(preset, custom)
 
 
 def _bounded_vector(name: str, value, high: float, size: int | None = None,
@@ -120,7 +105,7 @@ def _scalar(v: Mapping[str, Any], name: str, low: float, high: float,
 
 
 def _build(v: Mapping[str, Any]) -> ControllerNodeConfig:
-    law_name = choice('law', v['law'], LAWS)
+    law_name = choice('law', v['law'], law_names())
     fraction = finite_scalar('alpha0_fraction', v['alpha0_fraction'], low=0.0)
     nominal = nominal_theta(law_name, v)
     theta0 = tuple(fraction * a for a in nominal)
@@ -130,12 +115,8 @@ def _build(v: Mapping[str, Any]) -> ControllerNodeConfig:
     damping = finite_vector('nominal_damping_linear', v['nominal_damping_linear'], 4)
     if choice('gain_preset', v['gain_preset'], GAIN_PRESETS) == 'auto':
         k_d, lam = _auto_gains(law_name, v, k_d, lam, mass, damping)
-    if law_name == 'paper':
-        law = PaperLawParams(k_d=k_d, lam=lam, gamma=_gamma(law_name, v), alpha0=theta0)
-    elif law_name == 'pd':
-        law = PDParams(k_d=k_d, lam=lam)
-    else:
-        law = SlotineLiParams(k_d=k_d, lam=lam, gamma=_gamma(law_name, v), theta0=theta0)
+    law = get_law(law_name).build(LawGains(k_d=k_d, lam=lam, gamma=_gamma(law_name, v),
+                                           theta0=theta0))
     low, high = projection_bounds(nominal, v['projection_bounds'])
     adaptation = AdaptationParams(mode=choice('adaptation', v['adaptation'], ADAPTATION_MODES),
                                   low=low, high=high, sigma=v['leakage_sigma'],
@@ -180,10 +161,9 @@ INPUT_LIMIT_MAXIMA = {'max_speed': 1000.0, 'max_yaw_rate': 100.0, 'max_accelerat
 CONTROLLER_PARAMETERS: NodeParameters[ControllerNodeConfig] = NodeParameters(
     node_name='controller',
     specs=(
-        ParamSpec('law', 'paper', 'control law: paper (Sahu & Subudhi eqs. 9-11, 37), '
-                  'slotine-li (body-frame adaptive, 12 parameters), pd (K_D s only), '
-                  'computed-torque (slotine-li with fixed nominal parameters)',
-                  read_only=True, choices=LAWS),
+        ParamSpec('law', 'paper', 'control law: ' + ', '.join(
+                  f'{law.name} ({law.summary})' for law in all_laws()),
+                  read_only=True, choices=law_names()),
         ParamSpec('gamma_preset', 'default', 'adaptation gain Gamma: default (paper law: as '
                   'printed; slotine-li: recommended), paper (printed, only semi-definite), '
                   'recommended (positive definite) or custom (the gamma parameter)',

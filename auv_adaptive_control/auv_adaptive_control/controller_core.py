@@ -8,7 +8,8 @@ import numpy as np
 
 from .controller_config import ControllerNodeConfig
 from .frames import rotate_to_body, world_to_body
-from .law import AdaptiveController, LawOutput, PaperLawParams
+from .law import AdaptiveController, LawOutput
+from .laws import get_law
 from .reference import ReferenceSample
 
 # beyond these the law or the estimate has overflowed (no physical vehicle is near them):
@@ -175,5 +176,5 @@ def paper_law_rows(saturated: list[bool]) -> list[bool] | None:
 
 def _has_scalar_form(config: ControllerNodeConfig) -> bool:
     """Whether :meth:`ControllerCore.step_values` evaluates ``config`` on floats."""
-    return (isinstance(config.law, PaperLawParams)
+    return (get_law(config.law_name).float_path
             and config.adaptation.mode in ('none', 'projection'))

@@ -29,6 +29,7 @@ from typing import Sequence
 
 import numpy as np
 
+from .laws import get_law
 from .validation import finite_scalar, finite_vector
 
 GAIN_MARGIN = 2.0
@@ -36,15 +37,13 @@ MAX_PERIOD = 10.0                # s
 MIN_PERIOD = 1e-3                # s: the fastest rate the rule is asked about
 MIN_SCALE = 1e-4                 # below this a gain is as good as off: refused
 BISECTION_STEPS = 40
-MOMENTUM_FEEDBACK = {'paper': False, 'pd': False, 'slotine-li': True,
-                     'computed-torque': True}
 
 
 def loop_gains(law: str, k_d: float, lam: float, mass: float) -> tuple[float, float]:
-    """(kp, kv) of one axis: the law's linear feedback on the error and its rate."""
-    if law not in MOMENTUM_FEEDBACK:
-        raise ValueError(f'law must be one of {", ".join(MOMENTUM_FEEDBACK)}, got {law!r}')
-    return k_d * lam, k_d + (mass * lam if MOMENTUM_FEEDBACK[law] else 0.0)
+    """(kp, kv) of one axis: the law's linear feedback on the error and its rate (the
+    registered law says whether the rate feedback has the M Lambda term)."""
+    momentum = get_law(law).momentum_feedback
+    return k_d * lam, k_d + (mass * lam if momentum else 0.0)
 
 
 def _zoh(a: float, tau: float, mass: float) -> tuple[np.ndarray, np.ndarray]:

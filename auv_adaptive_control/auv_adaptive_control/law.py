@@ -9,17 +9,22 @@ docs/control.md, sections 1-2, says what is printed and what is wrong.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Any, Callable
+from typing import TYPE_CHECKING, Callable, Sequence, cast
 
 import numpy as np
 
+from .adaptation import AdaptationParams
 from .frames import wrap_angle
 from .reference import ReferenceSample
 from .validation import finite_vector
+from .vehicle_parameters import PAPER_ALPHA, alpha_of
+
+if TYPE_CHECKING:
+    from .laws.base import FloatLawParams, LawParams
 
 PAPER_PARAM_NAMES: tuple[str, ...] = ('m11', 'd11', 'm22', 'd22', 'm33', 'd33', 'm44', 'd44')
 # Table 1: masses and the quadratic damping coefficients (the regressor's columns)
-PAPER_ALPHA_TRUE: tuple[float, ...] = (100.0, 222.15, 109.0, 400.18, 125.0, 225.76, 28.8, 11.78)
+PAPER_ALPHA_TRUE: tuple[float, ...] = PAPER_ALPHA
 PAPER_K_D: tuple[float, ...] = (10.0, 20.0, 50.0, 10.0)
 PAPER_LAMBDA: tuple[float, ...] = (50.0, 10.0, 20.0, 20.0)
 GAMMA_PRESETS: dict[str, tuple[float, ...]] = {
@@ -48,6 +53,7 @@ class PaperLawParams:
 
     names = PAPER_PARAM_NAMES
     frame = 'world'
+    parameter_rows = (0, 0, 1, 1, 2, 2, 3, 3)     # row i of Y holds m_ii and d_ii
 
     @property
     def theta0(self) -> tuple[float, ...]:
@@ -56,10 +62,18 @@ class PaperLawParams:
     @staticmethod
     def theta_of(mass, damping_linear, damping_quadratic) -> list[float]:
         """alpha of a vehicle: masses and quadratic damping, interleaved (eq. 38)."""
-        return [v for m, d in zip(mass, damping_quadratic) for v in (float(m), float(d))]
+        return alpha_of(mass, damping_quadratic)
 
     def evaluate(self, eta, eta_dot, ref, theta) -> 'LawOutput':
         return paper_law(eta, eta_dot, ref, theta, self)
+
+    def values(self, eta: Sequence[float], eta_dot: Sequence[float], eta_d: Sequence[float],
+               eta_d_dot: Sequence[float], eta_d_ddot: Sequence[float],
+               theta: Sequence[float]) -> tuple[list[float], list[float]]:
+        """:meth:`evaluate` on floats: (tau, alpha_hat') as lists."""
+        _, _, tau, rate = paper_law_values(eta, eta_dot, eta_d, eta_d_dot, eta_d_ddot, theta,
+                                           self.lam, self.k_d, self.gamma)
+        return tau, rate
 
 
 @dataclass(frozen=True)
@@ -163,8 +177,8 @@ def paper_law(eta: np.ndarray, eta_dot: np.ndarray, ref: ReferenceSample,
 
 @dataclass
 class AdaptiveController:
-    """Discrete-time driver of a law (any object with ``names``, ``theta0``, ``gamma``
-    and ``evaluate``): one call per state sample.
+    """Discrete-time driver of a law (laws/base.py ``LawParams``): one call per state
+    sample.
 
     The estimate is integrated by explicit Euler between samples: at a sample at time
     t_k it first advances theta_hat by (t_k - t_{k-1}) times the rate found at t_{k-1},
@@ -174,8 +188,8 @@ class AdaptiveController:
     ``mask`` (per row of the regressor, 0 or 1) stops adaptation on saturated axes.
     """
 
-    params: Any
-    adaptation: Any = None
+    params: LawParams
+    adaptation: AdaptationParams | None = None
     max_gap_ns: int = 500_000_000
     frozen: bool = False                 # e-stop, watchdog or by request: theta held
     theta_hat: np.ndarray = field(init=False)
@@ -220,18 +234,19 @@ class AdaptiveController:
 
     def update_values(self, t_ns: int, eta, eta_dot, eta_d, eta_d_dot, eta_d_ddot,
                       mask: Callable[[list], list] | None = None) -> list[float]:
-        """:meth:`update` of the paper law with unmodified or projected adaptation, for
-        a state and reference given as float sequences: the law's (world-frame) force
-        as a list. The same operations as update(), without its arrays (the controller
-        node's path: a few microseconds per sample instead of about ten). ``mask(tau)``
-        may return which rows may adapt (a list of 4 bools), or None for all."""
+        """:meth:`update` of a law with a float path (``Law.float_path``) and unmodified
+        or projected adaptation, for a state and reference given as float sequences:
+        the law's force as a list. The same operations as update(), without its arrays
+        (the controller node's path: a few microseconds per sample instead of about
+        ten). ``mask(tau)`` may return which rows may adapt (a list of 4 bools), or None
+        for all."""
         self._advance(t_ns)
-        p = self.params
-        _, _, tau, rate = paper_law_values(eta, eta_dot, eta_d, eta_d_dot, eta_d_ddot,
-                                           self.theta_hat.tolist(), p.lam, p.k_d, p.gamma)
+        p = cast('FloatLawParams', self.params)
+        tau, rate = p.values(eta, eta_dot, eta_d, eta_d_dot, eta_d_ddot,
+                             self.theta_hat.tolist())
         rows = None if mask is None else mask(tau)
-        if rows is not None:        # row i of the regressor holds parameters 2i, 2i + 1
-            rate = [r if rows[i // 2] else 0.0 for i, r in enumerate(rate)]
+        if rows is not None:
+            rate = [r if rows[row] else 0.0 for row, r in zip(p.parameter_rows, rate)]
         self._last_t_ns = t_ns
         self._last_rate = np.array(rate)
         return tau

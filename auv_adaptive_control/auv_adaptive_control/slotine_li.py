@@ -18,6 +18,7 @@ from .frames import world_to_body
 from .law import PAPER_K_D, PAPER_LAMBDA, LawOutput, tracking_errors
 from .reference import ReferenceSample
 from .validation import finite_vector
+from .vehicle_parameters import PAPER_BODY_THETA, body_theta_of
 
 SLOTINE_LI_PARAM_NAMES: tuple[str, ...] = ('m11', 'm22', 'm33', 'm44', 'Xu', 'Yv', 'Zw', 'Nr',
                                            'Xuu', 'Yvv', 'Zww', 'Nrr')
@@ -33,8 +34,7 @@ class SlotineLiParams:
     k_d: tuple[float, ...] = PAPER_K_D
     lam: tuple[float, ...] = PAPER_LAMBDA
     gamma: tuple[float, ...] = SLOTINE_LI_GAMMA_RECOMMENDED
-    theta0: tuple[float, ...] = (50.0, 54.5, 62.5, 14.4, 5.0, 0.0, 5.0, 0.9,
-                                 111.075, 200.09, 112.88, 5.89)
+    theta0: tuple[float, ...] = tuple(0.5 * v for v in PAPER_BODY_THETA)
 
     names = SLOTINE_LI_PARAM_NAMES
     frame = 'body'
@@ -48,7 +48,7 @@ class SlotineLiParams:
 
     @staticmethod
     def theta_of(mass, damping_linear, damping_quadratic) -> list[float]:
-        return [float(v) for v in (*mass, *damping_linear, *damping_quadratic)]
+        return body_theta_of(mass, damping_linear, damping_quadratic)
 
     def evaluate(self, eta, eta_dot, ref, theta) -> LawOutput:
         return slotine_li_law(eta, eta_dot, ref, theta, self)
@@ -93,30 +93,3 @@ def slotine_li_law(eta: np.ndarray, eta_dot: np.ndarray, ref: ReferenceSample,
     tau = y @ theta - world_to_body(eta[3], k_d * s)
     rate = -np.asarray(params.gamma) * (y.T @ s_body)
     return LawOutput(tau=tau, theta_rate=rate, s=s, regressor=y, e_rows=s_body)
-
-
-@dataclass(frozen=True)
-class PDParams:
-    """Baseline: the same K_D s feedback (world frame), no feedforward, nothing adapted."""
-
-    k_d: tuple[float, ...] = PAPER_K_D
-    lam: tuple[float, ...] = PAPER_LAMBDA
-
-    names: tuple[str, ...] = ()
-    frame = 'world'
-    gamma: tuple[float, ...] = ()
-    theta0: tuple[float, ...] = ()
-
-    def __post_init__(self) -> None:
-        object.__setattr__(self, 'k_d', finite_vector('k_d', self.k_d, 4, positive=True))
-        object.__setattr__(self, 'lam', finite_vector('lambda', self.lam, 4, positive=True))
-
-    @staticmethod
-    def theta_of(mass, damping_linear, damping_quadratic) -> list[float]:
-        return []
-
-    def evaluate(self, eta, eta_dot, ref, theta) -> LawOutput:
-        e_p, e_v = tracking_errors(eta, eta_dot, ref)
-        s = e_v + np.asarray(self.lam) * e_p
-        return LawOutput(tau=-np.asarray(self.k_d) * s, theta_rate=np.zeros(0), s=s,
-                         regressor=np.zeros((4, 0)), e_rows=s)

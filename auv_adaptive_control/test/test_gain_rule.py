@@ -8,8 +8,8 @@ import pytest
 from auv_adaptive_control.gain_rule import (closed_loop_radius, converges, gains_for_rate,
                                             loop_gains, robust)
 from auv_adaptive_control.law import PAPER_K_D, PAPER_LAMBDA
-
-MASS, DAMPING = (100.0, 109.0, 125.0, 28.8), (10.0, 0.0, 10.0, 1.8)
+from auv_adaptive_control.vehicle_parameters import DAMPING_LINEAR as DAMPING
+from auv_adaptive_control.vehicle_parameters import MASS
 
 
 def simulated_growth(kp, kv, mass, damping, period, delay, periods=240, sub=200):

@@ -36,6 +36,7 @@ from auv_adaptive_control.frames import (ARRAY_MATH, cs_to_body, cs_to_world, qu
                                          rotate_to_body, rotate_to_world, yaw_to_quaternion)
 from auv_adaptive_control.law import (AdaptiveController, paper_law_axis, paper_law_values,
                                       tracking_errors)
+from auv_adaptive_control.laws import get_law
 from auv_adaptive_control.metrics import (AXES, RMS_AFTER_S, SETTLE_THRESHOLDS, TAU_SAMPLE_S,
                                           RunLog, summarize)
 from auv_adaptive_control.reference import ReferenceSample
@@ -112,7 +113,7 @@ def check_batchable(runs: Sequence[_Run]) -> None:
     first = runs[0]
     for i, r in enumerate(runs):
         c = r.controller
-        if c.law_name != 'paper':
+        if not get_law(c.law_name).vectorised:
             raise ValueError(f'run {i}: the batch simulates the paper law only, got '
                              f'{c.law_name!r} (the general engine of run_offline does)')
         if c.adaptation.active:

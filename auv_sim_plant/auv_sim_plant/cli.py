@@ -19,13 +19,14 @@ from pathlib import Path
 from typing import Any, Sequence
 
 from auv_adaptive_control.adaptation import MODES as ADAPTATION_MODES
-from auv_adaptive_control.controller_config import LAWS, SATURATION_PRESETS
+from auv_adaptive_control.controller_config import SATURATION_PRESETS
+from auv_adaptive_control.laws import law_names
 from auv_adaptive_control.metrics import summarize
 from auv_adaptive_control.outputs import missing_parent
 from auv_adaptive_control.ros_domain import domain_id_warning, resolve_domain_id
 from auv_adaptive_control.timebase import to_ns
 from auv_trajectory.config import TRAJECTORY_PARAMETERS
-from auv_trajectory.trajectories import SCENARIOS
+from auv_trajectory.scenarios import scenario_names
 
 from . import progress
 from .config import CLOCK_MODES
@@ -116,10 +117,10 @@ def _param(text: str) -> tuple[str, str, Any]:
 
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog='auv-sim', description=__doc__)
-    p.add_argument('--scenario', choices=SCENARIOS, default='paper-circle')
+    p.add_argument('--scenario', choices=scenario_names(), default='paper-circle')
     p.add_argument('--plant', choices=SIM_PLANTS, default='paper',
                    help='body6: the 6-DOF plant')
-    p.add_argument('--law', choices=LAWS, default='paper')
+    p.add_argument('--law', choices=law_names(), default='paper')
     p.add_argument('--gamma', choices=('default', 'paper', 'recommended'), default='default',
                    help='Gamma preset (default: paper law as printed, slotine-li recommended; '
                    'paper: as printed; recommended: positive definite)')

@@ -20,12 +20,10 @@ import numpy as np
 from auv_adaptive_control.frames import (body_to_world, cs_to_body, cs_to_world,
                                          rotate_to_body, world_to_body)
 from auv_adaptive_control.validation import choice, finite_vector
+from auv_adaptive_control.vehicle_parameters import (  # noqa: F401 (Table 1, re-exported)
+    DAMPING_LINEAR, DAMPING_QUADRATIC, MASS)
 
 PLANT_MODELS = ('paper', 'body')
-# Table 1
-MASS = (100.0, 109.0, 125.0, 28.8)
-DAMPING_LINEAR = (10.0, 0.0, 10.0, 1.8)
-DAMPING_QUADRATIC = (222.15, 400.18, 225.76, 11.78)
 
 
 @dataclass(frozen=True)

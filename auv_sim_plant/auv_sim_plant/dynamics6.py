@@ -21,6 +21,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from auv_adaptive_control.validation import finite_scalar, finite_vector
+from auv_adaptive_control.vehicle_parameters import DAMPING_LINEAR, DAMPING_QUADRATIC, MASS
 
 GRAVITY = 9.81
 
@@ -96,12 +97,17 @@ BLUEROV2_HEAVY = Body6Params(
 # the Munk moments of its unequal added masses heel it by less than 5 deg while it
 # transits to the circle), roll and pitch inertia (with added inertia) 20 kg m^2,
 # damping 10 N m s and 20 N m s^2.
+_PAPER_RIGID_MASS = 90.0        # kg
+_PAPER_ROLL_PITCH = {'inertia': 20.0, 'linear': 10.0, 'quadratic': 20.0}
 PAPER_6DOF = Body6Params(
-    name='paper', mass=90.0, inertia=(20.0, 20.0, 28.8),
-    added_mass=(10.0, 19.0, 35.0, 0.0, 0.0, 0.0),
-    damping_linear=(10.0, 0.0, 10.0, 10.0, 10.0, 1.8),
-    damping_quadratic=(222.15, 400.18, 225.76, 20.0, 20.0, 11.78),
-    weight=90.0 * GRAVITY, buoyancy=90.0 * GRAVITY,
+    name='paper', mass=_PAPER_RIGID_MASS,
+    inertia=(_PAPER_ROLL_PITCH['inertia'], _PAPER_ROLL_PITCH['inertia'], MASS[3]),
+    added_mass=(*(m - _PAPER_RIGID_MASS for m in MASS[:3]), 0.0, 0.0, 0.0),
+    damping_linear=(*DAMPING_LINEAR[:3], _PAPER_ROLL_PITCH['linear'],
+                    _PAPER_ROLL_PITCH['linear'], DAMPING_LINEAR[3]),
+    damping_quadratic=(*DAMPING_QUADRATIC[:3], _PAPER_ROLL_PITCH['quadratic'],
+                       _PAPER_ROLL_PITCH['quadratic'], DAMPING_QUADRATIC[3]),
+    weight=_PAPER_RIGID_MASS * GRAVITY, buoyancy=_PAPER_RIGID_MASS * GRAVITY,
     r_g=(0.0, 0.0, 0.1), r_b=(0.0, 0.0, 0.0))
 
 VEHICLES = {'paper': PAPER_6DOF, 'bluerov2-heavy': BLUEROV2_HEAVY}

@@ -8,11 +8,13 @@ import copy
 from dataclasses import asdict, dataclass, field
 from typing import Any
 
-from auv_adaptive_control.controller_config import CONTROLLER_PARAMETERS, LAW_CLASSES
+from auv_adaptive_control.controller_config import CONTROLLER_PARAMETERS
+from auv_adaptive_control.laws import get_law
 from auv_adaptive_control.topics import LOOP_RELIABILITY
 from auv_adaptive_control.validation import choice, finite_scalar, finite_vector
 from auv_trajectory.config import TRAJECTORY_PARAMETERS
-from auv_trajectory.trajectories import SCENARIOS, sample
+from auv_trajectory.scenarios import scenario_names
+from auv_trajectory.trajectories import sample
 
 from .config import CLOCK_MODES, PLANT_PARAMETERS, true_plant  # noqa: F401 (re-exported)
 from .disturbances import NO_MISMATCH, mismatch_factors
@@ -70,7 +72,7 @@ class SimConfig:
     gains: str = 'default'
 
     def __post_init__(self) -> None:
-        choice('scenario', self.scenario, SCENARIOS)
+        choice('scenario', self.scenario, scenario_names())
         choice('plant', self.plant, SIM_PLANTS)
         choice('vehicle', self.vehicle, tuple(VEHICLES))
         choice('thrusters', self.thrusters, THRUSTER_CHOICES)
@@ -125,7 +127,7 @@ class SimConfig:
         if self.blend_time is not None:
             return float(self.blend_time)
         away = self.start != 'reference'
-        return DEFAULT_BLEND_TIME if away and self.law in ('slotine-li', 'computed-torque') else 0.0
+        return DEFAULT_BLEND_TIME if away and get_law(self.law).frame == 'body' else 0.0
 
     def node_parameters(self) -> dict[str, dict[str, Any]]:
         """Parameter values of each node (only those that differ from defaults + all
@@ -196,8 +198,8 @@ class SimConfig:
 
 def true_parameters(law: str, plant) -> list[float]:
     """The parameter vector of ``law`` for a vehicle with ``plant``'s parameters."""
-    return LAW_CLASSES[law].theta_of(plant.mass, plant.damping_linear, plant.damping_quadratic)
+    return get_law(law).theta_of(plant.mass, plant.damping_linear, plant.damping_quadratic)
 
 
 def parameter_names(law: str) -> tuple[str, ...]:
-    return tuple(LAW_CLASSES[law].names)
+    return get_law(law).param_names

@@ -18,7 +18,7 @@ from std_msgs.msg import String
 from auv_adaptive_control import messages, qos, topics
 from auv_adaptive_control.bag import BagReader, BagWriter, qos_profile_map
 from auv_adaptive_control.bag.cli import main as bag_main
-from auv_adaptive_control.controller_config import LAWS
+from auv_adaptive_control.laws import law_names
 from auv_adaptive_control.controller_core import ControllerCore
 from auv_adaptive_control.frames import ARRAY_MATH, WORLD_FRAME, rotate_to_body
 from auv_adaptive_control.metrics import max_abs_difference, summarize
@@ -46,10 +46,10 @@ def _comparable(summary: dict[str, Any]) -> dict[str, Any]:
 
 @pytest.fixture(scope='module')
 def offline_runs() -> dict[str, tuple[SimConfig, Any]]:
-    return {law: (_config(law), run_offline(_config(law))) for law in LAWS}
+    return {law: (_config(law), run_offline(_config(law))) for law in law_names()}
 
 
-@pytest.mark.parametrize('law', LAWS)
+@pytest.mark.parametrize('law', law_names())
 def test_analysis_of_every_law_equals_its_offline_summary(
         law: str, offline_runs: dict, tmp_path: Path,
         capsys: pytest.CaptureFixture[str]) -> None:

@@ -20,6 +20,7 @@ from auv_adaptive_control import frames
 from auv_adaptive_control.controller_config import CONTROLLER_PARAMETERS
 from auv_adaptive_control.controller_core import ControllerCore
 from auv_adaptive_control.timebase import seconds
+from auv_adaptive_control.vehicle_parameters import MASS
 from auv_sim_plant.cli import attach_negative_values, build_parser, config_from_args
 from auv_sim_plant.cli import main as auv_sim
 from auv_sim_plant.config import PLANT_PARAMETERS, make_disturbances, true_plant
@@ -176,10 +177,10 @@ def test_the_controller_is_told_the_nominal_plant_and_the_log_keeps_the_true_one
     cfg = SimConfig(plant='body', law='slotine-li', start='reference', duration=2.0,
                     mismatch=(1.5,) * 12)
     params = cfg.node_parameters()
-    assert params['controller']['nominal_mass'] == [100.0, 109.0, 125.0, 28.8]
+    assert params['controller']['nominal_mass'] == list(MASS)
     plant_cfg = PLANT_PARAMETERS.build_from(params['plant'])
-    assert plant_cfg.plant.mass == (100.0, 109.0, 125.0, 28.8)          # nominal
-    assert true_plant(plant_cfg).mass == (150.0, 163.5, 187.5, 28.8 * 1.5)
+    assert plant_cfg.plant.mass == MASS          # nominal
+    assert true_plant(plant_cfg).mass == tuple(1.5 * m for m in MASS)
     log = run_offline(cfg)
     np.testing.assert_allclose(log.theta_true, true_parameters('slotine-li',
                                                                true_plant(plant_cfg)))

@@ -6,6 +6,7 @@ import pytest
 from hypothesis import given, settings, strategies as st
 
 from auv_adaptive_control.frames import ARRAY_MATH, body_to_world
+from auv_adaptive_control.vehicle_parameters import DAMPING_LINEAR, DAMPING_QUADRATIC, MASS
 from auv_sim_plant.dynamics import (PlantParams, derivative, initial_state,
                                     pose_and_body_twist, rk4, rk4_step, stacked_rk4)
 
@@ -19,9 +20,8 @@ def test_paper_plant_is_decoupled_table_1_dynamics():
                          -math.sin(0.3) * 30 + math.cos(0.3) * -20, 10.0, 2.0])
     xd = derivative(x, tau_body, PAPER)
     vel = x[4:]
-    expected = (tau_world - (np.array([10, 0, 10, 1.8])
-                             + np.array([222.15, 400.18, 225.76, 11.78]) * np.abs(vel)) * vel) \
-        / np.array([100, 109, 125, 28.8])
+    expected = (tau_world - (np.array(DAMPING_LINEAR)
+                             + np.array(DAMPING_QUADRATIC) * np.abs(vel)) * vel) / np.array(MASS)
     np.testing.assert_allclose(xd[:4], vel)
     np.testing.assert_allclose(xd[4:], expected, rtol=1e-12)
 

@@ -3,13 +3,13 @@ limits of the issue: 200 N surge and sway, 300 N heave, 50 N m yaw."""
 import numpy as np
 
 from auv_sim_plant.dynamics import PlantParams, inverse_dynamics
-from auv_trajectory.trajectories import TrajectoryParams, sample
+from auv_trajectory.trajectories import make_trajectory, sample
 
 LIMITS = np.array([200.0, 200.0, 300.0, 50.0])
 
 
 def test_excite_stays_within_70_percent_of_the_actuator_limits():
-    p = TrajectoryParams(scenario='excite')
+    p = make_trajectory(scenario='excite')
     plant = PlantParams(model='body')          # Table 1: M nu' + C(nu) nu + D(nu) nu
     taus = np.array([inverse_dynamics(s.eta, s.eta_dot, s.eta_ddot, plant)
                      for s in (sample(p, t) for t in np.arange(0.0, 2000.0, 0.05))])

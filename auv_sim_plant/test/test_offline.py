@@ -3,6 +3,7 @@ import numpy as np
 import pytest
 
 from auv_adaptive_control.metrics import summarize
+from auv_adaptive_control.vehicle_parameters import DAMPING_QUADRATIC
 from auv_sim_plant.cli import main as auv_sim
 from auv_sim_plant.offline import run_offline
 from auv_sim_plant.scenario import SimConfig
@@ -22,7 +23,7 @@ def test_spiral_with_printed_gamma_keeps_heave_error_recommended_removes_it():
                                             start='reference', gamma='paper')))
     rec = summarize(run_offline(SimConfig(scenario='paper-spiral', duration=120.0,
                                           start='reference', gamma='recommended')))
-    assert paper['alpha_hat_final']['d33'] == pytest.approx(0.5 * 225.76)   # never adapts
+    assert paper['alpha_hat_final']['d33'] == pytest.approx(0.5 * DAMPING_QUADRATIC[2])  # never adapts
     assert paper['final_abs_error']['z'] > 10 * rec['final_abs_error']['z']
 
 

@@ -51,12 +51,12 @@ from auv_adaptive_control.timebase import seconds, stamp_to_ns
 
 from .config import TRAJECTORY_PARAMETERS, TrajectoryNodeConfig
 from .profiles import smoothstep5
-from .trajectories import TrajectoryParams, sample
+from .trajectories import Trajectory, sample
 
 Sampler = Callable[[float], ReferenceSample]
 
 
-def path_sampler(traj: TrajectoryParams, psi_offset: float = 0.0) -> Sampler:
+def path_sampler(traj: Trajectory, psi_offset: float = 0.0) -> Sampler:
     """``sample(traj, t)``, its yaw minus ``psi_offset`` (whole turns)."""
     if psi_offset == 0.0:
         return lambda t: sample(traj, t)
@@ -99,7 +99,7 @@ class Switch:
                       + 2.0 * (db / big_t) * gap_dot + (ddb / big_t ** 2) * gap))
 
 
-def switch_to(current: Sampler, new: TrajectoryParams, t0: float,
+def switch_to(current: Sampler, new: Trajectory, t0: float,
               duration: float) -> Sampler:
     """The sampler that blends from ``current`` onto ``new`` from ``t0`` over ``duration``
     (0: at once, a jump). A finished earlier blend is dropped, so chains stay short."""

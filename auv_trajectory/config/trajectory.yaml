@@ -10,16 +10,12 @@
     angular_rate: 0.01
     # depth of the circle (z, NED: down positive), m
     depth: 10.0
+    # desired yaw psi_d of the circle and spiral, rad (waypoints, helix: the yaw when there is no horizontal motion at all)
+    heading: 1.0471975511965976
     # depth of the spiral and helix at t = 0, m
     spiral_start_depth: 0.0
     # spiral and helix descent rate dz/dt, m/s
     descent_rate: 1.0
-    # desired yaw psi_d of the circle and spiral, rad (waypoints, helix: the yaw when there is no horizontal motion at all)
-    heading: 1.0471975511965976
-    # quintic blend-in from blend_from onto the path over this many seconds; 0 disables it
-    blend_time: 0.0
-    # start pose [x, y, z, psi] of the blend-in (m, rad), vehicle at rest
-    blend_from: [0.0, 0.0, 0.0, 0.0]
     # waypoints: flat [t0, x0, y0, z0, t1, x1, y1, z1, ...] (s, m), t strictly increasing, at least 2 points; rest-to-rest quintic segments, yaw along each segment
     waypoints: [0.0, 0.0, 0.0, 0.0, 40.0, 10.0, 0.0, 2.0, 80.0, 10.0, 10.0, 2.0, 120.0, 0.0, 10.0, 2.0, 160.0, 0.0, 0.0, 0.0]
     # waypoints: the yaw turns to the next segment's heading over +- this fraction of the shorter adjacent segment duration around each waypoint
@@ -36,14 +32,18 @@
     lawnmower_legs: 4
     # lawnmower: speed along the legs, m/s
     lawnmower_speed: 0.5
+    # lawnmower and excite: quintic ramp from rest (and, lawnmower, back to rest at the end), s
+    ramp_time: 20.0
     # excite: pose [x, y, z, psi] (m, rad) the sinusoids move around; the reference starts there at rest
     excite_center: [0.0, 0.0, 0.0, 0.0]
     # excite: scale of the designed sinusoids per axis x, y, z, psi (1: within 70 % of 200 N, 200 N, 300 N, 50 N m for the Table-1 vehicle)
     excite_amplitude: [1.0, 1.0, 1.0, 1.0]
     # excite: base angular frequency w0, rad/s (the components are at w0 x sqrt of primes up to 89)
     excite_frequency: 0.1
-    # lawnmower and excite: quintic ramp from rest (and, lawnmower, back to rest at the end), s
-    ramp_time: 20.0
+    # quintic blend-in from blend_from onto the path over this many seconds; 0 disables it
+    blend_time: 0.0
+    # start pose [x, y, z, psi] of the blend-in (m, rad), vehicle at rest
+    blend_from: [0.0, 0.0, 0.0, 0.0]
     # a trajectory changed at run time (scenario or path parameters) takes over with a quintic blend (1 - b) old + b new over this many seconds, continuous in pose, rate and acceleration; 0: at once
     switch_time: 10.0
     # spacing of the published reference samples, s (use the plant step so lockstep samples fall on odometry stamps) [read-only]

@@ -14,42 +14,42 @@ from auv_adaptive_control.frames import world_to_body, wrap_angle
 from auv_trajectory.config import TRAJECTORY_PARAMETERS
 from auv_trajectory.excite import Excite
 from auv_trajectory.paths import Lawnmower, WaypointPath
-from auv_trajectory.trajectories import SCENARIOS, TrajectoryParams, sample
+from auv_trajectory.trajectories import SCENARIOS, Trajectory, make_trajectory, sample
 
 # a climb-only segment (heading held), a dwell, a turn through +-pi and unequal durations
 WAYPOINTS = (0.0, 0.0, 0.0, 0.0, 10.0, 0.0, 0.0, 3.0, 30.0, 5.0, 5.0, 3.0, 35.0, 5.0, 5.0, 3.0,
              60.0, -5.0, 4.0, 1.0, 100.0, -5.0, -6.0, 1.0)
 CASES = {
-    'helix': TrajectoryParams(scenario='helix'),
-    'helix-cw': TrajectoryParams(scenario='helix', angular_rate=-0.05, descent_rate=-0.2),
-    'waypoints': TrajectoryParams(scenario='waypoints'),
-    'waypoints-mixed': TrajectoryParams(scenario='waypoints', waypoints=WAYPOINTS),
-    'lawnmower': TrajectoryParams(scenario='lawnmower'),
-    'lawnmower-port': TrajectoryParams(scenario='lawnmower', lawnmower_spacing=-6.0,
+    'helix': make_trajectory(scenario='helix'),
+    'helix-cw': make_trajectory(scenario='helix', angular_rate=-0.05, descent_rate=-0.2),
+    'waypoints': make_trajectory(scenario='waypoints'),
+    'waypoints-mixed': make_trajectory(scenario='waypoints', waypoints=WAYPOINTS),
+    'lawnmower': make_trajectory(scenario='lawnmower'),
+    'lawnmower-port': make_trajectory(scenario='lawnmower', lawnmower_spacing=-6.0,
                                        lawnmower_legs=3, lawnmower_heading=2.5,
                                        lawnmower_speed=1.0, lawnmower_start=(3.0, -2.0, 7.0)),
-    'lawnmower-1-leg': TrajectoryParams(scenario='lawnmower', lawnmower_legs=1,
+    'lawnmower-1-leg': make_trajectory(scenario='lawnmower', lawnmower_legs=1,
                                         lawnmower_leg_length=20.0),
-    'excite': TrajectoryParams(scenario='excite'),
-    'excite-blend': TrajectoryParams(scenario='excite', excite_center=(1.0, 2.0, 5.0, 0.5),
+    'excite': make_trajectory(scenario='excite'),
+    'excite-blend': make_trajectory(scenario='excite', excite_center=(1.0, 2.0, 5.0, 0.5),
                                      blend_time=10.0, blend_from=(0.0, 0.0, 0.0, 0.0)),
 }
 
 
-def joints(p: TrajectoryParams) -> list[float]:
+def joints(p: Trajectory) -> list[float]:
     """Times where a piece of the path ends and the next begins."""
     if p.scenario == 'waypoints':
-        return list(p.waypoints[0::4]) + [t - h for t, h in zip(p.path._times,
+        return list(p.path.waypoints[0::4]) + [t - h for t, h in zip(p.path._times,
                                                                   p.path._half_turn)] + \
             [t + h for t, h in zip(p.path._times, p.path._half_turn)]
     if p.scenario == 'lawnmower':
-        return list(p.path._starts) + [p.ramp_time, p.path.end_time - p.ramp_time]
+        return list(p.path._starts) + [p.path.ramp_time, p.path.end_time - p.path.ramp_time]
     if p.scenario == 'excite':
-        return [0.0, p.ramp_time]
+        return [0.0, p.path.ramp_time]
     return [0.0]
 
 
-def horizon(p: TrajectoryParams) -> float:
+def horizon(p: Trajectory) -> float:
     return p.end_time + 20.0 if p.end_time is not None else 800.0
 
 
@@ -135,8 +135,8 @@ def test_helix_yaw_is_the_tangent():
             s = sample(p, t)
             assert wrap_angle(s.eta[3] - math.atan2(s.eta_dot[1], s.eta_dot[0])) == \
                 pytest.approx(0.0, abs=1e-9)
-            assert s.eta_dot[3] == -p.angular_rate and s.eta_dot[2] == p.descent_rate
-            assert math.hypot(s.eta[0], s.eta[1]) == pytest.approx(p.radius)
+            assert s.eta_dot[3] == -p.path.angular_rate and s.eta_dot[2] == p.path.descent_rate
+            assert math.hypot(s.eta[0], s.eta[1]) == pytest.approx(p.path.radius)
 
 
 @pytest.mark.parametrize('name', ['lawnmower', 'lawnmower-port', 'lawnmower-1-leg'])
@@ -145,23 +145,23 @@ def test_lawnmower_yaw_is_along_the_path_and_the_geometry_is_a_survey(name):
     path: Lawnmower = p.path
     for t in np.arange(0.0, path.end_time + 10.0, 0.25):
         s = sample(p, t)
-        assert s.eta[2] == p.lawnmower_start[2] and s.eta_dot[2] == 0.0
+        assert s.eta[2] == path.start[2] and s.eta_dot[2] == 0.0
         speed = math.hypot(s.eta_dot[0], s.eta_dot[1])
-        assert speed <= p.lawnmower_speed * (1.0 + 1e-12)
+        assert speed <= path.speed * (1.0 + 1e-12)
         if speed > 1e-9:
             assert wrap_angle(s.eta[3] - math.atan2(s.eta_dot[1], s.eta_dot[0])) == \
                 pytest.approx(0.0, abs=1e-9)
     # leg k runs from start + k spacing (starboard) along +-heading, and it ends at rest
-    h = p.lawnmower_heading
+    h = path.heading
     d0 = np.array([math.cos(h), math.sin(h)])
     across = np.array([-math.sin(h), math.cos(h)])
-    start = np.array(p.lawnmower_start[:2])
+    start = np.array(path.start[:2])
     for k, (t0, kind, _) in enumerate(x for x in path._pieces if x[1] == 'leg'):
-        expected = start + k * p.lawnmower_spacing * across + (k % 2) * p.lawnmower_leg_length * d0
+        expected = start + k * path.spacing * across + (k % 2) * path.leg_length * d0
         np.testing.assert_allclose(sample(p, t0).eta[:2], expected, atol=1e-9)
-    legs = p.lawnmower_legs
-    end = start + (legs - 1) * p.lawnmower_spacing * across + (legs % 2) * \
-        p.lawnmower_leg_length * d0
+    legs = path.legs
+    end = start + (legs - 1) * path.spacing * across + (legs % 2) * \
+        path.leg_length * d0
     final = sample(p, path.end_time)
     np.testing.assert_allclose(final.eta[:2], end, atol=1e-9)
     np.testing.assert_allclose(final.eta_dot, 0.0, atol=1e-12)
@@ -197,7 +197,7 @@ def test_excite_is_persistently_exciting_the_circle_is_not():
         d[d == 0.0] = 1.0
         return np.linalg.eigvalsh(gram / np.outer(d, d)).min()
     assert min_eig(CASES['excite']) > 0.02
-    assert min_eig(TrajectoryParams(scenario='paper-circle')) < 1e-9
+    assert min_eig(make_trajectory(scenario='paper-circle')) < 1e-9
 
 
 def test_excite_moves_every_axis_with_varying_speed():
@@ -234,7 +234,7 @@ def test_excite_starts_at_rest_at_its_center():
 ])
 def test_invalid_new_trajectory_parameters_are_refused(kwargs, match):
     with pytest.raises(ValueError, match=match):
-        TrajectoryParams(**kwargs)
+        make_trajectory(**kwargs)
 
 
 def test_waypoint_path_refuses_a_bad_turn_fraction_by_name():
@@ -261,9 +261,9 @@ def test_source_yaml_declares_exactly_the_node_defaults():
 
 @pytest.mark.parametrize('params', [
     # blend_from's yaw is -2.5, the path's pi/3: the shortest turn crosses +-pi
-    TrajectoryParams(scenario='paper-spiral', blend_time=30.0, blend_from=(1.0, -2.0, 0.5, -2.5)),
+    make_trajectory(scenario='paper-spiral', blend_time=30.0, blend_from=(1.0, -2.0, 0.5, -2.5)),
     # the path's own yaw crosses +-pi during the blend
-    TrajectoryParams(scenario='helix', angular_rate=0.2, blend_time=30.0,
+    make_trajectory(scenario='helix', angular_rate=0.2, blend_time=30.0,
                      blend_from=(0.0, 0.0, 0.0, 2.0)),
 ])
 def test_blend_yaw_is_continuous_across_the_wrap(params):

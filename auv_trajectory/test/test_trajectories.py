@@ -4,11 +4,11 @@ import numpy as np
 import pytest
 from hypothesis import given, strategies as st
 
-from auv_trajectory.trajectories import (SCENARIOS, TrajectoryParams, sample, sample_values,
+from auv_trajectory.trajectories import (SCENARIOS, make_trajectory, sample, sample_values,
                                          smoothstep5)
 
-CASES = [TrajectoryParams(scenario='paper-circle'), TrajectoryParams(scenario='paper-spiral'),
-         TrajectoryParams(scenario='paper-spiral', blend_time=30.0,
+CASES = [make_trajectory(scenario='paper-circle'), make_trajectory(scenario='paper-spiral'),
+         make_trajectory(scenario='paper-spiral', blend_time=30.0,
                           blend_from=(1.0, -2.0, 0.5, -2.5))]
 
 
@@ -34,17 +34,17 @@ def test_blend_starts_at_rest_at_the_start_pose_and_joins_the_path_smoothly():
     np.testing.assert_allclose(s0.eta, p.blend_from)
     np.testing.assert_allclose(s0.eta_dot, 0.0)
     np.testing.assert_allclose(s0.eta_ddot, 0.0)
-    path = TrajectoryParams(scenario='paper-spiral')
+    path = make_trajectory(scenario='paper-spiral')
     for t in (30.0 - 1e-7, 30.0):
         a, b = sample(p, t), sample(path, t)
         np.testing.assert_allclose(a.eta_dot, b.eta_dot, atol=1e-5)
         np.testing.assert_allclose(a.eta_ddot, b.eta_ddot, atol=1e-5)
 
 
-VALUE_CASES = CASES + [TrajectoryParams(scenario=s) for s in SCENARIOS
+VALUE_CASES = CASES + [make_trajectory(scenario=s) for s in SCENARIOS
                        if not s.startswith('paper')] + [
-    TrajectoryParams(scenario='paper-circle', blend_time=10.0, blend_from=(0.0, 0.0, 0.0, 0.0)),
-    TrajectoryParams(scenario='paper-circle', blend_time=10.0, blend_from=(0, 0, 0, 6.5))]
+    make_trajectory(scenario='paper-circle', blend_time=10.0, blend_from=(0.0, 0.0, 0.0, 0.0)),
+    make_trajectory(scenario='paper-circle', blend_time=10.0, blend_from=(0, 0, 0, 6.5))]
 
 
 @pytest.mark.parametrize('params', VALUE_CASES)
@@ -71,4 +71,4 @@ def test_smoothstep_end_conditions():
 ])
 def test_invalid_trajectory_parameters_are_refused(kwargs, match):
     with pytest.raises(ValueError, match=match):
-        TrajectoryParams(**kwargs)
+        make_trajectory(**kwargs)

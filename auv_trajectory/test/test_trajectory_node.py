@@ -13,7 +13,7 @@ from rosgraph_msgs.msg import Clock
 from auv_adaptive_control.messages import reference_window
 from auv_adaptive_control.timebase import ns_to_stamp
 from auv_trajectory.trajectory_node import Switch, TrajectoryNode, path_sampler, switch_to
-from auv_trajectory.trajectories import TrajectoryParams, sample
+from auv_trajectory.trajectories import make_trajectory, sample
 
 os.environ.setdefault('AMENT_PREFIX_PATH', sys.prefix)
 os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
@@ -112,7 +112,7 @@ def test_switch_at_run_time_is_smooth_and_converges_to_the_new_path(node):
     times, eta, eta_dot, eta_ddot = effective_reference(node)
     assert times[0] == 0.0 and times[-1] >= 16.9
     assert_smooth(times, eta, eta_dot, eta_ddot)
-    old, new = TrajectoryParams(), node.config.trajectory
+    old, new = make_trajectory(), node.config.trajectory
     for t, e, ed in zip(times, eta, eta_dot):
         if t <= 4.99:       # up to the switch (at the last tick, 4.99 s): the old path, untouched
             np.testing.assert_allclose(e, sample(old, t).eta, atol=1e-9)
@@ -183,9 +183,9 @@ def test_invalid_start_value_refuses_to_start(ctx, name, value):
 
 
 @pytest.mark.parametrize('old, new', [
-    (TrajectoryParams(), TrajectoryParams(scenario='excite')),
-    (TrajectoryParams(heading=3.0), TrajectoryParams(heading=-3.0)),   # across +-pi
-    (TrajectoryParams(scenario='lawnmower'), TrajectoryParams(scenario='helix', radius=3.0)),
+    (make_trajectory(), make_trajectory(scenario='excite')),
+    (make_trajectory(heading=3.0), make_trajectory(heading=-3.0)),   # across +-pi
+    (make_trajectory(scenario='lawnmower'), make_trajectory(scenario='helix', radius=3.0)),
 ])
 def test_switch_is_c2_and_takes_the_yaw_the_short_way(old, new):
     f = switch_to(path_sampler(old), new, t0=3.0, duration=5.0)

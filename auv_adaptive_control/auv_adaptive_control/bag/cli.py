@@ -312,7 +312,7 @@ def _add_play(sub: argparse._SubParsersAction) -> None:
 
 
 def _add_rerun_controller(sub: argparse._SubParsersAction) -> None:
-    from ..controller_config import LAWS
+    from ..laws import law_names
     p = sub.add_parser('rerun-controller',
                        help='run the controller offline on recorded odometry and reference',
                        description='Feed the recorded odometry and reference through the '
@@ -320,7 +320,7 @@ def _add_rerun_controller(sub: argparse._SubParsersAction) -> None:
                                    'by --law/--param, and compare its commands with the '
                                    'recorded cmd_wrench (max and RMS difference per axis).')
     p.add_argument('bag', help='bag directory (or a lone .mcap file)')
-    p.add_argument('--law', choices=LAWS, help='adaptive law (default: as recorded)')
+    p.add_argument('--law', choices=law_names(), help='adaptive law (default: as recorded)')
     p.add_argument('--param', action='append', default=[], metavar='NAME=VALUE',
                    help='controller parameter, value as JSON, e.g. '
                         "k_d='[20.0, 20.0, 50.0, 10.0]' or gamma_preset=recommended "

@@ -1,0 +1,32 @@
+"""Table 1 of the paper, typed here once more on purpose: the one place that pins the
+numbers the code derives everything from to the printed table (docs/control.md 1)."""
+from auv_adaptive_control import vehicle_parameters as vp
+from auv_adaptive_control.controller_config import CONTROLLER_PARAMETERS
+from auv_adaptive_control.law import PAPER_PARAM_NAMES, PaperLawParams
+from auv_adaptive_control.slotine_li import SLOTINE_LI_PARAM_NAMES, SlotineLiParams
+
+
+def test_table_1_as_printed():
+    assert vp.MASS == (100.0, 109.0, 125.0, 28.8)
+    assert vp.DAMPING_LINEAR == (10.0, 0.0, 10.0, 1.8)
+    assert vp.DAMPING_QUADRATIC == (222.15, 400.18, 225.76, 11.78)
+
+
+def test_the_laws_parameter_vectors_are_table_1_in_their_order():
+    alpha = dict(zip(PAPER_PARAM_NAMES, vp.PAPER_ALPHA))
+    theta = dict(zip(SLOTINE_LI_PARAM_NAMES, vp.PAPER_BODY_THETA))
+    for i, axis in enumerate('1234'):
+        assert alpha[f'm{axis}{axis}'] == theta[f'm{axis}{axis}'] == vp.MASS[i]
+        assert alpha[f'd{axis}{axis}'] == vp.DAMPING_QUADRATIC[i]
+    assert [theta[n] for n in ('Xu', 'Yv', 'Zw', 'Nr')] == list(vp.DAMPING_LINEAR)
+    assert [theta[n] for n in ('Xuu', 'Yvv', 'Zww', 'Nrr')] == list(vp.DAMPING_QUADRATIC)
+    assert len(vp.PAPER_ALPHA) == 8 and len(vp.PAPER_BODY_THETA) == 12
+
+
+def test_defaults_start_from_half_of_table_1():
+    assert PaperLawParams().alpha0 == tuple(0.5 * a for a in vp.PAPER_ALPHA)
+    assert SlotineLiParams().theta0 == tuple(0.5 * a for a in vp.PAPER_BODY_THETA)
+    defaults = CONTROLLER_PARAMETERS.defaults()
+    assert defaults['nominal_mass'] == list(vp.MASS)
+    assert defaults['nominal_damping_linear'] == list(vp.DAMPING_LINEAR)
+    assert defaults['nominal_damping_quadratic'] == list(vp.DAMPING_QUADRATIC)

@@ -1,0 +1,59 @@
+"""What a trajectory is to the node and the simulator (pure): the ``Path`` a scenario
+builds (its own validated parameter dataclass, sampled in time), the ``Scenario``
+protocol a scenario module's descriptor satisfies, and the registry.
+
+A scenario module in this package declares the node parameters it reads, builds its
+path from them and calls :func:`register_scenario` at import (docs/control.md,
+"Adding a trajectory").
+"""
+from __future__ import annotations
+
+from typing import Any, Mapping, Protocol, Sequence, runtime_checkable
+
+from auv_adaptive_control.parameters import ParamSpec
+from auv_adaptive_control.reference import ReferenceSample
+
+
+class Path(Protocol):
+    """A trajectory's path: a frozen dataclass validated on construction (equal
+    parameters, equal path), sampled at time t (s from its start), world frame NED,
+    psi continuous. A path with an end has ``end_time`` (s), when it rests for good."""
+
+    def sample(self, t: float) -> ReferenceSample: ...
+
+
+@runtime_checkable
+class FloatPath(Path, Protocol):
+    """A path with a float form of :meth:`sample` (the same numbers), for the lean
+    offline engine that samples the reference at every step."""
+
+    def values(self, t: float) -> tuple[Sequence[float], Sequence[float], Sequence[float]]:
+        ...
+
+
+class Scenario(Protocol):
+    name: str                           # the ``scenario`` parameter's value
+    summary: str                        # a few words for its description ('' for none)
+    parameters: tuple[ParamSpec, ...]   # the node parameters it reads
+
+    def build(self, values: Mapping[str, Any]) -> Path:
+        """The validated path from the node's parameter values (ValueError naming the
+        parameter)."""
+        ...
+
+
+_SCENARIOS: dict[str, Scenario] = {}
+
+
+def register_scenario(scenario: Scenario) -> Scenario:
+    """Make ``scenario`` known by its name; a second one of the same name is refused."""
+    known = _SCENARIOS.get(scenario.name)
+    if known is not None and known is not scenario:
+        raise ValueError(f'scenario {scenario.name!r} is registered already')
+    _SCENARIOS[scenario.name] = scenario
+    return scenario
+
+
+def registered() -> dict[str, Scenario]:
+    """The scenarios registered so far, in registration order (no discovery)."""
+    return _SCENARIOS

@@ -1,0 +1,32 @@
+"""Persistent excitation of the 12 body-frame parameters (excite.Excite)."""
+from __future__ import annotations
+
+from typing import Any, Mapping
+
+from auv_adaptive_control.parameters import ParamSpec
+
+from ..excite import Excite
+from .base import register_scenario
+from .common import RAMP_TIME
+
+
+class ExciteScenario:
+    name = 'excite'
+    summary = 'persistent excitation of the 12 body-frame parameters'
+    parameters = (
+        ParamSpec('excite_center', [0.0, 0.0, 0.0, 0.0], 'excite: pose [x, y, z, psi] (m, '
+                  'rad) the sinusoids move around; the reference starts there at rest'),
+        ParamSpec('excite_amplitude', [1.0, 1.0, 1.0, 1.0], 'excite: scale of the designed '
+                  'sinusoids per axis x, y, z, psi (1: within 70 % of 200 N, 200 N, 300 N, '
+                  '50 N m for the Table-1 vehicle)'),
+        ParamSpec('excite_frequency', 0.1, 'excite: base angular frequency w0, rad/s (the '
+                  'components are at w0 x sqrt of primes up to 89)', low=1e-4, high=10.0),
+        RAMP_TIME)
+
+    def build(self, values: Mapping[str, Any]) -> Excite:
+        return Excite(center=tuple(values['excite_center']),
+                      amplitude=tuple(values['excite_amplitude']),
+                      frequency=values['excite_frequency'], ramp_time=values['ramp_time'])
+
+
+register_scenario(ExciteScenario())
