@@ -23,7 +23,8 @@ def test_spiral_with_printed_gamma_keeps_heave_error_recommended_removes_it():
                                             start='reference', gamma='paper')))
     rec = summarize(run_offline(SimConfig(scenario='paper-spiral', duration=120.0,
                                           start='reference', gamma='recommended')))
-    assert paper['alpha_hat_final']['d33'] == pytest.approx(0.5 * DAMPING_QUADRATIC[2])  # never adapts
+    # d33 never adapts under the printed Gamma
+    assert paper['alpha_hat_final']['d33'] == pytest.approx(0.5 * DAMPING_QUADRATIC[2])
     assert paper['final_abs_error']['z'] > 10 * rec['final_abs_error']['z']
 
 
