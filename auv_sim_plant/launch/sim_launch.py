@@ -40,7 +40,7 @@ def generate_launch_description() -> LaunchDescription:
     ns = LaunchConfiguration('namespace')
     use_sim_time = LaunchConfiguration('use_sim_time')
     sim_time = {'use_sim_time': PythonExpression(["'", use_sim_time, "' == 'true'"])}
-    # the project's Fast DDS profile (auv_adaptive_control/dds_profile.py), unless the
+    # the project's Fast DDS profile (auv_common/ros/dds_profile.py), unless the
     # environment names one
     profile = with_profile(os.environ).get(PROFILES_ENV)
     arg = LaunchConfiguration
