@@ -190,6 +190,15 @@ class _RecordedTopic:
         self.lost_event: Any = None
 
 
+
+def _serve(srv) -> None:
+    """Answer one pending request of ``srv`` as rclpy's executors do (the parameter
+    services' callbacks are plain functions)."""
+    with srv.handle:
+        request, header = srv.handle.service_take_request(srv.srv_type.Request)
+    if header is not None:
+        srv.send_response(srv.callback(request, srv.srv_type.Response()), header)
+
 class RecorderNode(Node):
     """Records the topics ``topics`` selects into ``bag_dir``; see the module docstring."""
 
@@ -382,16 +391,27 @@ class RecorderNode(Node):
             raise BagError(f'writing the bag failed: {self._bag.error}')
         subs = tuple(t.subscription for t in self._topics.values()
                      if t.subscription is not None)
-        if self._wait_set is None or subs != self._wait_set_subs:
-            self._wait_set = _rclpy.WaitSet(len(subs), 1, 0, 0, 0, 0, self.context.handle)
-            self._wait_set_subs = subs
+        # the node's own services (ros2 param get/set/list/describe) are served here too:
+        # no executor runs this node
+        services = tuple(self.services)
+        if self._wait_set is None or (subs, services) != self._wait_set_subs:
+            self._wait_set = _rclpy.WaitSet(len(subs), 1, 0, 0, len(services), 0,
+                                            self.context.handle)
+            self._wait_set_subs = (subs, services)
         wait_s = max(0.0, min(timeout_s, self._next_rescan - time.monotonic()))
         ws = self._wait_set
         ws.clear_entities()
         for sub in subs:
             ws.add_subscription(sub.handle)
+        for srv in services:
+            ws.add_service(srv.handle)
         ws.add_guard_condition(self._wake_gc.handle)
         ws.wait(round(wait_s * 1e9))
+        if services:
+            ready = ws.get_ready_entities('service')
+            for srv in services:
+                if srv.handle.pointer in ready:
+                    _serve(srv)
         taken = sum(self._take_all(t) for t in list(self._topics.values()))
         if time.monotonic() >= self._next_rescan:
             self._rescan()

@@ -529,3 +529,33 @@ def test_stalled_recorder_loses_nothing_publishers_hold_and_counts_the_rest(
     assert len(commands) + cmd_counts['lost'] == burst       # nothing lost unsaid
     if cmd_counts['lost']:
         assert 'lost' in rec.output()
+
+
+def test_parameter_services_answer_while_recording(
+        session: Callable[..., tuple[Recorder, Peer]], tmp_path: Path) -> None:
+    # no executor spins the recorder: its wait loop serves ros2 param get/set itself
+    from rcl_interfaces.srv import GetParameters, SetParameters
+    from rclpy.parameter import Parameter, parameter_value_to_python
+    rec, peer = session(58, 'rescan_period:=0.5')
+    _publish_loop_topics(rec, peer)
+    get = peer.node.create_client(GetParameters, f'{NS}/recorder/get_parameters')
+    put = peer.node.create_client(SetParameters, f'{NS}/recorder/set_parameters')
+    assert get.wait_for_service(timeout_sec=30) and put.wait_for_service(timeout_sec=30)
+
+    def call(client: Any, request: Any) -> Any:
+        future = client.call_async(request)
+        peer.executor.spin_until_future_complete(future, timeout_sec=30)
+        assert future.done(), rec.output()[-2000:]
+        return future.result()
+
+    answer = call(get, GetParameters.Request(names=['bag_dir', 'rescan_period']))
+    values = [parameter_value_to_python(v) for v in answer.values]
+    assert values == [str(tmp_path / 'run'), 0.5]
+    refused = call(put, SetParameters.Request(
+        parameters=[Parameter('rescan_period', value=-1.0).to_parameter_msg()]))
+    assert not refused.results[0].successful and refused.results[0].reason
+    peer.publish_rounds(range(N))            # still recording while it answers
+    peer.wait_acked()
+    rec.signal(signal.SIGINT)
+    assert rec.wait() == 0, rec.output()[-3000:]
+    check_complete_bag(tmp_path / 'run', range(N))
