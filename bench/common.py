@@ -23,7 +23,8 @@ from typing import Any, Iterable, Sequence
 BENCH = Path(__file__).resolve().parent
 REPO = BENCH.parent
 RESULTS = BENCH / 'results'
-PACKAGE_DIRS = [REPO / 'auv_adaptive_control', REPO / 'auv_sim_plant', REPO / 'auv_trajectory']
+PACKAGE_DIRS = [REPO / 'auv_common', REPO / 'auv_adaptive_control', REPO / 'auv_sim_plant',
+                REPO / 'auv_trajectory']
 DOMAIN_IDS = (*range(100, 110), *range(120, 130))
 
 # Domain of each DDS part, so that a process left over by one part can never talk to the

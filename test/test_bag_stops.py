@@ -31,7 +31,8 @@ from process_waits import wait_until
 pytestmark = pytest.mark.dds
 
 REPO = Path(__file__).resolve().parents[1]
-SOURCES = [REPO / 'auv_adaptive_control', REPO / 'auv_sim_plant', REPO / 'auv_trajectory']
+SOURCES = [REPO / 'auv_common', REPO / 'auv_adaptive_control', REPO / 'auv_sim_plant',
+           REPO / 'auv_trajectory']
 RUN_S = 3.0                 # wall seconds of stepping before the recorder is stopped
 PROJECT_TOPICS = {'/clock', '/auv/odom', '/auv/reference', '/auv/reference/pose',
                   '/auv/cmd_wrench', '/auv/alpha_hat'}

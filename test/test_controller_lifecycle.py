@@ -29,7 +29,8 @@ from test_fault_injection import Observer
 pytestmark = pytest.mark.dds
 
 REPO = Path(__file__).resolve().parents[1]
-SOURCES = [REPO / 'auv_adaptive_control', REPO / 'auv_sim_plant', REPO / 'auv_trajectory']
+SOURCES = [REPO / 'auv_common', REPO / 'auv_adaptive_control', REPO / 'auv_sim_plant',
+           REPO / 'auv_trajectory']
 MAX_GAP_S = 0.6            # the longest silence allowed on cmd_wrench
 CALL_TIMEOUT_S = 20.0
 

@@ -20,7 +20,7 @@ NS = '{http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles}'
 SUBSCRIBER = '''
 import time, rclpy
 from std_msgs.msg import Int32
-from auv_adaptive_control import qos
+from auv_common.ros import qos
 rclpy.init()
 node = rclpy.create_node('ack_sub')
 node.create_subscription(Int32, 'ack_probe', lambda m: None, qos.LOOP)
@@ -36,7 +36,7 @@ PUBLISHER = '''
 import time, rclpy
 from rclpy.duration import Duration
 from std_msgs.msg import Int32
-from auv_adaptive_control import qos
+from auv_common.ros import qos
 rclpy.init()
 node = rclpy.create_node('ack_pub')
 pub = node.create_publisher(Int32, 'ack_probe', qos.LOOP)

@@ -47,7 +47,8 @@ from spun_node import SpunNode
 pytestmark = pytest.mark.dds
 
 REPO = Path(__file__).resolve().parents[1]
-SOURCES = [REPO / 'auv_adaptive_control', REPO / 'auv_sim_plant', REPO / 'auv_trajectory']
+SOURCES = [REPO / 'auv_common', REPO / 'auv_adaptive_control', REPO / 'auv_sim_plant',
+           REPO / 'auv_trajectory']
 STALE_S = 0.5               # the controller's stale_timeout (default)
 DELIVERY_S = 0.3            # DDS delivery and scheduling margin at the observer
 SIM_TIME = ('-p', 'use_sim_time:=true')

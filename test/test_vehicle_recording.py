@@ -44,7 +44,8 @@ pytestmark = pytest.mark.dds
 
 DOMAIN = 35
 REPO = Path(__file__).resolve().parents[1]
-SOURCES = [REPO / 'auv_adaptive_control', REPO / 'auv_sim_plant', REPO / 'auv_trajectory']
+SOURCES = [REPO / 'auv_common', REPO / 'auv_adaptive_control', REPO / 'auv_sim_plant',
+           REPO / 'auv_trajectory']
 RECORDER = Path(sys.prefix) / 'lib' / 'auv_adaptive_control' / 'recorder_node'
 STALL_S = 1.0
 # odometry received by the observer this close to the stall may be lost with it
