@@ -142,3 +142,45 @@ def test_realtime_dds_run_with_thrusters_tracks_through_the_allocator(tmp_path, 
     assert len(result.log.t_ns) >= 0.9 * 401
     assert max(abs(v) for v in summarize(result.log)['final_abs_error'].values()) < 0.1
     assert 'refused' not in (tmp_path / 'logs' / 'plant.log').read_text()
+
+
+@pytest.mark.parametrize('kw', [
+    # the paper's law from the origin asks far more than the thrusters give: the
+    # allocation scales the wrench and the achievable wrench stops adaptation
+    dict(plant='body', law='paper', gamma='paper', thrusters='vectored4'),
+    # the BlueROV2 on its eight thrusters, its attitude hold in the demand, odometry at
+    # 20 Hz, 50 ms late
+    dict(plant='body6', vehicle='bluerov2-heavy', thrusters='bluerov2-heavy',
+         law='slotine-li', odom_rate=20.0, odom_delay=0.05)])
+def test_lockstep_with_thrusters_equals_offline(tmp_path, domain_id, kw):
+    """--thrusters in lockstep: the plant allocates each stamped command (no allocator
+    node) and answers it on cmd_wrench/achievable before the next state, so the
+    controller's anti-windup sees what the offline run feeds it: the same run to 1e-9."""
+    from auv_adaptive_control.bag.reader import BagReader
+    from auv_adaptive_control.messages import wrench_fields
+    from auv_sim_plant.dds_run import published_sample_steps
+
+    cfg = SimConfig(scenario='paper-circle', start='origin', duration=4.0, **kw)
+    assert cfg.node_parameters()['plant']['thrusters'] == kw['thrusters']
+    result = run_dds(cfg, tmp_path / 'bag', domain_id=domain_id)
+    assert result.ok, (result.status, result.exit_codes, result.logs)
+    assert 'allocator' not in result.exit_codes
+    offline = run_offline(cfg)
+    taken = np.array(published_sample_steps(cfg))
+    delay = round(cfg.odom_delay / cfg.dt)
+    np.testing.assert_array_equal(result.log.t_ns, offline.t_ns[taken])
+    for name, rows in (('eta', taken), ('eta_d', taken), ('tau_body', taken + delay),
+                       ('theta_hat', taken + delay)):
+        a, b = getattr(result.log, name), getattr(offline, name)[rows]
+        assert np.max(np.abs(a - b)) <= 1e-9 * max(1.0, np.max(np.abs(b))), name
+    # every command but the last (the run ends) is answered with its achievable wrench
+    wrenches = {}
+    for m in BagReader(tmp_path / 'bag').messages():
+        if m.topic.endswith('/cmd_wrench') or m.topic.endswith('/cmd_wrench/achievable'):
+            t_ns, _, tau = wrench_fields(m.data)
+            wrenches.setdefault(m.topic.rsplit('/', 1)[-1], {})[t_ns] = tau
+    commands, achievable = wrenches['cmd_wrench'], wrenches['achievable']
+    assert set(achievable) >= set(result.log.t_ns[:-1]) and set(achievable) <= set(commands)
+    short = [t for t in achievable if not np.allclose(achievable[t], commands[t], rtol=1e-6)]
+    if kw['law'] == 'paper':
+        assert len(short) > 10         # the anti-windup acted

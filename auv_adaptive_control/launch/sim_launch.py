@@ -15,8 +15,8 @@ controller then starts inactive (zero wrench) until activated with ros2 lifecycl
 
 Vehicles and sensors (all off by default): ``plant_model`` (paper, body, body6) and
 ``vehicle`` (of body6), odometry at ``odom_rate`` Hz (0: every plant step) ``odom_delay``
-s late, ``thrusters`` (a layout: allocator_node in the loop and the plant's thruster
-model; realtime only), ``gains`` default|auto (auto: the gain rule for ``odom_rate``,
+s late, ``thrusters`` (a layout: allocation and the plant's thruster model in the loop;
+allocator_node in real time, the plant itself in lockstep), ``gains`` default|auto (auto: the gain rule for ``odom_rate``,
 or the plant's 100 Hz when it is 0, and ``odom_delay``), ``trail_length`` (poses on
 odom/trail).
 """
@@ -45,7 +45,9 @@ def generate_launch_description() -> LaunchDescription:
     profile = with_profile(os.environ).get(PROFILES_ENV)
     arg = LaunchConfiguration
     thrusters = arg('thrusters')
-    with_thrusters = PythonExpression(["'", thrusters, "' != 'none'"])
+    # in lockstep the plant allocates each stamped command itself: no allocator node
+    with_allocator = PythonExpression(["'", thrusters, "' != 'none' and '",
+                                       arg('clock_mode'), "' == 'realtime'"])
     plant_options = {
         'model': arg('plant_model'), 'vehicle': arg('vehicle'),
         'odom_rate': ParameterValue(arg('odom_rate'), value_type=float),
@@ -78,7 +80,7 @@ def generate_launch_description() -> LaunchDescription:
         DeclareLaunchArgument('odom_delay', default_value='0.0',
                               description='odometry delay, s (whole plant steps)'),
         DeclareLaunchArgument('thrusters', default_value='none',
-                              description='none, bluerov2-heavy, vectored4 (realtime only)'),
+                              description='none, bluerov2-heavy, vectored4'),
         DeclareLaunchArgument('gains', default_value='default',
                               description='default or auto (the gain rule for the rate)'),
         DeclareLaunchArgument('trail_length', default_value='0',
@@ -97,7 +99,7 @@ def generate_launch_description() -> LaunchDescription:
                          {'autostart': PythonExpression(
                              ["'", LaunchConfiguration('plant'), "' == 'true'"])}]),
         Node(package='auv_adaptive_control', executable='allocator_node', name='allocator',
-             namespace=ns, output='screen', condition=IfCondition(with_thrusters),
+             namespace=ns, output='screen', condition=IfCondition(with_allocator),
              parameters=[_config('auv_adaptive_control', 'allocator.yaml'), sim_time,
                          {'layout': thrusters}]),
         Node(package='auv_sim_plant', executable='plant_node', name='plant', namespace=ns,

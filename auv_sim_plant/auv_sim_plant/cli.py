@@ -163,13 +163,13 @@ def build_parser() -> argparse.ArgumentParser:
                       help='robust modification of the adaptation (default: none, the '
                       'paper\'s law as printed; the controller node\'s own default is '
                       'projection)')
-    veh = p.add_argument_group('vehicle, thrusters and sensor rates (off by default; '
-                               'over DDS --thrusters needs --clock realtime)')
+    veh = p.add_argument_group('vehicle, thrusters and sensor rates (off by default)')
     veh.add_argument('--vehicle', choices=tuple(VEHICLES), default='paper',
                      help='the 6-DOF plant\'s vehicle (with --plant body6)')
     veh.add_argument('--thrusters', choices=THRUSTER_CHOICES, default='none',
                      help='allocation to this layout and the thruster model in the loop '
-                     '(over DDS: allocator_node and the plant\'s thruster model)')
+                     '(over DDS in lockstep the plant allocates each stamped command; in '
+                     'real time allocator_node does; the plant\'s thruster model either way)')
     veh.add_argument('--odom-rate', type=float, default=0.0, metavar='HZ',
                      help='odometry rate the controller gets (0: every plant step)')
     veh.add_argument('--odom-delay', type=float, default=0.0, metavar='SECONDS',
@@ -388,8 +388,6 @@ def _main(argv: Sequence[str] | None) -> int:
         config = config_from_args(args)
     except ValueError as exc:
         parser.error(str(exc))
-    if args.transport != 'offline' and config.offline_only:
-        parser.error(f'{", ".join(config.offline_only)}: offline only (--transport offline)')
     for flag, path in (('--summary', args.summary), ('--bag', args.bag)):
         problem = missing_parent(path)
         if problem:

@@ -55,7 +55,8 @@ class PlantNodeConfig:
     odom_every: int = 1              # odometry with every this many steps (sampling.py)
     odom_delay_steps: int = 0        # ... reaching the subscribers this many steps late
     trail_length: int = 0            # poses kept on odom/trail; 0: no trail
-    # thrusters/setpoints in (through the thruster model), not cmd_wrench; None: wrench
+    # allocation and the thruster model between the command and the vehicle; None: the
+    # wrench is applied exactly
     thrusters: tuple[ThrusterLayout, ThrusterPlantParams] | None = None
 
     @property
@@ -99,6 +100,10 @@ def _build(v: Mapping[str, Any]) -> PlantNodeConfig:
         if any(still.values()):
             raise ValueError('the 6-DOF plant (model body6) runs without current and '
                              'mismatch; got ' + ', '.join(k for k, on in still.items() if on))
+    if vehicle and seconds(dt_ns) > VEHICLES[vehicle].hold_max_dt:
+        raise ValueError(f'dt ({v["dt"]} s) is too long for the attitude hold of vehicle '
+                         f'{vehicle}, sampled once per step: at most '
+                         f'{VEHICLES[vehicle].hold_max_dt:.3g} s')
     odom_every, odom_delay_steps = sampling_steps(v['odom_rate'], v['odom_delay'],
                                                   seconds(dt_ns))
     return PlantNodeConfig(
@@ -125,9 +130,6 @@ def _thrusters(v: Mapping[str, Any]) -> tuple[ThrusterLayout, ThrusterPlantParam
     """The layout of ``thrusters`` (a preset or a file) and its imperfections, or None."""
     if not v['thrusters']:
         return None
-    if v['clock_mode'] != 'realtime':
-        raise ValueError('thrusters needs clock_mode realtime: thruster setpoints carry no '
-                         'stamp for a lockstep step to wait for')
     lay = layout(v['thrusters'])
     failed = []
     for item in filter(None, (part.strip() for part in v['failed_thrusters'].split(','))):
@@ -170,9 +172,12 @@ PLANT_PARAMETERS: NodeParameters[PlantNodeConfig] = NodeParameters(
                   '(nav_msgs/Path, one pose per odometry sample, oldest dropped); 0: no '
                   'trail', read_only=True, low=0, high=MAX_TRAIL_LENGTH),
         ParamSpec('thrusters', '', 'thruster layout (a preset: bluerov2-heavy, vectored4, or a '
-                  'layout YAML file): the plant takes thrusters/setpoints (allocator_node) '
-                  'through the thruster model instead of cmd_wrench; realtime only; empty: '
-                  'the wrench is applied exactly', read_only=True),
+                  'layout YAML file): the wrench goes through allocation and the thruster '
+                  'model instead of being applied exactly. realtime: the plant takes '
+                  'thrusters/setpoints (allocator_node); lockstep: it allocates each '
+                  'stamped cmd_wrench itself (the allocator\'s core) and publishes what '
+                  'allocator_node would; empty: the wrench is applied exactly',
+                  read_only=True),
         ParamSpec('thruster_time_constant', 0.0, 'first-order lag of each thruster\'s thrust, '
                   's; 0: none', read_only=True, low=0.0, high=MAX_TIME_CONSTANT),
         ParamSpec('failed_thrusters', '', 'names (comma-separated, as in the layout) of '

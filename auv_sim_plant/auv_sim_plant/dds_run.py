@@ -123,7 +123,7 @@ def run_dds(config: SimConfig, bag_dir: Path | None, *, domain_id: int,
                        'run_metadata': json.dumps(run_metadata(config, node_params))}
     params_file = work / 'params.yaml'
     nodes = ['recorder', 'controller', 'trajectory', 'plant']
-    if config.thrusters != 'none':       # real time (SimConfig.offline_only)
+    if config.thrusters != 'none' and config.clock == 'realtime':   # lockstep: the plant
         node_params['allocator'] = {'layout': config.thrusters}
         nodes.insert(0, 'allocator')
     params_file.write_text(parameters_yaml({**node_params, 'recorder': recorder_params}))

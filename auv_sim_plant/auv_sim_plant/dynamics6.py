@@ -44,6 +44,10 @@ class Body6Params:
     buoyancy: float                               # B, N
     r_g: tuple[float, float, float] = (0.0, 0.0, 0.0)    # CG in the body frame, m
     r_b: tuple[float, float, float] = (0.0, 0.0, 0.0)    # CB in the body frame, m
+    # the vehicle's own roll and pitch loop (an autopilot's attitude hold, below the
+    # 4-DOF controller): K = -k phi - c p, M = -k theta - c q with (k N m/rad,
+    # c N m s/rad); (0, 0): roll and pitch are left to the righting moment
+    attitude_hold: tuple[float, float] = (0.0, 0.0)
 
     def __post_init__(self) -> None:
         finite_scalar('mass', self.mass, low=0.0, low_open=True)
@@ -51,7 +55,8 @@ class Body6Params:
                               ('added_mass', 6, dict(nonnegative=True)),
                               ('damping_linear', 6, dict(nonnegative=True)),
                               ('damping_quadratic', 6, dict(nonnegative=True)),
-                              ('r_g', 3, {}), ('r_b', 3, {})):
+                              ('r_g', 3, {}), ('r_b', 3, {}),
+                              ('attitude_hold', 2, dict(nonnegative=True))):
             object.__setattr__(self, key, finite_vector(key, getattr(self, key), size, **kw))
         for key in ('weight', 'buoyancy'):
             finite_scalar(key, getattr(self, key), low=0.0)
@@ -74,13 +79,28 @@ class Body6Params:
         return self._m
 
     @property
+    def hold_max_dt(self) -> float:
+        """The longest step the attitude hold, sampled once per step, is run at: a
+        tenth of a period of its faster (roll or pitch) natural frequency; inf without
+        a hold."""
+        k = self.attitude_hold[0]
+        if k == 0.0:
+            return math.inf
+        inertia = min(self._m[3, 3], self._m[4, 4])
+        return 0.1 * 2.0 * math.pi / math.sqrt(k / inertia)
+
+    @property
     def bg_z(self) -> float:
         """Metacentric height of a submerged vehicle: how far the CG is below the CB."""
         return self.r_g[2] - self.r_b[2]
 
 
 # von Benzon et al. (2022), BlueROV2 Heavy (docs/vehicles.md): m = 13.5 kg,
-# rho = 1000 kg/m^3, V = 0.0134 m^3, g = 9.82 m/s^2 (their value), CB 1 cm above the CG
+# rho = 1000 kg/m^3, V = 0.0134 m^3, g = 9.82 m/s^2 (their value), CB 1 cm above the CG.
+# Its righting moment (1.3 N m/rad) is far below the Munk moments of sway and heave at
+# a transit's speed ((Z_w' - Y_v') v w: 4.5 N m at 0.6 m/s each), so like the real
+# vehicle (ArduSub's stabilised modes) it holds roll and pitch with its thrusters; the
+# gains are chosen, not published: about 11 rad/s, damping ratio about 0.65.
 _RHO, _VOLUME, _G_VB = 1000.0, 0.0134, 9.82
 BLUEROV2_HEAVY = Body6Params(
     name='bluerov2-heavy', mass=13.5, inertia=(0.26, 0.23, 0.37),
@@ -88,7 +108,7 @@ BLUEROV2_HEAVY = Body6Params(
     damping_linear=(13.7, 0.0, 33.0, 0.0, 0.8, 0.0),
     damping_quadratic=(141.0, 217.0, 190.0, 1.19, 0.47, 1.5),
     weight=13.5 * _G_VB, buoyancy=_RHO * _G_VB * _VOLUME,
-    r_g=(0.0, 0.0, 0.0), r_b=(0.0, 0.0, -0.01))
+    r_g=(0.0, 0.0, 0.0), r_b=(0.0, 0.0, -0.01), attitude_hold=(50.0, 6.0))
 
 # The paper's vehicle (Table 1: m11..m33, m44 and damping of x, y, z, yaw, added mass
 # included) lifted to 6 DOF. Its roll and pitch terms are chosen, not published: a

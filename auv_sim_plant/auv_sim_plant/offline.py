@@ -67,7 +67,7 @@ def run_offline(config: SimConfig, engine: str = 'auto') -> RunLog:
     h = seconds(dt_ns)
     # odometry at the sensor's rate and delay; the command is held between samples
     line = OdometryLine(*sampling_steps(config.odom_rate, config.odom_delay, h))
-    thrusters = Thrusters(config.thrusters) if config.thrusters != 'none' else None
+    thrusters = Thrusters(*plant_cfg.thrusters) if plant_cfg.thrusters else None
     body6 = (Body6Run(config.vehicle, plant_cfg.initial_pose, plant_cfg.initial_twist)
              if config.plant == 'body6' else None)
     x = initial_state(plant, plant_cfg.initial_pose, plant_cfg.initial_twist)
@@ -86,7 +86,8 @@ def run_offline(config: SimConfig, engine: str = 'auto') -> RunLog:
         eta_m, eta_dot_m = frames.state_from_odometry(*frames.odometry_fields(eta, nu))
         ref = _reference(traj, k * dt_ns)
         arrived = line.push(k, (eta_m, eta_dot_m))
-        if arrived is not None:
+        commanded = arrived is not None
+        if commanded:
             k_taken, (eta_c, eta_dot_c) = arrived
             ref_c = ref if k_taken == k else _reference(traj, k_taken * dt_ns)
             tau = ctrl.step(k_taken * dt_ns, eta_c, eta_dot_c, ref_c)
@@ -99,8 +100,12 @@ def run_offline(config: SimConfig, engine: str = 'auto') -> RunLog:
             if thrusters is None and body6 is None:
                 x = rk4_step(x, tau, plant, h, current=current)
             else:
-                wrench6 = (controller_wrench6(tau) if thrusters is None
-                           else thrusters.wrench6(tau, h))
+                demand = body6.demand6(tau) if body6 is not None else controller_wrench6(tau)
+                wrench6 = demand if thrusters is None else thrusters.wrench6(demand, h)
+                if thrusters is not None and commanded:
+                    # as the allocator node answers each command with the wrench the
+                    # thrusters give, before the next state reaches the controller
+                    ctrl.set_achievable(tau, thrusters.achievable4)
                 if body6 is not None:
                     body6.step(wrench6, h)
                     x = body6.x

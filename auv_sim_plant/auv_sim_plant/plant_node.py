@@ -32,16 +32,24 @@ zero output while it waits for its inputs never carries the stamp of a sample st
 come. Realtime runs whose first sample is delayed start the clock at once (nothing could
 answer a state not yet published).
 
-``thrusters`` (realtime only: setpoints carry no stamp): the plant takes
-``thrusters/setpoints`` (allocator_node) through the thruster model (dead band, limits,
-lag ``thruster_time_constant``; ``failed_thrusters`` give nothing) instead of applying
-cmd_wrench, which then only starts the clock. Setpoints older than ``command_timeout``
-give zero thrust.
+``thrusters``: the wrench reaches the vehicle through allocation and the thruster model
+(dead band, limits, lag ``thruster_time_constant``; ``failed_thrusters`` give nothing).
+realtime: the plant takes ``thrusters/setpoints`` (allocator_node) instead of applying
+cmd_wrench, which then only starts the clock; setpoints older than ``command_timeout``
+give zero thrust. lockstep (setpoints carry no stamp a step could wait for): the plant
+allocates each stamped command itself with the allocator node's core and publishes, as
+that node does, the setpoints, the normalised setpoints and ``cmd_wrench/achievable``
+stamped like the command, before the next odometry sample: the controller's anti-windup
+gets the achievable wrench of a command before it answers the next state, as in the
+offline run.
 
 ``model: body6`` integrates the 6-DOF vehicle ``vehicle`` (dynamics6.py) under the
 command's X, Y, Z, N (K = M = 0: roll and pitch are left to its righting moment); its
 odometry is 6-DOF (roll and pitch in the quaternion, p and q in the angular rate), with
-the noise on the four controlled DOF. ``trail_length`` > 0 publishes the vehicle's trail
+the noise on the four controlled DOF. A vehicle with an attitude hold (dynamics6.py)
+adds its roll and pitch moments to the demand, from the state at the step's start; in
+real time with thrusters they are allocated on their own and added to the allocator
+node's setpoints. ``trail_length`` > 0 publishes the vehicle's trail
 (``odom/trail``, nav_msgs/Path in the odometry's world frame, the last trail_length
 samples) once a second, for 3-D views without TF.
 
@@ -58,6 +66,7 @@ import time
 from collections import deque
 
 from geometry_msgs.msg import PoseStamped, WrenchStamped
+from numpy import ndarray
 from nav_msgs.msg import Odometry, Path
 from std_msgs.msg import Float64MultiArray
 from rclpy.node import Node
@@ -66,6 +75,8 @@ from rosgraph_msgs.msg import Clock
 
 from auv_adaptive_control import frames, qos, topics
 from auv_adaptive_control.allocation import controller_wrench6
+from auv_adaptive_control.allocator_node import fill_wrench6
+from auv_adaptive_control.messages import alpha_hat_message as labelled
 from auv_adaptive_control.messages import odometry_bytes, wrench_fields
 from auv_adaptive_control.node_main import run_node, wait_for_acks
 from auv_adaptive_control.ros_parameters import declare
@@ -74,8 +85,7 @@ from auv_adaptive_control.timebase import ns_to_stamp, seconds
 from .config import PLANT_PARAMETERS, PlantNodeConfig, make_disturbances, true_plant
 from .dynamics import initial_state, pose_and_body_twist_values, rk4_values
 from .sampling import OdometryLine
-from .thruster_model import ThrusterPlant
-from .vehicle import FOUR_DOF_ROWS, Body6Run
+from .vehicle import FOUR_DOF_ROWS, Body6Run, Thrusters
 
 
 class PlantNode(Node):
@@ -105,9 +115,16 @@ class PlantNode(Node):
         self._clock_msg = Clock()
         self._odom_pub = self.create_publisher(Odometry, topics.ODOM, qos.STATE)
         self._clock_pub = self.create_publisher(Clock, topics.CLOCK, qos.CLOCK)
-        self._thrusters = ThrusterPlant(*cfg.thrusters) if cfg.thrusters else None
-        if self._thrusters is not None:
-            self._setpoints = [0.0] * len(self._thrusters.upper)
+        self._thrusters = Thrusters(*cfg.thrusters) if cfg.thrusters else None
+        self._allocated: tuple[int, str] | None = None   # lockstep: a command to answer
+        if self._thrusters is not None and cfg.clock_mode == 'lockstep':
+            self._allocation_pubs = tuple(
+                self.create_publisher(kind, topic, qos.COMMAND) for kind, topic in (
+                    (Float64MultiArray, topics.THRUSTER_SETPOINTS),
+                    (Float64MultiArray, topics.THRUSTER_NORMALIZED),
+                    (WrenchStamped, topics.CMD_WRENCH_ACHIEVABLE)))
+        elif self._thrusters is not None:
+            self._setpoints = [0.0] * len(self._thrusters.plant.upper)
             self._setpoints_wall = -math.inf
             self.create_subscription(Float64MultiArray, topics.THRUSTER_SETPOINTS,
                                      self._on_setpoints,
@@ -208,6 +225,8 @@ class PlantNode(Node):
             return      # a repeat of an old command, or one for a state not yet sent
         self._tau, self._commanded = tau, True
         self._awaited_ns = None
+        if self._thrusters is not None:
+            self._allocated = (stamp_ns, frame_id or frames.BODY_FRAME)
         if self._step():
             self._advance()
 
@@ -216,7 +235,7 @@ class PlantNode(Node):
 
     def _on_setpoints(self, msg: Float64MultiArray) -> None:
         try:
-            self._thrusters.steady_thrust(msg.data)        # refuses a wrong count, NaN
+            self._thrusters.plant.steady_thrust(msg.data)  # refuses a wrong count, NaN
         except ValueError as exc:
             self._refuse(f'thruster setpoints: {exc}', '; the last ones kept')
             return
@@ -245,7 +264,7 @@ class PlantNode(Node):
         h = seconds(self.config.dt_ns)
         wrench6 = self._thrust(h) if self._thrusters is not None else None
         if self._body6 is not None:
-            self._body6.step(controller_wrench6(self._tau) if wrench6 is None else wrench6, h)
+            self._body6.step(self._body6.demand6(self._tau) if wrench6 is None else wrench6, h)
         else:
             tau = self._tau if wrench6 is None else wrench6[FOUR_DOF_ROWS].tolist()
             self._x = rk4_values(self._x, tau, self._true_plant, h,
@@ -255,11 +274,40 @@ class PlantNode(Node):
             self._publish_clock()
         return True
 
+    def _demand6(self, tau4) -> ndarray:
+        return (self._body6.demand6(tau4) if self._body6 is not None
+                else controller_wrench6(tau4))
+
     def _thrust(self, h: float):
-        """The 6-DOF wrench the thrusters give over a step: the newest setpoints, zero
-        once they are older than command_timeout (a stopped allocator)."""
+        """The 6-DOF wrench the thrusters give over a step. lockstep: of the held
+        command's allocation (its first one published for the controller); realtime:
+        of the newest setpoints, zero once they are older than command_timeout (a
+        stopped allocator), plus the attitude hold's own allocation."""
+        thrusters = self._thrusters
+        if self.config.clock_mode == 'lockstep':
+            wrench6 = thrusters.wrench6(self._demand6(self._tau), h)
+            if self._allocated is not None:
+                self._publish_allocation(*self._allocated)
+                self._allocated = None
+            return wrench6
         fresh = time.monotonic() - self._setpoints_wall <= self.config.command_timeout
-        return self._thrusters.step(self._setpoints if fresh else [0.0] * len(self._setpoints), h)
+        setpoints = self._setpoints if fresh else [0.0] * len(self._setpoints)
+        if self._body6 is not None and self._body6.holds:
+            hold = thrusters.allocator.allocate(self._body6.demand6([0.0] * 4)).forces
+            setpoints = [s + f for s, f in zip(setpoints, hold.tolist())]
+        return thrusters.plant.step(setpoints, h)
+
+    def _publish_allocation(self, stamp_ns: int, frame_id: str) -> None:
+        """What allocator_node publishes for the command of ``stamp_ns``."""
+        result = self._thrusters.allocation
+        names = self._thrusters.allocator.layout.names
+        setpoints, normalized, achievable = self._allocation_pubs
+        setpoints.publish(labelled(names, result.forces))
+        normalized.publish(labelled(names, result.normalized))
+        out = WrenchStamped()
+        out.header.frame_id = frame_id
+        ns_to_stamp(stamp_ns, out.header.stamp)
+        achievable.publish(fill_wrench6(out, result.achieved))
 
     def _advance(self) -> None:
         """Lockstep: measure the current state; step on with the held command until a
@@ -325,7 +373,7 @@ class PlantNode(Node):
         self._trail_pub.publish(path)
 
     def close(self) -> None:
-        wait_for_acks(self._odom_pub, self._clock_pub)
+        wait_for_acks(self._odom_pub, self._clock_pub, *getattr(self, '_allocation_pubs', ()))
 
 
 def main(args=None) -> None:

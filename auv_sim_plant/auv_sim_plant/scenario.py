@@ -59,8 +59,9 @@ class SimConfig:
     loop_reliability: str = 'reliable'
     # extra node parameters: {'plant': {'current': [...]}, ...}
     overrides: dict[str, dict[str, Any]] = field(default_factory=dict)
-    # vehicles as people run them (all off by default; thrusters over DDS in real time
-    # only): the 6-DOF plant's vehicle, thrusters in the loop, odometry at a sensor's
+    # vehicles as people run them (all off by default): the 6-DOF plant's vehicle,
+    # thrusters in the loop (over DDS in lockstep the plant allocates, in real time
+    # allocator_node does), odometry at a sensor's
     # rate (Hz, 0: every step) and delay (s), and the controller's gains (auto: the gain
     # rule for that rate and delay)
     vehicle: str = 'paper'
@@ -115,12 +116,6 @@ class SimConfig:
                                       ('odom_delay', self.odom_delay > 0.0)) if on]
 
     @property
-    def offline_only(self) -> list[str]:
-        """The options set that only the offline run simulates (empty by default): the
-        thrusters in lockstep, whose setpoints carry no stamp for a step to wait for."""
-        return ['thrusters'] if self.thrusters != 'none' and self.clock == 'lockstep' else []
-
-    @property
     def effective_blend_time(self) -> float:
         if self.blend_time is not None:
             return float(self.blend_time)
@@ -153,8 +148,8 @@ class SimConfig:
                else {'model': self.plant})
         six.update({k: v for k, v in (('odom_rate', self.odom_rate),
                                       ('odom_delay', self.odom_delay)) if v})
-        if self.thrusters != 'none' and self.clock == 'realtime':
-            six['thrusters'] = self.thrusters   # over DDS: allocator_node in the loop
+        if self.thrusters != 'none':
+            six['thrusters'] = self.thrusters
         plant = {**six, 'dt': self.dt, 'duration': self.duration,
                  'clock_mode': self.clock, 'initial_pose': pose0, **qos,
                  **self._disturbance_parameters(), **self.overrides.get('plant', {})}

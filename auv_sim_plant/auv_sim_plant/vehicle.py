@@ -1,15 +1,16 @@
 """What the offline loop drives besides today's 4-DOF wrench plants (pure): the 6-DOF
 body plant (dynamics6.py) and thrusters in the loop (allocation, then the thruster
-model), both fed by the controller's body wrench [X, Y, Z, N]."""
+model), both fed by the controller's body wrench [X, Y, Z, N]. The plant node drives
+the same classes, so a lockstep run over DDS computes the very same numbers."""
 from __future__ import annotations
 
 import numpy as np
 
-from auv_adaptive_control.allocation import Allocator, controller_wrench6
-from auv_adaptive_control.thrusters import DOFS, layout
+from auv_adaptive_control.allocation import Allocation, Allocator, controller_wrench6
+from auv_adaptive_control.thrusters import DOFS, ThrusterLayout, layout
 
 from .dynamics6 import VEHICLES, Body6Params, initial_state, rk4_step
-from .thruster_model import ThrusterPlant
+from .thruster_model import ThrusterPlant, ThrusterPlantParams
 
 THRUSTER_CHOICES = ('none', 'bluerov2-heavy', 'vectored4')
 # the rows of a 6-DOF wrench that a 4-DOF plant takes: X, Y, Z, N
@@ -17,20 +18,39 @@ FOUR_DOF_ROWS = [DOFS.index(d) for d in ('x', 'y', 'z', 'yaw')]
 
 
 class Thrusters:
-    """The commanded wrench allocated to a layout's thrusters and produced by them."""
+    """A demanded 6-DOF wrench allocated to a layout's thrusters (the allocator node's
+    core) and produced by them (the thruster model)."""
 
-    def __init__(self, layout_name: str) -> None:
-        lay = layout(layout_name)
-        self.allocator, self.plant = Allocator(lay), ThrusterPlant(lay)
-        self._last: tuple[tuple[float, ...], np.ndarray] | None = None
+    def __init__(self, lay: ThrusterLayout | str,
+                 params: ThrusterPlantParams = ThrusterPlantParams()) -> None:
+        lay = layout(lay) if isinstance(lay, str) else lay
+        self.allocator, self.plant = Allocator(lay), ThrusterPlant(lay, params)
+        self._last: tuple[bytes, Allocation] | None = None
 
-    def wrench6(self, tau4, dt: float) -> np.ndarray:
-        """The 6-DOF body wrench the thrusters give over a step of ``dt`` under the
-        command ``tau4`` (allocated once per new command)."""
-        key = tuple(float(v) for v in tau4)
+    def allocate(self, demand6) -> Allocation:
+        """The allocation of ``demand6`` [X, Y, Z, K, M, N] (kept while the demand
+        stays the same: a held command is allocated once)."""
+        d = np.asarray(demand6, dtype=float)
+        key = d.tobytes()
         if self._last is None or self._last[0] != key:
-            self._last = (key, self.allocator.allocate(controller_wrench6(key)).forces)
-        return self.plant.step(self._last[1], dt)
+            self._last = (key, self.allocator.allocate(d))
+        return self._last[1]
+
+    def wrench6(self, demand6, dt: float) -> np.ndarray:
+        """The 6-DOF body wrench the thrusters give over a step of ``dt`` under
+        ``demand6``."""
+        return self.plant.step(self.allocate(demand6).forces, dt)
+
+    @property
+    def allocation(self) -> Allocation:
+        """The last allocation."""
+        return self._last[1]
+
+    @property
+    def achievable4(self) -> list[float]:
+        """[X, Y, Z, N] of the wrench the last allocation gives: what the allocator node
+        publishes on cmd_wrench/achievable for the controller's anti-windup."""
+        return [float(v) for v in self.allocation.achieved[FOUR_DOF_ROWS]]
 
 
 def four_dof_view(vehicle: Body6Params) -> dict[str, list[float]]:
@@ -43,7 +63,8 @@ def four_dof_view(vehicle: Body6Params) -> dict[str, list[float]]:
 
 
 class Body6Run:
-    """The 6-DOF plant's state over a run: started level at a 4-DOF pose and twist."""
+    """The 6-DOF plant's state over a run: started level at a 4-DOF pose and twist
+    (its attitude hold is sampled once per step: config.py keeps the step short enough)."""
 
     def __init__(self, vehicle_name: str, pose4, twist4) -> None:
         self.vehicle = VEHICLES[vehicle_name]
@@ -63,6 +84,22 @@ class Body6Run:
     def roll_pitch(self) -> tuple[float, float, float, float]:
         """Roll, pitch (rad) and their body rates p, q (rad/s): what 6-DOF odometry adds."""
         return float(self.x[3]), float(self.x[4]), float(self.x[9]), float(self.x[10])
+
+    @property
+    def holds(self) -> bool:
+        """Whether the vehicle holds its own roll and pitch (dynamics6.py)."""
+        return any(self.vehicle.attitude_hold)
+
+    def demand6(self, tau4) -> np.ndarray:
+        """The 6-DOF wrench the vehicle asks of its actuators for the controller's
+        [X, Y, Z, N]: with its attitude hold's roll and pitch moments from the present
+        state (none without a hold: K = M = 0)."""
+        wrench = controller_wrench6(tau4)
+        k, c = self.vehicle.attitude_hold
+        if self.holds:
+            phi, theta, p, q = self.roll_pitch
+            wrench[3], wrench[4] = -k * phi - c * p, -k * theta - c * q
+        return wrench
 
     def step(self, wrench6: np.ndarray, dt: float) -> None:
         self.x = rk4_step(self.x, wrench6, self.vehicle, dt)

@@ -142,15 +142,67 @@ def test_thrusters_drive_the_plant_through_the_thruster_model(ctx):
             x = rk4_values(x, model.step(setpoints, 0.01)[FOUR_DOF_ROWS].tolist(), cfg.plant,
                            0.01, current=[0.0, 0.0, 0.0])
         assert node._x == pytest.approx(x, abs=1e-12)
-        assert node._thrusters.thrust[0] == 0.0 and node._thrusters.thrust[5] == 0.0
+        assert node._thrusters.plant.thrust[0] == 0.0
+        assert node._thrusters.plant.thrust[5] == 0.0
     finally:
         node.destroy_node()
 
 
-def test_thrusters_are_refused_in_lockstep_and_unknown_failures_named():
+def test_unknown_failed_thrusters_and_a_step_too_long_for_the_attitude_hold_are_refused():
     from auv_sim_plant.config import PLANT_PARAMETERS
-    with pytest.raises(ValueError, match='realtime'):
-        PLANT_PARAMETERS.build_from({'thrusters': 'vectored4'})
+    with pytest.raises(ValueError, match='attitude hold'):
+        PLANT_PARAMETERS.build_from({'model': 'body6', 'vehicle': 'bluerov2-heavy',
+                                     'dt': 0.1})
+    PLANT_PARAMETERS.build_from({'model': 'body6', 'vehicle': 'paper', 'dt': 0.1})
     with pytest.raises(ValueError, match='t9'):
         PLANT_PARAMETERS.build_from({'thrusters': 'vectored4', 'clock_mode': 'realtime',
                                      'failed_thrusters': 't2, t9'})
+
+
+class Journal:
+    """Publishers that note, in one list, what each published in which order."""
+
+    def __init__(self):
+        self.entries = []
+
+    def publisher(self, name):
+        journal = self
+
+        class _Pub:
+            def publish(self, msg):
+                journal.entries.append((name, copy.deepcopy(msg)))
+        return _Pub()
+
+
+def test_lockstep_thrusters_allocate_each_command_and_answer_it_before_the_next_state(ctx):
+    """In lockstep the plant allocates the stamped command itself (the allocator's core,
+    with the BlueROV2's attitude hold in the demand) and publishes what allocator_node
+    would, stamped and framed like the command, before the next odometry sample."""
+    from auv_adaptive_control.allocation import Allocator
+    from auv_adaptive_control.allocator_node import wrench6_of
+    from auv_adaptive_control.thrusters import layout
+    from auv_sim_plant.vehicle import Body6Run
+    node = plant(ctx, model='body6', vehicle='bluerov2-heavy', thrusters='bluerov2-heavy')
+    journal = Journal()
+    node._odom_pub = journal.publisher('odom')
+    node._allocation_pubs = tuple(journal.publisher(n) for n in
+                                  ('setpoints', 'normalized', 'achievable'))
+    try:
+        start(node)
+        twin = Body6Run('bluerov2-heavy', [0.0] * 4, [0.0] * 4)
+        allocator = Allocator(layout('bluerov2-heavy'))
+        for k, tau in enumerate([(30.0, 10.0, 5.0, 2.0), (400.0, 0.0, 0.0, 0.0)]):
+            del journal.entries[:]
+            node._on_cmd(wrench_bytes(k * DT_NS, np.array(tau), 'base_link'))   # FLU
+            assert [name for name, _ in journal.entries] == [
+                'setpoints', 'normalized', 'achievable', 'odom']
+            expected = allocator.allocate(twin.demand6(tau))
+            twin.x = node._body6.x.copy()
+            (_, setpoints), _, (_, achievable), _ = journal.entries
+            assert setpoints.data.tolist() == expected.forces.tolist()
+            assert stamp_to_ns(achievable.header.stamp) == k * DT_NS
+            assert achievable.header.frame_id == 'base_link'
+            np.testing.assert_allclose(wrench6_of(achievable), expected.achieved, atol=1e-12)
+        assert expected.saturated           # 400 N of surge is beyond the thrusters
+    finally:
+        node.destroy_node()

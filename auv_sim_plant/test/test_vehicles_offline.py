@@ -80,9 +80,7 @@ def test_new_options_are_checked_and_kept_out_of_the_batch():
                        (dict(gains='fast'), 'gains must be one of')):
         with pytest.raises(ValueError, match=reason):
             SimConfig(**kw)
-    assert SimConfig().offline_only == []
     cfg = SimConfig(plant='body6', thrusters='vectored4', odom_rate=10.0)
-    assert cfg.offline_only == ['thrusters']
     assert cfg.vehicle_options == ['plant body6', 'thrusters', 'odom_rate']
     assert 'does not simulate plant body6' in unsupported([cfg])
     # the plant node of the 6-DOF BlueROV2: the vehicle, its 4-DOF view the nominal plant
@@ -95,7 +93,7 @@ def test_new_options_are_checked_and_kept_out_of_the_batch():
     assert body6.cores()[1].odom_every == 10
 
 
-def test_command_line(tmp_path, capsys):
+def test_command_line(tmp_path):
     from auv_sim_plant.cli import main
     out = tmp_path / 'summary.json'
     assert main(['--plant', 'body6', '--law', 'slotine-li', '--thrusters', 'bluerov2-heavy',
@@ -105,6 +103,19 @@ def test_command_line(tmp_path, capsys):
     summary = json.loads(out.read_text())
     assert set(summary['rms_error_after_50s']) == {'x', 'y', 'z', 'psi', 'roll', 'pitch'}
     assert summary['config']['gains'] == 'auto' and summary['config']['odom_rate'] == 10.0
-    with pytest.raises(SystemExit):
-        main(['--thrusters', 'vectored4', '--transport', 'dds'])
-    assert 'offline only' in capsys.readouterr().err
+
+
+def test_offline_thrusters_feed_the_achievable_wrench_to_the_anti_windup(monkeypatch):
+    """As allocator_node answers every command with cmd_wrench/achievable: the paper's
+    law from the origin asks more than the thrusters give, and the axes they cannot
+    give stop adapting."""
+    from auv_adaptive_control.controller_core import ControllerCore
+    cfg = SimConfig(plant='body', law='paper', thrusters='vectored4', start='origin',
+                    duration=5.0)
+    fed = run_offline(cfg, engine='general')
+    calls = []
+    monkeypatch.setattr(ControllerCore, 'set_achievable',
+                        lambda self, commanded, achievable: calls.append(achievable))
+    unfed = run_offline(cfg, engine='general')
+    assert len(calls) == 500               # every command but the last is answered
+    assert not np.array_equal(fed.theta_hat, unfed.theta_hat)
