@@ -23,7 +23,8 @@ SETUPS = (('paper', 'paper', 'none', 'origin'), ('body', 'paper', 'none', 'origi
           ('body6', 'paper', 'bluerov2-heavy', 'origin'),
           ('body6', 'bluerov2-heavy', 'none', 'reference'),
           ('body6', 'bluerov2-heavy', 'bluerov2-heavy', 'reference'),
-          ('body6', 'bluerov2-heavy', 'none', 'origin'))
+          ('body6', 'bluerov2-heavy', 'none', 'origin'),
+          ('body6', 'bluerov2-heavy', 'bluerov2-heavy', 'origin'))
 LAWS = ('paper', 'slotine-li')
 
 

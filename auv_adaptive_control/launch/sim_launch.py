@@ -16,9 +16,9 @@ controller then starts inactive (zero wrench) until activated with ros2 lifecycl
 Vehicles and sensors (all off by default): ``plant_model`` (paper, body, body6) and
 ``vehicle`` (of body6), odometry at ``odom_rate`` Hz (0: every plant step) ``odom_delay``
 s late, ``thrusters`` (a layout: allocation and the plant's thruster model in the loop;
-allocator_node in real time, the plant itself in lockstep), ``gains`` default|auto (auto: the gain rule for ``odom_rate``,
-or the plant's 100 Hz when it is 0, and ``odom_delay``), ``trail_length`` (poses on
-odom/trail).
+allocator_node in real time, the plant itself in lockstep), ``gains`` default|auto
+(auto: the gain rule for ``odom_rate``, or the plant's 100 Hz when it is 0, and
+``odom_delay``), ``trail_length`` (poses on odom/trail).
 """
 import os
 

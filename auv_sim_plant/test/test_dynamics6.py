@@ -86,3 +86,22 @@ def test_bad_parameters_are_refused():
         Body6Params(name='x', mass=1.0, inertia=(1, 1, 1), added_mass=(0,) * 5,
                     damping_linear=(0,) * 6, damping_quadratic=(0,) * 6, weight=1,
                     buoyancy=1)
+    with pytest.raises(ValueError, match='attitude_hold'):
+        dataclasses.replace(BLUEROV2_HEAVY, attitude_hold=(-1.0, 0.0))
+
+
+def test_the_attitude_hold_is_the_vehicles_own_roll_and_pitch_loop():
+    from auv_sim_plant.vehicle import Body6Run
+    tau = (10.0, -2.0, 3.0, 0.5)
+    for name in VEHICLES:
+        run = Body6Run(name, [0.0] * 4, [0.0] * 4)
+        run.x[3], run.x[4], run.x[9], run.x[10] = 0.1, -0.05, 0.2, 0.3
+        k, c = VEHICLES[name].attitude_hold
+        np.testing.assert_array_equal(run.demand6(tau), [10.0, -2.0, 3.0, -k * 0.1 - c * 0.2,
+                                                         k * 0.05 - c * 0.3, 0.5])
+        assert run.holds == (name == 'bluerov2-heavy')
+    # sampled once per step: a tenth of its faster natural period at most
+    heavy = VEHICLES['bluerov2-heavy']
+    omega = math.sqrt(heavy.attitude_hold[0] / min(heavy.m[3, 3], heavy.m[4, 4]))
+    assert heavy.hold_max_dt == pytest.approx(0.2 * math.pi / omega)
+    assert VEHICLES['paper'].hold_max_dt == math.inf

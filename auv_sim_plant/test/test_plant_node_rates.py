@@ -206,3 +206,21 @@ def test_lockstep_thrusters_allocate_each_command_and_answer_it_before_the_next_
         assert expected.saturated           # 400 N of surge is beyond the thrusters
     finally:
         node.destroy_node()
+
+
+def test_realtime_thrusters_add_the_attitude_hold_to_the_allocators_setpoints(ctx):
+    """In real time the allocator node's setpoints carry no roll or pitch moment: the
+    BlueROV2's attitude hold is allocated on its own and added to them."""
+    from std_msgs.msg import Float64MultiArray
+    node = plant(ctx, model='body6', vehicle='bluerov2-heavy', clock_mode='realtime',
+                 thrusters='bluerov2-heavy')
+    try:
+        node._body6.x[3], node._body6.x[10] = 0.1, -0.2       # heeled, pitching
+        node._on_setpoints(Float64MultiArray(data=[1.0] * 8))
+        k, c = node._body6.vehicle.attitude_hold
+        wrench = node._thrust(0.01)
+        forces = node._thrusters.plant.matrix @ np.ones(8)
+        assert wrench[3] == pytest.approx(forces[3] - k * 0.1, abs=1e-9)
+        assert wrench[4] == pytest.approx(forces[4] + c * 0.2, abs=1e-9)
+    finally:
+        node.destroy_node()

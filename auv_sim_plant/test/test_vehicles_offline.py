@@ -19,11 +19,43 @@ def rms(**kw):
         'rms_error_after_50s']
 
 
-def test_case1_slotine_li_on_the_6dof_plant():
-    got = rms(plant='body6')
+def assert_case1_converged(got):
     assert max(got['x'], got['y'], got['z']) < 0.01
     assert got['psi'] < 1e-3
     assert max(got['roll'], got['pitch']) < math.radians(2.0)
+
+
+def test_case1_slotine_li_on_the_6dof_plant():
+    assert_case1_converged(rms(plant='body6'))
+
+
+def test_case1_slotine_li_on_the_bluerov2_from_the_origin_with_and_without_its_thrusters():
+    """Its attitude hold keeps it upright through the transit to the circle (without
+    it the Munk moments roll it over and the run diverges: docs/vehicles.md); on its
+    eight thrusters it tracks within twice the exact wrench's error."""
+    kw = dict(plant='body6', vehicle='bluerov2-heavy')
+    runs = {}
+    for thrusters in ('none', 'bluerov2-heavy'):
+        log = run_offline(SimConfig(**{**CASE1, **kw, 'thrusters': thrusters}),
+                          engine='general')
+        runs[thrusters] = summarize(log)['rms_error_after_50s']
+        assert_case1_converged(runs[thrusters])
+        assert np.max(np.abs(log.attitude)) < math.radians(5.0)      # over the whole run
+    wrench, thrust = runs['none'], runs['bluerov2-heavy']
+    position = lambda r: math.sqrt(r['x'] ** 2 + r['y'] ** 2 + r['z'] ** 2)
+    assert position(thrust) < 2.0 * position(wrench)
+    assert thrust['psi'] < 2.0 * wrench['psi'] and thrust != wrench
+
+
+@pytest.mark.slow
+def test_case1_paper_law_on_the_bluerov2_from_the_origin_converges_after_its_tumble():
+    """The paper's law applies its full gains to the start error (no blend-in): kilo-
+    newtons on a 14 kg vehicle, which tumbles at the speeds they give whatever holds
+    its attitude, and then tracks the circle upright."""
+    log = run_offline(SimConfig(**{**CASE1, 'law': 'paper', 'plant': 'body6',
+                                   'vehicle': 'bluerov2-heavy'}), engine='general')
+    assert_case1_converged(summarize(log)['rms_error_after_50s'])
+    assert np.max(np.abs(log.attitude[:, 0])) > math.pi       # rolled over at the start
 
 
 def test_case1_on_the_thruster_plant_within_twice_the_wrench_plant():
