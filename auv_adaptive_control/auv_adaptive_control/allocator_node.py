@@ -23,6 +23,7 @@ from auv_common.core import frames
 from auv_common.ros import qos, topics
 from .allocator_config import ALLOCATOR_PARAMETERS, AllocatorNodeConfig
 from auv_common.ros.messages import alpha_hat_message as labelled
+from auv_common.ros.messages import fill_wrench6, wrench6_of
 from auv_common.ros.node_main import run_node
 from auv_common.ros.ros_parameters import declare
 from auv_common.core.timebase import ns_to_stamp, stamp_to_ns
@@ -31,25 +32,6 @@ SETPOINTS = topics.THRUSTER_SETPOINTS
 NORMALIZED = topics.THRUSTER_NORMALIZED
 ACHIEVABLE = topics.CMD_WRENCH_ACHIEVABLE
 REJECTIONS = ('absurd', 'stale')
-
-
-def wrench6_of(msg: WrenchStamped) -> np.ndarray:
-    """The FRD body wrench [X, Y, Z, K, M, N] of a message in an FRD or (else) FLU frame."""
-    f, m = msg.wrench.force, msg.wrench.torque
-    force, torque = (f.x, f.y, f.z), (m.x, m.y, m.z)
-    if not frames.is_frd(msg.header.frame_id):
-        force, torque = frames.flu_to_frd(force, torque)
-    return np.array([*force, *torque], dtype=float)
-
-
-def fill_wrench6(msg: WrenchStamped, wrench6: np.ndarray) -> WrenchStamped:
-    """FRD [X, Y, Z, K, M, N] into ``msg``, in the convention of its frame_id."""
-    force, torque = tuple(map(float, wrench6[:3])), tuple(map(float, wrench6[3:]))
-    if not frames.is_frd(msg.header.frame_id):
-        force, torque = frames.flu_to_frd(force, torque)
-    (msg.wrench.force.x, msg.wrench.force.y, msg.wrench.force.z) = force
-    (msg.wrench.torque.x, msg.wrench.torque.y, msg.wrench.torque.z) = torque
-    return msg
 
 
 class AllocatorNode(Node):
