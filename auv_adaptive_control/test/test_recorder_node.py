@@ -536,7 +536,7 @@ def test_parameter_services_answer_while_recording(
     # no executor spins the recorder: its wait loop serves ros2 param get/set itself
     from rcl_interfaces.srv import GetParameters, SetParameters
     from rclpy.parameter import Parameter, parameter_value_to_python
-    rec, peer = session(58, 'rescan_period:=0.5')
+    rec, peer = session(58, run_metadata_param(RUN_META), 'rescan_period:=0.5')
     _publish_loop_topics(rec, peer)
     get = peer.node.create_client(GetParameters, f'{NS}/recorder/get_parameters')
     put = peer.node.create_client(SetParameters, f'{NS}/recorder/set_parameters')
