@@ -12,8 +12,8 @@ from concurrent.futures import ProcessPoolExecutor
 
 from common import table_command
 
-from auv_adaptive_control.frames import wrap_angle
-from auv_adaptive_control.metrics import summarize
+from auv_common.core.frames import wrap_angle
+from auv_common.core.metrics import summarize
 from auv_sim_plant.offline import SimulationDiverged, run_offline
 from auv_sim_plant.scenario import SimConfig
 
@@ -23,7 +23,8 @@ SETUPS = (('paper', 'paper', 'none', 'origin'), ('body', 'paper', 'none', 'origi
           ('body6', 'paper', 'bluerov2-heavy', 'origin'),
           ('body6', 'bluerov2-heavy', 'none', 'reference'),
           ('body6', 'bluerov2-heavy', 'bluerov2-heavy', 'reference'),
-          ('body6', 'bluerov2-heavy', 'none', 'origin'))
+          ('body6', 'bluerov2-heavy', 'none', 'origin'),
+          ('body6', 'bluerov2-heavy', 'bluerov2-heavy', 'origin'))
 LAWS = ('paper', 'slotine-li')
 
 

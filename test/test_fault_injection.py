@@ -31,33 +31,34 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter
 from rclpy.serialization import serialize_message
 
-from auv_adaptive_control import frames, qos
+from auv_common.core import frames
+from auv_common.ros import qos
 from auv_adaptive_control.bag import BagReader
 from auv_adaptive_control.bag.reader import decode
-from auv_adaptive_control.messages import wrench_vector
-from auv_adaptive_control.timebase import stamp_to_ns
+from auv_common.ros.messages import wrench_vector
+from auv_common.core.timebase import stamp_to_ns
 from auv_sim_plant.dds_run import run_metadata
 from auv_sim_plant.processes import NodeProcess, parameters_yaml, ros_environment, start_node
 from auv_sim_plant.scenario import SimConfig
-from auv_trajectory.trajectories import TrajectoryParams, sample
+from auv_trajectory.trajectories import make_trajectory, sample
 from process_waits import wait_until
+from spun_node import SpunNode
 
 pytestmark = pytest.mark.dds
 
 REPO = Path(__file__).resolve().parents[1]
-SOURCES = [REPO / 'auv_adaptive_control', REPO / 'auv_sim_plant', REPO / 'auv_trajectory']
+SOURCES = [REPO / 'auv_common', REPO / 'auv_adaptive_control', REPO / 'auv_sim_plant',
+           REPO / 'auv_trajectory']
 STALE_S = 0.5               # the controller's stale_timeout (default)
 DELIVERY_S = 0.3            # DDS delivery and scheduling margin at the observer
 SIM_TIME = ('-p', 'use_sim_time:=true')
 
 
-class Observer:
+class Observer(SpunNode):
     """An rclpy node in this process, spun on a thread; keeps (wall time, message)."""
 
     def __init__(self, domain: int) -> None:
-        self.ctx = rclpy.Context()
-        rclpy.init(context=self.ctx, domain_id=domain)
-        self.node = rclpy.create_node('fault_observer', namespace='/auv', context=self.ctx)
+        super().__init__('fault_observer', domain)
         self.cmds: list[tuple[float, int, np.ndarray]] = []
         self.odoms: list[tuple[float, int]] = []
         self.diags: list[tuple[float, DiagnosticStatus]] = []
@@ -68,17 +69,7 @@ class Observer:
         self.node.create_subscription(WrenchStamped, 'cmd_wrench', self._on_cmd, qos.COMMAND)
         self.node.create_subscription(Odometry, 'odom', self._on_odom, qos.STATE)
         self.node.create_subscription(DiagnosticArray, '/diagnostics', self._on_diag, 10)
-        self.executor = SingleThreadedExecutor(context=self.ctx)
-        self.executor.add_node(self.node)
-        self._thread = threading.Thread(target=self._spin, daemon=True)
-        self._thread.start()
-
-    def _spin(self) -> None:
-        while self.ctx.ok():
-            try:
-                self.executor.spin_once(timeout_sec=0.05)
-            except Exception:          # shutting down
-                return
+        self.start()
 
     def _on_cmd(self, msg: WrenchStamped) -> None:
         t_ns, tau = wrench_vector(msg)
@@ -105,10 +96,6 @@ class Observer:
         with self._lock:
             return list(self.cmds), list(self.odoms), list(self.diags)
 
-    def close(self) -> None:
-        rclpy.try_shutdown(context=self.ctx)
-        self._thread.join(timeout=5)
-        self.node.destroy_node()
 
 
 class Loop:
@@ -284,7 +271,7 @@ def test_trajectory_stopped_watchdog_acts_restarted_resumes_smoothly(loop_on):
     after = [c for c in nonzero(cmds) if c[0] > t_restart]
     # smooth resumption. The reference: trajectory time is ROS time, so the restarted
     # node goes on along the same path, no jump (every pose, before and after, on it).
-    path = TrajectoryParams()                         # paper-circle, the run's scenario
+    path = make_trajectory()                         # paper-circle, the run's scenario
     with obs._lock:
         poses = list(obs.ref_poses)
     assert any(w < t_stop for w, _, _ in poses) and any(w > t_restart for w, _, _ in poses)
@@ -421,7 +408,7 @@ def test_realtime_plant_starts_its_clock_with_the_first_command(ctx118):
     """In real time the plant sends t = 0, again after resend_period, and starts stepping
     on its wall timer once a first command has come, whatever its stamp (another
     controller may stamp its commands with its own clock)."""
-    from auv_adaptive_control.messages import wrench_bytes
+    from auv_common.ros.messages import wrench_bytes
     from auv_sim_plant.plant_node import PlantNode
     node = PlantNode(context=ctx118, parameter_overrides=[
         Parameter('clock_mode', value='realtime'), Parameter('dt', value=0.01)])

@@ -7,9 +7,10 @@ from __future__ import annotations
 import numpy as np
 
 from .controller_config import ControllerNodeConfig
-from .frames import rotate_to_body, world_to_body
-from .law import AdaptiveController, LawOutput, PaperLawParams
-from .reference import ReferenceSample
+from auv_common.core.frames import rotate_to_body, world_to_body
+from .law import AdaptiveController, LawOutput
+from .laws import get_law
+from auv_common.core.reference import ReferenceSample
 
 # beyond these the law or the estimate has overflowed (no physical vehicle is near them):
 # the update is reverted and adaptation frozen (ControllerCore.step_values)
@@ -184,5 +185,5 @@ def paper_law_rows(saturated: list[bool]) -> list[bool] | None:
 
 def _has_scalar_form(config: ControllerNodeConfig) -> bool:
     """Whether :meth:`ControllerCore.step_values` evaluates ``config`` on floats."""
-    return (isinstance(config.law, PaperLawParams)
+    return (get_law(config.law_name).float_path
             and config.adaptation.mode in ('none', 'projection'))

@@ -44,16 +44,17 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from rclpy.event_handler import QoSSubscriptionEventType
 from rclpy.signals import SignalHandlerOptions
 
-from . import __version__, qos, topics
+from auv_common.ros import qos, topics
+from . import __version__
 from .bag.reader import BagError, message_class
 from .bag.writer import BagWriter, message_definition, qos_profile_map, type_hash
 from .bag.writer_thread import ThreadedBagWriter
 from .parameter_snapshot import ParameterSnapshotReader, Snapshot, own_parameters
-from .parameters import NodeParameters, ParamSpec
+from auv_common.core.parameters import NodeParameters, ParamSpec
 from .recorder_core import (RELIABLE_VOLATILE, RequestedQos, TopicLoss, TopicSelection,
                             loss_summary, recording_record, requested_qos)
-from .ros_parameters import declare
-from .validation import choice, finite_scalar
+from auv_common.ros.ros_parameters import declare
+from auv_common.core.validation import choice, finite_scalar
 
 WAIT_S = 0.1            # longest wait of the loop: how soon a stop request is seen
 DRAIN_BUDGET_S = 0.5    # at stop, time allowed to take messages DDS already delivered
@@ -188,6 +189,15 @@ class _RecordedTopic:
         self.single_publisher = False
         self.lost_event: Any = None
 
+
+
+def _serve(srv) -> None:
+    """Answer one pending request of ``srv`` as rclpy's executors do (the parameter
+    services' callbacks are plain functions)."""
+    with srv.handle:
+        request, header = srv.handle.service_take_request(srv.srv_type.Request)
+    if header is not None:
+        srv.send_response(srv.callback(request, srv.srv_type.Response()), header)
 
 class RecorderNode(Node):
     """Records the topics ``topics`` selects into ``bag_dir``; see the module docstring."""
@@ -381,16 +391,27 @@ class RecorderNode(Node):
             raise BagError(f'writing the bag failed: {self._bag.error}')
         subs = tuple(t.subscription for t in self._topics.values()
                      if t.subscription is not None)
-        if self._wait_set is None or subs != self._wait_set_subs:
-            self._wait_set = _rclpy.WaitSet(len(subs), 1, 0, 0, 0, 0, self.context.handle)
-            self._wait_set_subs = subs
+        # the node's own services (ros2 param get/set/list/describe) are served here too:
+        # no executor runs this node
+        services = tuple(self.services)
+        if self._wait_set is None or (subs, services) != self._wait_set_subs:
+            self._wait_set = _rclpy.WaitSet(len(subs), 1, 0, 0, len(services), 0,
+                                            self.context.handle)
+            self._wait_set_subs = (subs, services)
         wait_s = max(0.0, min(timeout_s, self._next_rescan - time.monotonic()))
         ws = self._wait_set
         ws.clear_entities()
         for sub in subs:
             ws.add_subscription(sub.handle)
+        for srv in services:
+            ws.add_service(srv.handle)
         ws.add_guard_condition(self._wake_gc.handle)
         ws.wait(round(wait_s * 1e9))
+        if services:
+            ready = ws.get_ready_entities('service')
+            for srv in services:
+                if srv.handle.pointer in ready:
+                    _serve(srv)
         taken = sum(self._take_all(t) for t in list(self._topics.values()))
         if time.monotonic() >= self._next_rescan:
             self._rescan()

@@ -29,13 +29,14 @@ from typing import Any, Callable, Sequence
 
 import numpy as np
 
-from auv_adaptive_control import frames
 from auv_adaptive_control.controller_core import WRENCH_OVERFLOW
-from auv_adaptive_control.frames import cs_to_body, cs_to_world
 from auv_adaptive_control.law import AdaptiveController, paper_law_axis, tracking_errors
-from auv_adaptive_control.metrics import RunLog, Summary, summarize
-from auv_adaptive_control.reference import ReferenceSample
-from auv_adaptive_control.timebase import seconds
+from auv_adaptive_control.laws import get_law
+from auv_common.core import frames
+from auv_common.core.frames import cs_to_body, cs_to_world
+from auv_common.core.metrics import RunLog, Summary, summarize
+from auv_common.core.reference import ReferenceSample
+from auv_common.core.timebase import seconds
 from auv_trajectory.trajectories import sample_values
 
 from .config import true_plant
@@ -107,7 +108,7 @@ def check_batchable(runs: Sequence[_Run]) -> None:
             raise ValueError(f'run {i}: the batch does not simulate '
                              f'{", ".join(r.config.vehicle_options)} (run_offline does)')
         c = r.controller
-        if c.law_name != 'paper':
+        if not get_law(c.law_name).vectorised:
             raise ValueError(f'run {i}: the batch simulates the paper law only, got '
                              f'{c.law_name!r} (run_offline simulates every law)')
         if c.adaptation.active:

@@ -19,13 +19,14 @@ from pathlib import Path
 from typing import Any, Sequence
 
 from auv_adaptive_control.adaptation import MODES as ADAPTATION_MODES
-from auv_adaptive_control.controller_config import LAWS, SATURATION_PRESETS
-from auv_adaptive_control.metrics import summarize
-from auv_adaptive_control.outputs import missing_parent
-from auv_adaptive_control.ros_domain import domain_id_warning, resolve_domain_id
-from auv_adaptive_control.timebase import to_ns
+from auv_adaptive_control.controller_config import SATURATION_PRESETS
+from auv_adaptive_control.laws import law_names
+from auv_common.core.metrics import summarize
+from auv_common.core.outputs import missing_parent
+from auv_common.ros.ros_domain import domain_id_warning, resolve_domain_id
+from auv_common.core.timebase import to_ns
 from auv_trajectory.config import TRAJECTORY_PARAMETERS
-from auv_trajectory.trajectories import SCENARIOS
+from auv_trajectory.scenarios import scenario_names
 
 from . import progress
 from .config import CLOCK_MODES
@@ -116,10 +117,10 @@ def _param(text: str) -> tuple[str, str, Any]:
 
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog='auv-sim', description=__doc__)
-    p.add_argument('--scenario', choices=SCENARIOS, default='paper-circle')
+    p.add_argument('--scenario', choices=scenario_names(), default='paper-circle')
     p.add_argument('--plant', choices=SIM_PLANTS, default='paper',
                    help='body6: the 6-DOF plant')
-    p.add_argument('--law', choices=LAWS, default='paper')
+    p.add_argument('--law', choices=law_names(), default='paper')
     p.add_argument('--gamma', choices=('default', 'paper', 'recommended'), default='default',
                    help='Gamma preset (default: paper law as printed, slotine-li recommended; '
                    'paper: as printed; recommended: positive definite)')
@@ -163,13 +164,13 @@ def build_parser() -> argparse.ArgumentParser:
                       help='robust modification of the adaptation (default: none, the '
                       'paper\'s law as printed; the controller node\'s own default is '
                       'projection)')
-    veh = p.add_argument_group('vehicle, thrusters and sensor rates (off by default; '
-                               'over DDS --thrusters needs --clock realtime)')
+    veh = p.add_argument_group('vehicle, thrusters and sensor rates (off by default)')
     veh.add_argument('--vehicle', choices=tuple(VEHICLES), default='paper',
                      help='the 6-DOF plant\'s vehicle (with --plant body6)')
     veh.add_argument('--thrusters', choices=THRUSTER_CHOICES, default='none',
                      help='allocation to this layout and the thruster model in the loop '
-                     '(over DDS: allocator_node and the plant\'s thruster model)')
+                     '(over DDS in lockstep the plant allocates each stamped command; in '
+                     'real time allocator_node does; the plant\'s thruster model either way)')
     veh.add_argument('--odom-rate', type=float, default=0.0, metavar='HZ',
                      help='odometry rate the controller gets (0: every plant step)')
     veh.add_argument('--odom-delay', type=float, default=0.0, metavar='SECONDS',
@@ -386,8 +387,6 @@ def _main(argv: Sequence[str] | None) -> int:
         config = config_from_args(args)
     except ValueError as exc:
         parser.error(str(exc))
-    if args.transport != 'offline' and config.offline_only:
-        parser.error(f'{", ".join(config.offline_only)}: offline only (--transport offline)')
     for flag, path in (('--summary', args.summary), ('--bag', args.bag)):
         problem = missing_parent(path)
         if problem:

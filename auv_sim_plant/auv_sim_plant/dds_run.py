@@ -16,7 +16,7 @@ from pathlib import Path
 from typing import Callable, Mapping
 
 from auv_adaptive_control import __version__
-from auv_adaptive_control.metrics import RunLog
+from auv_common.core.metrics import RunLog
 
 from .processes import (LOOP_PAIR, NodeProcess, parameters_yaml, ros_environment, start_node,
                         start_reaper, wait_any_exit)
@@ -123,7 +123,7 @@ def run_dds(config: SimConfig, bag_dir: Path | None, *, domain_id: int,
                        'run_metadata': json.dumps(run_metadata(config, node_params))}
     params_file = work / 'params.yaml'
     nodes = ['recorder', 'controller', 'trajectory', 'plant']
-    if config.thrusters != 'none':       # real time (SimConfig.offline_only)
+    if config.thrusters != 'none' and config.clock == 'realtime':   # lockstep: the plant
         node_params['allocator'] = {'layout': config.thrusters}
         nodes.insert(0, 'allocator')
     params_file.write_text(parameters_yaml({**node_params, 'recorder': recorder_params}))

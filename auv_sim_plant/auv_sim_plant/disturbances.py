@@ -27,7 +27,7 @@ from typing import Any, Sequence
 
 import numpy as np
 
-from auv_adaptive_control.validation import finite_scalar, finite_vector
+from auv_common.core.validation import finite_scalar, finite_vector
 
 from .dynamics import PlantParams
 

@@ -19,13 +19,13 @@ from typing import Any, Callable, Protocol
 
 import numpy as np
 
-from auv_adaptive_control.allocation import controller_wrench6
-from auv_adaptive_control.frames import (cs_to_body, cs_to_world, quaternion_to_yaw,
-                                         rotate_to_body, yaw_to_quaternion)
-from auv_adaptive_control.timebase import seconds
+from auv_common.core.allocation import controller_wrench6
+from auv_common.core.frames import (cs_to_body, cs_to_world, quaternion_to_yaw, rotate_to_body,
+                                    yaw_to_quaternion)
+from auv_common.core.timebase import seconds
 
 from .disturbances import Disturbances
-from .dynamics import initial_state, rk4, stacked_rk4
+from .dynamics import rk4, stacked_rk4
 from .sampling import OdometryLine
 from .vehicle import FOUR_DOF_ROWS, Body6Run, Thrusters
 
@@ -141,14 +141,17 @@ class WrenchPlant:
 
 class VehiclePlant:
     """One run's plant: the 4-DOF wrench plant, or a vehicle as people have it: the 6-DOF
-    body plant and/or thrusters in the loop (allocation, then the thruster model), fed by
-    the body wrench [X, Y, Z, N]."""
+    body plant (its attitude hold's moments added to the controller's wrench) and/or
+    thrusters in the loop (allocation, then the thruster model), fed by the body wrench
+    [X, Y, Z, N]. With thrusters, each new command's achievable wrench goes back to the
+    controller before the next state reaches it, as the allocator node answers it (its
+    anti-windup: ``controller.core.set_achievable``)."""
 
-    def __init__(self, config, params, x0, dt_ns: int, label: str = '') -> None:
-        self.thrusters = Thrusters(config.thrusters) if config.thrusters != 'none' else None
-        self.body6 = (Body6Run(config.vehicle, *x0) if config.plant == 'body6' else None)
-        self.four = (None if self.body6 is not None
-                     else WrenchPlant(_four_dof_state(params, *x0), params, dt_ns, label=label))
+    def __init__(self, thrusters: Thrusters | None, body6: Body6Run | None,
+                 four: WrenchPlant, dt_ns: int, label: str = '', controller: Any = None
+                 ) -> None:
+        self.thrusters, self.body6, self.four = thrusters, body6, four
+        self.controller = controller
         self.h, self.dt_ns, self.label = seconds(dt_ns), dt_ns, label
 
     @property
@@ -165,8 +168,12 @@ class VehiclePlant:
         if self.thrusters is None and self.body6 is None:
             self.four.step(tau, current, k)         # the wrench plant as it is
             return
-        wrench6 = (controller_wrench6(tau) if self.thrusters is None
-                   else self.thrusters.wrench6(tau, self.h))
+        demand = self.body6.demand6(tau) if self.body6 is not None else controller_wrench6(tau)
+        wrench6 = demand if self.thrusters is None else self.thrusters.wrench6(demand, self.h)
+        if self.thrusters is not None and self.controller is not None \
+                and self.controller.commanded:
+            self.controller.core.set_achievable(tau, self.thrusters.achievable4)
+            self.controller.commanded = False
         if self.body6 is None:
             self.four.step(wrench6[FOUR_DOF_ROWS].tolist(), current, k)
             return
@@ -174,7 +181,3 @@ class VehiclePlant:
         if not np.all(np.isfinite(self.body6.x)):
             raise SimulationDiverged(f'the state became non-finite at t = '
                                      f'{seconds((k + 1) * self.dt_ns):.2f} s{self.label}')
-
-
-def _four_dof_state(params, pose, twist) -> list[float]:
-    return initial_state(params, pose, twist).tolist()

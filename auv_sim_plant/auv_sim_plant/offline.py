@@ -20,16 +20,18 @@ import time
 
 import numpy as np
 
-from auv_adaptive_control import frames
 from auv_adaptive_control.controller_core import ControllerCore
-from auv_adaptive_control.metrics import RunLog
-from auv_adaptive_control.timebase import seconds
+from auv_common.core import frames
+from auv_common.core.metrics import RunLog
+from auv_common.core.timebase import seconds
 from auv_trajectory.trajectories import sample_values
 
 from .config import make_disturbances, true_plant
-from .loop import Loop, SimulationDiverged, VehiclePlant, run_loop
+from .dynamics import initial_state
+from .loop import Loop, SimulationDiverged, VehiclePlant, WrenchPlant, run_loop
 from .sampling import OdometryLine, sampling_steps
 from .scenario import SimConfig, true_parameters
+from .vehicle import Body6Run, Thrusters
 
 __all__ = ['ENGINES', 'SimulationDiverged', 'run_offline']
 
@@ -50,7 +52,11 @@ def run_offline(config: SimConfig, engine: str = 'auto') -> RunLog:
     label = f' ({config.law} law)'
     ctrl = _CoreController(ControllerCore(ctrl_cfg), dt_ns, label)
     x0 = plant_cfg.initial_pose, plant_cfg.initial_twist
-    vehicle = VehiclePlant(config, plant, x0, dt_ns, label)
+    vehicle = VehiclePlant(
+        Thrusters(*plant_cfg.thrusters) if plant_cfg.thrusters else None,
+        Body6Run(config.vehicle, *x0) if config.plant == 'body6' else None,
+        WrenchPlant(initial_state(plant, *x0).tolist(), plant, dt_ns, label=label),
+        dt_ns, label, ctrl)
     log = _RunRecorder(ctrl.core, vehicle)
     if vehicle.thrusters is None and vehicle.body6 is None:
         vehicle = vehicle.four                    # the wrench plant itself: one call less
@@ -84,8 +90,10 @@ class _CoreController:
 
     def __init__(self, core: ControllerCore, dt_ns: int, label: str) -> None:
         self.core, self.dt_ns, self.label = core, dt_ns, label
+        self.commanded = False          # a new command since the plant last stepped
 
     def step(self, k: int, eta, eta_dot, ref, cos_sin=None) -> list[float]:
+        self.commanded = True
         tau = self.core.step_values(k * self.dt_ns, eta, eta_dot, ref)
         if tau is None:
             raise SimulationDiverged(f'the controller stopped at t = '

@@ -8,11 +8,13 @@ import copy
 from dataclasses import asdict, dataclass, field
 from typing import Any
 
-from auv_adaptive_control.controller_config import CONTROLLER_PARAMETERS, LAW_CLASSES
-from auv_adaptive_control.topics import LOOP_RELIABILITY
-from auv_adaptive_control.validation import choice, finite_scalar, finite_vector
+from auv_adaptive_control.controller_config import CONTROLLER_PARAMETERS
+from auv_adaptive_control.laws import get_law
+from auv_common.ros.topics import LOOP_RELIABILITY
+from auv_common.core.validation import choice, finite_scalar, finite_vector
 from auv_trajectory.config import TRAJECTORY_PARAMETERS
-from auv_trajectory.trajectories import SCENARIOS, sample
+from auv_trajectory.scenarios import scenario_names
+from auv_trajectory.trajectories import sample
 
 from .config import CLOCK_MODES, PLANT_PARAMETERS, true_plant  # noqa: F401 (re-exported)
 from .disturbances import NO_MISMATCH, mismatch_factors
@@ -59,8 +61,9 @@ class SimConfig:
     loop_reliability: str = 'reliable'
     # extra node parameters: {'plant': {'current': [...]}, ...}
     overrides: dict[str, dict[str, Any]] = field(default_factory=dict)
-    # vehicles as people run them (all off by default; thrusters over DDS in real time
-    # only): the 6-DOF plant's vehicle, thrusters in the loop, odometry at a sensor's
+    # vehicles as people run them (all off by default): the 6-DOF plant's vehicle,
+    # thrusters in the loop (over DDS in lockstep the plant allocates, in real time
+    # allocator_node does), odometry at a sensor's
     # rate (Hz, 0: every step) and delay (s), and the controller's gains (auto: the gain
     # rule for that rate and delay)
     vehicle: str = 'paper'
@@ -70,7 +73,7 @@ class SimConfig:
     gains: str = 'default'
 
     def __post_init__(self) -> None:
-        choice('scenario', self.scenario, SCENARIOS)
+        choice('scenario', self.scenario, scenario_names())
         choice('plant', self.plant, SIM_PLANTS)
         choice('vehicle', self.vehicle, tuple(VEHICLES))
         choice('thrusters', self.thrusters, THRUSTER_CHOICES)
@@ -115,17 +118,11 @@ class SimConfig:
                                       ('odom_delay', self.odom_delay > 0.0)) if on]
 
     @property
-    def offline_only(self) -> list[str]:
-        """The options set that only the offline run simulates (empty by default): the
-        thrusters in lockstep, whose setpoints carry no stamp for a step to wait for."""
-        return ['thrusters'] if self.thrusters != 'none' and self.clock == 'lockstep' else []
-
-    @property
     def effective_blend_time(self) -> float:
         if self.blend_time is not None:
             return float(self.blend_time)
         away = self.start != 'reference'
-        return DEFAULT_BLEND_TIME if away and self.law in ('slotine-li', 'computed-torque') else 0.0
+        return DEFAULT_BLEND_TIME if away and get_law(self.law).frame == 'body' else 0.0
 
     def node_parameters(self) -> dict[str, dict[str, Any]]:
         """Parameter values of each node (only those that differ from defaults + all
@@ -153,8 +150,8 @@ class SimConfig:
                else {'model': self.plant})
         six.update({k: v for k, v in (('odom_rate', self.odom_rate),
                                       ('odom_delay', self.odom_delay)) if v})
-        if self.thrusters != 'none' and self.clock == 'realtime':
-            six['thrusters'] = self.thrusters   # over DDS: allocator_node in the loop
+        if self.thrusters != 'none':
+            six['thrusters'] = self.thrusters
         plant = {**six, 'dt': self.dt, 'duration': self.duration,
                  'clock_mode': self.clock, 'initial_pose': pose0, **qos,
                  **self._disturbance_parameters(), **self.overrides.get('plant', {})}
@@ -196,8 +193,8 @@ class SimConfig:
 
 def true_parameters(law: str, plant) -> list[float]:
     """The parameter vector of ``law`` for a vehicle with ``plant``'s parameters."""
-    return LAW_CLASSES[law].theta_of(plant.mass, plant.damping_linear, plant.damping_quadratic)
+    return get_law(law).theta_of(plant.mass, plant.damping_linear, plant.damping_quadratic)
 
 
 def parameter_names(law: str) -> tuple[str, ...]:
-    return tuple(LAW_CLASSES[law].names)
+    return get_law(law).param_names

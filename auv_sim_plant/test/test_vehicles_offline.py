@@ -6,7 +6,7 @@ import math
 import numpy as np
 import pytest
 
-from auv_adaptive_control.metrics import summarize
+from auv_common.core.metrics import summarize
 from auv_sim_plant.batch import unsupported
 from auv_sim_plant.offline import SimulationDiverged, run_offline
 from auv_sim_plant.scenario import SimConfig
@@ -19,11 +19,43 @@ def rms(**kw):
         'rms_error_after_50s']
 
 
-def test_case1_slotine_li_on_the_6dof_plant():
-    got = rms(plant='body6')
+def assert_case1_converged(got):
     assert max(got['x'], got['y'], got['z']) < 0.01
     assert got['psi'] < 1e-3
     assert max(got['roll'], got['pitch']) < math.radians(2.0)
+
+
+def test_case1_slotine_li_on_the_6dof_plant():
+    assert_case1_converged(rms(plant='body6'))
+
+
+def test_case1_slotine_li_on_the_bluerov2_from_the_origin_with_and_without_its_thrusters():
+    """Its attitude hold keeps it upright through the transit to the circle (without
+    it the Munk moments roll it over and the run diverges: docs/vehicles.md); on its
+    eight thrusters it tracks within twice the exact wrench's error."""
+    kw = dict(plant='body6', vehicle='bluerov2-heavy')
+    runs = {}
+    for thrusters in ('none', 'bluerov2-heavy'):
+        log = run_offline(SimConfig(**{**CASE1, **kw, 'thrusters': thrusters}),
+                          engine='general')
+        runs[thrusters] = summarize(log)['rms_error_after_50s']
+        assert_case1_converged(runs[thrusters])
+        assert np.max(np.abs(log.attitude)) < math.radians(5.0)      # over the whole run
+    wrench, thrust = runs['none'], runs['bluerov2-heavy']
+    position = lambda r: math.sqrt(r['x'] ** 2 + r['y'] ** 2 + r['z'] ** 2)
+    assert position(thrust) < 2.0 * position(wrench)
+    assert thrust['psi'] < 2.0 * wrench['psi'] and thrust != wrench
+
+
+@pytest.mark.slow
+def test_case1_paper_law_on_the_bluerov2_from_the_origin_converges_after_its_tumble():
+    """The paper's law applies its full gains to the start error (no blend-in): kilo-
+    newtons on a 14 kg vehicle, which tumbles at the speeds they give whatever holds
+    its attitude, and then tracks the circle upright."""
+    log = run_offline(SimConfig(**{**CASE1, 'law': 'paper', 'plant': 'body6',
+                                   'vehicle': 'bluerov2-heavy'}), engine='general')
+    assert_case1_converged(summarize(log)['rms_error_after_50s'])
+    assert np.max(np.abs(log.attitude[:, 0])) > math.pi       # rolled over at the start
 
 
 def test_case1_on_the_thruster_plant_within_twice_the_wrench_plant():
@@ -80,9 +112,7 @@ def test_new_options_are_checked_and_kept_out_of_the_batch():
                        (dict(gains='fast'), 'gains must be one of')):
         with pytest.raises(ValueError, match=reason):
             SimConfig(**kw)
-    assert SimConfig().offline_only == []
     cfg = SimConfig(plant='body6', thrusters='vectored4', odom_rate=10.0)
-    assert cfg.offline_only == ['thrusters']
     assert cfg.vehicle_options == ['plant body6', 'thrusters', 'odom_rate']
     assert 'does not simulate plant body6' in unsupported([cfg])
     # the plant node of the 6-DOF BlueROV2: the vehicle, its 4-DOF view the nominal plant
@@ -95,7 +125,7 @@ def test_new_options_are_checked_and_kept_out_of_the_batch():
     assert body6.cores()[1].odom_every == 10
 
 
-def test_command_line(tmp_path, capsys):
+def test_command_line(tmp_path):
     from auv_sim_plant.cli import main
     out = tmp_path / 'summary.json'
     assert main(['--plant', 'body6', '--law', 'slotine-li', '--thrusters', 'bluerov2-heavy',
@@ -105,6 +135,19 @@ def test_command_line(tmp_path, capsys):
     summary = json.loads(out.read_text())
     assert set(summary['rms_error_after_50s']) == {'x', 'y', 'z', 'psi', 'roll', 'pitch'}
     assert summary['config']['gains'] == 'auto' and summary['config']['odom_rate'] == 10.0
-    with pytest.raises(SystemExit):
-        main(['--thrusters', 'vectored4', '--transport', 'dds'])
-    assert 'offline only' in capsys.readouterr().err
+
+
+def test_offline_thrusters_feed_the_achievable_wrench_to_the_anti_windup(monkeypatch):
+    """As allocator_node answers every command with cmd_wrench/achievable: the paper's
+    law from the origin asks more than the thrusters give, and the axes they cannot
+    give stop adapting."""
+    from auv_adaptive_control.controller_core import ControllerCore
+    cfg = SimConfig(plant='body', law='paper', thrusters='vectored4', start='origin',
+                    duration=5.0)
+    fed = run_offline(cfg, engine='general')
+    calls = []
+    monkeypatch.setattr(ControllerCore, 'set_achievable',
+                        lambda self, commanded, achievable: calls.append(achievable))
+    unfed = run_offline(cfg, engine='general')
+    assert len(calls) == 500               # every command but the last is answered
+    assert not np.array_equal(fed.theta_hat, unfed.theta_hat)

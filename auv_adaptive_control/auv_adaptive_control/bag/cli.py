@@ -16,8 +16,8 @@ import time
 from pathlib import Path
 from typing import Any, Callable, Sequence, TextIO
 
-from ..outputs import missing_parent
-from ..ros_domain import domain_id_warning, resolve_domain_id
+from auv_common.core.outputs import missing_parent
+from auv_common.ros.ros_domain import domain_id_warning, resolve_domain_id
 from .reader import BagError, BagReader
 from .repair import repair
 
@@ -140,7 +140,7 @@ def _fmt_num(v: Any) -> str:
 
 def summary_table(summary: dict[str, Any]) -> str:
     """The per-axis numbers of a run summary as a few readable lines."""
-    from ..metrics import AXES
+    from auv_common.core.metrics import AXES
     rows = [('settle 0.1 m / 0.01 rad (s)', summary['settle_time_s']['0.1']),
             ('settle 1 cm / 1 mrad (s)', summary['settle_time_s']['0.01']),
             ('RMS error after 50 s', summary['rms_error_after_50s']),
@@ -164,7 +164,7 @@ def summary_table(summary: dict[str, Any]) -> str:
 
 
 def _analyze(args: argparse.Namespace) -> int:
-    from ..metrics import summarize
+    from auv_common.core.metrics import summarize
     from .analysis import config_of, run_data_from_bag
     progress = Progress('auv-bag analyze', args.quiet)
     try:
@@ -312,7 +312,7 @@ def _add_play(sub: argparse._SubParsersAction) -> None:
 
 
 def _add_rerun_controller(sub: argparse._SubParsersAction) -> None:
-    from ..controller_config import LAWS
+    from ..laws import law_names
     p = sub.add_parser('rerun-controller',
                        help='run the controller offline on recorded odometry and reference',
                        description='Feed the recorded odometry and reference through the '
@@ -320,7 +320,7 @@ def _add_rerun_controller(sub: argparse._SubParsersAction) -> None:
                                    'by --law/--param, and compare its commands with the '
                                    'recorded cmd_wrench (max and RMS difference per axis).')
     p.add_argument('bag', help='bag directory (or a lone .mcap file)')
-    p.add_argument('--law', choices=LAWS, help='adaptive law (default: as recorded)')
+    p.add_argument('--law', choices=law_names(), help='adaptive law (default: as recorded)')
     p.add_argument('--param', action='append', default=[], metavar='NAME=VALUE',
                    help='controller parameter, value as JSON, e.g. '
                         "k_d='[20.0, 20.0, 50.0, 10.0]' or gamma_preset=recommended "

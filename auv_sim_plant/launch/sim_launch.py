@@ -1,11 +1,11 @@
 """Launch the simulated loop: trajectory, plant and controller (and optionally the recorder).
 
-    ros2 launch auv_adaptive_control sim_launch.py
-    ros2 launch auv_adaptive_control sim_launch.py clock_mode:=realtime record:=true \
+    ros2 launch auv_sim_plant sim_launch.py
+    ros2 launch auv_sim_plant sim_launch.py clock_mode:=realtime record:=true \
         bag_dir:=bags/run1
-    ros2 launch auv_adaptive_control sim_launch.py plant_model:=body6 vehicle:=bluerov2-heavy \
+    ros2 launch auv_sim_plant sim_launch.py plant_model:=body6 vehicle:=bluerov2-heavy \
         odom_rate:=5.0 odom_delay:=0.1 gains:=auto law:=slotine-li
-    ros2 launch auv_adaptive_control sim_launch.py clock_mode:=realtime thrusters:=vectored4
+    ros2 launch auv_sim_plant sim_launch.py clock_mode:=realtime thrusters:=vectored4
 
 Parameters come from each package's config/*.yaml; the plant is the simulation's time
 source (/clock), the other nodes run on sim time, and the controller activates itself
@@ -15,15 +15,15 @@ controller then starts inactive (zero wrench) until activated with ros2 lifecycl
 
 Vehicles and sensors (all off by default): ``plant_model`` (paper, body, body6) and
 ``vehicle`` (of body6), odometry at ``odom_rate`` Hz (0: every plant step) ``odom_delay``
-s late, ``thrusters`` (a layout: allocator_node in the loop and the plant's thruster
-model; realtime only), ``gains`` default|auto (auto: the gain rule for ``odom_rate``,
-or the plant's 100 Hz when it is 0, and ``odom_delay``), ``trail_length`` (poses on
-odom/trail).
+s late, ``thrusters`` (a layout: allocation and the plant's thruster model in the loop;
+allocator_node in real time, the plant itself in lockstep), ``gains`` default|auto
+(auto: the gain rule for ``odom_rate``, or the plant's 100 Hz when it is 0, and
+``odom_delay``), ``trail_length`` (poses on odom/trail).
 """
 import os
 
 from ament_index_python.packages import get_package_share_directory
-from auv_adaptive_control.dds_profile import PROFILES_ENV, with_profile
+from auv_common.ros.dds_profile import PROFILES_ENV, with_profile
 from launch import LaunchDescription
 from launch.actions import DeclareLaunchArgument, SetEnvironmentVariable
 from launch.conditions import IfCondition
@@ -40,12 +40,14 @@ def generate_launch_description() -> LaunchDescription:
     ns = LaunchConfiguration('namespace')
     use_sim_time = LaunchConfiguration('use_sim_time')
     sim_time = {'use_sim_time': PythonExpression(["'", use_sim_time, "' == 'true'"])}
-    # the project's Fast DDS profile (auv_adaptive_control/dds_profile.py), unless the
+    # the project's Fast DDS profile (auv_common/ros/dds_profile.py), unless the
     # environment names one
     profile = with_profile(os.environ).get(PROFILES_ENV)
     arg = LaunchConfiguration
     thrusters = arg('thrusters')
-    with_thrusters = PythonExpression(["'", thrusters, "' != 'none'"])
+    # in lockstep the plant allocates each stamped command itself: no allocator node
+    with_allocator = PythonExpression(["'", thrusters, "' != 'none' and '",
+                                       arg('clock_mode'), "' == 'realtime'"])
     plant_options = {
         'model': arg('plant_model'), 'vehicle': arg('vehicle'),
         'odom_rate': ParameterValue(arg('odom_rate'), value_type=float),
@@ -78,7 +80,7 @@ def generate_launch_description() -> LaunchDescription:
         DeclareLaunchArgument('odom_delay', default_value='0.0',
                               description='odometry delay, s (whole plant steps)'),
         DeclareLaunchArgument('thrusters', default_value='none',
-                              description='none, bluerov2-heavy, vectored4 (realtime only)'),
+                              description='none, bluerov2-heavy, vectored4'),
         DeclareLaunchArgument('gains', default_value='default',
                               description='default or auto (the gain rule for the rate)'),
         DeclareLaunchArgument('trail_length', default_value='0',
@@ -97,7 +99,7 @@ def generate_launch_description() -> LaunchDescription:
                          {'autostart': PythonExpression(
                              ["'", LaunchConfiguration('plant'), "' == 'true'"])}]),
         Node(package='auv_adaptive_control', executable='allocator_node', name='allocator',
-             namespace=ns, output='screen', condition=IfCondition(with_thrusters),
+             namespace=ns, output='screen', condition=IfCondition(with_allocator),
              parameters=[_config('auv_adaptive_control', 'allocator.yaml'), sim_time,
                          {'layout': thrusters}]),
         Node(package='auv_sim_plant', executable='plant_node', name='plant', namespace=ns,

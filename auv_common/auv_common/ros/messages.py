@@ -11,11 +11,12 @@ from nav_msgs.msg import Odometry
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 from trajectory_msgs.msg import MultiDOFJointTrajectory, MultiDOFJointTrajectoryPoint
 
-from . import cdr, frames
-from .cdr import FIELDS, reference_arrays, split_fields
-from .reference import ReferenceSample, ReferenceWindow
-from .safety import InputLimits, OutOfBounds, reference_bounds_problem
-from .timebase import ns_to_stamp, stamp_to_ns
+from auv_common.ros import cdr
+from auv_common.core import frames
+from auv_common.ros.cdr import FIELDS, reference_arrays, split_fields
+from auv_common.core.reference import ReferenceSample, ReferenceWindow
+from auv_common.core.input_checks import InputLimits, OutOfBounds, reference_bounds_problem
+from auv_common.core.timebase import ns_to_stamp, stamp_to_ns
 
 REFERENCE_JOINT = 'base_link'   # the one "joint" of a reference window: the vehicle body
 
@@ -298,3 +299,22 @@ def alpha_hat_bytes(label: str, values: np.ndarray) -> bytes:
 
 def alpha_hat_names(msg: Float64MultiArray) -> list[str]:
     return msg.layout.dim[0].label.split(',') if msg.layout.dim else []
+
+
+def wrench6_of(msg: WrenchStamped) -> np.ndarray:
+    """The FRD body wrench [X, Y, Z, K, M, N] of a message in an FRD or (else) FLU frame."""
+    f, m = msg.wrench.force, msg.wrench.torque
+    force, torque = (f.x, f.y, f.z), (m.x, m.y, m.z)
+    if not frames.is_frd(msg.header.frame_id):
+        force, torque = frames.flu_to_frd(force, torque)
+    return np.array([*force, *torque], dtype=float)
+
+
+def fill_wrench6(msg: WrenchStamped, wrench6: np.ndarray) -> WrenchStamped:
+    """FRD [X, Y, Z, K, M, N] into ``msg``, in the convention of its frame_id."""
+    force, torque = tuple(map(float, wrench6[:3])), tuple(map(float, wrench6[3:]))
+    if not frames.is_frd(msg.header.frame_id):
+        force, torque = frames.flu_to_frd(force, torque)
+    (msg.wrench.force.x, msg.wrench.force.y, msg.wrench.force.z) = force
+    (msg.wrench.torque.x, msg.wrench.torque.y, msg.wrench.torque.z) = torque
+    return msg
