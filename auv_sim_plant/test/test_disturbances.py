@@ -57,6 +57,26 @@ def test_gauss_markov_current_has_the_stated_mean_std_and_time_constant():
     np.testing.assert_allclose(-dt / np.log(rho1), tau, rtol=0.05)
 
 
+def test_a_batch_of_runs_draws_each_run_its_own_numbers():
+    """One model for one run and for many: run i of a stacked instance gives, bit for bit,
+    what its own one-run instance gives (the same seeded streams, in blocks of draws)."""
+    runs = [DisturbanceParams(10.0 + i, 0.05 * (i + 1), noise_pose_std=(0.01 * (i + 1),) * 4,
+                              noise_twist_std=(0.02,) * 4, seed=100 + i) for i in range(3)]
+    means = [MEAN, (0.0, 0.1, 0.0), (-0.1, 0.0, 0.02)]
+    batch = Disturbances(runs, means, 0.01)
+    ones = [Disturbances(p, m, 0.01) for p, m in zip(runs, means)]
+    eta, nu = np.arange(12.0).reshape(4, 3) * 0.1, np.ones((4, 3))
+    for k in range(150):                     # across blocks of draws
+        eta_m, nu_m = batch.measure_values(eta, nu)
+        current = batch.current(k)
+        for i, one in enumerate(ones):
+            got = one.measure_values(eta[:, i].tolist(), nu[:, i].tolist())
+            assert (got[0], got[1]) == (eta_m[:, i].tolist(), nu_m[:, i].tolist())
+            assert one.current(k) == current[:, i].tolist()
+    with pytest.raises(ValueError, match='share the disturbance switches'):
+        Disturbances([DisturbanceParams(), DisturbanceParams(10.0, 0.1)], [MEAN] * 2, 0.01)
+
+
 def test_gauss_markov_step_is_the_exact_discretisation():
     a, b = gm_coefficients(20.0, 0.3, 0.01)
     assert a == pytest.approx(math.exp(-0.01 / 20.0), rel=1e-15)
