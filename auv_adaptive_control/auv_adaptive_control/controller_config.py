@@ -6,7 +6,7 @@ from typing import Any, Mapping
 
 from .adaptation import MODES as ADAPTATION_MODES
 from .adaptation import AdaptationParams, projection_bounds
-from .gain_rule import MAX_PERIOD, gains_for_rate
+from .gain_rule import MAX_PERIOD, gains_for_rate, rule_period_and_delay
 from .law import GAMMA_PRESETS, PAPER_K_D, PAPER_LAMBDA, PaperLawParams
 from .parameters import NodeParameters, ParamSpec
 from .safety import InputLimits
@@ -63,6 +63,16 @@ class ControllerNodeConfig:
     # vehicle the controller is told about (nominal mass, linear damping)
     nominal_mass: tuple[float, ...] = (1.0,) * 4
     nominal_damping_linear: tuple[float, ...] = (0.0,) * 4
+    nominal_damping_quadratic: tuple[float, ...] = (0.0,) * 4
+    # 0: each odometry sample is answered when it arrives; > 0: commands at this rate
+    # (Hz) from the newest state, predicted to the command's time if compensating
+    control_rate: float = 0.0
+    odom_delay_compensation: bool = True
+    max_prediction: float = 0.5
+
+    @property
+    def control_period(self) -> float | None:
+        return 1.0 / self.control_rate if self.control_rate > 0.0 else None
 
 
 def nominal_theta(law_name: str, v: Mapping[str, Any]) -> list[float]:
@@ -128,8 +138,14 @@ def _build(v: Mapping[str, Any]) -> ControllerNodeConfig:
     lam = _bounded_vector('lambda', v['lambda'], MAX_LAMBDA, 4, positive=True)
     mass = finite_vector('nominal_mass', v['nominal_mass'], 4, positive=True)
     damping = finite_vector('nominal_damping_linear', v['nominal_damping_linear'], 4)
+    quadratic = finite_vector('nominal_damping_quadratic', v['nominal_damping_quadratic'], 4,
+                              nonnegative=True)
+    output_timeout = _scalar(v, 'output_timeout', 0.05, 5.0)
+    control_rate = _control_rate(v, output_timeout)
+    max_prediction = _scalar(v, 'max_prediction', 0.0, MAX_PREDICTION, low_open=True)
     if choice('gain_preset', v['gain_preset'], GAIN_PRESETS) == 'auto':
-        k_d, lam = _auto_gains(law_name, v, k_d, lam, mass, damping)
+        k_d, lam = _auto_gains(law_name, v, k_d, lam, mass, damping, control_rate,
+                               max_prediction)
     if law_name == 'paper':
         law = PaperLawParams(k_d=k_d, lam=lam, gamma=_gamma(law_name, v), alpha0=theta0)
     elif law_name == 'pd':
@@ -151,27 +167,50 @@ def _build(v: Mapping[str, Any]) -> ControllerNodeConfig:
         limits=limits,
         odom_frame_ids=_frame_ids('odom_frame_ids', v['odom_frame_ids']),
         reference_frame_ids=_frame_ids('reference_frame_ids', v['reference_frame_ids']),
-        output_timeout=_scalar(v, 'output_timeout', 0.05, 5.0),
+        output_timeout=output_timeout,
         max_future_ns=to_ns(_scalar(v, 'max_future', 0.0, 60.0)),
         max_stamp_regression_ns=to_ns(_scalar(v, 'max_stamp_regression', 0.0, 60.0,
                                               low_open=True)),
         autostart=bool(v['autostart']),
         estop_listen=_scalar(v, 'estop_listen', 0.0, 10.0),
-        nominal_mass=mass, nominal_damping_linear=damping)
+        nominal_mass=mass, nominal_damping_linear=damping,
+        nominal_damping_quadratic=quadratic, control_rate=control_rate,
+        odom_delay_compensation=bool(v['odom_delay_compensation']),
+        max_prediction=max_prediction)
 
 
-def _auto_gains(law_name: str, v: Mapping[str, Any], k_d, lam, mass, damping):
-    """gain_preset auto: K_D and Lambda of the gain rule for the expected odometry."""
+def _control_rate(v: Mapping[str, Any], output_timeout: float) -> float:
+    rate = _scalar(v, 'control_rate', 0.0, MAX_CONTROL_RATE)
+    if 0.0 < rate and 1.0 / rate >= output_timeout:
+        raise ValueError(f'control_rate {rate:g} Hz commands every {1.0 / rate:.3g} s, not '
+                         f'faster than output_timeout {output_timeout:g} s: the supervisor '
+                         'would go STALE between commands; raise the rate or output_timeout')
+    return rate
+
+
+def _auto_gains(law_name: str, v: Mapping[str, Any], k_d, lam, mass, damping,
+                control_rate: float, max_prediction: float):
+    """gain_preset auto: K_D and Lambda of the gain rule for the controller's rate (the
+    control rate, or the expected odometry's) and the delay left after prediction."""
     rate = _scalar(v, 'expected_odom_rate', 0.0, MAX_EXPECTED_RATE)
-    if rate == 0.0:
-        raise ValueError('gain_preset auto needs expected_odom_rate (Hz): the rate the '
-                         'gains are chosen for')
     delay = _scalar(v, 'expected_odom_delay', 0.0, MAX_PERIOD)
-    return gains_for_rate(law_name, 1.0 / rate, delay, mass, k_d, lam, damping)
+    compensation = bool(v['odom_delay_compensation'])
+    if rate == 0.0 and (control_rate == 0.0 or not compensation):
+        raise ValueError('gain_preset auto needs expected_odom_rate (Hz): the rate the '
+                         'gains are chosen for' + ('' if control_rate == 0.0 else
+                                                   ' (without odom_delay_compensation the '
+                                                   'feedback is only as new as the '
+                                                   'odometry)'))
+    period, left = rule_period_and_delay(
+        1.0 / rate if rate else None, delay, 1.0 / control_rate if control_rate else None,
+        compensation, max_prediction)
+    return gains_for_rate(law_name, period, left, mass, k_d, lam, damping)
 
 
 GAIN_PRESETS = ('default', 'auto')
 MAX_EXPECTED_RATE = 1e4         # Hz
+MAX_CONTROL_RATE = 1e3          # Hz: a Python timer is not steadier than about 1 ms
+MAX_PREDICTION = 2.0            # s: beyond this a model of a vehicle predicts nothing useful
 
 
 # upper bounds of the input plausibility parameters (each must be > 0)
@@ -204,6 +243,17 @@ CONTROLLER_PARAMETERS: NodeParameters[ControllerNodeConfig] = NodeParameters(
                   high=MAX_EXPECTED_RATE),
         ParamSpec('expected_odom_delay', 0.0, 'odometry delay (s) gain_preset auto chooses '
                   'the gains for', low=0.0, high=MAX_PERIOD),
+        ParamSpec('control_rate', 0.0, 'commands per second (Hz, node clock) computed from '
+                  'the newest odometry state, stamped with their own time; 0: each odometry '
+                  'sample is answered when it arrives, stamped with its time. gain_preset '
+                  'auto then chooses the gains for this rate. Must be faster than '
+                  '1 / output_timeout', read_only=True, low=0.0, high=MAX_CONTROL_RATE),
+        ParamSpec('odom_delay_compensation', True, 'with control_rate: predict the newest '
+                  'state from its stamp to the time of each command through the nominal '
+                  'model under the wrench commanded meanwhile (false: use it as it is)'),
+        ParamSpec('max_prediction', 0.5, 'longest prediction (s) of odom_delay_compensation; '
+                  'a state older than this is predicted this far only', low=0.0,
+                  high=MAX_PREDICTION),
         ParamSpec('nominal_mass', list(NOMINAL_MASS), 'nominal m11, m22, m33, m44 (kg, '
                   'kg m^2) that alpha0_fraction scales', read_only=True),
         ParamSpec('nominal_damping_linear', list(NOMINAL_DAMPING_LINEAR),

@@ -149,6 +149,25 @@ class ControllerCore:
             return None
         return [min(max(t, -lim), lim) for t, lim in zip(tau, self.config.saturation)]
 
+    def command_values(self, t_ns: int, eta, eta_dot, ref) -> list[float] | None:
+        """The clipped body wrench of the law at a (predicted) state with the present
+        estimate, which this does not change: a controller at its own rate commands
+        between samples with it, the estimate adapts on the samples only
+        (:meth:`step_values`). None, with ``fault`` set and adaptation frozen, if the
+        law gives a non-finite or overflowing wrench."""
+        sample = ReferenceSample(*(np.array(v, dtype=float) for v in ref))
+        self._psi = float(eta[3])
+        with np.errstate(all='ignore'):           # an overflow is reported below
+            out = self._ctrl.params.evaluate(np.array(eta, dtype=float),
+                                             np.array(eta_dot, dtype=float), sample,
+                                             self._ctrl.theta_hat)
+            tau = self._body(out.tau).tolist()
+        if not all(abs(t) <= WRENCH_OVERFLOW for t in tau):
+            self._ctrl.frozen = True
+            self.fault = f'the law gave {tau} at t = {t_ns} ns: adaptation frozen'
+            return None
+        return [min(max(t, -lim), lim) for t, lim in zip(tau, self.config.saturation)]
+
     def _overflow(self, tau: list[float]) -> str | None:
         """Why the last update is unusable (non-finite or beyond the overflow limits:
         NaN fails every comparison), or None."""

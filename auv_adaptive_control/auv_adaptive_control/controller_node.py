@@ -23,6 +23,17 @@ A sample that arrives before its reference waits (only the newest waits). Every 
 is finite and within the saturation limits; an update that overflows is reverted and
 the state is FAULT.
 
+With ``control_rate`` > 0 the samples that pass these checks update the estimate (each
+once, at its stamp, with the reference at its stamp: what the estimator sees is the
+same as without a control rate) and become the newest state; a timer at that rate on
+the node clock computes each command from the newest state, predicted from its stamp
+to the command's time through the nominal model under the wrench commanded meanwhile
+(prediction.py; at most ``max_prediction`` s; ``odom_delay_compensation`` false: not
+predicted), with the reference and the estimate at that time, and stamps it with that
+time. It commands only while the newest state is no older than ``stale_timeout`` and
+a reference window received within it covers the time: when odometry stops, the
+commands stop and the supervisor goes STALE as without a control rate.
+
 Timeouts and the safe output run on the steady clock, or on sim time when the node was
 started with use_sim_time (a lockstep simulation stays deterministic: while sim time
 stands still nothing fires; before /clock starts nothing is published). The supervisor
@@ -56,6 +67,7 @@ from .controller_core import ControllerCore
 from .messages import (alpha_hat_bytes, odometry_fields, odometry_fields_ned,
                        reference_window, wrench_bytes, wrench_fields)
 from .node_main import run_node, wait_for_acks
+from .prediction import NominalModel, StatePredictor
 from .rate_monitor import OdometryRate, timeout_problem
 from .reference import ReferenceWindow
 from .ros_parameters import declare
@@ -85,6 +97,10 @@ class ControllerNode(LifecycleNode):
         self._windows: list[tuple[int, ReferenceWindow]] = []   # (receive ns, window), newest first
         self._pending: tuple[int, list[float], tuple[float, ...]] | None = None
         self._last_t_ns: int | None = None              # stamp of the last answered sample
+        self._last_command_ns: int | None = None        # stamp of the last law command
+        # control_rate: the newest state and the commands since, predicted per command
+        self._predictor = (StatePredictor(_model(cfg), cfg.max_prediction)
+                           if cfg.control_rate > 0.0 else None)
         # the last accepted odometry: (stamp ns, NED position, world velocity, arrival s)
         self._prev: tuple[int, tuple, tuple, float] | None = None
         self._wrench_frame = frames.BODY_FRAME
@@ -136,6 +152,8 @@ class ControllerNode(LifecycleNode):
                           clock=self.get_clock() if self._sim_time else steady)
         self.create_timer(1.0 / SUPERVISE_HZ, self._on_supervise_tick, clock=steady)
         self.create_timer(1.0, self._publish_diagnostics, clock=steady)
+        if self._predictor is not None:     # the node clock: sim time when started with it
+            self.create_timer(1.0 / cfg.control_rate, self._on_control_tick)
         if cfg.autostart:
             self.trigger_configure()
             self.trigger_activate()
@@ -216,8 +234,10 @@ class ControllerNode(LifecycleNode):
         """Zero wrench (or, with watchdog_action hold and STALE, the last command),
         stamped with the node clock's now."""
         hold = self.state == STALE and self.config.watchdog_action == 'hold'
-        self._cmd_pub.publish(wrench_bytes(self._now_ns(), self._last_tau if hold else ZERO,
-                                           self._wrench_frame))
+        now, tau = self._now_ns(), self._last_tau if hold else ZERO
+        self._cmd_pub.publish(wrench_bytes(now, tau, self._wrench_frame))
+        if self._predictor is not None:     # what the vehicle is given meanwhile
+            self._predictor.record_command(now, tau)
 
     def _reject(self, what: str, detail: str) -> None:
         n = self.supervisor.reject(what, self._timeout_now())
@@ -240,6 +260,8 @@ class ControllerNode(LifecycleNode):
         self.supervisor.restart()           # a FAULT is left too: the estimate kept is
         self._ctrl.fault = None             # the last good one
         self._pending = None
+        if self._predictor is not None:
+            self._predictor.forget()
         return self._transition('active')
 
     def on_deactivate(self, state: LifecycleState) -> TransitionCallbackReturn:
@@ -265,6 +287,9 @@ class ControllerNode(LifecycleNode):
         self._alpha_label = ','.join(self._ctrl.names)
         self.supervisor.output_timeout = config.output_timeout
         self.supervisor.input_timeout = config.watchdog_timeout
+        if self._predictor is not None:
+            self._predictor.model = _model(config)
+            self._predictor.max_prediction = config.max_prediction
 
     def _on_reset(self, _request, response):
         self._ctrl.reset_estimates()
@@ -374,7 +399,7 @@ class ControllerNode(LifecycleNode):
         """The wrench the thrusters give for a command: compared with the command of
         that stamp (the last one; an older one's answer is out of date)."""
         t_ns, _, achievable = wrench_fields(msg)
-        if t_ns != self._last_t_ns or not all(map(math.isfinite, achievable)):
+        if t_ns != self._last_command_ns or not all(map(math.isfinite, achievable)):
             return
         self._ctrl.set_achievable(self._last_tau, achievable)
 
@@ -427,7 +452,7 @@ class ControllerNode(LifecycleNode):
         if prev is not None and t_ns <= prev[0]:
             back = prev[0] - t_ns
             if back == 0 and t_ns == self._last_t_ns:
-                if self.state == ACTIVE and self._last_command:
+                if self.state == ACTIVE and self._last_command and self._predictor is None:
                     self._cmd_pub.publish(self._last_command)   # a resent sample
                 return False
             if live and self._source_went_back('odometry', prev[0], t_ns, arrival):
@@ -500,19 +525,54 @@ class ControllerNode(LifecycleNode):
         tau = self._ctrl.step_values(t_ns, eta, eta_dot, window.values_at(t_ns))
         self._last_t_ns = t_ns
         if tau is None:
-            self.supervisor.set_fault(self._ctrl.fault)
-            self._reject('command_nonfinite', self._ctrl.fault)
-            self._refresh()
-            self._safe_output()
-            return
+            self._fault()
+        elif self._predictor is not None:
+            self._predictor.set_sample(t_ns, eta, eta_dot)   # commanded by the timer
+        else:
+            self._publish_command(t_ns, tau)
+
+    def _fault(self) -> None:
+        self.supervisor.set_fault(self._ctrl.fault)
+        self._reject('command_nonfinite', self._ctrl.fault)
+        self._refresh()
+        self._safe_output()
+
+    def _publish_command(self, t_ns: int, tau: list[float]) -> None:
         self._last_tau = tau
+        self._last_command_ns = t_ns
         self._last_command = wrench_bytes(t_ns, tau, self._wrench_frame)
         self._cmd_pub.publish(self._last_command)
+        if self._predictor is not None:
+            self._predictor.record_command(t_ns, tau)
         self.supervisor.commanded(self._timeout_now())
         if self.state != ACTIVE:
             self._refresh()
         self._alpha_pub.publish(alpha_hat_bytes(self._alpha_label,
                                                 self._ctrl.theta_hat.tolist()))
+
+    def _on_control_tick(self) -> None:
+        """control_rate: a command from the newest state, predicted to now, with the
+        reference at now; none from a state older than stale_timeout."""
+        cfg, predictor = self.config, self._predictor
+        if predictor.sample is None or self.state not in MAY_COMMAND:
+            return
+        now = self._now_ns()
+        timeout = cfg.stale_timeout_ns
+        if now - predictor.sample[0] > timeout:
+            return                  # no command: the supervisor goes STALE by itself
+        window = next((w for rx, w in self._windows
+                       if now - rx <= timeout and w.covers(now)), None)
+        if window is None or self._listening_for_estop():
+            return
+        if cfg.odom_delay_compensation:
+            eta, eta_dot = predictor.predict(now)
+        else:
+            _, eta, eta_dot = predictor.sample
+        tau = self._ctrl.command_values(now, eta, eta_dot, window.values_at(now))
+        if tau is None:
+            self._fault()
+        else:
+            self._publish_command(now, tau)
 
     # --- diagnostics --------------------------------------------------------------------
     def diagnostics_values(self) -> dict[str, str]:
@@ -541,9 +601,14 @@ class ControllerNode(LifecycleNode):
         cfg, measured = self.config, self.odometry_rate.period_and_delay
         if measured is None:
             return None
-        problems = [timeout_problem(measured[0], cfg.output_timeout, cfg.watchdog_timeout),
+        problems = [timeout_problem(measured[0], cfg.output_timeout, cfg.watchdog_timeout,
+                                    cfg.control_period, measured[1],
+                                    cfg.stale_timeout_ns / 1e9),
                     self.odometry_rate.problem(cfg.law_name, cfg.nominal_mass, cfg.law.k_d,
-                                               cfg.law.lam, cfg.nominal_damping_linear)]
+                                               cfg.law.lam, cfg.nominal_damping_linear,
+                                               cfg.control_period,
+                                               cfg.odom_delay_compensation,
+                                               cfg.max_prediction)]
         return '; '.join(p for p in problems if p) or None
 
     def _rate_values(self) -> dict[str, str]:
@@ -584,6 +649,11 @@ class ControllerNode(LifecycleNode):
         except Exception:       # noqa: BLE001 - the context may already be shut down
             return
         wait_for_acks(self._cmd_pub, self._alpha_pub)
+
+
+def _model(config: ControllerNodeConfig) -> NominalModel:
+    return NominalModel(config.nominal_mass, config.nominal_damping_linear,
+                        config.nominal_damping_quadratic)
 
 
 def main(args=None) -> None:

@@ -164,9 +164,11 @@ def fastest_needed_rate(law: str, k_d: float, lam: float, mass: float, delay: fl
 
 def rate_problem(law: str, period: float, delay: float, mass: Sequence[float],
                  k_d: Sequence[float], lam: Sequence[float],
-                 damping: Sequence[float] = (0.0,) * 4) -> str | None:
+                 damping: Sequence[float] = (0.0,) * 4,
+                 subject: str | None = None) -> str | None:
     """Why odometry every ``period`` s, ``delay`` s late, is too slow for the gains (the
-    axes that fail the rule's test and the rate each needs), or None."""
+    axes that fail the rule's test and the rate each needs), or None. ``subject``: what
+    the message says is too slow (default: the odometry at that rate and delay)."""
     slow = []
     for axis, m, kd, la, dl in zip(AXES, mass, k_d, lam, damping):
         if robust(law, kd, la, m, period, delay, dl):
@@ -176,6 +178,29 @@ def rate_problem(law: str, period: float, delay: float, mass: Sequence[float],
                     f'{axis} keeps them at no rate with this delay')
     if not slow:
         return None
-    return (f'odometry at {1.0 / period:.3g} Hz, {delay:.3g} s late, is too slow for K_D and '
+    subject = subject or f'odometry at {1.0 / period:.3g} Hz, {delay:.3g} s late, is'
+    return (f'{subject} too slow for K_D and '
             f'Lambda with the margins of the gain rule ({"; ".join(slow)}): gain_preset '
             'auto lowers them for the rate')
+
+
+def rule_period_and_delay(odom_period: float | None, odom_delay: float,
+                          control_period: float | None = None, compensation: bool = True,
+                          max_prediction: float = 0.0) -> tuple[float, float]:
+    """(period, delay) the rule is applied to for odometry every ``odom_period`` s
+    (None: not known) ``odom_delay`` s late and a controller that commands every
+    ``control_period`` s (None: it answers each sample).
+
+    A controller at its own rate that predicts the newest state to the time of each
+    command through the nominal model (prediction.py) closes, on the rule's nominal
+    plant, a loop at its own period without delay, except for the part of the newest
+    sample's age (up to the delay plus one odometry period) beyond the prediction's
+    horizon ``max_prediction``. Without the prediction the feedback is only as new as
+    the odometry: the rule then sees the odometry's period and delay."""
+    if control_period is not None and compensation:
+        oldest = odom_delay + (odom_period or 0.0)
+        return control_period, max(0.0, oldest - max_prediction)
+    if odom_period is None:
+        raise ValueError('the odometry rate is needed: without delay compensation the '
+                         'feedback is only as new as the odometry')
+    return odom_period, odom_delay

@@ -5,7 +5,9 @@ from __future__ import annotations
 import statistics
 from collections import deque
 
-from .gain_rule import rate_problem
+import math
+
+from .gain_rule import rate_problem, rule_period_and_delay
 
 WINDOW = 50          # samples whose median interval and age are the measured rate, delay
 MIN_SAMPLES = 5      # fewer: no measurement yet
@@ -34,14 +36,18 @@ class OdometryRate:
             return None
         return statistics.median(self._intervals), statistics.median(self._ages)
 
-    def problem(self, law: str, mass, k_d, lam, damping) -> str | None:
-        """gain_rule.rate_problem for the measured rate and delay (None until measured);
-        evaluated again only when the gains change or the rate or delay by RETOLERANCE."""
+    def problem(self, law: str, mass, k_d, lam, damping, control_period: float | None = None,
+                compensation: bool = True, max_prediction: float = 0.0) -> str | None:
+        """gain_rule.rate_problem for the measured rate and delay (None until measured),
+        or, for a controller commanding every ``control_period`` s, for its period and
+        the delay left after prediction (gain_rule.rule_period_and_delay); evaluated
+        again only when the gains change or the rate or delay by RETOLERANCE."""
         measured = self.period_and_delay
         if measured is None:
             return None
         period, delay = measured
-        gains = (law, tuple(mass), tuple(k_d), tuple(lam), tuple(damping))
+        gains = (law, tuple(mass), tuple(k_d), tuple(lam), tuple(damping), control_period,
+                 compensation, max_prediction)
         if self._checked is not None:
             (last_gains, last_period, last_delay), problem = self._checked
             if (gains == last_gains and abs(period - last_period) <= RETOLERANCE * last_period
@@ -49,20 +55,37 @@ class OdometryRate:
                 return problem
         # tens of milliseconds when the rule fails (the needed rate is bisected): on the
         # executor, so only when rate, delay or gains have changed noticeably
-        problem = rate_problem(law, period, delay, mass, k_d, lam, damping)
+        rule_period, rule_delay = rule_period_and_delay(period, delay, control_period,
+                                                        compensation, max_prediction)
+        subject = None
+        if (rule_period, rule_delay) != (period, delay):
+            subject = (f'commands at {1.0 / rule_period:.3g} Hz with {rule_delay:.3g} s of the '
+                       f'odometry delay left after prediction (odometry at {1.0 / period:.3g} '
+                       f'Hz, {delay:.3g} s late) are')
+        problem = rate_problem(law, rule_period, rule_delay, mass, k_d, lam, damping, subject)
         self._checked = ((gains, period, delay), problem)
         return problem
 
 
-def timeout_problem(period: float, output_timeout: float, watchdog_timeout: float
-                    ) -> str | None:
-    """Why odometry every ``period`` s trips the supervisor between samples (no command
-    for output_timeout, no odometry for watchdog_timeout: STALE, zero out), or None."""
-    short = [f'{name} {value:g} s' for name, value in (('output_timeout', output_timeout),
-                                                        ('watchdog_timeout', watchdog_timeout))
-             if period >= value]
-    if not short:
-        return None
-    return (f'odometry every {period:.3g} s is not faster than {" and ".join(short)}: the '
-            'controller goes STALE (zero wrench) between samples; raise them above the '
-            'odometry period')
+def timeout_problem(period: float, output_timeout: float, watchdog_timeout: float,
+                    control_period: float | None = None, delay: float = 0.0,
+                    stale_timeout: float = math.inf) -> str | None:
+    """Why odometry every ``period`` s (``delay`` s late) trips the supervisor between
+    samples (no command for output_timeout, no odometry for watchdog_timeout: STALE,
+    zero out), or None. A controller commanding every ``control_period`` s is not held
+    to output_timeout by the odometry (its own rate is checked with its configuration)
+    but stops commanding once the newest state is older than ``stale_timeout``."""
+    timeouts = (('watchdog_timeout', watchdog_timeout),) if control_period else (
+        ('output_timeout', output_timeout), ('watchdog_timeout', watchdog_timeout))
+    short = [f'{name} {value:g} s' for name, value in timeouts if period >= value]
+    problems = []
+    if short:
+        problems.append(f'odometry every {period:.3g} s is not faster than '
+                        f'{" and ".join(short)}: the controller goes STALE (zero wrench) '
+                        'between samples; raise them above the odometry period')
+    if control_period and period + delay >= stale_timeout:
+        problems.append(f'odometry every {period:.3g} s, {delay:.3g} s late, is older than '
+                        f'stale_timeout {stale_timeout:g} s before the next sample arrives: '
+                        'no commands between samples (STALE); raise stale_timeout above '
+                        'the period plus the delay')
+    return '; '.join(problems) or None
