@@ -18,6 +18,12 @@
     expected_odom_rate: 0.0
     # odometry delay (s) gain_preset auto chooses the gains for
     expected_odom_delay: 0.0
+    # commands per second (Hz, node clock) computed from the newest odometry state, stamped with their own time; 0: each odometry sample is answered when it arrives, stamped with its time. gain_preset auto then chooses the gains for this rate. Must be faster than 1 / output_timeout [read-only]
+    control_rate: 0.0
+    # with control_rate: predict the newest state from its stamp to the time of each command through the nominal model under the wrench commanded meanwhile (false: use it as it is)
+    odom_delay_compensation: true
+    # longest prediction (s) of odom_delay_compensation; a state older than this is predicted this far only
+    max_prediction: 0.5
     # nominal m11, m22, m33, m44 (kg, kg m^2) that alpha0_fraction scales [read-only]
     nominal_mass: [100.0, 109.0, 125.0, 28.8]
     # nominal linear damping Xu, Yv, Zw, Nr [read-only]

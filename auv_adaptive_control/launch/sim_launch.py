@@ -5,6 +5,8 @@
         bag_dir:=bags/run1
     ros2 launch auv_adaptive_control sim_launch.py plant_model:=body6 vehicle:=bluerov2-heavy \
         odom_rate:=5.0 odom_delay:=0.1 gains:=auto law:=slotine-li
+    ros2 launch auv_adaptive_control sim_launch.py clock_mode:=realtime odom_rate:=5.0 \
+        odom_delay:=0.1 control_rate:=20.0 gains:=auto law:=slotine-li
     ros2 launch auv_adaptive_control sim_launch.py clock_mode:=realtime thrusters:=vectored4
 
 Parameters come from each package's config/*.yaml; the plant is the simulation's time
@@ -16,9 +18,11 @@ controller then starts inactive (zero wrench) until activated with ros2 lifecycl
 Vehicles and sensors (all off by default): ``plant_model`` (paper, body, body6) and
 ``vehicle`` (of body6), odometry at ``odom_rate`` Hz (0: every plant step) ``odom_delay``
 s late, ``thrusters`` (a layout: allocator_node in the loop and the plant's thruster
-model; realtime only), ``gains`` default|auto (auto: the gain rule for ``odom_rate``,
-or the plant's 100 Hz when it is 0, and ``odom_delay``), ``trail_length`` (poses on
-odom/trail).
+model; realtime only), ``control_rate`` (Hz: the controller commands at this rate from
+the newest odometry state predicted to the command's time; 0: it answers each sample;
+realtime only), ``gains`` default|auto (auto: the gain rule for ``control_rate``, else
+for ``odom_rate`` or the plant's 100 Hz when it is 0, and ``odom_delay``),
+``trail_length`` (poses on odom/trail).
 """
 import os
 
@@ -58,7 +62,8 @@ def generate_launch_description() -> LaunchDescription:
         'law': arg('law'), 'gain_preset': arg('gains'),
         'expected_odom_rate': ParameterValue(PythonExpression(
             ['float(', arg('odom_rate'), ') or 100.0']), value_type=float),
-        'expected_odom_delay': ParameterValue(arg('odom_delay'), value_type=float)}
+        'expected_odom_delay': ParameterValue(arg('odom_delay'), value_type=float),
+        'control_rate': ParameterValue(arg('control_rate'), value_type=float)}
     return LaunchDescription([
         *([SetEnvironmentVariable(PROFILES_ENV, profile)] if profile else []),
         DeclareLaunchArgument('namespace', default_value='auv'),
@@ -79,6 +84,9 @@ def generate_launch_description() -> LaunchDescription:
                               description='odometry delay, s (whole plant steps)'),
         DeclareLaunchArgument('thrusters', default_value='none',
                               description='none, bluerov2-heavy, vectored4 (realtime only)'),
+        DeclareLaunchArgument('control_rate', default_value='0.0',
+                              description='controller rate, Hz, from the newest predicted '
+                              'odometry state; 0: each sample answered (realtime only)'),
         DeclareLaunchArgument('gains', default_value='default',
                               description='default or auto (the gain rule for the rate)'),
         DeclareLaunchArgument('trail_length', default_value='0',

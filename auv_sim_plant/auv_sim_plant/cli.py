@@ -174,9 +174,15 @@ def build_parser() -> argparse.ArgumentParser:
                      help='odometry rate the controller gets (0: every plant step)')
     veh.add_argument('--odom-delay', type=float, default=0.0, metavar='SECONDS',
                      help='odometry delay (a whole number of plant steps)')
+    veh.add_argument('--control-rate', type=float, default=0.0, metavar='HZ',
+                     help='the controller at its own rate: commands from the newest '
+                     'odometry state predicted to their time (0: each sample answered when '
+                     'it arrives; offline a whole number of plant steps; over DDS --clock '
+                     'realtime)')
     veh.add_argument('--gains', choices=GAINS, default='default',
-                     help='auto: K_D and Lambda by the gain rule for the odometry rate and '
-                     'delay (docs/sensor-rates.md)')
+                     help='auto: K_D and Lambda by the gain rule for the control rate (or '
+                     'the odometry rate when none is given) and the odometry delay left '
+                     'after prediction (docs/sensor-rates.md)')
     p.add_argument('--transport', choices=('offline', 'dds'), default='offline')
     p.add_argument('--engine', choices=('auto', 'general', 'lean'), default='auto',
                    help='offline: general = the ControllerCore as the node runs it (every '
@@ -282,7 +288,8 @@ def config_from_args(args: argparse.Namespace) -> SimConfig:
                      clock=args.clock, blend_time=args.blend_time, overrides=overrides,
                      loop_reliability=loop_reliability(args.loop_reliability, args.clock),
                      vehicle=args.vehicle, thrusters=args.thrusters, odom_rate=args.odom_rate,
-                     odom_delay=args.odom_delay, gains=args.gains, **_disturbances(args))
+                     odom_delay=args.odom_delay, gains=args.gains,
+                     control_rate=args.control_rate, **_disturbances(args))
 
 
 def default_bag_dir(scenario: str) -> Path:

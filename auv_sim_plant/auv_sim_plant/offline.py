@@ -15,9 +15,13 @@ The general engine also runs vehicles as people have them: the 6-DOF body plant
 (``plant`` body6: roll and pitch logged, left to the vehicle's own righting moment),
 thrusters in the loop (allocation and the thruster model) and odometry at a sensor's
 rate and delay (sampling.py: the controller answers each sample when it arrives, with
-the reference at the sample's time, and its command is held until the next one). The
-log then holds the measurement at every plant step: the error the vehicle has, not only
-the one the controller saw."""
+the reference at the sample's time, and its command is held until the next one), and
+the controller at its own rate (``control_rate``, a whole number of plant steps: each
+sample that arrives updates the estimate and becomes the newest state; every control
+period a command is computed from it, predicted to that step as controller_node
+predicts it, with the reference at that step, and held until the next). The log then
+holds the measurement at every plant step: the error the vehicle has, not only the one
+the controller saw."""
 from __future__ import annotations
 
 import time
@@ -28,12 +32,13 @@ from auv_adaptive_control import frames
 from auv_adaptive_control.allocation import controller_wrench6
 from auv_adaptive_control.controller_core import ControllerCore
 from auv_adaptive_control.metrics import RunLog
+from auv_adaptive_control.prediction import NominalModel, StatePredictor
 from auv_adaptive_control.timebase import seconds
 from auv_trajectory.trajectories import sample
 
 from .config import make_disturbances, true_plant
 from .dynamics import initial_state, pose_and_body_twist, rk4_step
-from .sampling import OdometryLine, sampling_steps
+from .sampling import OdometryLine, sampling_steps, steps_of
 from .scenario import SimConfig, true_parameters
 from .vehicle import FOUR_DOF_ROWS, Body6Run, Thrusters
 
@@ -67,6 +72,7 @@ def run_offline(config: SimConfig, engine: str = 'auto') -> RunLog:
     h = seconds(dt_ns)
     # odometry at the sensor's rate and delay; the command is held between samples
     line = OdometryLine(*sampling_steps(config.odom_rate, config.odom_delay, h))
+    rate = _RateControl(ctrl, h) if ctrl_cfg.control_rate > 0.0 else None
     thrusters = Thrusters(config.thrusters) if config.thrusters != 'none' else None
     body6 = (Body6Run(config.vehicle, plant_cfg.initial_pose, plant_cfg.initial_twist)
              if config.plant == 'body6' else None)
@@ -89,7 +95,13 @@ def run_offline(config: SimConfig, engine: str = 'auto') -> RunLog:
         if arrived is not None:
             k_taken, (eta_c, eta_dot_c) = arrived
             ref_c = ref if k_taken == k else _reference(traj, k_taken * dt_ns)
-            tau = ctrl.step(k_taken * dt_ns, eta_c, eta_dot_c, ref_c)
+            answer = ctrl.step(k_taken * dt_ns, eta_c, eta_dot_c, ref_c)
+            if rate is None:
+                tau = answer
+            else:
+                rate.predictor.set_sample(k_taken * dt_ns, eta_c.tolist(), eta_dot_c.tolist())
+        if rate is not None and k % rate.every == 0:
+            tau = rate.command(k * dt_ns, ref, tau)
         eta_log[k], eta_d_log[k], tau_log[k], theta_log[k] = eta_m, ref.eta, tau, ctrl.theta_hat
         eta_dot_log[k], eta_d_dot_log[k], eta_d_ddot_log[k] = eta_dot_m, ref.eta_dot, ref.eta_ddot
         if attitude_log is not None:
@@ -118,6 +130,30 @@ def run_offline(config: SimConfig, engine: str = 'auto') -> RunLog:
                         'engine': 'general'},
                   eta_dot=eta_dot_log, eta_d_dot=eta_d_dot_log, eta_d_ddot=eta_d_ddot_log,
                   attitude=attitude_log)
+
+
+class _RateControl:
+    """The controller at its own rate, as controller_node's timer runs it."""
+
+    def __init__(self, ctrl: ControllerCore, h: float) -> None:
+        cfg = ctrl.config
+        self.ctrl = ctrl
+        self.every = steps_of('the control period 1/control_rate', 1.0 / cfg.control_rate, h)
+        self.predictor = StatePredictor(NominalModel(
+            cfg.nominal_mass, cfg.nominal_damping_linear, cfg.nominal_damping_quadratic),
+            cfg.max_prediction)
+
+    def command(self, t_ns: int, ref, held: np.ndarray) -> np.ndarray:
+        """The command at ``t_ns`` (``held`` before the first sample)."""
+        p = self.predictor
+        if p.sample is None:
+            return held
+        state = p.predict(t_ns) if self.ctrl.config.odom_delay_compensation else p.sample[1:]
+        tau = self.ctrl.command_values(t_ns, *state, (ref.eta, ref.eta_dot, ref.eta_ddot))
+        if tau is None:
+            raise SimulationDiverged(f'{self.ctrl.fault} ({self.ctrl.config.law_name} law)')
+        p.record_command(t_ns, tau)
+        return np.array(tau)
 
 
 def _reference(traj, t_ns: int):

@@ -18,7 +18,7 @@ from .config import CLOCK_MODES, PLANT_PARAMETERS, true_plant  # noqa: F401 (re-
 from .disturbances import NO_MISMATCH, mismatch_factors
 from .dynamics import PLANT_MODELS
 from .dynamics6 import VEHICLES
-from .sampling import sampling_steps
+from .sampling import sampling_steps, steps_of
 from .vehicle import THRUSTER_CHOICES
 
 STARTS = ('origin', 'reference')
@@ -68,6 +68,9 @@ class SimConfig:
     odom_rate: float = 0.0
     odom_delay: float = 0.0
     gains: str = 'default'
+    # the controller at its own rate (Hz, controller parameter control_rate; 0: it
+    # answers each odometry sample); offline a whole number of plant steps
+    control_rate: float = 0.0
 
     def __post_init__(self) -> None:
         choice('scenario', self.scenario, SCENARIOS)
@@ -76,6 +79,9 @@ class SimConfig:
         choice('thrusters', self.thrusters, THRUSTER_CHOICES)
         choice('gains', self.gains, GAINS)
         sampling_steps(self.odom_rate, self.odom_delay, self.dt)
+        finite_scalar('control_rate', self.control_rate, low=0.0, high=1.0 / self.dt)
+        if self.control_rate:
+            steps_of('the control period 1/control_rate', 1.0 / self.control_rate, self.dt)
         if self.vehicle != 'paper' and self.plant != 'body6':
             raise ValueError(f'vehicle {self.vehicle!r} needs the 6-DOF plant (plant body6)')
         choice('start', self.start, STARTS)
@@ -112,13 +118,21 @@ class SimConfig:
         return [name for name, on in (('plant body6', self.plant == 'body6'),
                                       ('thrusters', self.thrusters != 'none'),
                                       ('odom_rate', self.odom_rate > 0.0),
-                                      ('odom_delay', self.odom_delay > 0.0)) if on]
+                                      ('odom_delay', self.odom_delay > 0.0),
+                                      ('control_rate', self.cores()[2].control_rate > 0.0))
+                if on]
 
     @property
     def offline_only(self) -> list[str]:
-        """The options set that only the offline run simulates (empty by default): the
-        thrusters in lockstep, whose setpoints carry no stamp for a step to wait for."""
-        return ['thrusters'] if self.thrusters != 'none' and self.clock == 'lockstep' else []
+        """The options set that only the offline run simulates (empty by default), in
+        lockstep: the thrusters, whose setpoints carry no stamp for a step to wait for,
+        and a control rate, whose commands carry their own time, not the stamp of the
+        sample a lockstep step waits for."""
+        if self.clock != 'lockstep':
+            return []
+        return [name for name, on in (('thrusters', self.thrusters != 'none'),
+                                      ('control_rate', self.cores()[2].control_rate > 0.0))
+                if on]
 
     @property
     def effective_blend_time(self) -> float:
@@ -172,6 +186,8 @@ class SimConfig:
                       'nominal_damping_linear': list(plant_cfg.damping_linear),
                       'nominal_damping_quadratic': list(plant_cfg.damping_quadratic),
                       **given}
+        if self.control_rate:
+            controller['control_rate'] = self.control_rate
         if self.gains == 'auto':        # the controller applies the gain rule itself
             controller.update({'gain_preset': 'auto',
                                'expected_odom_rate': self.odom_rate or 1.0 / self.dt,
