@@ -6,6 +6,9 @@ yaw kinematics) under the newest ``cmd_wrench`` (zero once that is older than
 ``command_timeout``), publishes ``nav_msgs/Odometry`` on ``odom`` at ``rate_hz`` (NED/FRD
 by default: ``odom_ned`` / ``base_link_frd``; ``frames='enu'`` gives ``odom`` /
 ``base_link`` in REP-103), and keeps every command it received with its arrival time.
+A slow, late sensor: ``physics_hz`` (the model's step and the rate at which it reads
+the newest command; default ``rate_hz``) and ``delay_s`` (each message is stamped when
+its state is measured and sent that much later).
 
 Faults for tests: ``tamper`` (a function that edits each outgoing Odometry before it is
 sent; given to the constructor, it edits the very first one too), ``stamp_offset_s`` (a
@@ -26,6 +29,7 @@ import math
 import signal
 import threading
 import time
+from collections import deque
 from dataclasses import dataclass, field
 from typing import Callable
 
@@ -69,8 +73,10 @@ class VehicleEmulator:
                  reliability: str = 'reliable', depth: int = 10, frames: str = 'ned',
                  command_timeout: float = 0.5, initial: VehicleState | None = None,
                  node_name: str = 'vehicle',
-                 tamper: Callable[[Odometry], None] | None = None) -> None:
+                 tamper: Callable[[Odometry], None] | None = None,
+                 physics_hz: float | None = None, delay_s: float = 0.0) -> None:
         self.rate_hz = rate_hz
+        self.delay_s = delay_s
         self.command_timeout = command_timeout
         self.state = initial or VehicleState()
         self.world_frame, self.body_frame = (('odom_ned', 'base_link_frd') if frames == 'ned'
@@ -90,7 +96,11 @@ class VehicleEmulator:
         self._odom_pub = self.node.create_publisher(Odometry, 'odom',
                                                     odometry_qos(reliability, depth))
         self.node.create_subscription(WrenchStamped, 'cmd_wrench', self._on_cmd, 10)
-        self._period = 1.0 / rate_hz
+        physics_hz = physics_hz or rate_hz
+        self._period = 1.0 / physics_hz
+        self._every = max(1, round(physics_hz / rate_hz))    # steps per odometry message
+        self._ticks = 0
+        self._line: deque[tuple[float, Odometry]] = deque()   # (when to send, message)
         self._last_step = time.monotonic()
         self.node.create_timer(self._period, self._tick)
         self._executor = SingleThreadedExecutor(context=self.ctx)
@@ -128,8 +138,15 @@ class VehicleEmulator:
         with self._lock:
             tau = self._tau if now - self._tau_wall <= self.command_timeout else (0.0,) * 4
         self._step(tau, dt)
-        if not self.paused:
-            self.publish_odometry(self.odometry())
+        measure = self._ticks % self._every == 0
+        self._ticks += 1
+        if measure and not self.paused:
+            if self.delay_s > 0.0:
+                self._line.append((now + self.delay_s, self.odometry()))
+            else:
+                self.publish_odometry(self.odometry())
+        while self._line and self._line[0][0] <= now + 1e-4:
+            self.publish_odometry(self._line.popleft()[1])
 
     def _step(self, tau, dt: float) -> None:
         """Semi-implicit Euler in small substeps: body-frame dynamics, NED kinematics."""

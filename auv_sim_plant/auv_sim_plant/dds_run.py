@@ -77,6 +77,17 @@ def run_metadata(config: SimConfig, node_params: dict) -> dict[str, dict[str, st
     }
 
 
+def _held_command_log(config: SimConfig, node_params: dict, bag: Path) -> RunLog:
+    """A control-rate run's samples: each odometry sample with the command in force."""
+    from auv_adaptive_control.controller_core import ControllerCore
+
+    from .held_log import held_command_log
+    plant = true_plant(PLANT_PARAMETERS.build_from(node_params['plant']))
+    return held_command_log(bag, list(parameter_names(config.law)),
+                            true_parameters(config.law, plant),
+                            ControllerCore(config.cores()[2]).law_frame)
+
+
 def _stop_all(procs: Mapping[str, NodeProcess], result: DdsResult) -> None:
     """Stop the nodes, the loop first, the recorder last (it closes the bag)."""
     order = [n for n in reversed(list(procs)) if n != 'recorder'] + ['recorder']
@@ -153,7 +164,8 @@ def run_dds(config: SimConfig, bag_dir: Path | None, *, domain_id: int,
     try:
         if result.status == 'done' and (bag / 'metadata.yaml').exists():
             t_read = time.monotonic()
-            result.log = run_log_from_bag(bag)
+            result.log = (run_log_from_bag(bag) if not config.cores()[2].control_rate
+                          else _held_command_log(config, node_params, bag))
             result.summary_s = time.monotonic() - t_read
             gap = incomplete_lockstep_bag(config, result.log)
             if gap:
