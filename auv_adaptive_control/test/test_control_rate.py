@@ -216,3 +216,43 @@ def test_the_timer_commands_at_the_control_rate_on_sim_time(rate_node, ros_conte
     # 20 Hz on the node clock from the first command on (spinning 10 ms steps)
     assert len(law) >= 35 and np.all(np.abs(gaps - 50 * MS) <= 10 * MS), gaps
     assert all(math.isfinite(v) for _, tau in commands(node) for v in tau)
+
+
+def diagnostics(node):
+    class Sink:
+        messages = []
+
+        def publish(self, msg):
+            self.messages.append(msg)
+    node._diag_pub = Sink()
+    node._publish_diagnostics()
+    status = node._diag_pub.messages[-1].status[0]
+    return {kv.key: kv.value for kv in status.values}
+
+
+@pytest.mark.dds
+@pytest.mark.parametrize('extra, warning', [
+    ([], 'commands at 20 Hz with 0 s of the odometry delay left after prediction '
+         '(odometry at 5 Hz, 0.1 s late) are too slow'),
+    ([Parameter('odom_delay_compensation', value=False)], 'odometry at 5 Hz, 0.1 s late, is '
+                                                          'too slow'),
+    ([Parameter('gain_preset', value='auto'), Parameter('expected_odom_rate', value=5.0),
+      Parameter('expected_odom_delay', value=0.1)], ''),
+])
+def test_the_rate_warning_is_for_the_control_rate(ros_context, extra, warning):
+    capture, ControllerNode = _node_fixtures()
+    n = ControllerNode(context=ros_context, parameter_overrides=RATE + [
+        Parameter('law', value='slotine-li')] + extra)
+    capture(n)
+    try:
+        for k in range(12):                        # 5 Hz, 100 ms late
+            t = k * 200 * MS
+            clock(n, t + 100 * MS)
+            n._on_reference(window(t))
+            n._on_odom(odometry(t, eta=(0.001 * k, 9.0, 9.0, 1.0)))
+        values = diagnostics(n)
+        assert float(values['odom_rate_hz']) == pytest.approx(5.0)
+        assert values['rate_warning'].startswith(warning) if warning else \
+            values['rate_warning'] == '', values['rate_warning']
+    finally:
+        n.destroy_node()
