@@ -2,12 +2,13 @@
 with its default gains and with ``gains auto`` (gain_rule), without delay and with a
 delay, on the 6-DOF plant (the paper's vehicle lifted to 6 DOF), Case 1 from the origin;
 and with the controller at its own rate (``control_rate`` 20 and 50 Hz, the newest state
-predicted to each command, ``gains auto``) with the delay.
+predicted to each command, ``gains auto``) with the delay, with the adaptation as printed
+(auv-sim's default, ``none``) and with ``projection`` (the controller node's default).
 
 Then the same loop measured over DDS: real node processes on the wall clock (the plant
 in real time, odometry at 5 Hz, 100 ms late; Slotine-Li with ``gains auto``), answering
-each sample and at control rates of 20 and 50 Hz (``--dds-duration`` s each, 0: not run;
-``--domain-id``, default $ROS_DOMAIN_ID or 0).
+each sample and at control rates of 20 and 50 Hz, and at 50 Hz with projection
+(``--dds-duration`` s each, 0: not run; ``--domain-id``, default $ROS_DOMAIN_ID or 0).
 
 Converged: the run does not diverge and its RMS error after 50 s is below 5 cm in x, y,
 z and below 0.05 rad in yaw, roll and pitch. Rates are tried from the highest down; the
@@ -35,7 +36,8 @@ LAWS = ('paper', 'slotine-li')
 GAINS = ('default', 'auto')
 DELAYS = (0.0, 0.1)
 CONTROL_RATES = (20.0, 50.0)     # the controller at its own rate: with gains auto, 100 ms late
-DDS_CONTROL_RATES = (0.0, 20.0, 50.0)
+ADAPTATIONS = ('none', 'projection')
+DDS_RUNS = ((0.0, 'none'), (20.0, 'none'), (50.0, 'none'), (50.0, 'projection'))
 LIMITS = {'x': 0.05, 'y': 0.05, 'z': 0.05, 'psi': 0.05, 'roll': 0.05, 'pitch': 0.05}
 
 
@@ -43,11 +45,16 @@ def converged(rms: dict) -> bool:
     return all(v is not None and math.isfinite(v) and v < LIMITS[k] for k, v in rms.items())
 
 
-def run(case: tuple[str, str, float, float, float, float]) -> dict:
-    law, gains, delay, control, rate, duration = case
+def _adaptation(adaptation: str) -> dict:
+    return {} if adaptation == 'none' else {'controller': {'adaptation': adaptation}}
+
+
+def run(case: tuple[str, str, float, float, str, float, float]) -> dict:
+    law, gains, delay, control, adaptation, rate, duration = case
     cfg = SimConfig(law=law, plant='body6', gains=gains, odom_rate=rate, odom_delay=delay,
-                    control_rate=control, duration=duration)
-    out = {'law': law, 'gains': gains, 'delay': delay, 'control_rate': control, 'rate': rate}
+                    control_rate=control, duration=duration, overrides=_adaptation(adaptation))
+    out = {'law': law, 'gains': gains, 'delay': delay, 'control_rate': control,
+           'adaptation': adaptation, 'rate': rate}
     try:
         rms = summarize(run_offline(cfg, engine='general'))['rms_error_after_50s']
     except SimulationDiverged:
@@ -56,9 +63,12 @@ def run(case: tuple[str, str, float, float, float, float]) -> dict:
 
 
 def lowest_rates(duration: float, jobs: int) -> list[dict]:
-    """Per (law, gains, delay, control rate): every rate tried down to the first failure."""
-    series = [(law, gains, delay, 0.0) for law in LAWS for gains in GAINS for delay in DELAYS]
-    series += [(law, 'auto', DELAYS[-1], c) for law in LAWS for c in CONTROL_RATES]
+    """Per (law, gains, delay, control rate, adaptation): every rate tried down to the
+    first failure."""
+    series = [(law, gains, delay, 0.0, 'none') for law in LAWS for gains in GAINS
+              for delay in DELAYS]
+    series += [(law, 'auto', DELAYS[-1], c, a) for law in LAWS for c in CONTROL_RATES
+               for a in ADAPTATIONS]
     tried: dict[tuple, list[dict]] = {s: [] for s in series}
     with ProcessPoolExecutor(max_workers=jobs) as pool:
         for rate in RATES:        # one rate at a time for every series still converging
@@ -67,9 +77,10 @@ def lowest_rates(duration: float, jobs: int) -> list[dict]:
                                                         for s in active])):
                 tried[s].append(result)
     out = []
-    for (law, gains, delay, control), results in tried.items():
+    for (law, gains, delay, control, adaptation), results in tried.items():
         good = [r['rate'] for r in results if r['converged']]
         out.append({'law': law, 'gains': gains, 'delay_s': delay, 'control_rate_hz': control,
+                    'adaptation': adaptation,
                     'lowest_rate_hz': min(good) if good else None,
                     'first_failing_rate_hz': next((r['rate'] for r in results
                                                    if not r['converged']), None),
@@ -81,15 +92,16 @@ def table(rows: list[dict], duration: float) -> str:
     lines = [f'Case 1 on the 6-DOF plant (paper vehicle), {duration:g} s, converged = RMS '
              'after 50 s below 5 cm and 0.05 rad on every axis; rates tried: '
              + ', '.join(f'{r:g}' for r in RATES) + ' Hz.', '',
-             '| law | gains | delay | control rate | lowest odometry rate that converges '
-             '| first rate that fails |',
-             '|---|---|---|---|---|---|']
+             '| law | gains | delay | control rate | adaptation | lowest odometry rate that '
+             'converges | first rate that fails |',
+             '|---|---|---|---|---|---|---|']
     for r in rows:
         low = 'none' if r['lowest_rate_hz'] is None else f"{r['lowest_rate_hz']:g} Hz"
         fail = ('none tried' if r['first_failing_rate_hz'] is None
                 else f"{r['first_failing_rate_hz']:g} Hz")
         lines.append(f"| {r['law']} | {r['gains']} | {r['delay_s'] * 1e3:g} ms "
-                     f"| {_control(r['control_rate_hz'])} | {low} | {fail} |")
+                     f"| {_control(r['control_rate_hz'])} | {r['adaptation']} | {low} "
+                     f"| {fail} |")
     return '\n'.join(lines)
 
 
@@ -103,13 +115,14 @@ def dds_rows(duration: float, domain: int) -> list[dict]:
     from auv_sim_plant.processes import permitted_rt_priority
     priority, _ = permitted_rt_priority('auto', 'realtime')
     rows = []
-    for control in DDS_CONTROL_RATES:
+    for control, adaptation in DDS_RUNS:
         cfg = SimConfig(law='slotine-li', plant='body6', gains='auto', odom_rate=5.0,
                         odom_delay=0.1, control_rate=control, duration=duration,
-                        clock='realtime')
+                        clock='realtime', overrides=_adaptation(adaptation))
         result = run_dds(cfg, None, domain_id=domain, rt_priority=priority)
         row = {'law': cfg.law, 'gains': cfg.gains, 'odom_rate_hz': 5.0, 'delay_s': 0.1,
-               'control_rate_hz': control, 'duration_s': duration, 'status': result.status,
+               'control_rate_hz': control, 'adaptation': adaptation,
+               'duration_s': duration, 'status': result.status,
                'converged': False, 'rms': None, 'samples': 0}
         if result.ok and result.log is not None:
             summary = summarize(result.log)
@@ -120,14 +133,16 @@ def dds_rows(duration: float, domain: int) -> list[dict]:
 
 
 def dds_table(rows: list[dict]) -> str:
-    lines = ['| law | gains | odometry | control rate | run | RMS after 50 s: x, y, z (mm), '
-             'yaw, roll, pitch (mrad) | converged |', '|---|---|---|---|---|---|---|']
+    lines = ['| law | gains | odometry | control rate | adaptation | run | RMS after 50 s: '
+             'x, y, z (mm), yaw, roll, pitch (mrad) | converged |',
+             '|---|---|---|---|---|---|---|---|']
     for r in rows:
         rms = ('none: ' + r['status'] if r['rms'] is None else ', '.join(
             '-' if r['rms'][k] is None else f"{r['rms'][k] * 1e3:.2g}"
             for k in ('x', 'y', 'z', 'psi', 'roll', 'pitch')))
         lines.append(f"| {r['law']} | {r['gains']} | {r['odom_rate_hz']:g} Hz, "
                      f"{r['delay_s'] * 1e3:g} ms late | {_control(r['control_rate_hz'])} "
+                     f"| {r['adaptation']} "
                      f"| {r['duration_s']:g} s, {r['samples']} samples | {rms} "
                      f"| {'yes' if r['converged'] else 'no'} |")
     return '\n'.join(lines)
