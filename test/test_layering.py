@@ -26,7 +26,7 @@ PROJECT = ('auv_common', 'auv_adaptive_control', 'auv_trajectory', 'auv_sim_plan
 # auv_sim_plant's modules that start or run the whole system (auv-sim, the offline and
 # batch simulators, launch support): the only modules allowed to import the node packages
 RUNNER_MODULES = frozenset({'cli', 'offline', 'batch', 'dds_run', 'offline_bag', 'scenario',
-                            'processes', 'progress', 'write_config'})
+                            'processes', 'progress', 'write_config', 'held_log'})
 ROS_ROOTS = ('rclpy', 'rosidl', 'launch', 'launch_ros', 'ament_index_python', 'rcl_interfaces',
              'builtin_interfaces', 'rosgraph_msgs')
 

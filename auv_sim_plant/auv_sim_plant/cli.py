@@ -175,9 +175,15 @@ def build_parser() -> argparse.ArgumentParser:
                      help='odometry rate the controller gets (0: every plant step)')
     veh.add_argument('--odom-delay', type=float, default=0.0, metavar='SECONDS',
                      help='odometry delay (a whole number of plant steps)')
+    veh.add_argument('--control-rate', type=float, default=0.0, metavar='HZ',
+                     help='the controller at its own rate: commands from the newest '
+                     'odometry state predicted to their time (0: each sample answered when '
+                     'it arrives; offline a whole number of plant steps; over DDS --clock '
+                     'realtime)')
     veh.add_argument('--gains', choices=GAINS, default='default',
-                     help='auto: K_D and Lambda by the gain rule for the odometry rate and '
-                     'delay (docs/sensor-rates.md)')
+                     help='auto: K_D and Lambda by the gain rule for the control rate (or '
+                     'the odometry rate when none is given) and the odometry delay left '
+                     'after prediction (docs/sensor-rates.md)')
     p.add_argument('--transport', choices=('offline', 'dds'), default='offline')
     p.add_argument('--engine', choices=('auto', 'general', 'lean'), default='auto',
                    help='offline: accepted for scripts that pass it; every name runs the '
@@ -281,7 +287,8 @@ def config_from_args(args: argparse.Namespace) -> SimConfig:
                      clock=args.clock, blend_time=args.blend_time, overrides=overrides,
                      loop_reliability=loop_reliability(args.loop_reliability, args.clock),
                      vehicle=args.vehicle, thrusters=args.thrusters, odom_rate=args.odom_rate,
-                     odom_delay=args.odom_delay, gains=args.gains, **_disturbances(args))
+                     odom_delay=args.odom_delay, gains=args.gains,
+                     control_rate=args.control_rate, **_disturbances(args))
 
 
 def default_bag_dir(scenario: str) -> Path:
@@ -387,6 +394,9 @@ def _main(argv: Sequence[str] | None) -> int:
         config = config_from_args(args)
     except ValueError as exc:
         parser.error(str(exc))
+    if args.transport != 'offline' and config.offline_only:
+        parser.error(f'{", ".join(config.offline_only)}: offline only in lockstep '
+                     '(--transport offline, or --clock realtime)')
     for flag, path in (('--summary', args.summary), ('--bag', args.bag)):
         problem = missing_parent(path)
         if problem:

@@ -79,12 +79,15 @@ class Loop:
     line: OdometryLine
     xp: Any = field(default_factory=lambda: FLOATS)
     idle: Any = None                         # the command until the first sample arrives
+    # a controller at its own rate: (k, reference, command) -> the command after step k
+    tick: Callable[[int, Any, Any], Any] | None = None
 
 
 def run_loop(loop: Loop) -> None:
     """Run ``loop`` from step 0 to its last sample."""
     plant, disturbances, line, ctrl = loop.plant, loop.disturbances, loop.line, loop.controller
     reference, record, xp, steps = loop.reference, loop.record, loop.xp, loop.steps
+    tick = loop.tick
     tau = loop.idle
     for k in range(steps + 1):
         sample = odometry(*disturbances.measure_values(*plant.observe()), xp)
@@ -94,6 +97,8 @@ def run_loop(loop: Loop) -> None:
             k_taken, (eta_c, eta_dot_c, cs) = arrived
             tau = ctrl.step(k_taken, eta_c, eta_dot_c,
                             ref if k_taken == k else reference(k_taken), cs)
+        if tick is not None:
+            tau = tick(k, ref, tau)
         eta_m, eta_dot_m, _ = sample
         record(k, eta_m, eta_dot_m, ref, tau)
         if k < steps:

@@ -11,9 +11,13 @@ Vehicles as people have them run through the same loop: the 6-DOF body plant
 (``plant`` body6: roll and pitch logged, left to the vehicle's own righting moment),
 thrusters in the loop (allocation and the thruster model) and odometry at a sensor's
 rate and delay (sampling.py: the controller answers each sample when it arrives, with
-the reference at the sample's time, and its command is held until the next one). The
-log then holds the measurement at every plant step: the error the vehicle has, not only
-the one the controller saw."""
+the reference at the sample's time, and its command is held until the next one), and
+the controller at its own rate (``control_rate``, a whole number of plant steps: each
+sample that arrives updates the estimate and becomes the newest state; every control
+period a command is computed from it, predicted to that step as controller_node
+predicts it, with the reference at that step, and held until the next). The log then
+holds the measurement at every plant step: the error the vehicle has, not only the one
+the controller saw."""
 from __future__ import annotations
 
 import time
@@ -24,12 +28,13 @@ from auv_adaptive_control.controller_core import ControllerCore
 from auv_common.core import frames
 from auv_common.core.metrics import RunLog
 from auv_common.core.timebase import seconds
+from auv_adaptive_control.prediction import NominalModel, StatePredictor
 from auv_trajectory.trajectories import sample_values
 
 from .config import make_disturbances, true_plant
 from .dynamics import initial_state
 from .loop import Loop, SimulationDiverged, VehiclePlant, WrenchPlant, run_loop
-from .sampling import OdometryLine, sampling_steps
+from .sampling import OdometryLine, sampling_steps, steps_of
 from .scenario import SimConfig, true_parameters
 from .vehicle import Body6Run, Thrusters
 
@@ -51,6 +56,8 @@ def run_offline(config: SimConfig, engine: str = 'auto') -> RunLog:
     plant = true_plant(plant_cfg)
     label = f' ({config.law} law)'
     ctrl = _CoreController(ControllerCore(ctrl_cfg), dt_ns, label)
+    if ctrl_cfg.control_rate > 0.0:
+        ctrl = _RateController(ctrl, seconds(dt_ns))
     x0 = plant_cfg.initial_pose, plant_cfg.initial_twist
     vehicle = VehiclePlant(
         Thrusters(*plant_cfg.thrusters) if plant_cfg.thrusters else None,
@@ -65,7 +72,7 @@ def run_offline(config: SimConfig, engine: str = 'auto') -> RunLog:
                 reference=reference_of(traj.trajectory, dt_ns), controller=ctrl,
                 record=log.add, line=OdometryLine(*sampling_steps(config.odom_rate,
                                                                   config.odom_delay, h)),
-                idle=[0.0] * 4)
+                idle=[0.0] * 4, tick=ctrl.tick if isinstance(ctrl, _RateController) else None)
     wall0 = time.perf_counter()
     run_loop(loop)
     wall = time.perf_counter() - wall0
@@ -100,6 +107,44 @@ class _CoreController:
                                      f'{seconds(k * self.dt_ns):.2f} s{self.label}: '
                                      f'{self.core.fault}')
         return tau
+
+
+class _RateController:
+    """The controller at its own rate, as controller_node's timer runs it: each sample
+    that arrives updates the estimate and becomes the newest state; every control period
+    (a whole number of plant steps) a command is computed from that state predicted to
+    the step, with the reference at the step, and held until the next."""
+
+    def __init__(self, inner: _CoreController, h: float) -> None:
+        cfg = inner.core.config
+        self.inner, self.core, self.dt_ns = inner, inner.core, inner.dt_ns
+        self.every = steps_of('the control period 1/control_rate', 1.0 / cfg.control_rate, h)
+        self.predictor = StatePredictor(NominalModel(
+            cfg.nominal_mass, cfg.nominal_damping_linear, cfg.nominal_damping_quadratic),
+            cfg.max_prediction)
+        self.compensate = cfg.odom_delay_compensation
+        self.tau = [0.0] * 4            # until the first command
+        self.commanded = False          # a new command since the plant last stepped
+
+    def step(self, k: int, eta, eta_dot, ref, cos_sin=None) -> list[float]:
+        self.inner.step(k, eta, eta_dot, ref, cos_sin)     # the estimate adapts here only
+        self.predictor.set_sample(k * self.dt_ns, list(eta), list(eta_dot))
+        return self.tau
+
+    def tick(self, k: int, ref, tau):
+        """The command in force after step ``k``'s sample (a new one every period)."""
+        p = self.predictor
+        if k % self.every or p.sample is None:
+            return tau
+        t_ns = k * self.dt_ns
+        state = p.predict(t_ns) if self.compensate else p.sample[1:]
+        out = self.core.command_values(t_ns, *state, ref)
+        if out is None:
+            raise SimulationDiverged(f'the controller stopped at t = {seconds(t_ns):.2f} s'
+                                     f'{self.inner.label}: {self.core.fault}')
+        p.record_command(t_ns, out)
+        self.tau, self.commanded = out, True
+        return out
 
 
 class _RunRecorder:
