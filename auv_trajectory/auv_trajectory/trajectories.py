@@ -110,7 +110,7 @@ def sample(p: Trajectory, t: float) -> ReferenceSample:
 def sample_values(p: Trajectory, t: float) -> tuple[Sequence[float], ...]:
     """:func:`sample` as three sequences of floats (eta_d, eta_d', eta_d''): the same
     numbers, without arrays where :func:`sample` returns a float path's sample as it is
-    (the lean offline engine samples the reference at every step)."""
+    (the offline loop samples the reference at every step)."""
     if p._float_path and (p.blend_time <= 0.0
                           or (t >= p.blend_time and p.blend_psi_offset == 0.0)):
         return p.path.values(t)  # type: ignore[attr-defined]

@@ -49,7 +49,7 @@ VALUE_CASES = CASES + [make_trajectory(scenario=s) for s in SCENARIOS
 
 @pytest.mark.parametrize('params', VALUE_CASES)
 def test_sample_values_are_the_numbers_of_sample(params):
-    # before, across and after a blend; the lean engine's fast path returns tuples
+    # before, across and after a blend; the offline loop's fast path returns tuples
     for t in (0.0, 0.01, 9.99, 10.0, 10.01, 55.5, 300.0):
         s = sample(params, t)
         got = sample_values(params, t)
