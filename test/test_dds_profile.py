@@ -57,6 +57,11 @@ def test_every_node_process_gets_the_profile_unless_one_is_set(domain_id):
         f'{NS}data_writer/{NS}times/{NS}heartbeatPeriod')
     assert (int(period.findtext(f'{NS}sec')), int(period.findtext(f'{NS}nanosec'))) == \
         (0, 100_000_000)
+    # shorter than the heartbeat period: a lost sample is resent after the next heartbeat
+    suppression = ET.parse(PROFILES_FILE).getroot().find(
+        f'{NS}data_writer/{NS}times/{NS}nackSupressionDuration')
+    assert (int(suppression.findtext(f'{NS}sec')),
+            int(suppression.findtext(f'{NS}nanosec'))) == (0, 50_000_000)
     assert with_profile({PROFILES_ENV: '/their/profiles.xml'})[PROFILES_ENV] == \
         '/their/profiles.xml'
 

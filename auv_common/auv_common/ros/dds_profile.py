@@ -16,6 +16,16 @@ waits for that answer; bench/realtime_loop.py reports it as start_wait_s): in 2 
 runs of ``realtime_loop.py --rates 500,500,500,500 --duration 2`` without this part of
 the profile, never more than 0.29 s in 12 with it.
 
+Reliable writers ignore a NACK for a sample sent less than 50 ms ago (Fast DDS: 0 s).
+The timer behind it restarts with every sample sent to a reliable reader, and with 0 s
+it expires at once: the participant's event thread woke for every sample to every
+reliable reader. In lockstep that is the recorder's reliable readers of odometry,
+/clock, command and estimate, several wake-ups per step on the CPU the plant and the
+controller share (``bench/lockstep.py``: steps per second, with and without this line
+of the profile via ``FASTRTPS_DEFAULT_PROFILES_FILE``). With 50 ms it fires at most 20
+times a second per reader; a sample truly lost is resent after the next heartbeat
+(100 ms), well within the writers' history (qos.HISTORY_S).
+
 Nothing else changes: rmw_fastrtps applies each publisher's ROS QoS, the domain and the
 discovery range on top of the profile.
 

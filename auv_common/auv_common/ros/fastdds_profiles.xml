@@ -31,6 +31,14 @@
         <sec>0</sec>
         <nanosec>100000000</nanosec>
       </heartbeatPeriod>
+      <!-- a NACK for a sample sent less than 50 ms ago is not answered (it may still be
+           on its way; a NACK after the next heartbeat gets it resent). With Fast DDS's 0
+           the timer expires at once, so every sample sent to a reliable reader arms it
+           anew and wakes the event thread (dds_profile.py) -->
+      <nackSupressionDuration>
+        <sec>0</sec>
+        <nanosec>50000000</nanosec>
+      </nackSupressionDuration>
     </times>
   </data_writer>
 </profiles>
