@@ -45,10 +45,11 @@ def run_loop(config, bag: Path, *, domain_id: int, namespace: str = 'auv',
              timeout: float | None = None, sample_period: float = 0.1,
              extra_env: dict[str, str] | None = None,
              cpus: dict[str, frozenset[int]] | None = None,
-             rt_priority: int | None = None) -> LoopRun:
+             rt_priority: int | None = None, batch: bool = False) -> LoopRun:
     """Run ``config`` (a SimConfig) over DDS, recording to ``bag`` (must not exist);
     ``cpus``: node name -> CPUs (auv_sim_plant.processes.cpu_affinity); ``rt_priority``:
-    SCHED_FIFO priority of plant and controller (processes.rt_priority)."""
+    SCHED_FIFO priority of plant and controller (processes.rt_priority); ``batch``:
+    SCHED_BATCH for them instead (processes.loop_batch)."""
     from auv_sim_plant.dds_run import default_timeout, run_metadata
     from auv_sim_plant.processes import (LOOP_PAIR, parameters_yaml, ros_environment,
                                          start_node, wait_any_exit)
@@ -74,7 +75,8 @@ def run_loop(config, bag: Path, *, domain_id: int, namespace: str = 'auv',
             procs[name] = start_node(name, params_file, env, logs, namespace,
                                      () if name == 'plant' else sim_time,
                                      (cpus or {}).get(name),
-                                     rt_priority if name in LOOP_PAIR else None)
+                                     rt_priority if name in LOOP_PAIR else None,
+                                     batch and name in LOOP_PAIR)
             run.sampler.add(name, procs[name].pid)
         run.status = wait_any_exit(list(procs.values()), procs['plant'],
                                    timeout if timeout is not None else default_timeout(config),

@@ -5,7 +5,7 @@ dt = 0.01 s, 70,000 steps) end to end: measured with --case1, otherwise extrapol
 the short run (and labelled so).
 
     python bench/lockstep.py [--duration 100] [--repeats 3] [--case1]
-                             [--cpu-affinity auto|off|SPEC]
+                             [--cpu-affinity auto|off|SPEC] [--rt-priority auto|off|N]
                              [--loop-reliability auto|reliable|best_effort] [--json FILE]
 """
 from __future__ import annotations
@@ -27,21 +27,25 @@ CASE1_DT = 0.01
 
 
 def bench_lockstep(duration: float, domain_id: int, label: str, affinity: str,
-                   loop_reliability: str = 'reliable') -> dict:
-    from auv_sim_plant.processes import cpu_affinity
+                   loop_reliability: str = 'reliable', priority: str = 'auto') -> dict:
+    from auv_sim_plant.processes import cpu_affinity, loop_batch, permitted_rt_priority
     from auv_sim_plant.scenario import SimConfig
     config = SimConfig(clock='lockstep', dt=CASE1_DT, duration=duration,   # Case 1 set-up
                        loop_reliability=loop_reliability)
     cpus = cpu_affinity(affinity, clock='lockstep')
+    fifo, _ = permitted_rt_priority(priority, 'lockstep')   # as auv-sim --rt-priority decides
+    batch = fifo is None and loop_batch(priority, 'lockstep')
     work = Path(tempfile.mkdtemp(prefix='auv-bench-ls-'))
     bag = work / 'bag'
     result: dict = {'label': label, 'duration_s': duration, 'dt_s': CASE1_DT,
                     'steps': round(duration / CASE1_DT), 'domain_id': domain_id,
                     'cpu_affinity': affinity, 'loop_reliability': loop_reliability,
+                    'rt_priority_mode': priority, 'rt_priority': fifo, 'sched_batch': batch,
                     'cpus': {n: sorted(c) for n, c in cpus.items()},
                     'loadavg_before': loadavg()}
     try:
-        run = run_loop(config, bag, domain_id=domain_id, sample_period=0.05, cpus=cpus)
+        run = run_loop(config, bag, domain_id=domain_id, sample_period=0.05, cpus=cpus,
+                       rt_priority=fifo, batch=batch)
         result.update(status=run.status, exit_codes=run.exit_codes,
                       end_to_end_wall_s=run.wall_time_s)
         if run.status != 'done':
@@ -105,6 +109,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument('--no-short', action='store_true', help='only the full Case 1')
     ap.add_argument('--cpu-affinity', default='auto',
                     help='placement of the node processes (auv-sim --cpu-affinity)')
+    ap.add_argument('--rt-priority', default='auto',
+                    help='scheduling of plant and controller (auv-sim --rt-priority): auto '
+                    'is SCHED_BATCH in lockstep, off normal scheduling')
     ap.add_argument('--loop-reliability', default='auto',
                     choices=('auto', 'reliable', 'best_effort'),
                     help='what the loop subscriptions of controller, plant and recorder '
@@ -124,7 +131,7 @@ def main(argv: list[str] | None = None) -> int:
         runs = []
         for _ in range(args.repeats):
             run = bench_lockstep(args.duration, domain, 'short', args.cpu_affinity,
-                                 args.loop_reliability)
+                                 args.loop_reliability, args.rt_priority)
             print(f'lockstep {args.duration:.0f} s: {run.get("steps_per_wall_s") or 0:.0f} '
                   f'steps/s, {run.get("end_to_end_wall_s") or 0:.1f} s end to end'
                   f'{"  ERROR " + run["error"] if "error" in run else ""}', flush=True)
@@ -134,7 +141,7 @@ def main(argv: list[str] | None = None) -> int:
     if args.case1:
         domain = DOMAIN['case1'] if args.domain_id is None else args.domain_id
         case1 = bench_lockstep(CASE1_DURATION, domain, 'case1', args.cpu_affinity,
-                               args.loop_reliability)
+                               args.loop_reliability, args.rt_priority)
         case1['extrapolated'] = False
         doc['case1'] = case1
         print(f'lockstep Case 1: {case1.get("end_to_end_wall_s") or 0:.1f} s end to end, '

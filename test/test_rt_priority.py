@@ -1,15 +1,16 @@
-"""Real-time scheduling of the loop pair (auv-sim --rt-priority): the spec is parsed and
+"""Scheduling of the loop pair (auv-sim --rt-priority): the spec is parsed and
 refused with a reason, the permission probe leaves this process as it was, a started node
-(every thread of it, those started later too) runs under SCHED_FIFO, and a priority that
-is not permitted is an error when asked for and a note under auto."""
+(every thread of it, those started later too) runs under SCHED_FIFO, or SCHED_BATCH
+(auto in lockstep), and a priority that is not permitted is an error when asked for and
+a note under auto."""
 import os
 
 import pytest
 from process_waits import started_threads
 
 from auv_sim_plant import cli
-from auv_sim_plant.processes import (RT_PRIORITY_DEFAULT, realtime_refusal, ros_environment,
-                                     rt_priority, start_node)
+from auv_sim_plant.processes import (RT_PRIORITY_DEFAULT, loop_batch, realtime_refusal,
+                                     ros_environment, rt_priority, start_node)
 
 pytestmark = pytest.mark.skipif(not hasattr(os, 'SCHED_FIFO'),
                                 reason='SCHED_FIFO is Linux only')
@@ -23,6 +24,13 @@ def test_modes_and_refusals():
     for spec, reason in (('0', '1-99'), ('100', '1-99'), ('high', 'auto, off or a priority')):
         with pytest.raises(ValueError, match=reason):
             rt_priority(spec, 'realtime')
+
+
+def test_lockstep_auto_is_batch_scheduling_and_nothing_else_is():
+    assert loop_batch('auto', 'lockstep')
+    assert not loop_batch('auto', 'realtime')       # a wake-up must preempt there
+    assert not loop_batch('off', 'lockstep')
+    assert not loop_batch('40', 'lockstep')         # FIFO asked for: that, not batch
 
 
 def test_the_probe_answers_without_changing_this_process():
@@ -45,6 +53,18 @@ def test_a_started_node_and_all_its_threads_run_under_sched_fifo(tmp_path, domai
         for tid in started_threads(proc):
             assert os.sched_getscheduler(tid) == os.SCHED_FIFO
             assert os.sched_getparam(tid).sched_priority == RT_PRIORITY_DEFAULT
+    finally:
+        proc.stop()
+
+
+@pytest.mark.dds
+def test_a_node_started_for_batch_runs_every_thread_under_sched_batch(tmp_path, domain_id):
+    params = tmp_path / 'params.yaml'
+    params.write_text('{}')
+    proc = start_node('controller', params, ros_environment(domain_id), tmp_path, batch=True)
+    try:
+        for tid in started_threads(proc):
+            assert os.sched_getscheduler(tid) == os.SCHED_BATCH
     finally:
         proc.stop()
 

@@ -30,7 +30,7 @@ from auv_trajectory.scenarios import scenario_names
 
 from . import progress
 from .config import CLOCK_MODES
-from .processes import cpu_affinity, permitted_rt_priority
+from .processes import cpu_affinity, loop_batch, permitted_rt_priority
 from .dynamics6 import VEHICLES
 from .scenario import GAINS, NODES, SIM_PLANTS, STARTS, SimConfig
 from .vehicle import THRUSTER_CHOICES
@@ -200,7 +200,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument('--rt-priority', default='auto', metavar='auto|off|1-99',
                    help='dds: SCHED_FIFO priority of plant and controller (Linux; needs '
                    'root, CAP_SYS_NICE or an rtprio limit). auto (default): 40 in realtime '
-                   'where permitted (else a note and normal scheduling), off in lockstep; '
+                   'where permitted (else a note and normal scheduling), SCHED_BATCH in '
+                   'lockstep (a wake-up does not preempt: each finishes its turn); '
                    'off: normal scheduling; a number: that priority, or an error if not '
                    'permitted')
     p.add_argument('--bag', type=Path, metavar='DIR',
@@ -324,6 +325,7 @@ def _run_dds(parser: argparse.ArgumentParser, args: argparse.Namespace,
     except ValueError as exc:
         parser.error(f'--cpu-affinity: {exc}')
     priority = loop_rt_priority(parser, args.rt_priority, config.clock)
+    batch = priority is None and loop_batch(args.rt_priority, config.clock)
     for s in (signal.SIGINT, signal.SIGTERM):
         signal.signal(s, _stop_on_signal)
     shown = None
@@ -332,6 +334,7 @@ def _run_dds(parser: argparse.ArgumentParser, args: argparse.Namespace,
             shown = progress.SimProgress(domain, config.duration, config.dt)
         result = run_dds(config, bag, domain_id=domain, discovery_range=args.discovery_range,
                          timeout=args.timeout, cpus=cpus, rt_priority=priority,
+                         batch=batch,
                          progress=shown.poll if shown is not None else None)
     except StopRun as stop:
         if shown is not None:
@@ -353,7 +356,7 @@ def _run_dds(parser: argparse.ArgumentParser, args: argparse.Namespace,
                       'steps_per_s': summary['samples'] / result.wall_time_s,
                       'summary_s': result.summary_s,
                       'bag': str(result.bag_dir) if result.bag_dir else None,
-                      'rt_priority': priority,
+                      'rt_priority': priority, 'sched_batch': batch,
                       'cpus': {name: sorted(c) for name, c in cpus.items()}}
     return 0, summary
 

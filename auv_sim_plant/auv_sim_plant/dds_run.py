@@ -97,12 +97,13 @@ def run_dds(config: SimConfig, bag_dir: Path | None, *, domain_id: int,
             discovery_range: str = 'LOCALHOST', namespace: str = 'auv',
             timeout: float | None = None, log_dir: Path | None = None,
             cpus: Mapping[str, frozenset[int]] | None = None,
-            rt_priority: int | None = None,
+            rt_priority: int | None = None, batch: bool = False,
             progress: Callable[[], None] | None = None) -> DdsResult:
     """Run ``config`` over DDS. ``bag_dir`` None records to a temporary bag (deleted
     after the summary is read). ``cpus``: node name -> CPUs to pin it to
     (processes.cpu_affinity); ``rt_priority``: SCHED_FIFO priority of plant and
-    controller (processes.rt_priority; PermissionError if not permitted);
+    controller (processes.rt_priority; PermissionError if not permitted), ``batch``:
+    SCHED_BATCH for them instead (processes.loop_batch);
     ``progress()`` is called while the run goes on.
 
     Whatever ends it (the run, an exception, a signal turned into one), the nodes are
@@ -138,7 +139,8 @@ def run_dds(config: SimConfig, bag_dir: Path | None, *, domain_id: int,
         for name in nodes:
             procs[name] = start_node(name, params_file, env, logs, namespace,
                                      () if name == 'plant' else sim_time, cpus.get(name),
-                                     rt_priority if name in LOOP_PAIR else None)
+                                     rt_priority if name in LOOP_PAIR else None,
+                                     batch and name in LOOP_PAIR)
         result.status = wait_any_exit(list(procs.values()), procs['plant'],
                                       timeout if timeout is not None else default_timeout(config),
                                       on_poll=progress)

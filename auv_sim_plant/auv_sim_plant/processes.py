@@ -124,13 +124,14 @@ def node_command(module: str, ros_args: list[str]) -> list[str]:
 def start_node(name: str, params_file: Path, env: Mapping[str, str], log_dir: Path,
                namespace: str = 'auv', extra_ros_args: tuple[str, ...] = (),
                cpus: frozenset[int] | None = None,
-               rt_priority: int | None = None) -> NodeProcess:
+               rt_priority: int | None = None, batch: bool = False) -> NodeProcess:
     """Start one node as ``python -m <module>`` (the interpreter of this process), on
-    ``cpus`` if given and with SCHED_FIFO at ``rt_priority`` if given (both set at once,
-    while the interpreter is still starting: the threads rclpy and Fast DDS start later
-    inherit them; no preexec_fn, which is unsafe when the caller has threads, as the
-    benchmarks' samplers do). PermissionError (the process stopped) if the real-time
-    priority is not permitted."""
+    ``cpus`` if given, with SCHED_FIFO at ``rt_priority`` if given, else SCHED_BATCH if
+    ``batch`` (all set at once, while the interpreter is still starting: the threads
+    rclpy and Fast DDS start later inherit them; no preexec_fn, which is unsafe when the
+    caller has threads, as the benchmarks' samplers do). PermissionError (the process
+    stopped) if the real-time priority is not permitted; a batch policy the platform
+    refuses leaves normal scheduling (it only saves time)."""
     log_dir.mkdir(parents=True, exist_ok=True)
     log_path = log_dir / f'{name}.log'
     log = open(log_path, 'w')
@@ -150,6 +151,12 @@ def start_node(name: str, params_file: Path, env: Mapping[str, str], log_dir: Pa
             process.stop(grace=2.0)
             raise PermissionError(f'{name}: SCHED_FIFO priority {rt_priority} '
                                   f'{REALTIME_NOT_PERMITTED}') from None
+    elif batch and hasattr(os, 'SCHED_BATCH'):
+        try:
+            _each_thread(popen.pid, lambda tid: os.sched_setscheduler(
+                tid, os.SCHED_BATCH, os.sched_param(0)))
+        except OSError:
+            pass
     return process
 
 
@@ -223,6 +230,20 @@ RT_PRIORITY_MODES = ('auto', 'off')
 RT_PRIORITY_DEFAULT = 40        # below the kernel's interrupt threads (FIFO 50)
 REALTIME_NOT_PERMITTED = ('is not permitted: it needs root, CAP_SYS_NICE or an rtprio '
                           'limit at least as high (ulimit -r; /etc/security/limits.conf)')
+
+
+# Batch scheduling of the loop pair in lockstep (Linux): under --rt-priority auto the pair
+# runs SCHED_BATCH there. Plant and controller hand over on one CPU: the odometry the
+# plant publishes wakes the controller's threads, the command wakes the plant's. A woken
+# normal thread preempts the one that woke it in the middle of its publish (the sample
+# still to go to the recorder, the return to Python), and the CPU switches back and forth
+# within a step; a woken SCHED_BATCH thread never preempts, so each side finishes its turn
+# and blocks before the other runs. bench/lockstep.py --rt-priority auto|off measures it.
+# Not in real time: there the controller's wake-up should preempt whatever runs.
+def loop_batch(spec: str, clock: str) -> bool:
+    """True if the loop pair runs SCHED_BATCH under ``--rt-priority spec`` (auto, in
+    lockstep, where the platform has the policy)."""
+    return spec == 'auto' and clock == 'lockstep' and hasattr(os, 'SCHED_BATCH')
 
 
 def rt_priority(spec: str, clock: str = 'realtime') -> int | None:
