@@ -200,6 +200,11 @@ class ProcSampler:
         self._thread.start()
         return self
 
+    @property
+    def native_id(self) -> int | None:
+        """The sampler thread's id (for its CPU placement), once started."""
+        return self._thread.native_id
+
     def stop(self) -> None:
         self._stop.set()
         self._thread.join(5.0)

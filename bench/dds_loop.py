@@ -13,6 +13,7 @@ a sample without a command counts as late (and is counted as missing).
 from __future__ import annotations
 
 import json
+import os
 import shutil
 import struct
 import tempfile
@@ -69,6 +70,7 @@ def run_loop(config, bag: Path, *, domain_id: int, namespace: str = 'auv',
     sim_time = ('-p', 'use_sim_time:=true')
     run = LoopRun(sampler=ProcSampler(period=sample_period).start())
     procs = {}
+    placed: list[tuple[int, set[int]]] = []
     t0 = time.monotonic()
     try:
         for name in NODE_ORDER_START:
@@ -78,6 +80,10 @@ def run_loop(config, bag: Path, *, domain_id: int, namespace: str = 'auv',
                                      rt_priority if name in LOOP_PAIR else None,
                                      batch and name in LOOP_PAIR)
             run.sampler.add(name, procs[name].pid)
+        # the nodes started (they inherit nothing of it): this thread's polls and the
+        # sampler's reads stay off the loop pair's CPU, where they would preempt the loop
+        # they measure
+        placed = _off_the_loop(cpus or {}, (0, run.sampler.native_id))
         run.status = wait_any_exit(list(procs.values()), procs['plant'],
                                    timeout if timeout is not None else default_timeout(config),
                                    poll=0.02)
@@ -92,7 +98,29 @@ def run_loop(config, bag: Path, *, domain_id: int, namespace: str = 'auv',
         run.sampler.stop()
         run.wall_time_s = time.monotonic() - t0
         shutil.rmtree(work, ignore_errors=True)
+        for tid, had in placed:
+            if tid == 0:            # the sampler's thread has ended
+                os.sched_setaffinity(0, had)
     return run
+
+
+def _off_the_loop(cpus: dict[str, frozenset[int]],
+                  tids: tuple[int | None, ...]) -> list[tuple[int, set[int]]]:
+    """Move the threads ``tids`` of this process (0: the calling one) to the CPUs the
+    loop pair is not pinned to, if there are any; (tid, the CPUs it had) of each moved."""
+    from auv_sim_plant.processes import LOOP_PAIR
+    loop = set().union(*(cpus[n] for n in LOOP_PAIR if n in cpus))
+    if not loop or not hasattr(os, 'sched_setaffinity'):
+        return []
+    moved = []
+    for tid in tids:
+        if tid is None:
+            continue
+        had = os.sched_getaffinity(tid)
+        if had - loop:
+            os.sched_setaffinity(tid, had - loop)
+            moved.append((tid, had))
+    return moved
 
 
 # --- the bag ---------------------------------------------------------------------------------
