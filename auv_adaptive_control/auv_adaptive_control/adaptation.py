@@ -50,6 +50,12 @@ class AdaptationParams:
             return theta
         return np.clip(theta, self.low, self.high)
 
+    def project_values(self, theta: list[float]) -> list[float]:
+        """:meth:`project` on a list of floats (the same numbers; a NaN stays NaN)."""
+        if self.mode != 'projection' or not self.low:
+            return theta
+        return [min(max(t, lo), hi) for t, lo, hi in zip(theta, self.low, self.high)]
+
     def modify(self, rate: np.ndarray, out, gamma: np.ndarray, theta: np.ndarray,
                prior: np.ndarray) -> np.ndarray:
         if self.mode == 'leakage':

@@ -16,6 +16,7 @@ from auv_common.core.reference import ReferenceSample
 # the update is reverted and adaptation frozen (ControllerCore.step_values)
 WRENCH_OVERFLOW = 1e9           # N, N m: the law's force before saturation
 ESTIMATE_OVERFLOW = 1e9         # any estimated parameter, SI units
+_BOTH_OVERFLOW = min(WRENCH_OVERFLOW, ESTIMATE_OVERFLOW)
 # relative difference of achievable and commanded wrench that counts as actuator-limited
 # (the allocator reproduces a feasible wrench to rounding)
 ACHIEVABLE_TOLERANCE = 1e-6
@@ -41,6 +42,12 @@ class ControllerCore:
     @property
     def theta_hat(self) -> np.ndarray:
         return self._ctrl.theta_hat
+
+    @property
+    def theta_values(self) -> list[float]:
+        """:attr:`theta_hat` as a list of floats, replaced by each update (never changed
+        in place)."""
+        return self._ctrl.theta_values
 
     @property
     def rotates(self) -> bool:
@@ -101,8 +108,11 @@ class ControllerCore:
         """:meth:`_adapt_rows` on floats, for the paper law's float path (None: all)."""
         tau = list(rotate_to_body(self._psi, tau_law)) if self.rotates else tau_law
         self._tau_values = tau                  # the body wrench, for step_values
-        self.saturated = [abs(t) > lim or limited for t, lim, limited
-                          in zip(tau, self.config.saturation, self.actuator_limited)]
+        t0, t1, t2, t3 = tau                    # written out: 4 axes, at every sample
+        l0, l1, l2, l3 = self.config.saturation
+        a0, a1, a2, a3 = self.actuator_limited
+        self.saturated = [abs(t0) > l0 or a0, abs(t1) > l1 or a1, abs(t2) > l2 or a2,
+                          abs(t3) > l3 or a3]
         return paper_law_rows(self.saturated)
 
     def set_achievable(self, commanded, achievable, tolerance: float = ACHIEVABLE_TOLERANCE
@@ -174,11 +184,12 @@ class ControllerCore:
     def _overflow(self, tau: list[float]) -> str | None:
         """Why the last update is unusable (non-finite or beyond the overflow limits:
         NaN fails every comparison), or None."""
+        theta, rate = self._ctrl.theta_values, self._ctrl.last_rate or []
+        if _within(tau + theta + rate, _BOTH_OVERFLOW):       # the usual case, one pass
+            return None
         if not _within(tau, WRENCH_OVERFLOW):
             return f'the law gave {tau}'
-        rate = self._ctrl.snapshot()[2]
-        values = self.theta_hat.tolist() + ([] if rate is None else rate.tolist())
-        if not _within(values, ESTIMATE_OVERFLOW):
+        if not (_within(theta, ESTIMATE_OVERFLOW) and _within(rate, ESTIMATE_OVERFLOW)):
             return 'the estimate overflowed'
         return None
 

@@ -155,9 +155,11 @@ def paper_law_values(eta, eta_dot, eta_d, eta_d_dot, eta_d_ddot, alpha, lam, k_d
     (e_p, s, tau, alpha_hat') as lists. Floats for one state (the controller node's
     path), or equal-shape numpy arrays for a batch of runs (auv_sim_plant.batch); the
     same IEEE operations as the array form, so the numbers are bit-equal."""
-    e_p = [eta[i] - eta_d[i] for i in range(4)]
-    e_p[3] = wrap_angle(e_p[3])
-    e_v = [eta_dot[i] - eta_d_dot[i] for i in range(4)]
+    # written out: 4 axes (a comprehension over 4 entries costs about twice as much)
+    e_p = [eta[0] - eta_d[0], eta[1] - eta_d[1], eta[2] - eta_d[2],
+           wrap_angle(eta[3] - eta_d[3])]
+    e_v = [eta_dot[0] - eta_d_dot[0], eta_dot[1] - eta_d_dot[1], eta_dot[2] - eta_d_dot[2],
+           eta_dot[3] - eta_d_dot[3]]
     s, tau, rate = paper_law_axes(e_p, e_v, eta_d_dot, eta_d_ddot, alpha, lam, k_d, gamma)
     return e_p, s, tau, rate
 
@@ -192,17 +194,39 @@ class AdaptiveController:
     adaptation: AdaptationParams | None = None
     max_gap_ns: int = 500_000_000
     frozen: bool = False                 # e-stop, watchdog or by request: theta held
-    theta_hat: np.ndarray = field(init=False)
+    # the estimate and its last rate are float lists (for a few entries, Python floats
+    # are several times faster than numpy calls), replaced by each update and never
+    # changed in place; theta_hat is the estimate as an array, made when asked for
+    _theta: list[float] = field(init=False, repr=False)
+    _theta_array: np.ndarray | None = field(init=False, default=None, repr=False)
     _last_t_ns: int | None = field(init=False, default=None)
-    _last_rate: np.ndarray | None = field(init=False, default=None)
+    _last_rate: list[float] | None = field(init=False, default=None)
 
     def __post_init__(self) -> None:
         self.reset()
 
+    @property
+    def theta_hat(self) -> np.ndarray:
+        if self._theta_array is None:
+            self._theta_array = np.array(self._theta, dtype=float)
+        return self._theta_array
+
+    @theta_hat.setter
+    def theta_hat(self, value) -> None:
+        self._set_theta(np.asarray(value, dtype=float).tolist())
+
+    @property
+    def theta_values(self) -> list[float]:
+        """The estimate as a list of floats (not to be changed in place)."""
+        return self._theta
+
+    def _set_theta(self, theta: list[float]) -> None:
+        self._theta, self._theta_array = theta, None
+
     def reset(self) -> None:
         """Back to the initial estimate, with no time history."""
-        self.theta_hat = np.array(self.params.theta0, dtype=float)
-        self.theta_prior = self.theta_hat.copy()
+        self._set_theta([float(v) for v in self.params.theta0])
+        self.theta_prior = np.array(self._theta, dtype=float)
         self.forget_time()
 
     def forget_time(self) -> None:
@@ -229,7 +253,7 @@ class AdaptiveController:
             rate = adapted_rate(out, np.asarray(self.params.gamma), self.theta_hat,
                                 self.theta_prior, self.adaptation, rows)
         self._last_t_ns = t_ns
-        self._last_rate = rate
+        self._last_rate = np.asarray(rate, dtype=float).tolist()
         return out
 
     def update_values(self, t_ns: int, eta, eta_dot, eta_d, eta_d_dot, eta_d_ddot,
@@ -242,22 +266,27 @@ class AdaptiveController:
         for all."""
         self._advance(t_ns)
         p = cast('FloatLawParams', self.params)
-        tau, rate = p.values(eta, eta_dot, eta_d, eta_d_dot, eta_d_ddot,
-                             self.theta_hat.tolist())
+        tau, rate = p.values(eta, eta_dot, eta_d, eta_d_dot, eta_d_ddot, self._theta)
         rows = None if mask is None else mask(tau)
         if rows is not None:
             rate = [r if rows[row] else 0.0 for row, r in zip(p.parameter_rows, rate)]
         self._last_t_ns = t_ns
-        self._last_rate = np.array(rate)
+        self._last_rate = rate
         return tau
 
+    @property
+    def last_rate(self) -> list[float] | None:
+        """The rate found at the last sample (None before the first), as floats."""
+        return self._last_rate
+
     def snapshot(self) -> tuple:
-        """What an update changes, for :meth:`restore` (arrays are replaced, never
+        """What an update changes, for :meth:`restore` (the lists are replaced, never
         modified in place, so no copy is needed)."""
-        return self.theta_hat, self._last_t_ns, self._last_rate
+        return self._theta, self._last_t_ns, self._last_rate
 
     def restore(self, snapshot: tuple) -> None:
-        self.theta_hat, self._last_t_ns, self._last_rate = snapshot
+        theta, self._last_t_ns, self._last_rate = snapshot
+        self._set_theta(theta)
 
     def _advance(self, t_ns: int) -> None:
         """theta_hat from the last sample to ``t_ns``: one Euler step with the last rate,
@@ -269,9 +298,11 @@ class AdaptiveController:
             raise ValueError(f'sample time {t_ns} ns not after the last one '
                              f'{self._last_t_ns} ns')
         if gap <= self.max_gap_ns and not self.frozen:
-            self.theta_hat = self.theta_hat + (gap / 1e9) * self._last_rate
+            h = gap / 1e9
+            theta = [t + h * r for t, r in zip(self._theta, self._last_rate)]
             if self.adaptation is not None:
-                self.theta_hat = self.adaptation.project(self.theta_hat)
+                theta = self.adaptation.project_values(theta)
+            self._set_theta(theta)
 
 
 def adapted_rate(out: LawOutput, gamma: np.ndarray, theta: np.ndarray, prior: np.ndarray,

@@ -172,14 +172,23 @@ def rk4_values(x, tau_body, params: PlantParams, dt: float, current=None) -> lis
 
 
 def rk4(x, tau_body, params, vc, dt: float, xp=math) -> list:
-    """:func:`rk4_step` on sequences of floats or of arrays (see :func:`rates`)."""
+    """:func:`rk4_step` on sequences of 8 floats or of arrays (see :func:`rates`)."""
     h2 = 0.5 * dt
     k1 = rates(x, tau_body, params, vc, xp)
-    k2 = rates([a + h2 * b for a, b in zip(x, k1)], tau_body, params, vc, xp)
-    k3 = rates([a + h2 * b for a, b in zip(x, k2)], tau_body, params, vc, xp)
-    k4 = rates([a + dt * b for a, b in zip(x, k3)], tau_body, params, vc, xp)
+    k2 = rates(_stage(x, h2, k1), tau_body, params, vc, xp)
+    k3 = rates(_stage(x, h2, k2), tau_body, params, vc, xp)
+    k4 = rates(_stage(x, dt, k3), tau_body, params, vc, xp)
     h6 = dt / 6.0
     return [a + h6 * (b + 2.0 * c + 2.0 * d + e) for a, b, c, d, e in zip(x, k1, k2, k3, k4)]
+
+
+def _stage(x, h: float, k) -> tuple:
+    """x + h k for the 8 entries of a state, written out: a comprehension over 8 floats
+    costs twice as much."""
+    x0, x1, x2, x3, x4, x5, x6, x7 = x
+    k0, k1, k2, k3, k4, k5, k6, k7 = k
+    return (x0 + h * k0, x1 + h * k1, x2 + h * k2, x3 + h * k3,
+            x4 + h * k4, x5 + h * k5, x6 + h * k6, x7 + h * k7)
 
 
 def stacked_rk4(x: np.ndarray, tau_body: np.ndarray, params, vc, dt: float, xp,

@@ -157,7 +157,7 @@ class _RunRecorder:
 
     def add(self, k: int, eta, eta_dot, ref, tau) -> None:
         # the estimate used at sample k: replaced by each update, never changed in place
-        self.rows.append((eta, eta_dot, *ref, tau, self.core.theta_hat))
+        self.rows.append((eta, eta_dot, *ref, tau, self.core.theta_values))
         if self.attitude is not None:
             self.attitude.append(self.vehicle.attitude)
 
