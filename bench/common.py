@@ -33,7 +33,7 @@ DOMAIN = {'realtime': 100, 'lockstep': 105, 'case1': 106, 'pingpong': 107,
           'pingpong_events': 108, 'realtime_events': 101, 'realtime_best_effort': 102,
           'realtime_pair': 103, 'lockstep_unpinned': 104, 'lockstep_floor': 120,
           'lockstep_reliable': 121, 'case1_reliable': 122, 'realtime_normal': 123,
-          'bag_analysis': 124}
+          'bag_analysis': 124, 'node_costs': 125}
 # bench_recorder.py: 109
 
 

@@ -463,12 +463,18 @@ def report(doc: dict) -> str:
             f'p99 latency / answer p99 = {ratio(get(loop500, "p99"), get(ans, "p99"))}.', '']
 
     nc = res.get('node_costs') or {}
+    checks = nc.get('checks') or {}
     rows = [[name, f(v, '.1f')] for name, v in (nc.get('us_per_call') or {}).items()]
     out += ['## 6. Inside the nodes: one lockstep step, in one process (bench/node_costs.py)',
             '', table(['call', 'us per call'], rows) if rows else not_run('node_costs', nc),
-            '', 'Callbacks called directly with the bytes the other node sends (publishers '
-            'replaced by sinks), median of blocks, warm caches; rclpy\'s own '
-            '(de)serialisation of the same messages for comparison.', '']
+            '', 'The lockstep loop of the default auv-sim run in one process: each '
+            'callback called directly with the bytes the other node published (publishers '
+            'replaced by sinks), median of blocks, warm caches; the reference window per '
+            'window (one every half horizon); rclpy\'s own (de)serialisation of the same '
+            'messages for comparison.'
+            + (f' Checked: {checks.get("plant_steps")} plant steps, '
+               f'{checks.get("commands_answered")} samples answered, '
+               f'{checks.get("controller_rejected")} rejected.' if checks else ''), '']
 
     out += ['## Targets (2-core machine; benchmarks, not tests)', '',
             table(['target', 'measured', 'status', 'note'],
