@@ -182,6 +182,13 @@ class ControllerNode(LifecycleNode):
             return self.get_clock().now().nanoseconds / 1e9
         return time.monotonic()
 
+    def _timeout_at(self, now_ns: int) -> float:
+        """:meth:`_timeout_now` at the node clock's ``now_ns`` read in this callback: on
+        sim time the same instant (the clock moves only between callbacks), so a sample
+        reads the node clock once (each read locks the clock, calls into rcl and builds a
+        Time)."""
+        return now_ns / 1e9 if self._sim_time else time.monotonic()
+
     # --- supervisor -------------------------------------------------------------------
     def _refresh(self) -> None:
         """Re-decide the state; act on a change (log, freeze, diagnostics)."""
@@ -386,7 +393,7 @@ class ControllerNode(LifecycleNode):
                          'ago')
             return
         self._sample_sources('reference', self._ref_sub)
-        arrival = self._timeout_now()
+        arrival = self._timeout_at(now)
         if self._windows and self._source_went_back('reference', self._windows[0][1].start_ns,
                                                     window.start_ns, arrival):
             return
@@ -394,7 +401,7 @@ class ControllerNode(LifecycleNode):
         self._windows = [(now, window)] + self._windows[:1]
         if self._pending is not None and window.covers(self._pending[0]):
             pending, self._pending = self._pending, None
-            self._answer(*pending)
+            self._answer(*pending, now)
 
     def _on_achievable(self, msg: WrenchStamped) -> None:
         """The wrench the thrusters give for a command: compared with the command of
@@ -436,7 +443,7 @@ class ControllerNode(LifecycleNode):
         position, orientation, linear, angular = odometry_fields_ned(odom)
         eta, eta_dot = frames.state_values_from_odometry(position, orientation, linear, angular)
         prev_ns = None if self._prev is None else self._prev[0]
-        if not self._in_sequence(t_ns, position, eta_dot[:3]):
+        if not self._in_sequence(t_ns, position, eta_dot[:3], now):
             return
         if prev_ns is not None:
             self.odometry_rate.add((t_ns - prev_ns) / 1e9, (now - t_ns) / 1e9)
@@ -444,10 +451,10 @@ class ControllerNode(LifecycleNode):
         self._pending = None
         self._answer(t_ns, eta, eta_dot, now)
 
-    def _in_sequence(self, t_ns: int, position: tuple, velocity: tuple) -> bool:
+    def _in_sequence(self, t_ns: int, position: tuple, velocity: tuple, now_ns: int) -> bool:
         """Order, jump and acceleration against the last accepted sample; records this
         one as accepted if it passes. A resent, answered sample gets its command again."""
-        cfg, arrival, prev = self.config, self._timeout_now(), self._prev
+        cfg, arrival, prev = self.config, self._timeout_at(now_ns), self._prev
         # (a timeout clock that went back is sim time restarting with its source)
         live = prev is not None and 0.0 <= arrival - prev[3] <= cfg.watchdog_timeout
         if prev is not None and t_ns <= prev[0]:
@@ -508,8 +515,7 @@ class ControllerNode(LifecycleNode):
         return True
 
     def _answer(self, t_ns: int, eta: list[float], eta_dot: tuple[float, ...],
-                now: int | None = None) -> None:
-        now = self._now_ns() if now is None else now
+                now: int) -> None:
         timeout = self.config.stale_timeout_ns
         if now - t_ns > timeout:
             self._reject('odom_stale', f'stamp {(now - t_ns) / 1e9:.3f} s old')
@@ -530,7 +536,7 @@ class ControllerNode(LifecycleNode):
         elif self._predictor is not None:
             self._predictor.set_sample(t_ns, eta, eta_dot)   # commanded by the timer
         else:
-            self._publish_command(t_ns, tau)
+            self._publish_command(t_ns, tau, now)
 
     def _fault(self) -> None:
         self.supervisor.set_fault(self._ctrl.fault)
@@ -538,14 +544,14 @@ class ControllerNode(LifecycleNode):
         self._refresh()
         self._safe_output()
 
-    def _publish_command(self, t_ns: int, tau: list[float]) -> None:
+    def _publish_command(self, t_ns: int, tau: list[float], now_ns: int) -> None:
         self._last_tau = tau
         self._last_command_ns = t_ns
         self._last_command = wrench_bytes(t_ns, tau, self._wrench_frame)
         self._cmd_pub.publish(self._last_command)
         if self._predictor is not None:
             self._predictor.record_command(t_ns, tau)
-        self.supervisor.commanded(self._timeout_now())
+        self.supervisor.commanded(self._timeout_at(now_ns))
         if self.state != ACTIVE:
             self._refresh()
         self._alpha_pub.publish(alpha_hat_bytes(self._alpha_label,
@@ -573,7 +579,7 @@ class ControllerNode(LifecycleNode):
         if tau is None:
             self._fault()
         else:
-            self._publish_command(now, tau)
+            self._publish_command(now, tau, now)
 
     # --- diagnostics --------------------------------------------------------------------
     def diagnostics_values(self) -> dict[str, str]:
