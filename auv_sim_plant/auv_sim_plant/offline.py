@@ -21,6 +21,7 @@ the controller saw."""
 from __future__ import annotations
 
 import time
+from itertools import chain
 
 import numpy as np
 
@@ -147,6 +148,14 @@ class _RateController:
         return out
 
 
+def _matrix(rows) -> np.ndarray:
+    """Rows of equal length (lists or arrays of floats) as one (n, m) float array:
+    through one flat iterator, several times faster than np.array on a list of lists."""
+    m = len(rows[0])
+    return np.fromiter(chain.from_iterable(rows), dtype=float,
+                       count=len(rows) * m).reshape(len(rows), m)
+
+
 class _RunRecorder:
     """Every sample of one run, for its RunLog."""
 
@@ -163,7 +172,7 @@ class _RunRecorder:
 
     def run_log(self, dt_ns: int, theta_true, info: dict) -> RunLog:
         eta, eta_dot, eta_d, eta_d_dot, eta_d_ddot, tau, theta = (
-            np.array(column, dtype=float) for column in zip(*self.rows))
+            _matrix(column) for column in zip(*self.rows))
         return RunLog(t_ns=np.arange(len(eta), dtype=np.int64) * dt_ns, eta=eta, eta_d=eta_d,
                       tau_body=tau, theta_hat=theta, names=self.core.names,
                       theta_true=theta_true, law_frame=self.core.law_frame, info=info,
