@@ -52,8 +52,10 @@ bench: install
 	$(PY) bench/run_all.py
 
 # docs/performance.md and docs/figures/latency.png from the JSON that make bench wrote
+# (kept beside the page as docs/performance.json)
 performance-doc: venv
-	$(PY) bench/performance_doc.py
+	cp bench/results/bench.json docs/performance.json
+	$(PY) bench/performance_doc.py --json docs/performance.json
 
 # the README's gallery, docs/figures/*.png, from offline runs of the paper's cases
 figures: install

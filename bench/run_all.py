@@ -653,7 +653,11 @@ def main(argv: list[str] | None = None) -> int:
     doc['wall_s'] = time.monotonic() - t0
     doc['loadavg_at_end'] = loadavg()
     doc['targets'] = targets(res)
-    doc['figure'] = latency_figure(res, args.figure)
+    figure = latency_figure(res, args.figure)
+    # inside the repository: relative, so the JSON names no path of this machine
+    doc['figure'] = (str(Path(figure).resolve().relative_to(BENCH.parent))
+                     if figure and Path(figure).resolve().is_relative_to(BENCH.parent)
+                     else figure)
     text = report(doc)
     doc['report_markdown'] = text
     write_json(args.json, doc)

@@ -25,7 +25,7 @@ PARSER = MarkdownIt('commonmark').enable('table')
 # after `make bench`: a link to one of them is allowed before the page exists on this
 # tree (the rest of the link check still applies to it). Remove a page from here once it
 # is committed.
-PLANNED_PAGES = frozenset({'docs/performance.md'})
+PLANNED_PAGES: frozenset[str] = frozenset()
 DEVELOPMENT_WORDS = re.compile(
     r'\bsessions?\b|closing note|\bthis run\b|previous suite|\.\./shared|shared/design'
     r'|issue #', re.IGNORECASE)
