@@ -11,6 +11,7 @@ from pathlib import Path
 
 import pytest
 
+pytestmark = pytest.mark.slow      # five colcon builds in fresh workspaces
 REPO = Path(__file__).resolve().parents[1]
 PACKAGES = ('auv_common', 'auv_adaptive_control', 'auv_sim_plant', 'auv_trajectory')
 EXECUTABLES = {'auv_common': (),

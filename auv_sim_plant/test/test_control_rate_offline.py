@@ -13,6 +13,7 @@ SLOW = dict(scenario='paper-circle', law='slotine-li', start='origin', plant='bo
             odom_rate=5.0, odom_delay=0.1, gains='auto')
 
 
+@pytest.mark.slow
 def test_5hz_odometry_100ms_late_converges_at_20hz_with_prediction():
     # Case 1's first 200 s on the 6-DOF plant, slotine-li with the rule at 20 Hz
     cfg = SimConfig(**SLOW, control_rate=20.0, duration=200.0)

@@ -25,10 +25,12 @@ def assert_case1_converged(got):
     assert max(got['roll'], got['pitch']) < math.radians(2.0)
 
 
+@pytest.mark.slow
 def test_case1_slotine_li_on_the_6dof_plant():
     assert_case1_converged(rms(plant='body6'))
 
 
+@pytest.mark.slow
 def test_case1_slotine_li_on_the_bluerov2_from_the_origin_with_and_without_its_thrusters():
     """Its attitude hold keeps it upright through the transit to the circle (without
     it the Munk moments roll it over and the run diverges: docs/vehicles.md); on its
@@ -58,6 +60,7 @@ def test_case1_paper_law_on_the_bluerov2_from_the_origin_converges_after_its_tum
     assert np.max(np.abs(log.attitude[:, 0])) > math.pi       # rolled over at the start
 
 
+@pytest.mark.slow
 def test_case1_on_the_thruster_plant_within_twice_the_wrench_plant():
     wrench, thrust = rms(plant='body'), rms(plant='body', thrusters='vectored4')
     position = lambda r: math.sqrt(r['x'] ** 2 + r['y'] ** 2 + r['z'] ** 2)
@@ -66,6 +69,7 @@ def test_case1_on_the_thruster_plant_within_twice_the_wrench_plant():
     assert thrust != wrench and 'roll' not in thrust       # the thrusters were in the loop
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize('thrusters', ['none', 'bluerov2-heavy'])
 def test_5hz_odometry_100ms_late_converges_with_the_rule_not_with_the_defaults(thrusters):
     # Case 1's first 300 s on the 6-DOF plant
