@@ -4,8 +4,8 @@
   <name>auv_adaptive_control</name>
   <version>0.1.0</version>
   <description>Adaptive trajectory-tracking controller for a 4-DOF AUV (Sahu and Subudhi 2014,
-    corrected), its MCAP recorder and bag tools, and the frames, QoS and parameter helpers
-    shared by the project's nodes.</description>
+    corrected) with its safety supervisor and gain rule, the thruster allocator, the MCAP
+    recorder and the bag tools.</description>
   <maintainer email="maintainers@auv-adaptive-control.invalid">AUV adaptive control maintainers</maintainer>
   <license>Apache-2.0</license>
 

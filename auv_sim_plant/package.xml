@@ -3,7 +3,7 @@
 <package format="3">
   <name>auv_sim_plant</name>
   <version>0.1.0</version>
-  <description>Simulated 4-DOF AUV plant (paper and body-frame models, RK4, lockstep or real-time clock) and the auv-sim runner.</description>
+  <description>Simulated AUV plant (the paper's and body-frame 4-DOF models, a 6-DOF model, thrusters, sensor rate and delay, lockstep or real-time clock) and, on top, the system runner: auv-sim, the offline and batch simulators, the launch files of the whole system.</description>
   <maintainer email="maintainers@auv-adaptive-control.invalid">AUV adaptive control maintainers</maintainer>
   <license>Apache-2.0</license>
 

@@ -23,8 +23,8 @@ setup(
     zip_safe=False,
     maintainer='AUV adaptive control maintainers',
     maintainer_email='maintainers@auv-adaptive-control.invalid',
-    description=('Simulated 4-DOF AUV plant (paper and body-frame models, RK4, lockstep or '
-                 'real-time clock) and the auv-sim runner'),
+    description=('Simulated AUV plant (4- and 6-DOF models, thrusters, sensor rates, '
+                 'lockstep or real-time clock) and the system runner auv-sim'),
     license='Apache-2.0',
     entry_points={'console_scripts': ['auv-sim = auv_sim_plant.cli:main',]},
 )
