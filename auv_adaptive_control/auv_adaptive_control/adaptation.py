@@ -50,11 +50,14 @@ class AdaptationParams:
             return theta
         return np.clip(theta, self.low, self.high)
 
-    def project_values(self, theta: list[float]) -> list[float]:
-        """:meth:`project` on a list of floats (the same numbers; a NaN stays NaN)."""
+    def euler_values(self, theta: list[float], h: float, rate: list[float]) -> list[float]:
+        """One Euler step theta + h rate on lists of floats, then :meth:`project` (the same
+        numbers; a NaN stays NaN): the estimate's update at every sample, in one pass."""
         if self.mode != 'projection' or not self.low:
-            return theta
-        return [min(max(t, lo), hi) for t, lo, hi in zip(theta, self.low, self.high)]
+            return [t + h * r for t, r in zip(theta, rate)]
+        # np.clip's numbers by comparisons (no min/max calls: 8 entries, every sample)
+        return [lo if (v := t + h * r) < lo else (hi if v > hi else v)
+                for t, r, lo, hi in zip(theta, rate, self.low, self.high)]
 
     def modify(self, rate: np.ndarray, out, gamma: np.ndarray, theta: np.ndarray,
                prior: np.ndarray) -> np.ndarray:

@@ -7,7 +7,7 @@ from __future__ import annotations
 import numpy as np
 
 from .controller_config import ControllerNodeConfig
-from auv_common.core.frames import rotate_to_body, world_to_body
+from auv_common.core.frames import cs_to_body, rotate_to_body, world_to_body
 from .law import AdaptiveController, LawOutput
 from .laws import get_law
 from auv_common.core.reference import ReferenceSample
@@ -31,7 +31,9 @@ class ControllerCore:
         # the command): they stop adapting as the law's own saturated axes do
         self.actuator_limited: list[bool] = [False] * 4
         self._psi = 0.0
+        self._cos_sin: tuple | None = None   # of _psi, when the caller gave them
         self._scalar = _has_scalar_form(config)
+        self._rotates = self.rotates
         self._tau_values: list[float] = []   # the float path's body wrench, before clipping
         self.fault: str | None = None        # why the last update was reverted
 
@@ -64,6 +66,7 @@ class ControllerCore:
         self._ctrl.params = config.law
         self._ctrl.adaptation = config.adaptation
         self._scalar = _has_scalar_form(config)
+        self._rotates = self.rotates
 
     @property
     def frozen(self) -> bool:
@@ -106,7 +109,12 @@ class ControllerCore:
 
     def _adapt_rows_values(self, tau_law: list[float]) -> list[bool] | None:
         """:meth:`_adapt_rows` on floats, for the paper law's float path (None: all)."""
-        tau = list(rotate_to_body(self._psi, tau_law)) if self.rotates else tau_law
+        if self._rotates:
+            cs = self._cos_sin
+            tau = list(rotate_to_body(self._psi, tau_law) if cs is None
+                       else cs_to_body(*cs, tau_law))
+        else:
+            tau = tau_law
         self._tau_values = tau                  # the body wrench, for step_values
         t0, t1, t2, t3 = tau                    # written out: 4 axes, at every sample
         l0, l1, l2, l3 = self.config.saturation
@@ -135,18 +143,20 @@ class ControllerCore:
         out = self._ctrl.update(t_ns, eta, eta_dot, ref, self._adapt_rows)
         return self._body(out.tau)
 
-    def step_values(self, t_ns: int, eta, eta_dot, ref) -> list[float] | None:
+    def step_values(self, t_ns: int, eta, eta_dot, ref, cos_sin: tuple | None = None
+                    ) -> list[float] | None:
         """:meth:`step` for a state and reference (eta_d, eta_d', eta_d'') given as
         float sequences (the controller node's path), the wrench as a list: on floats
         throughout for the paper law with unmodified or projected adaptation (bit-equal
-        to step(): test_controller_core.py), through step() otherwise.
+        to step(): test_controller_core.py), through step() otherwise. ``cos_sin``:
+        math.cos and math.sin of eta[3], if the caller has them.
 
         An update that gives a non-finite or overflowing wrench or estimate is reverted
         (the previous estimate kept), adaptation frozen and None returned; ``fault``
         says why, until :meth:`reset_estimates`."""
         snapshot = self._ctrl.snapshot()
         if self._scalar:
-            self._psi = eta[3]
+            self._psi, self._cos_sin = eta[3], cos_sin
             self._ctrl.update_values(t_ns, eta, eta_dot, *ref, self._adapt_rows_values)
             tau = self._tau_values
         else:
@@ -160,7 +170,7 @@ class ControllerCore:
             self._ctrl.frozen = True
             self.fault = f'{problem} at t = {t_ns} ns: update reverted, adaptation frozen'
             return None
-        return [min(max(t, -lim), lim) for t, lim in zip(tau, self.config.saturation)]
+        return clip_values(tau, self.config.saturation)
 
     def command_values(self, t_ns: int, eta, eta_dot, ref) -> list[float] | None:
         """The clipped body wrench of the law at a (predicted) state with the present
@@ -179,7 +189,7 @@ class ControllerCore:
             self._ctrl.frozen = True
             self.fault = f'the law gave {tau} at t = {t_ns} ns: adaptation frozen'
             return None
-        return [min(max(t, -lim), lim) for t, lim in zip(tau, self.config.saturation)]
+        return clip_values(tau, self.config.saturation)
 
     def _overflow(self, tau: list[float]) -> str | None:
         """Why the last update is unusable (non-finite or beyond the overflow limits:
@@ -199,6 +209,17 @@ def _within(values: list[float], limit: float) -> bool:
     (rounding never takes a sum of non-negative floats below a term): one pass in C for
     the usual case, the entries one by one only when the sum is beyond the limit."""
     return sum(map(abs, values)) <= limit or all(abs(v) <= limit for v in values)
+
+
+def clip_values(tau: list[float], limits) -> list[float]:
+    """The 4 entries of ``tau`` clipped to [-limit, limit] (finite entries; np.clip's
+    numbers), written out with comparisons: at every sample."""
+    t0, t1, t2, t3 = tau
+    l0, l1, l2, l3 = limits
+    return [l0 if t0 > l0 else (-l0 if t0 < -l0 else t0),
+            l1 if t1 > l1 else (-l1 if t1 < -l1 else t1),
+            l2 if t2 > l2 else (-l2 if t2 < -l2 else t2),
+            l3 if t3 > l3 else (-l3 if t3 < -l3 else t3)]
 
 
 def paper_law_rows(saturated: list[bool]) -> list[bool] | None:

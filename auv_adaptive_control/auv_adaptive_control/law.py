@@ -9,7 +9,7 @@ docs/control.md, sections 1-2, says what is printed and what is wrong.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Callable, Sequence, cast
+from typing import TYPE_CHECKING, Callable, Sequence
 
 import numpy as np
 
@@ -114,27 +114,6 @@ def tracking_errors(eta: np.ndarray, eta_dot: np.ndarray,
     return e_p, eta_dot - ref.eta_dot
 
 
-def paper_law_axes(e_p, e_v, eta_d_dot, eta_d_ddot, alpha, lam, k_d, gamma
-                   ) -> tuple[list, list, list]:
-    """Eqs. 9-11 axis by axis: (s, tau, alpha_hat') as lists of 4, 4 and 8 entries.
-
-    Every argument is a sequence indexed by axis (by parameter for ``alpha`` and
-    ``gamma``) of floats, or of numpy arrays of equal shape: the same code evaluates one
-    state or a batch of runs elementwise (auv_sim_plant.batch). The regressor is
-    diagonal by axis: row i holds eta_d_i'' and |eta_d_i'| eta_d_i' in columns 2i, 2i+1.
-    """
-    s, tau, rate = [], [], []
-    for i in range(4):
-        s_i, tau_i, rate_m, rate_d = paper_law_axis(
-            e_p[i], e_v[i], eta_d_dot[i], eta_d_ddot[i], alpha[2 * i], alpha[2 * i + 1],
-            lam[i], k_d[i], gamma[2 * i], gamma[2 * i + 1])
-        s.append(s_i)
-        tau.append(tau_i)
-        rate.append(rate_m)
-        rate.append(rate_d)
-    return s, tau, rate
-
-
 def paper_law_axis(e_p, e_v, eta_d_dot, eta_d_ddot, alpha_m, alpha_d, lam, k_d, gamma_m,
                    gamma_d) -> tuple:
     """Eqs. 9-11 on one axis: (s, tau, m_ii rate, d_ii rate), with the regressor row
@@ -151,17 +130,30 @@ def paper_law_axis(e_p, e_v, eta_d_dot, eta_d_ddot, alpha_m, alpha_d, lam, k_d, 
 
 def paper_law_values(eta, eta_dot, eta_d, eta_d_dot, eta_d_ddot, alpha, lam, k_d, gamma
                      ) -> tuple[list, list, list, list]:
-    """:func:`tracking_errors` and :func:`paper_law_axes` on sequences indexed by axis:
-    (e_p, s, tau, alpha_hat') as lists. Floats for one state (the controller node's
-    path), or equal-shape numpy arrays for a batch of runs (auv_sim_plant.batch); the
-    same IEEE operations as the array form, so the numbers are bit-equal."""
-    # written out: 4 axes (a comprehension over 4 entries costs about twice as much)
+    """:func:`tracking_errors` and eqs. 9-11 axis by axis (:func:`paper_law_axis`) on
+    sequences indexed by axis (by parameter for ``alpha`` and ``gamma``): (e_p, s, tau,
+    alpha_hat') as lists of 4, 4, 4 and 8 entries. Floats for one state (the controller
+    node's path), or equal-shape numpy arrays for a batch of runs; the same IEEE
+    operations as the array form, so the numbers are bit-equal. The regressor is
+    diagonal by axis: row i holds eta_d_i'' and |eta_d_i'| eta_d_i' in columns 2i, 2i+1."""
+    # written out: 4 axes, at every sample (loops and comprehensions over 4 entries cost
+    # about twice as much)
     e_p = [eta[0] - eta_d[0], eta[1] - eta_d[1], eta[2] - eta_d[2],
            wrap_angle(eta[3] - eta_d[3])]
-    e_v = [eta_dot[0] - eta_d_dot[0], eta_dot[1] - eta_d_dot[1], eta_dot[2] - eta_d_dot[2],
-           eta_dot[3] - eta_d_dot[3]]
-    s, tau, rate = paper_law_axes(e_p, e_v, eta_d_dot, eta_d_ddot, alpha, lam, k_d, gamma)
-    return e_p, s, tau, rate
+    v0, v1, v2, v3 = (eta_dot[0] - eta_d_dot[0], eta_dot[1] - eta_d_dot[1],
+                      eta_dot[2] - eta_d_dot[2], eta_dot[3] - eta_d_dot[3])
+    l0, l1, l2, l3 = lam
+    k0, k1, k2, k3 = k_d
+    s0, t0, m0, d0 = paper_law_axis(e_p[0], v0, eta_d_dot[0], eta_d_ddot[0], alpha[0],
+                                    alpha[1], l0, k0, gamma[0], gamma[1])
+    s1, t1, m1, d1 = paper_law_axis(e_p[1], v1, eta_d_dot[1], eta_d_ddot[1], alpha[2],
+                                    alpha[3], l1, k1, gamma[2], gamma[3])
+    s2, t2, m2, d2 = paper_law_axis(e_p[2], v2, eta_d_dot[2], eta_d_ddot[2], alpha[4],
+                                    alpha[5], l2, k2, gamma[4], gamma[5])
+    s3, t3, m3, d3 = paper_law_axis(e_p[3], v3, eta_d_dot[3], eta_d_ddot[3], alpha[6],
+                                    alpha[7], l3, k3, gamma[6], gamma[7])
+    return (e_p, [s0, s1, s2, s3], [t0, t1, t2, t3],
+            [m0, d0, m1, d1, m2, d2, m3, d3])
 
 
 def paper_law(eta: np.ndarray, eta_dot: np.ndarray, ref: ReferenceSample,
@@ -265,7 +257,7 @@ class AdaptiveController:
         ten). ``mask(tau)`` may return which rows may adapt (a list of 4 bools), or None
         for all."""
         self._advance(t_ns)
-        p = cast('FloatLawParams', self.params)
+        p: FloatLawParams = self.params      # type: ignore[assignment]
         tau, rate = p.values(eta, eta_dot, eta_d, eta_d_dot, eta_d_ddot, self._theta)
         rows = None if mask is None else mask(tau)
         if rows is not None:
@@ -299,10 +291,10 @@ class AdaptiveController:
                              f'{self._last_t_ns} ns')
         if gap <= self.max_gap_ns and not self.frozen:
             h = gap / 1e9
-            theta = [t + h * r for t, r in zip(self._theta, self._last_rate)]
             if self.adaptation is not None:
-                theta = self.adaptation.project_values(theta)
-            self._set_theta(theta)
+                self._set_theta(self.adaptation.euler_values(self._theta, h, self._last_rate))
+            else:
+                self._set_theta([t + h * r for t, r in zip(self._theta, self._last_rate)])
 
 
 def adapted_rate(out: LawOutput, gamma: np.ndarray, theta: np.ndarray, prior: np.ndarray,

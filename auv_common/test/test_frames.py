@@ -49,3 +49,12 @@ def test_odometry_round_trip_gives_world_rate(psi, pos, nu):
     np.testing.assert_allclose(eta_m[:3], eta[:3])
     assert abs(frames.wrap_angle(eta_m[3] - eta[3])) < 1e-12
     np.testing.assert_allclose(eta_dot, frames.rotation_j(eta[3]) @ nu, atol=1e-9)
+
+
+@given(st.lists(st.floats(-1e4, 1e4), min_size=11, max_size=11),
+       st.floats(-50.0, 50.0))
+def test_reference_lists_received_are_the_message_round_trip(v, psi):
+    eta_d, eta_d_dot, eta_d_ddot = [*v[:3], psi], v[3:7], v[7:]
+    assert frames.reference_lists_received(eta_d, eta_d_dot, eta_d_ddot) == \
+        frames.reference_lists_from_fields(*frames.reference_fields(eta_d, eta_d_dot,
+                                                                    eta_d_ddot))

@@ -32,18 +32,16 @@ import numpy as np
 from auv_adaptive_control.controller_core import WRENCH_OVERFLOW
 from auv_adaptive_control.law import AdaptiveController, paper_law_axis, tracking_errors
 from auv_adaptive_control.laws import get_law
-from auv_common.core import frames
 from auv_common.core.frames import cs_to_body, cs_to_world
 from auv_common.core.metrics import RunLog, Summary, summarize
 from auv_common.core.reference import ReferenceSample
 from auv_common.core.timebase import seconds
-from auv_trajectory.trajectories import sample_values
 
 from .config import true_plant
 from .disturbances import Disturbances
 from .dynamics import initial_state
 from .loop import ARRAYS, Loop, WrenchPlant, run_loop
-from .offline import run_offline
+from .offline import reference_of, run_offline
 from .sampling import OdometryLine
 from .scenario import SimConfig, true_parameters
 
@@ -258,9 +256,8 @@ def _many_runs(runs: Sequence[_Run]) -> BatchResult:
                                 [r.plant_cfg.plant.current for r in runs], seconds(dt_ns))
     controller = StackedPaperController(runs, dt_ns)
     # the reference, the same for all runs, as the controller receives it: (4, 1) columns
-    references = [ReferenceSample(*(np.array(v)[:, None] for v in
-                                    frames.reference_lists_from_fields(*frames.reference_fields(
-                                        *sample_values(first.trajectory, seconds(k * dt_ns))))))
+    reference = reference_of(first.trajectory, dt_ns)
+    references = [ReferenceSample(*(np.array(v)[:, None] for v in reference(k)))
                   for k in range(steps + 1)]
     law_frame = 'world' if controller.rotates else 'body'
     recorder = _SummaryRecorder(controller, n_runs, dt_ns, steps)

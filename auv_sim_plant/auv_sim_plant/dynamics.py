@@ -74,31 +74,46 @@ def rates(x, tau_body, params, vc, xp=math) -> tuple:
 
     Scalar Python on purpose: for 8 states, float arithmetic is several times faster
     than numpy's per-call overhead, and it does the same IEEE operations in the same
-    order as the array form it replaced, so results are bit-equal.
+    order as the array form, so results are bit-equal.
     """
+    return _MODEL_RATES[params.model](x, tau_body, params.mass, params.damping_linear,
+                                      params.damping_quadratic, vc, xp)
+
+
+def _paper_rates(x, tau_body, mass, linear, quadratic, vc, xp) -> tuple:
+    """:func:`rates` of the paper model, x = [eta, eta'], with the parameters per axis:
+    the world-frame force J(psi) tau_body, the damping D(eta') eta' per world axis."""
+    _, _, _, psi, v0, v1, v2, v3 = x
+    m0, m1, m2, m3 = mass
+    l0, l1, l2, l3 = linear
+    q0, q1, q2, q3 = quadratic
+    f0, f1, f2, f3 = cs_to_world(xp.cos(psi), xp.sin(psi), tau_body)
+    return (v0, v1, v2, v3,
+            damped_acceleration(f0, v0, l0, q0, m0),
+            damped_acceleration(f1, v1, l1, q1, m1),
+            damped_acceleration(f2, v2, l2, q2, m2),
+            damped_acceleration(f3, v3, l3, q3, m3))
+
+
+def _body_rates(x, tau_body, mass, linear, quadratic, vc, xp) -> tuple:
+    """:func:`rates` of the body model, x = [eta, nu], with the parameters per axis."""
     _, _, _, psi, v0, v1, v2, v3 = x
     t0, t1, t2, t3 = tau_body
-    m0, m1, m2, m3 = params.mass
-    l0, l1, l2, l3 = params.damping_linear
-    q0, q1, q2, q3 = params.damping_quadratic
-    if params.model == 'paper':
-        # world-frame force J(psi) tau_body; damping D(eta') eta' per world axis
-        f0, f1, f2, f3 = cs_to_world(xp.cos(psi), xp.sin(psi), tau_body)
-        return (v0, v1, v2, v3,
-                damped_acceleration(f0, v0, l0, q0, m0),
-                damped_acceleration(f1, v1, l1, q1, m1),
-                damped_acceleration(f2, v2, l2, q2, m2),
-                damped_acceleration(f3, v3, l3, q3, m3))
-    # body model: x = [eta, nu]
+    m0, m1, m2, m3 = mass
+    l0, l1, l2, l3 = linear
+    q0, q1, q2, q3 = quadratic
     nu = (v0, v1, v2, v3)
     c, s = xp.cos(psi), xp.sin(psi)
-    cx, cy, cn = coriolis(params.mass, nu)
+    cx, cy, cn = coriolis(mass, nu)
     r0, r1, r2 = relative_velocity(c, s, nu, vc)
     return (*cs_to_world(c, s, nu),
             damped_acceleration(t0 - cx, r0, l0, q0, m0),
             damped_acceleration(t1 - cy, r1, l1, q1, m1),
             damped_acceleration(t2, r2, l2, q2, m2),
             damped_acceleration(t3 - cn, v3, l3, q3, m3))
+
+
+_MODEL_RATES = {'paper': _paper_rates, 'body': _body_rates}
 
 
 def damped_acceleration(force, vel, linear, quadratic, mass):
@@ -173,13 +188,24 @@ def rk4_values(x, tau_body, params: PlantParams, dt: float, current=None) -> lis
 
 def rk4(x, tau_body, params, vc, dt: float, xp=math) -> list:
     """:func:`rk4_step` on sequences of 8 floats or of arrays (see :func:`rates`)."""
+    f = _MODEL_RATES[params.model]       # the model and its parameters looked up once
+    m, lin, quad = params.mass, params.damping_linear, params.damping_quadratic
     h2 = 0.5 * dt
-    k1 = rates(x, tau_body, params, vc, xp)
-    k2 = rates(_stage(x, h2, k1), tau_body, params, vc, xp)
-    k3 = rates(_stage(x, h2, k2), tau_body, params, vc, xp)
-    k4 = rates(_stage(x, dt, k3), tau_body, params, vc, xp)
+    k1 = f(x, tau_body, m, lin, quad, vc, xp)
+    k2 = f(_stage(x, h2, k1), tau_body, m, lin, quad, vc, xp)
+    k3 = f(_stage(x, h2, k2), tau_body, m, lin, quad, vc, xp)
+    k4 = f(_stage(x, dt, k3), tau_body, m, lin, quad, vc, xp)
     h6 = dt / 6.0
-    return [a + h6 * (b + 2.0 * c + 2.0 * d + e) for a, b, c, d, e in zip(x, k1, k2, k3, k4)]
+    # written out, as _stage: x + h/6 (k1 + 2 k2 + 2 k3 + k4)
+    x0, x1, x2, x3, x4, x5, x6, x7 = x
+    a0, a1, a2, a3, a4, a5, a6, a7 = k1
+    b0, b1, b2, b3, b4, b5, b6, b7 = k2
+    c0, c1, c2, c3, c4, c5, c6, c7 = k3
+    d0, d1, d2, d3, d4, d5, d6, d7 = k4
+    return [x0 + h6 * (a0 + 2.0 * b0 + 2.0 * c0 + d0), x1 + h6 * (a1 + 2.0 * b1 + 2.0 * c1 + d1),
+            x2 + h6 * (a2 + 2.0 * b2 + 2.0 * c2 + d2), x3 + h6 * (a3 + 2.0 * b3 + 2.0 * c3 + d3),
+            x4 + h6 * (a4 + 2.0 * b4 + 2.0 * c4 + d4), x5 + h6 * (a5 + 2.0 * b5 + 2.0 * c5 + d5),
+            x6 + h6 * (a6 + 2.0 * b6 + 2.0 * c6 + d6), x7 + h6 * (a7 + 2.0 * b7 + 2.0 * c7 + d7)]
 
 
 def _stage(x, h: float, k) -> tuple:

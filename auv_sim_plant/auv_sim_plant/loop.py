@@ -12,6 +12,7 @@ the odometry round trip (frames) and the summary (metrics) are the same code.
 """
 from __future__ import annotations
 
+import gc
 import math
 from dataclasses import dataclass, field
 from types import SimpleNamespace
@@ -84,15 +85,28 @@ class Loop:
 
 
 def run_loop(loop: Loop) -> None:
-    """Run ``loop`` from step 0 to its last sample."""
+    """Run ``loop`` from step 0 to its last sample, without the cyclic garbage collector:
+    the loop makes no reference cycles (reference counting frees all it drops), and the
+    collector's passes over the growing log would cost a tenth of a long run."""
+    was_enabled = gc.isenabled()
+    gc.disable()
+    try:
+        _run(loop)
+    finally:
+        if was_enabled:
+            gc.enable()
+
+
+def _run(loop: Loop) -> None:
     plant, disturbances, line, ctrl = loop.plant, loop.disturbances, loop.line, loop.controller
     reference, record, xp, steps = loop.reference, loop.record, loop.xp, loop.steps
     tick = loop.tick
     tau = loop.idle
+    at_once = line.at_once
     for k in range(steps + 1):
         sample = odometry(*disturbances.measure_values(*plant.observe()), xp)
         ref = reference(k)
-        arrived = line.push(k, sample)
+        arrived = (k, sample) if at_once else line.push(k, sample)
         if arrived is not None:         # odometry at a sensor's rate and delay (sampling.py)
             k_taken, (eta_c, eta_dot_c, cs) = arrived
             tau = ctrl.step(k_taken, eta_c, eta_dot_c,

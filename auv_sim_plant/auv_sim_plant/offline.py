@@ -87,8 +87,7 @@ def reference_of(trajectory, dt_ns: int):
     """Step -> (eta_d, eta_d', eta_d'') as the controller receives them (through the
     wire conversions of the reference message), float lists."""
     def reference(k: int):
-        return frames.reference_lists_from_fields(
-            *frames.reference_fields(*sample_values(trajectory, seconds(k * dt_ns))))
+        return frames.reference_lists_received(*sample_values(trajectory, seconds(k * dt_ns)))
     return reference
 
 
@@ -102,7 +101,7 @@ class _CoreController:
 
     def step(self, k: int, eta, eta_dot, ref, cos_sin=None) -> list[float]:
         self.commanded = True
-        tau = self.core.step_values(k * self.dt_ns, eta, eta_dot, ref)
+        tau = self.core.step_values(k * self.dt_ns, eta, eta_dot, ref, cos_sin)
         if tau is None:
             raise SimulationDiverged(f'the controller stopped at t = '
                                      f'{seconds(k * self.dt_ns):.2f} s{self.label}: '
@@ -148,14 +147,6 @@ class _RateController:
         return out
 
 
-def _matrix(rows) -> np.ndarray:
-    """Rows of equal length (lists or arrays of floats) as one (n, m) float array:
-    through one flat iterator, several times faster than np.array on a list of lists."""
-    m = len(rows[0])
-    return np.fromiter(chain.from_iterable(rows), dtype=float,
-                       count=len(rows) * m).reshape(len(rows), m)
-
-
 class _RunRecorder:
     """Every sample of one run, for its RunLog."""
 
@@ -171,8 +162,14 @@ class _RunRecorder:
             self.attitude.append(self.vehicle.attitude)
 
     def run_log(self, dt_ns: int, theta_true, info: dict) -> RunLog:
+        # the rows' numbers through one flat iterator into one (samples, columns) array,
+        # several times faster than np.array on lists of lists or a pass per column
+        n, widths = len(self.rows), [len(v) for v in self.rows[0]]
+        flat = np.fromiter(chain.from_iterable(chain.from_iterable(self.rows)), dtype=float,
+                           count=n * sum(widths)).reshape(n, sum(widths))
+        edges = np.cumsum([0, *widths])
         eta, eta_dot, eta_d, eta_d_dot, eta_d_ddot, tau, theta = (
-            _matrix(column) for column in zip(*self.rows))
+            np.ascontiguousarray(flat[:, a:b]) for a, b in zip(edges[:-1], edges[1:]))
         return RunLog(t_ns=np.arange(len(eta), dtype=np.int64) * dt_ns, eta=eta, eta_d=eta_d,
                       tau_body=tau, theta_hat=theta, names=self.core.names,
                       theta_true=theta_true, law_frame=self.core.law_frame, info=info,

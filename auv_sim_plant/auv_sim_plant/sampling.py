@@ -38,19 +38,16 @@ class OdometryLine:
                              f'{delay_steps}')
         self.every, self.delay_steps = every, delay_steps
         self._line: deque[tuple[int, Any]] = deque()
-        if every == 1 and delay_steps == 0:
-            self.push = self._at_once                 # type: ignore[method-assign]
+        # every sample passes on at once: push(k, sample) is (k, sample)
+        self.at_once = every == 1 and delay_steps == 0
 
     def push(self, k: int, sample: Any) -> tuple[int, Any] | None:
         """Step ``k`` with the measurement ``sample`` of its state: (k_taken, sample) of
         the measurement that reaches the controller at step k, or None."""
+        if self.at_once:
+            return k, sample
         if k % self.every == 0:
             self._line.append((k, sample))
         if self._line and self._line[0][0] + self.delay_steps <= k:
             return self._line.popleft()
         return None
-
-    @staticmethod
-    def _at_once(k: int, sample: Any) -> tuple[int, Any]:
-        """:meth:`push` of a line that passes every sample on at once."""
-        return k, sample

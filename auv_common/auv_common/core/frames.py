@@ -141,6 +141,17 @@ def reference_lists_from_fields(translation, rotation, lin_vel, ang_vel, lin_acc
             [float(lin_acc[0]), float(lin_acc[1]), float(lin_acc[2]), float(ang_acc[2])])
 
 
+def reference_lists_received(eta_d, eta_d_dot, eta_d_ddot
+                             ) -> tuple[list[float], list[float], list[float]]:
+    """``reference_lists_from_fields(*reference_fields(eta_d, eta_d_dot, eta_d_ddot))``
+    for float sequences, the same numbers at a third of the cost: what the controller
+    reads from the reference message of that point (only the yaw changes, through its
+    quaternion). The offline run samples its reference through this at every step."""
+    x, y, z, psi = eta_d
+    return ([x, y, z, quaternion_to_yaw(*yaw_to_quaternion(psi))], list(eta_d_dot),
+            list(eta_d_ddot))
+
+
 def reference_from_fields(translation, rotation, lin_vel, ang_vel, lin_acc,
                           ang_acc) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(eta_d, eta_d', eta_d'') from the numbers of :func:`reference_fields`."""
