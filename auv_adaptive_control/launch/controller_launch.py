@@ -14,6 +14,7 @@ system (plant, trajectory, controller) is launched by auv_sim_plant's sim_launch
 import os
 
 from ament_index_python.packages import get_package_share_directory
+from auv_adaptive_control.launch_arguments import controller_arguments
 from auv_common.ros.dds_profile import PROFILES_ENV, with_profile
 from launch import LaunchDescription
 from launch.actions import DeclareLaunchArgument, SetEnvironmentVariable
@@ -37,22 +38,15 @@ def generate_launch_description() -> LaunchDescription:
     with_thrusters = PythonExpression(["'", arg('thrusters'), "' != 'none'"])
     return LaunchDescription([
         *([SetEnvironmentVariable(PROFILES_ENV, profile)] if profile else []),
-        DeclareLaunchArgument('namespace', default_value='auv'),
+        *(DeclareLaunchArgument(a.name, default_value=a.default, description=a.description)
+          for a in controller_arguments(bag_dir='bags/vehicle')),
         DeclareLaunchArgument('use_sim_time', default_value='false'),
-        DeclareLaunchArgument('law', default_value='paper',
-                              description='control law: paper, slotine-li, pd, computed-torque'),
-        DeclareLaunchArgument('gains', default_value='default',
-                              description='default or auto (the gain rule for the rate)'),
         DeclareLaunchArgument('expected_odom_rate', default_value='0.0',
                               description='odometry rate (Hz) gains:=auto chooses the gains for'),
         DeclareLaunchArgument('expected_odom_delay', default_value='0.0',
                               description='odometry delay (s) gains:=auto allows for'),
         DeclareLaunchArgument('autostart', default_value='false',
                               description='activate at once (false: ros2 lifecycle set ...)'),
-        DeclareLaunchArgument('thrusters', default_value='none',
-                              description='none, bluerov2-heavy, vectored4 or a layout .yaml'),
-        DeclareLaunchArgument('record', default_value='false'),
-        DeclareLaunchArgument('bag_dir', default_value='bags/vehicle'),
         Node(package=PACKAGE, executable='controller_node', name='controller', namespace=ns,
              output='screen',
              parameters=[_config('controller.yaml'), sim_time,

@@ -27,6 +27,7 @@ is 0, and ``odom_delay``), ``trail_length`` (poses on odom/trail).
 import os
 
 from ament_index_python.packages import get_package_share_directory
+from auv_adaptive_control.launch_arguments import controller_arguments
 from auv_common.ros.dds_profile import PROFILES_ENV, with_profile
 from launch import LaunchDescription
 from launch.actions import DeclareLaunchArgument, SetEnvironmentVariable
@@ -68,14 +69,14 @@ def generate_launch_description() -> LaunchDescription:
         'control_rate': ParameterValue(arg('control_rate'), value_type=float)}
     return LaunchDescription([
         *([SetEnvironmentVariable(PROFILES_ENV, profile)] if profile else []),
-        DeclareLaunchArgument('namespace', default_value='auv'),
+        # namespace, law, gains, thrusters, record, bag_dir: as controller_launch.py
+        *(DeclareLaunchArgument(a.name, default_value=a.default, description=a.description)
+          for a in controller_arguments()),
         DeclareLaunchArgument('use_sim_time', default_value='true'),
         DeclareLaunchArgument('plant', default_value='true',
                               description='start the simulated plant (false on a vehicle)'),
         DeclareLaunchArgument('clock_mode', default_value='lockstep',
                               description='plant clock: lockstep or realtime'),
-        DeclareLaunchArgument('law', default_value='paper',
-                              description='control law: paper, slotine-li, pd, computed-torque'),
         DeclareLaunchArgument('plant_model', default_value='paper',
                               description='plant: paper, body (4-DOF) or body6 (6-DOF)'),
         DeclareLaunchArgument('vehicle', default_value='paper',
@@ -84,17 +85,11 @@ def generate_launch_description() -> LaunchDescription:
                               description='odometry rate, Hz; 0: every plant step'),
         DeclareLaunchArgument('odom_delay', default_value='0.0',
                               description='odometry delay, s (whole plant steps)'),
-        DeclareLaunchArgument('thrusters', default_value='none',
-                              description='none, bluerov2-heavy, vectored4'),
         DeclareLaunchArgument('control_rate', default_value='0.0',
                               description='controller rate, Hz, from the newest predicted '
                               'odometry state; 0: each sample answered (realtime only)'),
-        DeclareLaunchArgument('gains', default_value='default',
-                              description='default or auto (the gain rule for the rate)'),
         DeclareLaunchArgument('trail_length', default_value='0',
                               description='poses of the vehicle trail on odom/trail; 0: none'),
-        DeclareLaunchArgument('record', default_value='false'),
-        DeclareLaunchArgument('bag_dir', default_value='bags/launch'),
         Node(package='auv_trajectory', executable='trajectory_node', name='trajectory',
              namespace=ns, output='screen',
              parameters=[_config('auv_trajectory', 'trajectory.yaml'), sim_time]),

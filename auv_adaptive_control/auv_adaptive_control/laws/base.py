@@ -12,6 +12,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Mapping, Protocol, Sequence
 
+from auv_common.core.registry import Registry
 from auv_common.core.validation import finite_vector
 
 if TYPE_CHECKING:
@@ -111,7 +112,9 @@ def gains_4(k_d, lam) -> tuple[tuple[float, ...], tuple[float, ...]]:
             finite_vector('lambda', lam, 4, positive=True))
 
 
-_LAWS: dict[str, Law] = {}
+# the built-in law modules, in the order of the ``law`` parameter's choices
+BUILTIN = ('paper', 'slotine_li', 'pd', 'computed_torque')
+LAWS: Registry[Law] = Registry('law', 'auv_adaptive_control.laws', BUILTIN)
 
 
 def register_law(law: Law) -> Law:
@@ -119,13 +122,9 @@ def register_law(law: Law) -> Law:
     if law.frame not in FRAMES:
         raise ValueError(f'law {law.name!r}: frame must be one of {", ".join(FRAMES)}, '
                          f'got {law.frame!r}')
-    known = _LAWS.get(law.name)
-    if known is not None and known is not law:
-        raise ValueError(f'law {law.name!r} is registered already')
-    _LAWS[law.name] = law
-    return law
+    return LAWS.register(law)
 
 
 def registered() -> dict[str, Law]:
     """The laws registered so far, in registration order (no discovery)."""
-    return _LAWS
+    return LAWS.registered()

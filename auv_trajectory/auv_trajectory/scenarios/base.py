@@ -12,6 +12,7 @@ from typing import Any, Mapping, Protocol, Sequence, runtime_checkable
 
 from auv_common.core.parameters import ParamSpec
 from auv_common.core.reference import ReferenceSample
+from auv_common.core.registry import Registry
 
 
 class Path(Protocol):
@@ -24,8 +25,8 @@ class Path(Protocol):
 
 @runtime_checkable
 class FloatPath(Path, Protocol):
-    """A path with a float form of :meth:`sample` (the same numbers), for the lean
-    offline engine that samples the reference at every step."""
+    """A path with a float form of :meth:`sample` (the same numbers), for the offline
+    run that samples the reference at every step."""
 
     def values(self, t: float) -> tuple[Sequence[float], Sequence[float], Sequence[float]]:
         ...
@@ -42,18 +43,17 @@ class Scenario(Protocol):
         ...
 
 
-_SCENARIOS: dict[str, Scenario] = {}
+# the built-in scenario modules, in the order of the ``scenario`` parameter's choices
+BUILTIN = ('paper_circle', 'paper_spiral', 'helix', 'waypoints', 'lawnmower', 'excite')
+SCENARIOS: Registry[Scenario] = Registry('scenario', 'auv_trajectory.scenarios', BUILTIN,
+                                         not_entries=('base', 'common'))
 
 
 def register_scenario(scenario: Scenario) -> Scenario:
     """Make ``scenario`` known by its name; a second one of the same name is refused."""
-    known = _SCENARIOS.get(scenario.name)
-    if known is not None and known is not scenario:
-        raise ValueError(f'scenario {scenario.name!r} is registered already')
-    _SCENARIOS[scenario.name] = scenario
-    return scenario
+    return SCENARIOS.register(scenario)
 
 
 def registered() -> dict[str, Scenario]:
     """The scenarios registered so far, in registration order (no discovery)."""
-    return _SCENARIOS
+    return SCENARIOS.registered()
