@@ -80,14 +80,16 @@ def rates(x, tau_body, params, vc, xp=math) -> tuple:
                                       params.damping_quadratic, vc, xp)
 
 
-def _paper_rates(x, tau_body, mass, linear, quadratic, vc, xp) -> tuple:
+def _paper_rates(x, tau_body, mass, linear, quadratic, vc, xp, cos_sin=None) -> tuple:
     """:func:`rates` of the paper model, x = [eta, eta'], with the parameters per axis:
-    the world-frame force J(psi) tau_body, the damping D(eta') eta' per world axis."""
+    the world-frame force J(psi) tau_body, the damping D(eta') eta' per world axis.
+    ``cos_sin``: cos and sin of x[3], if the caller has them."""
     _, _, _, psi, v0, v1, v2, v3 = x
     m0, m1, m2, m3 = mass
     l0, l1, l2, l3 = linear
     q0, q1, q2, q3 = quadratic
-    f0, f1, f2, f3 = cs_to_world(xp.cos(psi), xp.sin(psi), tau_body)
+    c, s = (xp.cos(psi), xp.sin(psi)) if cos_sin is None else cos_sin
+    f0, f1, f2, f3 = cs_to_world(c, s, tau_body)
     return (v0, v1, v2, v3,
             damped_acceleration(f0, v0, l0, q0, m0),
             damped_acceleration(f1, v1, l1, q1, m1),
@@ -95,15 +97,16 @@ def _paper_rates(x, tau_body, mass, linear, quadratic, vc, xp) -> tuple:
             damped_acceleration(f3, v3, l3, q3, m3))
 
 
-def _body_rates(x, tau_body, mass, linear, quadratic, vc, xp) -> tuple:
-    """:func:`rates` of the body model, x = [eta, nu], with the parameters per axis."""
+def _body_rates(x, tau_body, mass, linear, quadratic, vc, xp, cos_sin=None) -> tuple:
+    """:func:`rates` of the body model, x = [eta, nu], with the parameters per axis
+    (``cos_sin`` as for :func:`_paper_rates`)."""
     _, _, _, psi, v0, v1, v2, v3 = x
     t0, t1, t2, t3 = tau_body
     m0, m1, m2, m3 = mass
     l0, l1, l2, l3 = linear
     q0, q1, q2, q3 = quadratic
     nu = (v0, v1, v2, v3)
-    c, s = xp.cos(psi), xp.sin(psi)
+    c, s = (xp.cos(psi), xp.sin(psi)) if cos_sin is None else cos_sin
     cx, cy, cn = coriolis(mass, nu)
     r0, r1, r2 = relative_velocity(c, s, nu, vc)
     return (*cs_to_world(c, s, nu),
@@ -186,12 +189,13 @@ def rk4_values(x, tau_body, params: PlantParams, dt: float, current=None) -> lis
     return rk4(_floats(x), _floats(tau_body), params, _current(params, current), dt)
 
 
-def rk4(x, tau_body, params, vc, dt: float, xp=math) -> list:
-    """:func:`rk4_step` on sequences of 8 floats or of arrays (see :func:`rates`)."""
+def rk4(x, tau_body, params, vc, dt: float, xp=math, cos_sin: tuple | None = None) -> list:
+    """:func:`rk4_step` on sequences of 8 floats or of arrays (see :func:`rates`);
+    ``cos_sin`` of x[3], if known."""
     f = _MODEL_RATES[params.model]       # the model and its parameters looked up once
     m, lin, quad = params.mass, params.damping_linear, params.damping_quadratic
     h2 = 0.5 * dt
-    k1 = f(x, tau_body, m, lin, quad, vc, xp)
+    k1 = f(x, tau_body, m, lin, quad, vc, xp, cos_sin)
     k2 = f(_stage(x, h2, k1), tau_body, m, lin, quad, vc, xp)
     k3 = f(_stage(x, h2, k2), tau_body, m, lin, quad, vc, xp)
     k4 = f(_stage(x, dt, k3), tau_body, m, lin, quad, vc, xp)

@@ -21,8 +21,7 @@ from typing import Any, Callable, Protocol
 import numpy as np
 
 from auv_common.core.allocation import controller_wrench6
-from auv_common.core.frames import (cs_to_body, cs_to_world, quaternion_to_yaw, rotate_to_body,
-                                    yaw_to_quaternion)
+from auv_common.core.frames import (cs_to_body, cs_to_world, quaternion_to_yaw, yaw_to_quaternion)
 from auv_common.core.timebase import seconds
 
 from .disturbances import Disturbances
@@ -64,7 +63,7 @@ def odometry(eta, nu, xp=FLOATS) -> tuple[Any, Any, tuple[Any, Any]]:
     frame by the same yaw."""
     psi = quaternion_to_yaw(*yaw_to_quaternion(eta[3], xp), xp)
     cs = xp.cos(psi), xp.sin(psi)
-    return xp.stack([eta[0], eta[1], eta[2], psi]), xp.stack(cs_to_world(*cs, nu)), cs
+    return xp.stack((eta[0], eta[1], eta[2], psi)), xp.stack(cs_to_world(*cs, nu)), cs
 
 
 @dataclass
@@ -122,7 +121,8 @@ def _run(loop: Loop) -> None:
 class WrenchPlant:
     """The 4-DOF wrench plant (dynamics.py, ``paper`` or ``body``): state x (8 floats,
     or (8, N) for a batch). One run raises SimulationDiverged when the state becomes
-    non-finite; a batch marks the run in ``diverged`` and goes on with the others."""
+    non-finite; a batch marks the run in ``diverged`` and goes on with the others. The
+    cosine and sine of the yaw that observe() finds serve the next step's first stage."""
 
     def __init__(self, x, params, dt_ns: int, xp=FLOATS, label: str = '') -> None:
         self.x, self.params, self.dt_ns, self.h, self.xp = x, params, dt_ns, seconds(dt_ns), xp
@@ -133,19 +133,19 @@ class WrenchPlant:
 
     def observe(self) -> tuple[Any, Any]:
         x, xp = self.x, self.xp
-        if xp.one:
-            return x[:4], (x[4:] if self.body else list(rotate_to_body(x[3], x[4:])))
         self._cs = cs = (xp.cos(x[3]), xp.sin(x[3]))      # used again by the step
         return x[:4], (x[4:] if self.body else xp.stack(cs_to_body(*cs, x[4:])))
 
     def step(self, tau, current, k: int) -> None:
         if not self.xp.one:
             self.x = stacked_rk4(self.x, tau, self.params, current, self.h, self.xp, self._cs)
+            self._cs = None                # of this state only
             if k % CHECK_EVERY == 0:
                 self.check()
             return
         try:
-            x = rk4(self.x, tau, self.params, current, self.h)
+            x = rk4(self.x, tau, self.params, current, self.h, math, self._cs)
+            self._cs = None                # of this state only
         except (ValueError, OverflowError):       # math.cos(inf) in a diverging step
             x = [math.nan]
         if not math.isfinite(sum(x)):             # (a NaN or inf in x; cheaper than 8 checks)
