@@ -98,6 +98,25 @@ def loadavg() -> list[float]:
         return []
 
 
+def _axis(e: float, v: float, lam: float, k: float) -> tuple[float, float]:
+    s = v + lam * e
+    return s, -k * s
+
+
+def python_reference_s(calls: int = 1_000_000, repeats: int = 5) -> float:
+    """Seconds for ``calls`` calls of a small float function, best of ``repeats``: how fast
+    this machine runs the per-step Python the offline loop is made of, so that results
+    of different machines can be read side by side."""
+    best = float('inf')
+    for _ in range(repeats):
+        t = time.perf_counter()
+        acc = 0.0
+        for i in range(calls):
+            acc += _axis(1e-3 * (i & 7), 0.5, 2.0, 3.0)[1]
+        best = min(best, time.perf_counter() - t)
+    return best
+
+
 def machine_info() -> dict[str, Any]:
     mem_kb = None
     try:
@@ -116,6 +135,7 @@ def machine_info() -> dict[str, Any]:
         'numpy': _dist_version('numpy'),
         'rmw': os.environ.get('RMW_IMPLEMENTATION', 'rmw_fastrtps_cpp (default)'),
         'loadavg_at_start': loadavg(),
+        'python_reference_s': python_reference_s(),
     }
 
 

@@ -299,6 +299,8 @@ def report(doc: dict) -> str:
                ['Python / numpy', f'{m["python"]} / {m.get("numpy")}'],
                ['rclpy / RMW', f'{m.get("rclpy")} / {m.get("rmw")}'],
                ['kernel', m.get('kernel', '-')],
+               ['Python speed (1 million small float calls, best of 5)',
+                f(m.get('python_reference_s'), '.2f', ' s')],
                ['load average start / end', f'{m.get("loadavg_at_start")} / '
                                             f'{doc.get("loadavg_at_end")}'],
                ['mode', doc['mode']], ['suite wall time', f(doc.get('wall_s'), '.0f', ' s')],
