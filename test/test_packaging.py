@@ -66,6 +66,54 @@ def test_resolved_executable_starts_a_node_and_stops_on_sigint(package, executab
             proc.wait()
 
 
+# when ros2 launch's forwarded SIGINT reaches nodes after the terminal's: they are stopping
+SECOND_SIGNAL_AFTER_S = 0.05
+
+
+@pytest.mark.dds
+def test_nodes_of_a_busy_loop_stop_cleanly_on_a_doubled_sigint(domain_id):
+    """Ctrl-C on ``ros2 launch`` signals every node twice within milliseconds (the
+    terminal's group signal, then launch's own): each must stop as on one signal (exit 0,
+    no traceback, no abort from an exception raised inside rclpy's callbacks)."""
+    env = dict(os.environ, ROS_DOMAIN_ID=str(domain_id),
+               PATH=f'{Path(sys.executable).parent}:{os.environ["PATH"]}')
+    nodes = {
+        'plant': (('auv_sim_plant', 'plant_node', 'plant.yaml'), ['clock_mode:=realtime']),
+        'controller': (('auv_adaptive_control', 'controller_node', 'controller.yaml'),
+                       ['autostart:=true', 'use_sim_time:=true']),
+        'trajectory': (('auv_trajectory', 'trajectory_node', 'trajectory.yaml'),
+                       ['use_sim_time:=true'])}
+    procs = {}
+    try:
+        for name, ((package, executable, config), params) in nodes.items():
+            yaml_path = Path(get_package_share_directory(package)) / 'config' / config
+            cmd = [str(ros2_run_path(package, executable)), '--ros-args', '-r', '__ns:=/auv',
+                   '-r', f'__node:={name}', '--params-file', str(yaml_path)]
+            for p in params:
+                cmd += ['-p', p]
+            procs[name] = subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE,
+                                           stderr=subprocess.STDOUT)
+        time.sleep(4.0)                         # the loop runs: odometry, wrench, clock
+        for name, proc in procs.items():
+            assert proc.poll() is None, (name, proc.stdout.read().decode())
+        for proc in procs.values():             # the terminal's signal, to the group
+            proc.send_signal(signal.SIGINT)
+        time.sleep(SECOND_SIGNAL_AFTER_S)        # launch's own, once it has acted on its
+        for proc in procs.values():
+            proc.send_signal(signal.SIGINT)
+        for name, proc in procs.items():
+            code = proc.wait(15)
+            out = proc.stdout.read().decode()
+            assert code == 0, (name, code, out)
+            for sign in ('Traceback', 'Aborted', 'terminate called', 'again while stopping'):
+                assert sign not in out, (name, out)
+    finally:
+        for proc in procs.values():
+            if proc.poll() is None:
+                proc.kill()
+                proc.wait()
+
+
 @pytest.mark.parametrize('package,filename,spec', SPECS)
 def test_installed_yaml_declares_exactly_the_node_defaults(package, filename, spec):
     path = Path(get_package_share_directory(package)) / 'config' / filename

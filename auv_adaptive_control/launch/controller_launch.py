@@ -40,7 +40,8 @@ def generate_launch_description() -> LaunchDescription:
         *([SetEnvironmentVariable(PROFILES_ENV, profile)] if profile else []),
         *(DeclareLaunchArgument(a.name, default_value=a.default, description=a.description)
           for a in controller_arguments(bag_dir='bags/vehicle')),
-        DeclareLaunchArgument('use_sim_time', default_value='false'),
+        DeclareLaunchArgument('use_sim_time', default_value='false',
+                              description='the nodes run on /clock (true) or the wall clock'),
         DeclareLaunchArgument('expected_odom_rate', default_value='0.0',
                               description='odometry rate (Hz) gains:=auto chooses the gains for'),
         DeclareLaunchArgument('expected_odom_delay', default_value='0.0',

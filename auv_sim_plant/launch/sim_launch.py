@@ -72,7 +72,8 @@ def generate_launch_description() -> LaunchDescription:
         # namespace, law, gains, thrusters, record, bag_dir: as controller_launch.py
         *(DeclareLaunchArgument(a.name, default_value=a.default, description=a.description)
           for a in controller_arguments()),
-        DeclareLaunchArgument('use_sim_time', default_value='true'),
+        DeclareLaunchArgument('use_sim_time', default_value='true',
+                              description='the nodes run on /clock (true) or the wall clock'),
         DeclareLaunchArgument('plant', default_value='true',
                               description='start the simulated plant (false on a vehicle)'),
         DeclareLaunchArgument('clock_mode', default_value='lockstep',

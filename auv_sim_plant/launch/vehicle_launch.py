@@ -1,6 +1,7 @@
 """Launch the project on a vehicle: trajectory and controller on the wall clock, no
-simulated plant (sim_launch.py with plant:=false use_sim_time:=false; every other
-argument of sim_launch.py applies). The controller starts inactive:
+simulated plant (sim_launch.py with plant:=false use_sim_time:=false, which this file
+sets whatever ``--show-args`` lists for them; every other argument of sim_launch.py
+applies). The controller starts inactive:
 
     ros2 launch auv_sim_plant vehicle_launch.py record:=true bag_dir:=bags/dive1
     ros2 lifecycle set /auv/controller configure && ros2 lifecycle set /auv/controller activate

@@ -1,15 +1,17 @@
 """The one ``main()`` of every project node: init, build, spin, clean stop, exit code.
 
 A node whose start parameters are invalid logs the reason and exits with status 2
-instead of a traceback. SIGINT and SIGTERM end the spin (a second one interrupts
-whatever runs); the node's ``close()`` then runs while the context is still up, so it
-can still publish (the controller's last zero wrench) and wait for acknowledgements.
+instead of a traceback. SIGINT and SIGTERM end the spin (a repeat within a moment is the
+same stop; one later ends the process at once); the node's ``close()`` then runs while
+the context is still up, so it can still publish (the controller's last zero wrench) and
+wait for acknowledgements.
 """
 from __future__ import annotations
 
 import os
 import signal
 import sys
+import time
 from typing import Callable
 
 import rclpy
@@ -19,6 +21,9 @@ from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 
 EXECUTORS = ('events', 'single')
+# a second stop signal this soon after the first is the same request (ros2 launch forwards
+# the terminal's Ctrl-C to nodes the terminal signalled too)
+REPEAT_WINDOW_S = 2.0
 
 
 def make_executor(kind: str | None = None) -> Executor:
@@ -47,14 +52,28 @@ def wait_for_acks(*publishers, timeout_s: float = 2.0) -> None:
 
 
 def _stop_on_signals() -> list[int]:
-    """SIGINT and SIGTERM append to the returned list (the spin loop's stop flag); a
-    second one raises KeyboardInterrupt."""
+    """SIGINT and SIGTERM append to the returned list (the spin loop's stop flag).
+
+    A repeat within REPEAT_WINDOW_S of the first is the same stop and changes nothing:
+    ``ros2 launch`` passes a terminal's Ctrl-C on to every node, which the terminal has
+    signalled already. A later one means the stop takes too long for whoever sends it:
+    the process says so and exits at once with 128 + the signal's number (close() sends
+    the controller's last zero wrench before it waits for anything). No exception is
+    raised from the handler: Python runs it wherever the main thread is, inside rclpy's
+    C++ callbacks too, where an exception aborts the process."""
     received: list[int] = []
+    first: list[float] = []
 
     def handler(signum, _frame) -> None:
-        if received:
-            raise KeyboardInterrupt
-        received.append(signum)
+        now = time.monotonic()
+        if not received:
+            received.append(signum)
+            first.append(now)
+        elif now - first[0] >= REPEAT_WINDOW_S:
+            sys.stderr.write(f'{signal.Signals(signum).name} again while stopping: exiting '
+                             'now, before the node finished closing\n')
+            sys.stderr.flush()
+            os._exit(128 + signum)
     for sig in (signal.SIGINT, signal.SIGTERM):
         signal.signal(sig, handler)
     return received
@@ -96,5 +115,10 @@ def run_node(factory: Callable[[], Node], args=None) -> None:
                 close()
             node.destroy_node()
         rclpy.try_shutdown()
+        # the node is done: a late repeat of the stop (launch's forwarded Ctrl-C) must not
+        # kill the process on its way out (Python restores the default action of signals
+        # with Python handlers as it finalises; ignored ones stay ignored)
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            signal.signal(sig, signal.SIG_IGN)
         if status:
             sys.exit(status)
