@@ -21,7 +21,7 @@ from typing import Any, Callable, Protocol
 import numpy as np
 
 from auv_common.core.allocation import controller_wrench6
-from auv_common.core.frames import (cs_to_body, cs_to_world, quaternion_to_yaw, yaw_to_quaternion)
+from auv_common.core.frames import cs_to_body, cs_to_world, quaternion_to_yaw, yaw_to_quaternion
 from auv_common.core.timebase import seconds
 
 from .disturbances import Disturbances
