@@ -32,9 +32,10 @@ demo: install
 test: install
 	$(VENV)/bin/pytest
 
-# the tests that start no DDS and run no long simulation (see pytest.ini's markers)
+# the tests that start no DDS and run no long simulation (see pytest.ini's markers), on
+# every CPU: without DDS they need no domain or timing of their own
 test-fast: install
-	$(VENV)/bin/pytest -m "not dds and not slow"
+	$(VENV)/bin/pytest -m "not dds and not slow" -n auto
 
 lint: venv
 	$(VENV)/bin/ruff check .
