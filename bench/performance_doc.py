@@ -37,7 +37,9 @@ by default (the nodes' EventsExecutor; in lockstep best-effort loop subscription
 and controller on one CPU, `SCHED_BATCH`; in real time reliable subscriptions and, where permitted,
 `SCHED_FIFO` 40 for plant and controller); the rows marked otherwise change one thing.
 These are benchmarks, not tests: nothing fails on speed, and a loaded machine measures
-less.
+less. The targets are absolute, for a 2-core machine; what the CPU-bound rows measure
+scales with the machine's Python speed, in the machine table (a slower machine misses
+targets a faster one meets with the same code).
 """
 
 
