@@ -256,7 +256,7 @@ def _many_runs(runs: Sequence[_Run]) -> BatchResult:
                                 [r.plant_cfg.plant.current for r in runs], seconds(dt_ns))
     controller = StackedPaperController(runs, dt_ns)
     # the reference, the same for all runs, as the controller receives it: (4, 1) columns
-    reference = reference_of(first.trajectory, dt_ns)
+    reference = reference_of(first.trajectory, dt_ns, steps)
     references = [ReferenceSample(*(np.array(v)[:, None] for v in reference(k)))
                   for k in range(steps + 1)]
     law_frame = 'world' if controller.rotates else 'body'

@@ -30,7 +30,7 @@ from auv_common.core import frames
 from auv_common.core.metrics import RunLog
 from auv_common.core.timebase import seconds
 from auv_adaptive_control.prediction import NominalModel, StatePredictor
-from auv_trajectory.trajectories import sample_values
+from auv_trajectory.trajectories import sample_values, sample_values_at
 
 from .config import make_disturbances, true_plant
 from .dynamics import initial_state
@@ -70,7 +70,8 @@ def run_offline(config: SimConfig, engine: str = 'auto') -> RunLog:
         vehicle = vehicle.four                    # the wrench plant itself: one call less
     h = seconds(dt_ns)
     loop = Loop(steps=plant_cfg.steps, plant=vehicle, disturbances=make_disturbances(plant_cfg),
-                reference=reference_of(traj.trajectory, dt_ns), controller=ctrl,
+                reference=reference_of(traj.trajectory, dt_ns, plant_cfg.steps),
+                controller=ctrl,
                 record=log.add, line=OdometryLine(*sampling_steps(config.odom_rate,
                                                                   config.odom_delay, h)),
                 idle=[0.0] * 4, tick=ctrl.tick if isinstance(ctrl, _RateController) else None)
@@ -83,9 +84,18 @@ def run_offline(config: SimConfig, engine: str = 'auto') -> RunLog:
                         'engine': 'offline'})
 
 
-def reference_of(trajectory, dt_ns: int):
+def reference_of(trajectory, dt_ns: int, steps: int | None = None):
     """Step -> (eta_d, eta_d', eta_d'') as the controller receives them (through the
-    wire conversions of the reference message), float lists."""
+    wire conversions of the reference message), float lists. With ``steps``, the samples
+    of steps 0..steps are computed at once where the trajectory allows it (its float
+    path's expressions on arrays: sample_values_at), and looked up."""
+    if steps is not None:
+        # seconds(k * dt_ns) of every step: the same integer products and division
+        at_once = sample_values_at(trajectory, np.arange(steps + 1, dtype=np.int64)
+                                   * dt_ns / 1e9)
+        if at_once is not None:
+            return frames.reference_rows_received(*at_once).__getitem__
+
     def reference(k: int):
         return frames.reference_lists_received(*sample_values(trajectory, seconds(k * dt_ns)))
     return reference

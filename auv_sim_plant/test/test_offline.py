@@ -100,3 +100,15 @@ def test_loop_reliability_auto_is_best_effort_in_lockstep_only():
     assert config_from_args(args).loop_reliability == 'best_effort'
     args = build_parser().parse_args(['--transport', 'dds', '--clock', 'realtime'])
     assert config_from_args(args).loop_reliability == 'reliable'
+
+
+@pytest.mark.parametrize('scenario', ['paper-circle', 'paper-spiral', 'helix'])
+def test_the_reference_computed_at_once_is_the_reference_step_by_step(scenario):
+    from auv_sim_plant.offline import reference_of
+    traj, plant_cfg, _ = SimConfig(scenario=scenario, duration=30.0).cores()
+    steps, dt_ns = plant_cfg.steps, plant_cfg.dt_ns
+    at_once = reference_of(traj.trajectory, dt_ns, steps)
+    each = reference_of(traj.trajectory, dt_ns)
+    for k in (0, 1, 17, steps // 2, steps):
+        np.testing.assert_allclose(np.array(at_once(k)), np.array(each(k)), rtol=1e-14,
+                                   atol=1e-14)

@@ -107,6 +107,20 @@ def sample(p: Trajectory, t: float) -> ReferenceSample:
     return ReferenceSample(eta=eta, eta_dot=eta_dot, eta_ddot=eta_ddot)
 
 
+def sample_values_at(p: Trajectory, t: np.ndarray
+                     ) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+    """:func:`sample_values` at every time of the ascending array ``t`` at once, as three
+    (len(t), 4) arrays, through the float path's expressions evaluated on arrays; None
+    when that is not how :func:`sample_values` samples every one of them (no float path,
+    or a blend-in that still acts at the first time)."""
+    if not p._float_path or len(t) == 0 or not (
+            p.blend_time <= 0.0 or (t[0] >= p.blend_time and p.blend_psi_offset == 0.0)):
+        return None
+    rows = p.path.values(t, np)  # type: ignore[attr-defined]
+    return tuple(np.stack(np.broadcast_arrays(*(np.asarray(v, dtype=float) for v in row)),
+                          axis=1) for row in rows)   # type: ignore[return-value]
+
+
 def sample_values(p: Trajectory, t: float) -> tuple[Sequence[float], ...]:
     """:func:`sample` as three sequences of floats (eta_d, eta_d', eta_d''): the same
     numbers, without arrays where :func:`sample` returns a float path's sample as it is

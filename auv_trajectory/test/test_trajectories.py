@@ -72,3 +72,25 @@ def test_smoothstep_end_conditions():
 def test_invalid_trajectory_parameters_are_refused(kwargs, match):
     with pytest.raises(ValueError, match=match):
         make_trajectory(**kwargs)
+
+
+@pytest.mark.parametrize('scenario,blend_time', [('paper-circle', 0.0), ('paper-spiral', 0.0),
+                                                 ('paper-circle', 5.0)])
+def test_sampling_at_every_time_at_once_is_sampling_each(scenario, blend_time):
+    from auv_trajectory.trajectories import sample_values_at
+    p = make_trajectory(scenario, blend_time=blend_time, blend_from=(1.0, 2.0, 3.0, 0.5))
+    t = np.arange(7 + int(blend_time * 100), 4000, 7) * 0.01     # from after the blend
+    at_once = sample_values_at(p, t)
+    assert at_once is not None and all(a.shape == (len(t), 4) for a in at_once)
+    each = [np.array([sample_values(p, float(ti))[i] for ti in t]) for i in range(3)]
+    for a, b in zip(at_once, each):      # numpy's sine and cosine for math's
+        np.testing.assert_allclose(a, b, rtol=1e-14, atol=1e-14)
+
+
+def test_sampling_at_once_declines_what_it_cannot_sample_so():
+    from auv_trajectory.trajectories import sample_values_at
+    t = np.arange(100) * 0.01
+    assert sample_values_at(make_trajectory('helix'), t) is None          # no float path
+    blended = make_trajectory('paper-circle', blend_time=5.0, blend_from=(1.0, 2.0, 3.0, 0.5))
+    assert sample_values_at(blended, t) is None                 # the blend acts at t[0]
+    assert sample_values_at(make_trajectory('paper-circle'), t[:0]) is None

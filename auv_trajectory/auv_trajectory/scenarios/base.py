@@ -26,9 +26,12 @@ class Path(Protocol):
 @runtime_checkable
 class FloatPath(Path, Protocol):
     """A path with a float form of :meth:`sample` (the same numbers), for the offline
-    run that samples the reference at every step."""
+    run that samples the reference at every step: floats at a time ``t``, or with ``xp``
+    = numpy the same expressions at every time of an array ``t`` (each entry an array,
+    or a scalar where the path holds it constant)."""
 
-    def values(self, t: float) -> tuple[Sequence[float], Sequence[float], Sequence[float]]:
+    def values(self, t: float, xp: Any = ...) -> tuple[Sequence[float], Sequence[float],
+                                                      Sequence[float]]:
         ...
 
 

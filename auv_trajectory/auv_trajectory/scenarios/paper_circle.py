@@ -17,9 +17,10 @@ from .common import ANGULAR_RATE, HEADING, RADIUS
 
 
 def circle_values(radius: float, w: float, t: float, z: float, z_dot: float,
-                  heading: float) -> tuple[tuple[float, ...], ...]:
-    """(eta_d, eta_d', eta_d'') of the paper's circle at depth z (rate z_dot), floats."""
-    sn, cs = math.sin(w * t), math.cos(w * t)
+                  heading: float, xp=math) -> tuple[tuple[float, ...], ...]:
+    """(eta_d, eta_d', eta_d'') of the paper's circle at depth z (rate z_dot), floats; or,
+    with ``xp`` = numpy, at every time of an array ``t`` (entries arrays or scalars)."""
+    sn, cs = xp.sin(w * t), xp.cos(w * t)
     return ((radius * sn, radius * cs, z, heading),
             (radius * w * cs, -radius * w * sn, z_dot, 0.0),
             (-radius * w * w * sn, -radius * w * w * cs, 0.0, 0.0))
@@ -43,8 +44,9 @@ class PaperCircle:
         finite_scalar('depth', self.depth)
         finite_scalar('heading', self.heading)
 
-    def values(self, t: float) -> tuple[tuple[float, ...], ...]:
-        return circle_values(self.radius, self.angular_rate, t, self.depth, 0.0, self.heading)
+    def values(self, t: float, xp=math) -> tuple[tuple[float, ...], ...]:
+        return circle_values(self.radius, self.angular_rate, t, self.depth, 0.0, self.heading,
+                             xp)
 
     def sample(self, t: float) -> ReferenceSample:
         return rows_sample(self.values(t))

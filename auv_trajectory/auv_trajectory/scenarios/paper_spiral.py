@@ -28,10 +28,10 @@ class PaperSpiral:
         finite_scalar('descent_rate', self.descent_rate)
         finite_scalar('heading', self.heading)
 
-    def values(self, t: float) -> tuple[tuple[float, ...], ...]:
+    def values(self, t: float, xp=math) -> tuple[tuple[float, ...], ...]:
         return circle_values(self.radius, self.angular_rate, t,
                              self.start_depth + self.descent_rate * t, self.descent_rate,
-                             self.heading)
+                             self.heading, xp)
 
     def sample(self, t: float) -> ReferenceSample:
         return rows_sample(self.values(t))
