@@ -3,7 +3,8 @@
 PYTHON ?= python3
 VENV ?= .venv
 PY := $(VENV)/bin/python
-PACKAGES := ./auv_common ./auv_adaptive_control ./auv_trajectory ./auv_sim_plant
+PACKAGES := ./auv_common ./auv_adaptive_control ./auv_trajectory ./auv_sim_plant ./auv_bag \
+  ./auv_bringup
 # ament index of the venv, so `ros2 run`-style lookups (and message definitions) resolve
 export AMENT_PREFIX_PATH := $(abspath $(VENV))
 export ROS_AUTOMATIC_DISCOVERY_RANGE ?= LOCALHOST
@@ -47,7 +48,7 @@ paper-table: install
 	$(PY) bench/paper_table.py --readme README.md
 
 config: venv
-	PYTHONPATH=auv_common:auv_adaptive_control:auv_sim_plant:auv_trajectory $(PY) -m auv_sim_plant.write_config
+	PYTHONPATH=auv_common:auv_adaptive_control:auv_sim_plant:auv_trajectory:auv_bag:auv_bringup $(PY) -m auv_bringup.write_config
 
 bench: install
 	$(PY) bench/run_all.py

@@ -4,39 +4,23 @@
   <name>auv_adaptive_control</name>
   <version>0.1.0</version>
   <description>Adaptive trajectory-tracking controller for a 4-DOF AUV (Sahu and Subudhi 2014,
-    corrected) with its safety supervisor and gain rule, the thruster allocator, the MCAP
-    recorder and the bag tools.</description>
+    corrected) with its laws, safety supervisor and gain rule, and the thruster
+    allocator.</description>
   <maintainer email="maintainers@auv-adaptive-control.invalid">AUV adaptive control maintainers</maintainer>
   <license>Apache-2.0</license>
 
   <exec_depend>auv_common</exec_depend>
   <exec_depend>rclpy</exec_depend>
-  <exec_depend>ament_index_python</exec_depend>
-  <exec_depend>rosidl_runtime_py</exec_depend>
-  <exec_depend>rcl_interfaces</exec_depend>
-  <exec_depend>builtin_interfaces</exec_depend>
   <exec_depend>std_msgs</exec_depend>
   <exec_depend>geometry_msgs</exec_depend>
   <exec_depend>nav_msgs</exec_depend>
   <exec_depend>trajectory_msgs</exec_depend>
-  <exec_depend>rosgraph_msgs</exec_depend>
   <exec_depend>diagnostic_msgs</exec_depend>
   <exec_depend>std_srvs</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
-  <exec_depend>python3-yaml</exec_depend>
-  <!-- the bag writer and reader use the pip package mcap (with zstandard and lz4). rosdep
-       has no key for mcap itself; mcap-ros2-support (pip, upstream key since 2023)
-       requires it, so this key installs both. -->
-  <exec_depend>mcap-ros2-support</exec_depend>
-  <exec_depend>launch</exec_depend>
-  <exec_depend>launch_ros</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
   <test_depend>python3-hypothesis</test_depend>
-  <!-- optional at run time: the figures of auv-bag analyze and rerun-controller are drawn
-       with it; without it the tools print the numbers and how to install it -->
-  <test_depend>python3-matplotlib</test_depend>
-  <test_depend>python3-rosbags-pip</test_depend>
 
   <export>
     <build_type>ament_python</build_type>

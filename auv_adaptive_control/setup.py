@@ -6,7 +6,7 @@ from setuptools import find_packages, setup
 PACKAGE = 'auv_adaptive_control'
 # Node executables live in lib/<pkg>/ where `ros2 run` looks, for colcon and pip alike
 # (pip ignores setup.cfg's script_dir, so they are shipped as data files).
-NODE_EXECUTABLES = ['bin/controller_node', 'bin/recorder_node', 'bin/allocator_node']
+NODE_EXECUTABLES = ['bin/controller_node', 'bin/allocator_node']
 
 setup(
     name=PACKAGE,
@@ -16,17 +16,12 @@ setup(
         ('share/ament_index/resource_index/packages', [f'resource/{PACKAGE}']),
         (f'share/{PACKAGE}', ['package.xml']),
         (f'share/{PACKAGE}/config', glob('config/*.yaml')),
-        (f'share/{PACKAGE}/launch', glob('launch/*_launch.py')),
         (f'lib/{PACKAGE}', NODE_EXECUTABLES),
     ],
     install_requires=['setuptools'],
     zip_safe=False,
     maintainer='AUV adaptive control maintainers',
     maintainer_email='maintainers@auv-adaptive-control.invalid',
-    description='Adaptive AUV trajectory-tracking controller, recorder and bag tools',
+    description='Adaptive AUV trajectory-tracking controller and thruster allocator',
     license='Apache-2.0',
-    extras_require={'plots': ['matplotlib']},
-    entry_points={'console_scripts': [
-        'auv-bag = auv_adaptive_control.bag.cli:main',
-    ]},
 )

@@ -3,32 +3,21 @@
 <package format="3">
   <name>auv_sim_plant</name>
   <version>0.1.0</version>
-  <description>Simulated AUV plant (the paper's and body-frame 4-DOF models, a 6-DOF model, thrusters, sensor rate and delay, lockstep or real-time clock) and, on top, the system runner: auv-sim, the offline and batch simulators, the launch files of the whole system.</description>
+  <description>Simulated AUV plant (the paper's and body-frame 4-DOF models, a 6-DOF model, thrusters, sensor rate and delay, lockstep or real-time clock) and its node.</description>
   <maintainer email="maintainers@auv-adaptive-control.invalid">AUV adaptive control maintainers</maintainer>
   <license>Apache-2.0</license>
 
   <exec_depend>auv_common</exec_depend>
-  <exec_depend>launch</exec_depend>
-  <exec_depend>launch_ros</exec_depend>
-  <exec_depend>ament_index_python</exec_depend>
-  <exec_depend>std_srvs</exec_depend>
-  <exec_depend>diagnostic_msgs</exec_depend>
-  <exec_depend>auv_adaptive_control</exec_depend>
-  <exec_depend>auv_trajectory</exec_depend>
   <exec_depend>rclpy</exec_depend>
   <exec_depend>builtin_interfaces</exec_depend>
   <exec_depend>geometry_msgs</exec_depend>
   <exec_depend>nav_msgs</exec_depend>
   <exec_depend>std_msgs</exec_depend>
-  <exec_depend>trajectory_msgs</exec_depend>
   <exec_depend>rosgraph_msgs</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
   <test_depend>python3-hypothesis</test_depend>
-  <test_depend>python3-yaml</test_depend>
-  <!-- the tests read bags with the pip package mcap, which this key installs -->
-  <test_depend>mcap-ros2-support</test_depend>
 
   <export>
     <build_type>ament_python</build_type>

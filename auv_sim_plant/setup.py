@@ -16,7 +16,6 @@ setup(
         ('share/ament_index/resource_index/packages', [f'resource/{PACKAGE}']),
         (f'share/{PACKAGE}', ['package.xml']),
         (f'share/{PACKAGE}/config', glob('config/*.yaml')),
-        (f'share/{PACKAGE}/launch', glob('launch/*_launch.py')),
         (f'lib/{PACKAGE}', NODE_EXECUTABLES),
     ],
     install_requires=['setuptools'],
@@ -24,7 +23,6 @@ setup(
     maintainer='AUV adaptive control maintainers',
     maintainer_email='maintainers@auv-adaptive-control.invalid',
     description=('Simulated AUV plant (4- and 6-DOF models, thrusters, sensor rates, '
-                 'lockstep or real-time clock) and the system runner auv-sim'),
+                 'lockstep or real-time clock)'),
     license='Apache-2.0',
-    entry_points={'console_scripts': ['auv-sim = auv_sim_plant.cli:main',]},
 )

@@ -9,7 +9,7 @@ The bag: ``--bag DIR`` as given; ``--dds`` recorded by ``auv-sim --scenario
 paper-circle --plant paper --law paper --gamma paper --alpha0 0.5 --start origin
 --transport dds --clock lockstep`` (also timing that command and the summary step it
 reports); otherwise written from the offline run of the same configuration
-(auv_sim_plant.offline_bag). Reported, medians of ``--repeats``:
+(auv_bringup.offline_bag). Reported, medians of ``--repeats``:
 
 - raw: ``mcap.reader.make_reader(f).iter_messages()`` over every message, messages/s;
 - analyze: the ``auv-bag analyze BAG --quiet --summary FILE`` command end to end
@@ -52,13 +52,13 @@ def raw_read(mcap_path: Path) -> tuple[int, float]:
 def analyze_command(bag: Path, out: Path) -> float:
     """Seconds of the auv-bag analyze command, end to end."""
     t = time.perf_counter()
-    subprocess.run([sys.executable, '-m', 'auv_adaptive_control.bag.cli', 'analyze', str(bag),
+    subprocess.run([sys.executable, '-m', 'auv_bag.cli', 'analyze', str(bag),
                     '--quiet', '--summary', str(out)], check=True, stdout=subprocess.DEVNULL)
     return time.perf_counter() - t
 
 
 def in_process(bag: Path) -> float:
-    from auv_adaptive_control.bag.analysis import run_data_from_bag
+    from auv_bag.analysis import run_data_from_bag
     from auv_common.core.metrics import summarize
     t = time.perf_counter()
     summarize(run_data_from_bag(bag).log)
@@ -66,9 +66,9 @@ def in_process(bag: Path) -> float:
 
 
 def offline_bag(bag: Path, duration: float) -> None:
-    from auv_sim_plant.offline import run_offline
-    from auv_sim_plant.offline_bag import write_offline_bag
-    from auv_sim_plant.scenario import SimConfig
+    from auv_bringup.offline import run_offline
+    from auv_bringup.offline_bag import write_offline_bag
+    from auv_bringup.scenario import SimConfig
     config = SimConfig(scenario='paper-circle', plant='paper', law='paper', gamma='paper',
                        alpha0=0.5, start='origin', duration=duration)
     write_offline_bag(config, run_offline(config), bag)
@@ -77,7 +77,7 @@ def offline_bag(bag: Path, duration: float) -> None:
 def dds_bag(bag: Path, duration: float, domain_id: int, summary: Path) -> dict:
     """Record the bag with auv-sim over DDS; its wall time and its summary step."""
     t = time.perf_counter()
-    proc = subprocess.run([sys.executable, '-m', 'auv_sim_plant.cli', *CASE1,
+    proc = subprocess.run([sys.executable, '-m', 'auv_bringup.cli', *CASE1,
                            '--duration', f'{duration}', '--transport', 'dds', '--clock',
                            'lockstep', '--bag', str(bag), '--summary', str(summary),
                            '--quiet'], env=dds_env(domain_id), capture_output=True,
@@ -118,7 +118,7 @@ def main(argv: list[str] | None = None) -> int:
                     print(f'bag analysis: {doc["dds"]["error"]}', flush=True)
                     return 1
             else:
-                doc['source'] = 'written from the offline run (auv_sim_plant.offline_bag)'
+                doc['source'] = 'written from the offline run (auv_bringup.offline_bag)'
                 offline_bag(bag, args.duration)
         else:
             doc['source'] = str(bag)

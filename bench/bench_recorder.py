@@ -38,11 +38,11 @@ from rclpy.duration import Duration
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Float64MultiArray
 
-from auv_common.ros import qos, topics
-from auv_adaptive_control.bag import BagReader
-from auv_common.ros.messages import alpha_hat_message
+from auv_bag import BagReader
+from auv_bringup.processes import parameters_yaml, ros_environment, start_node
 from auv_common.core.timebase import ns_to_stamp
-from auv_sim_plant.processes import parameters_yaml, ros_environment, start_node
+from auv_common.ros import qos, topics
+from auv_common.ros.messages import alpha_hat_message
 
 DOMAIN = 109                   # benchmarks use 100-109 (bench/common.py)
 NAMESPACE = 'auv'

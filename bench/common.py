@@ -20,12 +20,14 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Iterable, Sequence
 
+from auv_common.ros.ros_domain import BENCHMARK_DOMAINS
+
 BENCH = Path(__file__).resolve().parent
 REPO = BENCH.parent
 RESULTS = BENCH / 'results'
 PACKAGE_DIRS = [REPO / 'auv_common', REPO / 'auv_adaptive_control', REPO / 'auv_sim_plant',
-                REPO / 'auv_trajectory']
-DOMAIN_IDS = (*range(100, 110), *range(120, 130))
+                REPO / 'auv_trajectory', REPO / 'auv_bag', REPO / 'auv_bringup']
+DOMAIN_IDS = BENCHMARK_DOMAINS
 
 # Domain of each DDS part, so that a process left over by one part can never talk to the
 # next one (each part also stops its processes before it returns).
@@ -61,7 +63,7 @@ def check_domain(domain_id: int) -> int:
 def dds_env(domain_id: int) -> dict[str, str]:
     """The environment of a benchmark's own DDS processes (the ping-pongs): Fast DDS as
     configured by the caller's environment (the node processes also get the project's
-    profile, auv_sim_plant.processes.ros_environment; its heartbeat period does not enter
+    profile, auv_bringup.processes.ros_environment; its heartbeat period does not enter
     a ping-pong's round trip)."""
     env = dict(os.environ)
     env['ROS_DOMAIN_ID'] = str(check_domain(domain_id))

@@ -1,4 +1,4 @@
-"""The DDS run of the benchmarks: ``auv_sim_plant.dds_run.run_dds`` as it is (same
+"""The DDS run of the benchmarks: ``auv_bringup.dds_run.run_dds`` as it is (same
 parameters file, the plant's ``min_odom_subscribers=2``, same start and stop order), plus
 a sampler of CPU time and RSS of every node process, and the loop's timing read back
 from the bag.
@@ -48,12 +48,17 @@ def run_loop(config, bag: Path, *, domain_id: int, namespace: str = 'auv',
              cpus: dict[str, frozenset[int]] | None = None,
              rt_priority: int | None = None, batch: bool = False) -> LoopRun:
     """Run ``config`` (a SimConfig) over DDS, recording to ``bag`` (must not exist);
-    ``cpus``: node name -> CPUs (auv_sim_plant.processes.cpu_affinity); ``rt_priority``:
+    ``cpus``: node name -> CPUs (auv_bringup.processes.cpu_affinity); ``rt_priority``:
     SCHED_FIFO priority of plant and controller (processes.rt_priority); ``batch``:
     SCHED_BATCH for them instead (processes.loop_batch)."""
-    from auv_sim_plant.dds_run import default_timeout, run_metadata
-    from auv_sim_plant.processes import (LOOP_PAIR, parameters_yaml, ros_environment,
-                                         start_node, wait_any_exit)
+    from auv_bringup.dds_run import default_timeout, run_metadata
+    from auv_bringup.processes import (
+        LOOP_PAIR,
+        parameters_yaml,
+        ros_environment,
+        start_node,
+        wait_any_exit,
+    )
 
     check_domain(domain_id)
     node_params = config.node_parameters()
@@ -108,7 +113,7 @@ def _off_the_loop(cpus: dict[str, frozenset[int]],
                   tids: tuple[int | None, ...]) -> list[tuple[int, set[int]]]:
     """Move the threads ``tids`` of this process (0: the calling one) to the CPUs the
     loop pair is not pinned to, if there are any; (tid, the CPUs it had) of each moved."""
-    from auv_sim_plant.processes import LOOP_PAIR
+    from auv_bringup.processes import LOOP_PAIR
     loop = set().union(*(cpus[n] for n in LOOP_PAIR if n in cpus))
     if not loop or not hasattr(os, 'sched_setaffinity'):
         return []
@@ -138,7 +143,7 @@ def header_stamp_ns(data: bytes) -> int:
 
 def loop_timing(bag: Path, namespace: str = 'auv') -> dict[str, Any]:
     """Rate, on-time share, latency and transport times of the loop recorded in ``bag``."""
-    from auv_adaptive_control.bag.reader import BagReader, decode
+    from auv_bag.reader import BagReader, decode
     from auv_common.core.timebase import stamp_to_ns
 
     odom_topic, cmd_topic = f'/{namespace}/odom', f'/{namespace}/cmd_wrench'

@@ -13,10 +13,10 @@ import sys
 import tempfile
 from pathlib import Path
 
-from auv_adaptive_control.bag.analysis import RunData
-from auv_adaptive_control.bag.plots import figure_files, run_figures
-from auv_sim_plant.offline import run_offline
-from auv_sim_plant.scenario import SimConfig
+from auv_bag.analysis import RunData
+from auv_bag.plots import figure_files, run_figures
+from auv_bringup.offline import run_offline
+from auv_bringup.scenario import SimConfig
 
 ROOT = Path(__file__).resolve().parents[1]
 # (file in docs/figures, the run, which of its figures)

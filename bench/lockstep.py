@@ -20,7 +20,7 @@ from common import DOMAIN, RESULTS, loadavg, setup_paths, write_json
 
 setup_paths()
 
-from dds_loop import loop_timing, process_table, run_loop   # noqa: E402
+from dds_loop import loop_timing, process_table, run_loop  # noqa: E402
 
 CASE1_DURATION = 700.0
 CASE1_DT = 0.01
@@ -28,8 +28,8 @@ CASE1_DT = 0.01
 
 def bench_lockstep(duration: float, domain_id: int, label: str, affinity: str,
                    loop_reliability: str = 'reliable', priority: str = 'auto') -> dict:
-    from auv_sim_plant.processes import cpu_affinity, loop_batch, permitted_rt_priority
-    from auv_sim_plant.scenario import SimConfig
+    from auv_bringup.processes import cpu_affinity, loop_batch, permitted_rt_priority
+    from auv_bringup.scenario import SimConfig
     config = SimConfig(clock='lockstep', dt=CASE1_DT, duration=duration,   # Case 1 set-up
                        loop_reliability=loop_reliability)
     cpus = cpu_affinity(affinity, clock='lockstep')
@@ -122,7 +122,7 @@ def main(argv: list[str] | None = None) -> int:
     args = ap.parse_args(argv)
     if args.repeats < 1:
         ap.error(f'--repeats must be at least 1, got {args.repeats}')
-    from auv_sim_plant.cli import loop_reliability
+    from auv_bringup.cli import loop_reliability
     args.loop_reliability = loop_reliability(args.loop_reliability, 'lockstep')
     doc: dict = {}
     short: dict = {}

@@ -20,8 +20,17 @@ import sys
 import time
 from pathlib import Path
 
-from common import (DOMAIN, RESULTS, dds_env, proc_cpu_s, run_json_script, setup_paths,
-                    end_ping, spin_until, write_json)
+from common import (
+    DOMAIN,
+    RESULTS,
+    dds_env,
+    end_ping,
+    proc_cpu_s,
+    run_json_script,
+    setup_paths,
+    spin_until,
+    write_json,
+)
 
 setup_paths()
 

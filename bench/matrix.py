@@ -30,12 +30,12 @@ import numpy as np
 from common import write_between_markers
 
 from auv_adaptive_control.controller_config import CONTROLLER_PARAMETERS
+from auv_adaptive_control.laws.slotine_li import SLOTINE_LI_GAMMA_RECOMMENDED
+from auv_bringup.offline import SimulationDiverged, run_offline
+from auv_bringup.scenario import SimConfig
 from auv_common.core.frames import world_to_body
 from auv_common.core.metrics import summarize
-from auv_adaptive_control.slotine_li import SLOTINE_LI_GAMMA_RECOMMENDED
 from auv_sim_plant.config import PLANT_PARAMETERS, true_plant
-from auv_sim_plant.offline import SimulationDiverged, run_offline
-from auv_sim_plant.scenario import SimConfig
 
 RESULTS = Path('bench/results')
 LIMITS = [200.0, 200.0, 300.0, 50.0]       # surge, sway (N), heave (N), yaw (N m)

@@ -86,10 +86,10 @@ def lockstep_loop(calls: int, repeats: int) -> tuple[dict[str, float], dict, lis
 
     from auv_adaptive_control.controller_node import ControllerNode
     from auv_adaptive_control.supervisor import ACTIVE
+    from auv_bringup.scenario import SimConfig
     from auv_common.core.timebase import ns_to_stamp, stamp_to_ns
     from auv_common.ros.messages import odometry_fields, wrench_fields
     from auv_sim_plant.plant_node import PlantNode
-    from auv_sim_plant.scenario import SimConfig
     from auv_trajectory.trajectory_node import TrajectoryNode
 
     n = calls * repeats

@@ -1,10 +1,10 @@
 """Benchmark 3: the offline simulator (the three cores in one process, no DDS).
 
 One run: the paper's Case 1 (700 s at 0.01 s, 70,001 samples) with
-``auv_sim_plant.offline.run_offline``, end to end (set-up, the run, the RunLog): the
+``auv_bringup.offline.run_offline``, end to end (set-up, the run, the RunLog): the
 closed loop of auv_sim_plant/loop.py on floats, with the ControllerCore as the node runs
 it. Batch: N runs, the same loop on arrays stacked over runs
-(``auv_sim_plant.batch.run_batch``), split over worker processes (one numpy batch per
+(``auv_bringup.batch.run_batch``), split over worker processes (one numpy batch per
 worker): a sweep of alpha_hat(0) = alpha0 x alpha, alpha0 ~ U(0.25, 1.5), and a Monte
 Carlo over noise seeds (pose 1 cm / 2 mrad, twist 1 cm/s / 2 mrad/s). run-steps per
 second = N x samples per run / wall time from handing the configurations to the pool
@@ -34,8 +34,8 @@ NOISE = {'noise_pose_std': (0.01, 0.01, 0.01, 0.002),
 
 
 def _warm(_job: int) -> int:
-    from auv_sim_plant.batch import run_batch
-    from auv_sim_plant.scenario import SimConfig
+    from auv_bringup.batch import run_batch
+    from auv_bringup.scenario import SimConfig
     run_batch([SimConfig(duration=1.0)] * 2)     # imports and first-call costs, per worker
     time.sleep(0.05)            # so that every worker takes a share of the warm-up
     return os.getpid()
@@ -44,8 +44,8 @@ def _warm(_job: int) -> int:
 def run_chunk(kwargs_list: list[dict]) -> tuple[int, float, float, int]:
     """(run-steps, loop wall s, largest final position error, diverged runs) of one
     vectorised batch, built from SimConfig keyword arguments."""
-    from auv_sim_plant.batch import run_batch
-    from auv_sim_plant.scenario import SimConfig
+    from auv_bringup.batch import run_batch
+    from auv_bringup.scenario import SimConfig
     result = run_batch([SimConfig(**kw) for kw in kwargs_list])
     worst = max(max(s['final_abs_error'][a] for a in ('x', 'y', 'z'))
                 for s in result.summaries)
@@ -53,8 +53,8 @@ def run_chunk(kwargs_list: list[dict]) -> tuple[int, float, float, int]:
 
 
 def single(repeats: int) -> dict:
-    from auv_sim_plant.offline import run_offline
-    from auv_sim_plant.scenario import SimConfig
+    from auv_bringup.offline import run_offline
+    from auv_bringup.scenario import SimConfig
     out: dict = {'duration_s': CASE1_DURATION, 'dt_s': 0.01, 'repeats': repeats, 'engines': {}}
     for engine in ('offline',):          # one engine (the key keeps the results' layout)
         runs = []
@@ -115,7 +115,7 @@ def batch(sizes: list[int], run_duration: float, workers: int, seed: int,
     import numpy as np
     rng = np.random.default_rng(seed)
     out = {'run_duration_s': run_duration, 'dt_s': 0.01, 'workers': workers, 'seed': seed,
-           'engine': 'auv_sim_plant.batch.run_batch (the offline loop on numpy arrays '
+           'engine': 'auv_bringup.batch.run_batch (the offline loop on numpy arrays '
                      'stacked over runs), one batch per worker process',
            'experiments': {'sweep': 'alpha0 ~ U(0.25, 1.5); paper-circle, paper plant and law',
                            'monte-carlo': 'noise seeds; pose 1 cm / 2 mrad, twist 1 cm/s / '

@@ -14,9 +14,9 @@ import sys
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
+from auv_bringup.offline import run_offline
+from auv_bringup.scenario import SimConfig
 from auv_common.core.metrics import summarize
-from auv_sim_plant.offline import run_offline
-from auv_sim_plant.scenario import SimConfig
 
 README_START, README_END = '<!-- paper-table: make paper-table -->', '<!-- /paper-table -->'
 CASES = [(scenario, duration, plant, gamma)

@@ -24,8 +24,18 @@ import sys
 import time
 from pathlib import Path
 
-from common import (DOMAIN, RESULTS, dds_env, percentiles, proc_cpu_s, run_json_script,
-                    end_ping, setup_paths, spin_until, write_json)
+from common import (
+    DOMAIN,
+    RESULTS,
+    dds_env,
+    end_ping,
+    percentiles,
+    proc_cpu_s,
+    run_json_script,
+    setup_paths,
+    spin_until,
+    write_json,
+)
 
 setup_paths()
 
@@ -99,9 +109,9 @@ def ping_main(args) -> int:
     from nav_msgs.msg import Odometry
     from rclpy.node import Node
 
+    from auv_common.core.timebase import stamp_to_ns
     from auv_common.ros import qos
     from auv_common.ros.messages import fill_odometry
-    from auv_common.core.timebase import stamp_to_ns
 
     t_start = time.monotonic()
     deadline = t_start + args.timeout

@@ -26,10 +26,10 @@ from concurrent.futures import ProcessPoolExecutor
 
 from common import table_command
 
+from auv_bringup.offline import SimulationDiverged, run_offline
+from auv_bringup.scenario import SimConfig
 from auv_common.core.metrics import summarize
 from auv_common.ros.ros_domain import resolve_domain_id
-from auv_sim_plant.offline import SimulationDiverged, run_offline
-from auv_sim_plant.scenario import SimConfig
 
 RATES = (100.0, 50.0, 20.0, 10.0, 5.0, 2.0, 1.0)
 LAWS = ('paper', 'slotine-li')
@@ -111,8 +111,8 @@ def _control(rate: float) -> str:
 
 def dds_rows(duration: float, domain: int) -> list[dict]:
     """The DDS runs: Slotine-Li, gains auto, 5 Hz odometry 100 ms late, real time."""
-    from auv_sim_plant.dds_run import run_dds
-    from auv_sim_plant.processes import permitted_rt_priority
+    from auv_bringup.dds_run import run_dds
+    from auv_bringup.processes import permitted_rt_priority
     priority, _ = permitted_rt_priority('auto', 'realtime')
     rows = []
     for control, adaptation in DDS_RUNS:

@@ -25,7 +25,7 @@ from common import DOMAIN, RESULTS, loadavg, setup_paths, write_json
 
 setup_paths()
 
-from dds_loop import loop_timing, process_table, run_loop   # noqa: E402
+from dds_loop import loop_timing, process_table, run_loop  # noqa: E402
 
 
 def dt_of(rate_hz: int) -> float:
@@ -39,8 +39,8 @@ def dt_of(rate_hz: int) -> float:
 def bench_rate(rate_hz: int, duration: float, domain_id: int, executor: str,
                loop_reliability: str = 'reliable', affinity: str = 'auto',
                priority: str = 'auto') -> dict:
-    from auv_sim_plant.processes import cpu_affinity, permitted_rt_priority
-    from auv_sim_plant.scenario import SimConfig
+    from auv_bringup.processes import cpu_affinity, permitted_rt_priority
+    from auv_bringup.scenario import SimConfig
     cpus = cpu_affinity(affinity, clock='realtime')
     fifo, refusal = permitted_rt_priority(priority)      # as auv-sim --rt-priority decides
     dt = dt_of(rate_hz)

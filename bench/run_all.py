@@ -24,8 +24,17 @@ import time
 from pathlib import Path
 from typing import Any
 
-from common import (BENCH, DOMAIN, RESULTS, loadavg, machine_info, run_json_script,
-                    setup_paths, stop_pid, write_json)
+from common import (
+    BENCH,
+    DOMAIN,
+    RESULTS,
+    loadavg,
+    machine_info,
+    run_json_script,
+    setup_paths,
+    stop_pid,
+    write_json,
+)
 
 setup_paths()
 
@@ -170,6 +179,7 @@ def targets(res: dict) -> list[dict[str, Any]]:
     cpu = get(r500, 'cpu_cores_total')
     add('real time 500 Hz: total CPU under one core', f(cpu, '.2f', ' cores'),
         None if cpu is None else cpu < 1.0)
+
     def median_note(runs: list | None, fmt: str) -> str:
         return (f'median of {len(runs)} ({", ".join(f(v, fmt) for v in runs)})'
                 if runs and len(runs) > 1 else '')

@@ -12,10 +12,10 @@ from concurrent.futures import ProcessPoolExecutor
 
 from common import table_command
 
+from auv_bringup.offline import SimulationDiverged, run_offline
+from auv_bringup.scenario import SimConfig
 from auv_common.core.frames import wrap_angle
 from auv_common.core.metrics import summarize
-from auv_sim_plant.offline import SimulationDiverged, run_offline
-from auv_sim_plant.scenario import SimConfig
 
 # (plant, vehicle, thrusters, start)
 SETUPS = (('paper', 'paper', 'none', 'origin'), ('body', 'paper', 'none', 'origin'),

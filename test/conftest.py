@@ -1,17 +1,5 @@
-"""System-test fixtures: each DDS test gets its own ROS_DOMAIN_ID, LOCALHOST discovery."""
-import itertools
-import os
-import sys
+"""Fixtures of the system tests: the project's shared test support (each DDS test gets its
+own ROS_DOMAIN_ID, LOCALHOST discovery)."""
+from auv_common.testing import domain_id, ros_context, ros_test_environment  # noqa: F401
 
-import pytest
-
-os.environ.setdefault('AMENT_PREFIX_PATH', sys.prefix)
-os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
-
-# 60-89 are the system tests' domains (in-process node tests use 31, recorder tests 51-59)
-_domains = itertools.count(60)
-
-
-@pytest.fixture
-def domain_id():
-    return next(_domains)
+ros_test_environment()

@@ -1,22 +1,25 @@
-"""Waiting on node processes in system tests: one helper for every test file."""
-import time
+"""Waiting on node processes in system tests: the shared wait (auv_common.testing) that
+also fails at once, with every process's log tail, when one of them exits."""
 from typing import Callable
 
-from auv_sim_plant.processes import NodeProcess
+from auv_bringup.processes import NodeProcess
+from auv_common import testing
 
 
 def wait_until(predicate: Callable[[], bool], timeout: float, what: str,
                procs: dict[str, NodeProcess]) -> None:
     """Poll ``predicate``; fail with every process's log tail if one of ``procs`` exits or
     ``timeout`` s pass first."""
-    deadline = time.monotonic() + timeout
-    while not predicate():
+    def logs() -> str:
+        return '\n'.join(f'--- {n}\n{p.log_tail()}' for n, p in procs.items())
+
+    def ready() -> bool:
         dead = {n: p.poll() for n, p in procs.items() if p.poll() is not None}
-        if dead or time.monotonic() > deadline:
-            logs = '\n'.join(f'--- {n}\n{p.log_tail()}' for n, p in procs.items())
-            raise AssertionError(f'{"exited: " + str(dead) if dead else "timed out"} '
-                                 f'waiting for {what}\n{logs}')
-        time.sleep(0.05)
+        if dead:
+            raise AssertionError(f'exited: {dead} waiting for {what}\n{logs()}')
+        return predicate()
+
+    testing.wait_until(ready, timeout, what, detail=logs)
 
 
 def started_threads(proc: NodeProcess, timeout: float = 20.0) -> list[int]:

@@ -22,17 +22,22 @@ from geometry_msgs.msg import Transform, Twist, WrenchStamped
 from lifecycle_msgs.msg import Transition
 from lifecycle_msgs.srv import ChangeState, GetState
 from nav_msgs.msg import Odometry
+from process_waits import wait_until
 from rclpy.parameter import Parameter, parameter_value_to_python
 from rclpy.parameter_client import AsyncParameterClient
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from std_srvs.srv import Trigger
 from trajectory_msgs.msg import MultiDOFJointTrajectory, MultiDOFJointTrajectoryPoint
-
-from auv_sim_plant.processes import (NodeProcess, parameters_yaml, permitted_rt_priority,
-                                     ros_environment, start_node)
-from process_waits import wait_until
-from spun_node import SpunNode
 from vehicle_emulator import VehicleEmulator
+
+from auv_bringup.processes import (
+    NodeProcess,
+    parameters_yaml,
+    permitted_rt_priority,
+    ros_environment,
+    start_node,
+)
+from auv_common.testing import SpunNode
 
 MAX_GAP_S = 0.6           # the longest silence allowed on cmd_wrench once the loop runs
 SAFE_RATE_HZ = 10.0       # the least rate of the safe output
@@ -217,7 +222,6 @@ class Observer(SpunNode):
             raise AssertionError('the controller\'s parameter services are not available')
         future = self._params.set_parameters([Parameter(name, value=value)])
         return self._result(future, 'set_parameters', WAIT_S).results[0]
-
 
 
 # --- the node processes -------------------------------------------------------------

@@ -18,13 +18,13 @@ from pathlib import Path
 
 import pytest
 
+from auv_bringup.dds_run import run_dds
+from auv_bringup.offline import run_offline
+from auv_bringup.scenario import SimConfig
 from auv_common.core.metrics import max_abs_difference, summarize
-from auv_sim_plant.dds_run import run_dds
-from auv_sim_plant.offline import run_offline
-from auv_sim_plant.scenario import SimConfig
 
 pytestmark = pytest.mark.dds
-AUV_SIM = [sys.executable, '-m', 'auv_sim_plant.cli']
+AUV_SIM = [sys.executable, '-m', 'auv_bringup.cli']
 LONG_RUN = ['--transport', 'dds', '--duration', '600', '--quiet']   # stopped long before
 
 
@@ -110,7 +110,7 @@ def test_sigkill_of_auv_sim_takes_its_nodes_and_temp_dir(tmp_path: Path) -> None
 _PARENT = """
 import sys, time
 from pathlib import Path
-from auv_sim_plant.processes import parameters_yaml, ros_environment, start_node
+from auv_bringup.processes import parameters_yaml, ros_environment, start_node
 tmp = Path(sys.argv[1])
 (tmp / 'params.yaml').write_text(parameters_yaml({'controller': {}}))
 env = ros_environment(int(sys.argv[2]))
@@ -235,7 +235,7 @@ def test_every_law_over_dds_is_analysed_as_offline(tmp_path: Path, law: str,
     offline.pop('run')
     assert dds['tau_frame'] == offline['tau_frame']
     assert max_abs_difference(dds, offline) <= 1e-9
-    analysed = subprocess.run([sys.executable, '-m', 'auv_adaptive_control.bag.cli', 'analyze',
+    analysed = subprocess.run([sys.executable, '-m', 'auv_bag.cli', 'analyze',
                                str(tmp_path / 'bag'), '--json', '--quiet'],
                               capture_output=True, text=True, timeout=120)
     assert analysed.returncode == 0, analysed.stderr

@@ -17,16 +17,16 @@ from typing import Callable, Iterator
 
 import pytest
 import yaml
+from bag_readers import counts_mcap, counts_rosbags
 from mcap.records import Message
 from mcap.stream_reader import StreamReader
-
-from auv_adaptive_control.bag import BagError, BagReader
-from auv_adaptive_control.bag.cli import main as bag_cli
-from auv_sim_plant.dds_run import run_metadata
-from auv_sim_plant.processes import NodeProcess, parameters_yaml, ros_environment, start_node
-from auv_sim_plant.scenario import SimConfig
-from bag_readers import counts_mcap, counts_rosbags
 from process_waits import wait_until
+
+from auv_bag import BagError, BagReader
+from auv_bag.cli import main as bag_cli
+from auv_bringup.dds_run import run_metadata
+from auv_bringup.processes import NodeProcess, parameters_yaml, ros_environment, start_node
+from auv_bringup.scenario import SimConfig
 
 pytestmark = pytest.mark.dds
 

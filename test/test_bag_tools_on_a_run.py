@@ -17,12 +17,12 @@ os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
 import numpy as np
 import pytest
 
-from auv_adaptive_control.bag.analysis import run_data_from_bag, run_log_from_bag
-from auv_adaptive_control.bag.cli import main as cli_main
+from auv_bag.analysis import run_data_from_bag, run_log_from_bag
+from auv_bag.cli import main as cli_main
+from auv_bringup.dds_run import run_dds
+from auv_bringup.offline import run_offline
+from auv_bringup.scenario import SimConfig
 from auv_common.core.metrics import max_abs_difference, summarize
-from auv_sim_plant.dds_run import run_dds
-from auv_sim_plant.offline import run_offline
-from auv_sim_plant.scenario import SimConfig
 
 LOCKSTEP_DOMAIN = 94
 PAPER_FIGURES = ['estimates.png', 'fig03_path.png', 'fig04_positions.png',
@@ -112,7 +112,7 @@ def test_analyze_without_matplotlib_prints_numbers_and_the_hint(
     assert cli_main(['analyze', str(lockstep[1]), '--plots', str(plots), '--quiet']) == 0
     out, err = capsys.readouterr()
     assert 'final |error|' in out
-    assert "pip install 'auv_adaptive_control[plots]'" in err
+    assert "pip install 'auv_bag[plots]'" in err
     assert not plots.exists() or not any(plots.iterdir())
 
 

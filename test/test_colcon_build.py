@@ -1,4 +1,4 @@
-"""`colcon build` of the four packages in a fresh workspace installs what `ros2 run` and
+"""`colcon build` of the six packages in a fresh workspace installs what `ros2 run` and
 `ros2 launch` look for (colcon and colcon-ros come from PyPI); and each package builds
 alone, in a workspace holding only it and the project packages its package.xml declares,
 and every one of its modules imports there with every other project package hidden."""
@@ -11,15 +11,19 @@ from pathlib import Path
 
 import pytest
 
-pytestmark = pytest.mark.slow      # five colcon builds in fresh workspaces
+pytestmark = pytest.mark.slow      # seven colcon builds in fresh workspaces
 REPO = Path(__file__).resolve().parents[1]
-PACKAGES = ('auv_common', 'auv_adaptive_control', 'auv_sim_plant', 'auv_trajectory')
+PACKAGES = ('auv_common', 'auv_adaptive_control', 'auv_sim_plant', 'auv_trajectory', 'auv_bag',
+            'auv_bringup')
 EXECUTABLES = {'auv_common': (),
-               'auv_adaptive_control': ('controller_node', 'recorder_node', 'allocator_node'),
-               'auv_sim_plant': ('plant_node', 'auv-sim'),
-               'auv_trajectory': ('trajectory_node',)}
-LAUNCH_FILES = {'auv_adaptive_control': ('controller_launch.py',),
-                'auv_sim_plant': ('sim_launch.py', 'vehicle_launch.py')}
+               'auv_adaptive_control': ('controller_node', 'allocator_node'),
+               'auv_sim_plant': ('plant_node',),
+               'auv_trajectory': ('trajectory_node',),
+               'auv_bag': ('recorder_node', 'auv-bag'),
+               'auv_bringup': ('auv-sim',)}
+LAUNCH_FILES = {'auv_bringup': ('sim_launch.py', 'vehicle_launch.py', 'controller_launch.py')}
+# packages without a config/ of their own (their nodes' parameters come from the launch)
+NO_CONFIG = ('auv_bag', 'auv_bringup')
 COLCON = Path(sys.executable).parent / 'colcon'
 
 
@@ -65,7 +69,7 @@ def test_colcon_orders_the_packages_by_their_dependencies(colcon_install):
         assert all(order.index(dep) < order.index(pkg) for dep in _declared(pkg)), order
         assert (colcon_install / pkg / 'share' / 'ament_index' / 'resource_index' /
                 'packages' / pkg).exists()
-    assert order[0] == 'auv_common' and order[-1] == 'auv_sim_plant'
+    assert order[0] == 'auv_common' and order[-1] == 'auv_bringup'
 
 
 @pytest.mark.parametrize('pkg', PACKAGES)
@@ -74,7 +78,8 @@ def test_executables_config_and_launch_installed_where_ros2_finds_them(colcon_in
     for exe in EXECUTABLES[pkg]:
         path = prefix / 'lib' / pkg / exe
         assert path.is_file() and os.access(path, os.X_OK), path
-    assert list((prefix / 'share' / pkg / 'config').rglob('*.yaml'))
+    if pkg not in NO_CONFIG:
+        assert list((prefix / 'share' / pkg / 'config').rglob('*.yaml'))
     assert (prefix / 'share' / pkg / 'package.xml').exists()
     for name in LAUNCH_FILES.get(pkg, ()):
         assert (prefix / 'share' / pkg / 'launch' / name).exists()

@@ -8,10 +8,16 @@ import time
 
 import numpy as np
 import pytest
-
 from process_waits import wait_until
-from safety_harness import (START_POSE, WAIT_S, ReferenceSource, limits_of, reference_point,
-                            running, safe_run)
+from safety_harness import (
+    START_POSE,
+    WAIT_S,
+    ReferenceSource,
+    limits_of,
+    reference_point,
+    running,
+    safe_run,
+)
 from vehicle_emulator import VehicleEmulator, VehicleState
 
 pytestmark = [pytest.mark.dds, pytest.mark.slow]

@@ -15,16 +15,16 @@ import pytest
 from diagnostic_msgs.msg import DiagnosticStatus
 from lifecycle_msgs.msg import Transition
 from lifecycle_msgs.srv import ChangeState, GetState
+from process_waits import wait_until
 from rcl_interfaces.srv import SetParameters
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from std_msgs.msg import Bool
 from std_srvs.srv import Trigger
-
-from auv_common.ros import qos
-from auv_sim_plant.processes import parameters_yaml, ros_environment, start_node
-from process_waits import wait_until
 from test_fault_injection import Observer
+
+from auv_bringup.processes import parameters_yaml, ros_environment, start_node
+from auv_common.ros import qos
 
 pytestmark = pytest.mark.dds
 

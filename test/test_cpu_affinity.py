@@ -5,7 +5,7 @@ import os
 import pytest
 from process_waits import started_threads
 
-from auv_sim_plant.processes import cpu_affinity, ros_environment, start_node
+from auv_bringup.processes import cpu_affinity, ros_environment, start_node
 
 pytestmark = pytest.mark.skipif(not hasattr(os, 'sched_getaffinity'),
                                 reason='CPU affinity is Linux only')
@@ -39,7 +39,7 @@ def test_explicit_spec_and_its_refusals():
 
 
 def test_cli_refuses_a_bad_spec_before_starting_anything(capsys):
-    from auv_sim_plant.cli import main
+    from auv_bringup.cli import main
     with pytest.raises(SystemExit) as exc:
         main(['--transport', 'dds', '--duration', '1', '--no-bag',
               '--cpu-affinity', 'plant=999'])

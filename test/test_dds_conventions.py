@@ -6,9 +6,9 @@ import itertools
 import numpy as np
 import pytest
 
-from auv_adaptive_control.bag.reader import BagReader
-from auv_sim_plant.dds_run import run_dds
-from auv_sim_plant.scenario import SimConfig
+from auv_bag.reader import BagReader
+from auv_bringup.dds_run import run_dds
+from auv_bringup.scenario import SimConfig
 
 pytestmark = pytest.mark.dds
 _domains = itertools.count(85)          # 85-87: this file's own domains
@@ -26,7 +26,7 @@ def test_ned_and_enu_odometry_give_the_same_physical_run(tmp_path):
         runs[convention] = result.log
         with BagReader(bag) as reader:        # what went over the wire
             frames_seen = set()
-            from auv_adaptive_control.bag.reader import decode
+            from auv_bag.reader import decode
             for m in reader.messages():
                 if m.topic.endswith('/odom') or m.topic.endswith('/cmd_wrench'):
                     msg = decode(m.type_name, m.data)

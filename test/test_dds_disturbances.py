@@ -8,9 +8,9 @@ import itertools
 import numpy as np
 import pytest
 
-from auv_sim_plant.dds_run import run_dds
-from auv_sim_plant.offline import run_offline
-from auv_sim_plant.scenario import SimConfig
+from auv_bringup.dds_run import run_dds
+from auv_bringup.offline import run_offline
+from auv_bringup.scenario import SimConfig
 
 pytestmark = pytest.mark.dds
 

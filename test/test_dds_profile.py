@@ -10,8 +10,8 @@ import xml.etree.ElementTree as ET
 
 import pytest
 
+from auv_bringup.processes import ros_environment
 from auv_common.ros.dds_profile import PROFILES_ENV, PROFILES_FILE, with_profile
-from auv_sim_plant.processes import ros_environment
 
 pytestmark = pytest.mark.dds
 

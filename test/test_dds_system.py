@@ -10,10 +10,10 @@ import sys
 import numpy as np
 import pytest
 
+from auv_bringup.dds_run import run_dds
+from auv_bringup.offline import run_offline
+from auv_bringup.scenario import SimConfig
 from auv_common.core.metrics import max_abs_difference, summarize
-from auv_sim_plant.dds_run import run_dds
-from auv_sim_plant.offline import run_offline
-from auv_sim_plant.scenario import SimConfig
 
 pytestmark = pytest.mark.dds
 
@@ -46,7 +46,7 @@ def test_lockstep_dds_run_equals_offline_and_converges(tmp_path, domain_id, plan
 def test_auv_sim_cli_over_dds_prints_and_writes_the_summary(tmp_path, domain_id):
     out = tmp_path / 'summary.json'
     proc = subprocess.run(
-        [sys.executable, '-m', 'auv_sim_plant.cli', '--scenario', 'paper-spiral',
+        [sys.executable, '-m', 'auv_bringup.cli', '--scenario', 'paper-spiral',
          '--plant', 'paper', '--law', 'paper', '--gamma', 'recommended', '--alpha0', '0.5',
          '--start', 'reference', '--duration', '3', '--transport', 'dds', '--clock',
          'lockstep', '--bag', str(tmp_path / 'bag'), '--summary', str(out),
@@ -99,9 +99,9 @@ def test_lockstep_body6_at_a_sensor_rate_equals_offline(tmp_path, domain_id):
     """The 6-DOF plant with odometry at 20 Hz, 50 ms late: each published sample is the
     offline run's measurement of that step, its command the one offline applies once the
     sample has arrived, to 1e-9; the odometry carries the vehicle's roll and pitch."""
-    from auv_adaptive_control.bag.reader import BagReader
+    from auv_bag.reader import BagReader
+    from auv_bringup.dds_run import published_sample_steps
     from auv_common.ros.messages import odometry_fields
-    from auv_sim_plant.dds_run import published_sample_steps
 
     cfg = SimConfig(scenario='paper-circle', plant='body6', law='slotine-li', start='origin',
                     duration=4.0, odom_rate=20.0, odom_delay=0.05)
@@ -156,9 +156,9 @@ def test_lockstep_with_thrusters_equals_offline(tmp_path, domain_id, kw):
     """--thrusters in lockstep: the plant allocates each stamped command (no allocator
     node) and answers it on cmd_wrench/achievable before the next state, so the
     controller's anti-windup sees what the offline run feeds it: the same run to 1e-9."""
-    from auv_adaptive_control.bag.reader import BagReader
+    from auv_bag.reader import BagReader
+    from auv_bringup.dds_run import published_sample_steps
     from auv_common.ros.messages import wrench_fields
-    from auv_sim_plant.dds_run import published_sample_steps
 
     cfg = SimConfig(scenario='paper-circle', start='origin', duration=4.0, **kw)
     assert cfg.node_parameters()['plant']['thrusters'] == kw['thrusters']

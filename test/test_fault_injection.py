@@ -27,22 +27,22 @@ import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import PoseStamped, WrenchStamped
 from nav_msgs.msg import Odometry
+from process_waits import wait_until
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter
 from rclpy.serialization import serialize_message
 
+from auv_bag import BagReader
+from auv_bag.reader import decode
+from auv_bringup.dds_run import run_metadata
+from auv_bringup.processes import NodeProcess, parameters_yaml, ros_environment, start_node
+from auv_bringup.scenario import SimConfig
 from auv_common.core import frames
-from auv_common.ros import qos
-from auv_adaptive_control.bag import BagReader
-from auv_adaptive_control.bag.reader import decode
-from auv_common.ros.messages import wrench_vector
 from auv_common.core.timebase import stamp_to_ns
-from auv_sim_plant.dds_run import run_metadata
-from auv_sim_plant.processes import NodeProcess, parameters_yaml, ros_environment, start_node
-from auv_sim_plant.scenario import SimConfig
+from auv_common.ros import qos
+from auv_common.ros.messages import wrench_vector
+from auv_common.testing import SpunNode
 from auv_trajectory.trajectories import make_trajectory, sample
-from process_waits import wait_until
-from spun_node import SpunNode
 
 pytestmark = pytest.mark.dds
 
@@ -95,7 +95,6 @@ class Observer(SpunNode):
     def snapshot(self):
         with self._lock:
             return list(self.cmds), list(self.odoms), list(self.diags)
-
 
 
 class Loop:
@@ -263,6 +262,7 @@ def test_trajectory_stopped_watchdog_acts_restarted_resumes_smoothly(loop_on):
                            and s.message.startswith('ACTIVE')
                            for w, s in obs.snapshot()[2]), 10,
                'the watchdog to clear on /diagnostics', loop.procs)
+
     def pose_after_restart() -> bool:       # the observer's own discovery can lag
         with obs._lock:
             return any(w > t_restart for w, _, _ in obs.ref_poses)
@@ -435,7 +435,7 @@ def test_realtime_plant_starts_its_clock_with_the_first_command(ctx118):
 
 def test_controller_and_recorder_refuse_invalid_run_time_values(ctx118, tmp_path):
     from auv_adaptive_control.controller_node import ControllerNode
-    from auv_adaptive_control.recorder_node import RecorderNode
+    from auv_bag.recorder_node import RecorderNode
     ctrl = ControllerNode(context=ctx118)
     try:
         old = ctrl.config
@@ -459,7 +459,7 @@ def test_controller_and_recorder_refuse_invalid_run_time_values(ctx118, tmp_path
 def test_plant_and_recorder_subscriptions_follow_loop_reliability(ctx118, tmp_path):
     from rclpy.qos import ReliabilityPolicy
 
-    from auv_adaptive_control.recorder_node import RecorderNode
+    from auv_bag.recorder_node import RecorderNode
     from auv_sim_plant.plant_node import PlantNode
     best_effort = Parameter('loop_reliability', value='best_effort')
     plant = PlantNode(context=ctx118, parameter_overrides=[best_effort])

@@ -10,8 +10,8 @@ from pathlib import Path
 
 import pytest
 
-from auv_common.ros import topics
 from auv_adaptive_control.allocator_node import ACHIEVABLE, NORMALIZED, SETPOINTS
+from auv_common.ros import topics
 
 LAYOUT = Path(__file__).resolve().parents[1] / 'docs' / 'foxglove' / 'auv_layout.json'
 PANEL_ID = re.compile(r'^[A-Za-z0-9]+![A-Za-z0-9]+$')

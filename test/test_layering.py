@@ -3,13 +3,12 @@ module are parsed, nothing is imported).
 
     auv_common.core      pure numpy: imports no ROS at all and nothing above it
     auv_common.ros       the ROS 2 glue over the core
-    auv_trajectory, auv_adaptive_control, the plant of auv_sim_plant
+    auv_trajectory, auv_adaptive_control, auv_sim_plant, auv_bag
                          leaves: each imports auv_common and itself only
-    the system runner of auv_sim_plant (RUNNER_MODULES)
-                         on top: may import every package
+    auv_bringup          on top: launch files, profiles, the runner; may import every package
 
 A package's own tests (``<package>/test``) stand in its layer: they import what the
-package may import (those of auv_sim_plant, the top package, anything), so that each
+package may import (those of auv_bringup, the top package, anything), so that each
 package's tests run with only its declared dependencies installed. Each package's
 package.xml declares every project package its modules and tests import, and the pure
 core imports without rclpy in a fresh interpreter (checked by blocking rclpy).
@@ -25,11 +24,10 @@ from pathlib import Path
 import pytest
 
 REPO = Path(__file__).resolve().parents[1]
-PROJECT = ('auv_common', 'auv_adaptive_control', 'auv_trajectory', 'auv_sim_plant')
-# auv_sim_plant's modules that start or run the whole system (auv-sim, the offline and
-# batch simulators, launch support): the only modules allowed to import the node packages
-RUNNER_MODULES = frozenset({'cli', 'offline', 'batch', 'dds_run', 'offline_bag', 'scenario',
-                            'processes', 'progress', 'write_config', 'held_log'})
+PROJECT = ('auv_common', 'auv_adaptive_control', 'auv_trajectory', 'auv_sim_plant', 'auv_bag',
+           'auv_bringup')
+LEAVES = ('auv_adaptive_control', 'auv_trajectory', 'auv_sim_plant', 'auv_bag')
+TOP = 'auv_bringup'
 ROS_ROOTS = ('rclpy', 'rosidl', 'launch', 'launch_ros', 'ament_index_python', 'rcl_interfaces',
              'builtin_interfaces', 'rosgraph_msgs')
 
@@ -43,10 +41,9 @@ def _modules(package: str) -> list[tuple[str, Path]]:
         if parts[-1] == '__init__':
             parts = parts[:-1]
         out.append(('.'.join(parts), path))
-    # launch files belong to their package's layer (auv_sim_plant's: the runner's)
+    # launch files belong to their package's layer
     for path in sorted((REPO / package / 'launch').glob('*.py')):
-        layer = 'cli' if package == 'auv_sim_plant' else 'launch'
-        out.append((f'{package}.{layer}', path))
+        out.append((f'{package}.launch', path))
     return out
 
 
@@ -80,9 +77,6 @@ def _layer(module: str) -> str:
     parts = module.split('.')
     if parts[0] == 'auv_common':
         return 'core' if parts[1:2] == ['core'] else 'common'
-    if parts[0] == 'auv_sim_plant' and len(parts) > 1 and (parts[1] in RUNNER_MODULES
-                                                          or parts[1] == 'test'):
-        return 'runner'
     return parts[0]
 
 
@@ -90,15 +84,15 @@ def _allowed(layer: str, target: str) -> bool:
     root = target.split('.')[0]
     if root not in PROJECT:
         return True
-    if layer == 'runner':
+    if layer == TOP:
         return True
     target_layer = _layer(target)
     if layer == 'core':
         return target_layer == 'core' or target in ('auv_common',)
     if layer == 'common':
         return root == 'auv_common'
-    # a leaf: the common layer and its own package (the plant: not the runner)
-    return root == 'auv_common' or (root == layer and target_layer != 'runner')
+    # a leaf: the common layer and its own package
+    return root == 'auv_common' or root == layer
 
 
 ALL_MODULES = [(pkg, m, p) for pkg in PROJECT for m, p in _modules(pkg)]
@@ -109,7 +103,6 @@ def test_the_packages_hold_modules() -> None:
     # the parse below must see something: a moved or renamed tree fails here
     counts = {pkg: sum(1 for p, *_ in ALL_MODULES if p == pkg) for pkg in PROJECT}
     assert all(n >= 3 for n in counts.values()), counts
-    assert RUNNER_MODULES <= {m.split('.')[-1] for p, m, _ in ALL_MODULES if p == 'auv_sim_plant'}
     tests = {pkg: sum(1 for p, *_ in TEST_MODULES if p == pkg) for pkg in PROJECT}
     assert all(n >= 3 for n in tests.values()), tests
 
@@ -160,7 +153,7 @@ def test_package_xml_declares_every_project_package_imported(package: str) -> No
 
 @pytest.mark.parametrize('package', PROJECT)
 def test_package_xml_declares_nothing_above_it(package: str) -> None:
-    order = {'auv_common': 0, 'auv_adaptive_control': 1, 'auv_trajectory': 1, 'auv_sim_plant': 2}
+    order = {'auv_common': 0, **dict.fromkeys(LEAVES, 1), TOP: 2}
     above = sorted(d for d in _declared(package) if d in order and d != package
                    and order[d] >= order[package])
     assert not above, f'{package} declares {above}: a dependency up or sideways'
@@ -183,3 +176,61 @@ def test_the_core_imports_without_rclpy_in_a_fresh_interpreter() -> None:
                          timeout=120)
     assert out.returncode == 0, out.stderr
     assert int(out.stdout) >= len(core)
+
+
+def _module_graph() -> dict[str, set[str]]:
+    """Project module -> the project modules it imports, function-local imports included
+    (``from pkg import name`` counts as an import of ``pkg.name`` only where that is a
+    module)."""
+    modules = {m for _, m, _ in ALL_MODULES if not m.endswith('.launch')}
+    graph: dict[str, set[str]] = {}
+    for _, module, path in ALL_MODULES:
+        if module in modules:
+            graph[module] = {t for t in _imports(module, path) if t in modules and t != module}
+    return graph
+
+
+def _cycles(graph: dict[str, set[str]]) -> list[list[str]]:
+    """The strongly connected components of more than one module (Tarjan)."""
+    index: dict[str, int] = {}
+    low: dict[str, int] = {}
+    stack: list[str] = []
+    on_stack: set[str] = set()
+    found: list[list[str]] = []
+
+    def visit(v: str) -> None:
+        index[v] = low[v] = len(index)
+        stack.append(v)
+        on_stack.add(v)
+        for w in graph[v]:
+            if w not in index:
+                visit(w)
+                low[v] = min(low[v], low[w])
+            elif w in on_stack:
+                low[v] = min(low[v], index[w])
+        if low[v] == index[v]:
+            component = []
+            while True:
+                w = stack.pop()
+                on_stack.discard(w)
+                component.append(w)
+                if w == v:
+                    break
+            if len(component) > 1:
+                found.append(sorted(component))
+
+    for v in sorted(graph):
+        if v not in index:
+            visit(v)
+    return found
+
+
+def test_no_module_imports_itself_through_others() -> None:
+    # a package's __init__ importing its own modules is a face, not a cycle: leave it out
+    graph = {m: {t for t in ts if not m.startswith(t + '.')} for m, ts in _module_graph().items()}
+    assert len(graph) > 50
+    assert not _cycles(graph), f'import cycles: {_cycles(graph)}'
+
+
+def test_the_cycle_check_finds_a_cycle() -> None:
+    assert _cycles({'a': {'b'}, 'b': {'c'}, 'c': {'a'}, 'd': {'a'}}) == [['a', 'b', 'c']]

@@ -13,13 +13,15 @@ import pytest
 import yaml
 from ament_index_python.packages import get_package_prefix, get_package_share_directory
 
+from auv_bringup.write_config import FILES as CONFIG_FILES
 from auv_common.core.parameters import to_yaml
-from auv_sim_plant.write_config import FILES as CONFIG_FILES
 
 REPO = Path(__file__).resolve().parents[1]
+OWN_PACKAGES = {'auv_common', 'auv_adaptive_control', 'auv_sim_plant', 'auv_trajectory', 'auv_bag',
+                'auv_bringup'}
 EXECUTABLES = [('auv_trajectory', 'trajectory_node'), ('auv_sim_plant', 'plant_node'),
                ('auv_adaptive_control', 'controller_node'),
-               ('auv_adaptive_control', 'recorder_node'),
+               ('auv_bag', 'recorder_node'),
                ('auv_adaptive_control', 'allocator_node')]
 # (package, file, spec) of every config YAML, from the list `make config` writes
 SPECS = [(path.split('/')[0], path.rsplit('/', 1)[1], spec) for spec, path in CONFIG_FILES]
@@ -136,21 +138,20 @@ def _launch_text(package: str, name: str) -> str:
 
 
 def test_launch_file_is_installed_and_names_real_executables():
-    text = _launch_text('auv_sim_plant', 'sim_launch.py')
+    text = _launch_text('auv_bringup', 'sim_launch.py')
     for package, executable in EXECUTABLES:
         assert f"package='{package}', executable='{executable}'" in text
-    assert 'sim_launch.py' in _launch_text('auv_sim_plant', 'vehicle_launch.py')
+    assert 'sim_launch.py' in _launch_text('auv_bringup', 'vehicle_launch.py')
 
 
-def test_the_controller_launch_starts_only_its_own_package():
-    text = _launch_text('auv_adaptive_control', 'controller_launch.py')
+def test_the_controller_launch_starts_no_plant_and_no_trajectory():
+    text = _launch_text('auv_bringup', 'controller_launch.py')
     for executable in ('controller_node', 'allocator_node', 'recorder_node'):
         assert f"executable='{executable}'" in text
     assert "package='auv_sim_plant'" not in text and "package='auv_trajectory'" not in text
 
 
-@pytest.mark.parametrize('package', ['auv_common', 'auv_adaptive_control', 'auv_sim_plant',
-                                     'auv_trajectory'])
+@pytest.mark.parametrize('package', sorted(OWN_PACKAGES))
 def test_package_xml_is_format_3_ament_python(package):
     root = ET.parse(Path(get_package_share_directory(package)) / 'package.xml').getroot()
     assert root.get('format') == '3' and root.findtext('name') == package
@@ -165,7 +166,6 @@ def test_package_xml_is_format_3_ament_python(package):
 # launch_ros; rosidl_runtime_py is a core package, ros-jazzy-rosidl-runtime-py) and
 # rosdep/python.yaml (the python3-* and pip keys; python3-rosbags-pip and
 # mcap-ros2-support are pip keys). There is no key for plain mcap, nor for zstandard.
-OWN_PACKAGES = {'auv_common', 'auv_adaptive_control', 'auv_sim_plant', 'auv_trajectory'}
 ROS_PACKAGES = {'rclpy', 'ament_index_python', 'rosidl_runtime_py', 'rcl_interfaces',
                 'builtin_interfaces',
                 'rosgraph_msgs', 'std_msgs', 'geometry_msgs', 'nav_msgs', 'trajectory_msgs',

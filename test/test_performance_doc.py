@@ -8,7 +8,6 @@ import sys
 from pathlib import Path
 
 import pytest
-
 from test_docs import link_targets, table_problems
 
 ROOT = Path(__file__).resolve().parents[1]

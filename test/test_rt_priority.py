@@ -8,9 +8,15 @@ import os
 import pytest
 from process_waits import started_threads
 
-from auv_sim_plant import cli
-from auv_sim_plant.processes import (RT_PRIORITY_DEFAULT, loop_batch, realtime_refusal,
-                                     ros_environment, rt_priority, start_node)
+from auv_bringup import cli
+from auv_bringup.processes import (
+    RT_PRIORITY_DEFAULT,
+    loop_batch,
+    realtime_refusal,
+    ros_environment,
+    rt_priority,
+    start_node,
+)
 
 pytestmark = pytest.mark.skipif(not hasattr(os, 'SCHED_FIFO'),
                                 reason='SCHED_FIFO is Linux only')
@@ -70,7 +76,7 @@ def test_a_node_started_for_batch_runs_every_thread_under_sched_batch(tmp_path, 
 
 
 def test_cli_errors_when_asked_and_notes_under_auto(monkeypatch, capsys):
-    from auv_sim_plant import processes
+    from auv_bringup import processes
     monkeypatch.setattr(processes, 'realtime_refusal', lambda p: f'priority {p} is not permitted')
     parser = cli.build_parser()
     with pytest.raises(SystemExit) as exc:

@@ -14,12 +14,19 @@ import threading
 import time
 
 import pytest
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
-from std_msgs.msg import Bool
-
-from safety_harness import (ACTIVATE, CONFIGURE, WAIT_S, Observer, assert_safe_output, loop_on,
-                            safe_run, wait_tracking)
 from process_waits import wait_until
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from safety_harness import (
+    ACTIVATE,
+    CONFIGURE,
+    WAIT_S,
+    Observer,
+    assert_safe_output,
+    loop_on,
+    safe_run,
+    wait_tracking,
+)
+from std_msgs.msg import Bool
 
 pytestmark = pytest.mark.dds
 

@@ -17,9 +17,17 @@ from typing import Callable
 import pytest
 from diagnostic_msgs.msg import DiagnosticStatus
 from nav_msgs.msg import Odometry
-
-from safety_harness import (Observer, RecordingVehicle, Status, assert_safe_output, limits_of,
-                            loop_on, running, safe_run, wait_tracking)
+from safety_harness import (
+    Observer,
+    RecordingVehicle,
+    Status,
+    assert_safe_output,
+    limits_of,
+    loop_on,
+    running,
+    safe_run,
+    wait_tracking,
+)
 from vehicle_emulator import VehicleState
 
 pytestmark = pytest.mark.dds

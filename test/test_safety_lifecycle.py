@@ -15,9 +15,17 @@ import time
 
 import pytest
 from diagnostic_msgs.msg import DiagnosticStatus
-
-from safety_harness import (ACTIVATE, CONFIGURE, DEACTIVATE, Loop, assert_safe_output,
-                            limits_of, loop_on, safe_run, wait_tracking)
+from safety_harness import (
+    ACTIVATE,
+    CONFIGURE,
+    DEACTIVATE,
+    Loop,
+    assert_safe_output,
+    limits_of,
+    loop_on,
+    safe_run,
+    wait_tracking,
+)
 
 pytestmark = pytest.mark.dds
 

@@ -13,9 +13,16 @@ from __future__ import annotations
 import time
 
 import pytest
-
-from safety_harness import (RecordingVehicle, ReferenceSource, Status, limits_of, loop_on,
-                            running, safe_run, wait_tracking)
+from safety_harness import (
+    RecordingVehicle,
+    ReferenceSource,
+    Status,
+    limits_of,
+    loop_on,
+    running,
+    safe_run,
+    wait_tracking,
+)
 
 pytestmark = pytest.mark.dds
 

@@ -24,21 +24,21 @@ from pathlib import Path
 from typing import Iterator
 
 import pytest
+from bag_readers import counts_mcap, counts_rosbags
 from geometry_msgs.msg import WrenchStamped
 from nav_msgs.msg import Odometry
+from process_waits import wait_until
 from rclpy.duration import Duration
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from std_msgs.msg import Bool
 from trajectory_msgs.msg import MultiDOFJointTrajectory
 
 from auv_adaptive_control import __version__
-from auv_adaptive_control.bag import BagReader, decode
-from auv_adaptive_control.bag.cli import main as bag_cli
-from auv_sim_plant.processes import NodeProcess, parameters_yaml, ros_environment, start_node
-from auv_sim_plant.scenario import SimConfig
-from bag_readers import counts_mcap, counts_rosbags
-from process_waits import wait_until
-from spun_node import SpunNode
+from auv_bag import BagReader, decode
+from auv_bag.cli import main as bag_cli
+from auv_bringup.processes import NodeProcess, parameters_yaml, ros_environment, start_node
+from auv_bringup.scenario import SimConfig
+from auv_common.testing import SpunNode
 
 pytestmark = pytest.mark.dds
 
@@ -46,7 +46,7 @@ DOMAIN = 35
 REPO = Path(__file__).resolve().parents[1]
 SOURCES = [REPO / 'auv_common', REPO / 'auv_adaptive_control', REPO / 'auv_sim_plant',
            REPO / 'auv_trajectory']
-RECORDER = Path(sys.prefix) / 'lib' / 'auv_adaptive_control' / 'recorder_node'
+RECORDER = Path(sys.prefix) / 'lib' / 'auv_bag' / 'recorder_node'
 STALL_S = 1.0
 # odometry received by the observer this close to the stall may be lost with it
 STALL_MARGIN_S = 0.2
@@ -85,7 +85,6 @@ class Observer(SpunNode):
     def snapshot(self) -> tuple[list[bytes], list[tuple[float, bytes]]]:
         with self._lock:
             return list(self.commands), list(self.odometry)
-
 
 
 class Process:

@@ -20,13 +20,14 @@ from rclpy.node import Node
 from std_msgs.msg import Float64MultiArray
 
 from auv_common.core import frames
+from auv_common.core.timebase import ns_to_stamp, stamp_to_ns
 from auv_common.ros import qos, topics
-from .allocator_config import ALLOCATOR_PARAMETERS, AllocatorNodeConfig
 from auv_common.ros.messages import alpha_hat_message as labelled
 from auv_common.ros.messages import fill_wrench6, wrench6_of
 from auv_common.ros.node_main import run_node
 from auv_common.ros.ros_parameters import declare
-from auv_common.core.timebase import ns_to_stamp, stamp_to_ns
+
+from .allocator_config import ALLOCATOR_PARAMETERS, AllocatorNodeConfig
 
 SETPOINTS = topics.THRUSTER_SETPOINTS
 NORMALIZED = topics.THRUSTER_NORMALIZED

@@ -4,16 +4,18 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any, Mapping
 
-from .adaptation import MODES as ADAPTATION_MODES
-from .adaptation import AdaptationParams, projection_bounds
-from .gain_rule import MAX_PERIOD, gains_for_rate, rule_period_and_delay
-from .law import GAMMA_PRESETS, PAPER_K_D, PAPER_LAMBDA
-from .laws import LawGains, LawParams, all_laws, get_law, law_names
-from auv_common.core.parameters import NodeParameters, ParamSpec
 from auv_common.core.input_checks import InputLimits
+from auv_common.core.parameters import NodeParameters, ParamSpec
 from auv_common.core.timebase import to_ns
 from auv_common.core.validation import choice, finite_scalar, finite_vector
 from auv_common.core.vehicle_parameters import DAMPING_LINEAR, DAMPING_QUADRATIC, MASS
+
+from .adaptation import MODES as ADAPTATION_MODES
+from .adaptation import AdaptationParams, projection_bounds
+from .gain_rule import MAX_PERIOD, gains_for_rate, rule_period_and_delay
+from .laws import LawGains, LawParams, all_laws, get_law, law_names
+from .laws.base import PAPER_K_D, PAPER_LAMBDA
+from .laws.paper import GAMMA_PRESETS
 
 # Table 1: the vehicle the controller is told about (scaled by alpha0_fraction at start)
 NOMINAL_MASS = MASS

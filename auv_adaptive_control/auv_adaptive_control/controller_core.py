@@ -8,11 +8,12 @@ import math
 
 import numpy as np
 
-from .controller_config import ControllerNodeConfig
 from auv_common.core.frames import cs_to_body, rotate_to_body, world_to_body
-from .law import AdaptiveController, LawOutput
-from .laws import get_law
 from auv_common.core.reference import ReferenceSample
+
+from .controller_config import ControllerNodeConfig
+from .laws import get_law
+from .laws.base import AdaptiveController, LawOutput
 
 # beyond these the law or the estimate has overflowed (no physical vehicle is near them):
 # the update is reverted and adaptation frozen (ControllerCore.step_values)

@@ -62,18 +62,30 @@ from std_srvs.srv import SetBool, Trigger
 from trajectory_msgs.msg import MultiDOFJointTrajectory
 
 from auv_common.core import frames
+from auv_common.core.input_checks import (
+    OutOfBounds,
+    acceleration_problem,
+    jump_problem,
+    odometry_bounds_problem,
+    odometry_problem,
+)
+from auv_common.core.reference import ReferenceWindow
 from auv_common.ros import qos, topics
+from auv_common.ros.messages import (
+    alpha_hat_bytes,
+    odometry_fields,
+    odometry_fields_ned,
+    reference_window,
+    wrench_bytes,
+    wrench_fields,
+)
+from auv_common.ros.node_main import run_node, wait_for_acks
+from auv_common.ros.ros_parameters import declare
+
 from .controller_config import CONTROLLER_PARAMETERS, ControllerNodeConfig
 from .controller_core import ControllerCore
-from auv_common.ros.messages import (alpha_hat_bytes, odometry_fields, odometry_fields_ned,
-                                     reference_window, wrench_bytes, wrench_fields)
-from auv_common.ros.node_main import run_node, wait_for_acks
 from .prediction import NominalModel, StatePredictor
 from .rate_monitor import OdometryRate, timeout_problem
-from auv_common.core.reference import ReferenceWindow
-from auv_common.ros.ros_parameters import declare
-from auv_common.core.input_checks import (OutOfBounds, acceleration_problem, jump_problem,
-                                          odometry_bounds_problem, odometry_problem)
 from .supervisor import ACTIVE, MAY_COMMAND, STALE, WAITING, Supervisor
 
 SAFE_OUTPUT_HZ = 20.0

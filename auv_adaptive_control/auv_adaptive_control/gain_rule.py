@@ -29,8 +29,9 @@ from typing import Sequence
 
 import numpy as np
 
-from .laws import get_law
 from auv_common.core.validation import finite_scalar, finite_vector
+
+from .laws import get_law
 
 GAIN_MARGIN = 2.0
 MAX_PERIOD = 10.0                # s

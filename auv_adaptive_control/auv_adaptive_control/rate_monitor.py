@@ -2,10 +2,9 @@
 gains by the gain rule (pure): what /diagnostics warns about."""
 from __future__ import annotations
 
+import math
 import statistics
 from collections import deque
-
-import math
 
 from .gain_rule import rate_problem, rule_period_and_delay
 

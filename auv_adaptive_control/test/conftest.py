@@ -1,19 +1,4 @@
-"""Fixtures for node tests: a private rclpy Context per test, on its own domain."""
-import os
-import sys
+"""Fixtures of this package's tests: the project's shared test support."""
+from auv_common.testing import domain_id, ros_context, ros_test_environment  # noqa: F401
 
-import pytest
-import rclpy
-
-os.environ.setdefault('AMENT_PREFIX_PATH', sys.prefix)
-os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
-
-IN_PROCESS_DOMAIN = 31
-
-
-@pytest.fixture
-def ros_context():
-    ctx = rclpy.Context()
-    rclpy.init(context=ctx, domain_id=IN_PROCESS_DOMAIN)
-    yield ctx
-    rclpy.try_shutdown(context=ctx)
+ros_test_environment()

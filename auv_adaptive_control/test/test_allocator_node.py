@@ -10,13 +10,18 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter
 from std_msgs.msg import Float64MultiArray
 
-from auv_common.ros import qos, topics
+from auv_adaptive_control.allocator_node import (
+    ACHIEVABLE,
+    NORMALIZED,
+    SETPOINTS,
+    AllocatorNode,
+    wrench6_of,
+)
 from auv_common.core.allocation import Allocator
-from auv_adaptive_control.allocator_node import (ACHIEVABLE, NORMALIZED, SETPOINTS,
-                                                 AllocatorNode, wrench6_of)
-from auv_common.ros.messages import alpha_hat_names
 from auv_common.core.thrusters import layout
 from auv_common.core.timebase import ns_to_stamp
+from auv_common.ros import qos, topics
+from auv_common.ros.messages import alpha_hat_names
 
 pytestmark = pytest.mark.dds
 

@@ -6,11 +6,11 @@ import numpy as np
 import pytest
 from rclpy.parameter import Parameter
 
-from auv_common.core import frames
 from auv_adaptive_control.controller_config import CONTROLLER_PARAMETERS
 from auv_adaptive_control.gain_rule import gains_for_rate, rule_period_and_delay
-from auv_adaptive_control.law import PAPER_K_D, PAPER_LAMBDA
+from auv_adaptive_control.laws.base import PAPER_K_D, PAPER_LAMBDA
 from auv_adaptive_control.rate_monitor import timeout_problem
+from auv_common.core import frames
 
 MASS = (100.0, 109.0, 125.0, 28.8)
 DAMPING = (10.0, 0.0, 10.0, 1.8)
@@ -90,6 +90,7 @@ MS = 1_000_000
 
 def _node_fixtures():
     from capture_publisher import capture_controller_outputs
+
     from auv_adaptive_control.controller_node import ControllerNode
     return capture_controller_outputs, ControllerNode
 
@@ -109,8 +110,8 @@ def rate_node(ros_context):
 
 
 def window(start_ns, n=300):
-    from auv_common.ros.messages import reference_message
     from auv_common.core.reference import ReferenceSample
+    from auv_common.ros.messages import reference_message
     points = [ReferenceSample(np.array([0.01 * i, 10.0, 10.0, 1.0]), np.array([1.0, 0, 0, 0]),
                               np.zeros(4)) for i in range(n)]
     return reference_message(start_ns, DT, points, frames.WORLD_FRAME)
@@ -118,6 +119,7 @@ def window(start_ns, n=300):
 
 def odometry(t_ns, eta=(0.0, 9.0, 9.0, 1.0), nu=(0.5, 0.0, 0.0, 0.1)):
     from nav_msgs.msg import Odometry
+
     from auv_common.ros.messages import fill_odometry
     msg = Odometry()
     msg.header.frame_id, msg.child_frame_id = frames.WORLD_FRAME, frames.BODY_FRAME
@@ -137,8 +139,8 @@ def commands(node):
 @pytest.mark.dds
 def test_commands_come_from_the_newest_state_predicted_to_their_time(rate_node):
     from auv_adaptive_control.controller_core import ControllerCore
-    from auv_common.ros.messages import reference_window
     from auv_adaptive_control.prediction import NominalModel, StatePredictor
+    from auv_common.ros.messages import reference_window
     node, cfg = rate_node, rate_node.config
     core = ControllerCore(cfg)
     model = NominalModel(cfg.nominal_mass, cfg.nominal_damping_linear,

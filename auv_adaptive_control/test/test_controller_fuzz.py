@@ -14,11 +14,11 @@ from rclpy.parameter import Parameter
 from rclpy.serialization import serialize_message
 from std_msgs.msg import Bool
 
-from auv_common.core import frames
 from auv_adaptive_control.controller_node import ControllerNode
-from auv_common.ros.messages import fill_odometry, reference_message, wrench_vector
+from auv_common.core import frames
 from auv_common.core.reference import ReferenceSample
 from auv_common.core.timebase import ns_to_stamp
+from auv_common.ros.messages import fill_odometry, reference_message, wrench_vector
 
 # the law overflows on 1e300-sized inputs: expected, the node must cope
 pytestmark = [pytest.mark.filterwarnings('ignore::RuntimeWarning'), pytest.mark.dds]

@@ -13,13 +13,19 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from std_msgs.msg import Float64MultiArray
 
-from auv_common.core import frames
-from auv_common.ros import qos
 from auv_adaptive_control.controller_node import ControllerNode
-from auv_adaptive_control.law import PAPER_PARAM_NAMES, AdaptiveController
-from auv_common.ros.messages import (alpha_hat_names, fill_odometry, reference_message,
-                                     reference_window, wrench_vector)
+from auv_adaptive_control.laws.base import AdaptiveController
+from auv_adaptive_control.laws.paper import PAPER_PARAM_NAMES
+from auv_common.core import frames
 from auv_common.core.reference import ReferenceSample
+from auv_common.ros import qos
+from auv_common.ros.messages import (
+    alpha_hat_names,
+    fill_odometry,
+    reference_message,
+    reference_window,
+    wrench_vector,
+)
 
 # every test runs the node in-process on its own rclpy context
 pytestmark = pytest.mark.dds

@@ -5,9 +5,14 @@ import math
 import numpy as np
 import pytest
 
-from auv_adaptive_control.gain_rule import (closed_loop_radius, converges, gains_for_rate,
-                                            loop_gains, robust)
-from auv_adaptive_control.law import PAPER_K_D, PAPER_LAMBDA
+from auv_adaptive_control.gain_rule import (
+    closed_loop_radius,
+    converges,
+    gains_for_rate,
+    loop_gains,
+    robust,
+)
+from auv_adaptive_control.laws.base import PAPER_K_D, PAPER_LAMBDA
 from auv_common.core.vehicle_parameters import DAMPING_LINEAR as DAMPING
 from auv_common.core.vehicle_parameters import MASS
 

@@ -3,8 +3,14 @@ import math
 import numpy as np
 import pytest
 
-from auv_adaptive_control.law import (GAMMA_PRESETS, PAPER_ALPHA_TRUE, AdaptiveController,
-                                      PaperLawParams, paper_law, paper_regressor)
+from auv_adaptive_control.laws.base import AdaptiveController
+from auv_adaptive_control.laws.paper import (
+    GAMMA_PRESETS,
+    PAPER_ALPHA_TRUE,
+    PaperLawParams,
+    paper_law,
+    paper_regressor,
+)
 from auv_common.core.reference import ReferenceSample, ReferenceWindow
 
 

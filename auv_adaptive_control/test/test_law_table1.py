@@ -1,8 +1,8 @@
 """The laws' parameter vectors and the controller's defaults derive from Table 1
 (auv_common.core.vehicle_parameters), in each law's order."""
 from auv_adaptive_control.controller_config import CONTROLLER_PARAMETERS
-from auv_adaptive_control.law import PAPER_PARAM_NAMES, PaperLawParams
-from auv_adaptive_control.slotine_li import SLOTINE_LI_PARAM_NAMES, SlotineLiParams
+from auv_adaptive_control.laws.paper import PAPER_PARAM_NAMES, PaperLawParams
+from auv_adaptive_control.laws.slotine_li import SLOTINE_LI_PARAM_NAMES, SlotineLiParams
 from auv_common.core import vehicle_parameters as vp
 
 

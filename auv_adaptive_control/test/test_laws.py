@@ -3,12 +3,21 @@ auv-sim and the batch rely on, and the controller's choices are the registry's."
 import numpy as np
 import pytest
 
-from auv_adaptive_control.controller_config import (CONTROLLER_PARAMETERS, GAMMA_CHOICES,
-                                                    nominal_theta)
+from auv_adaptive_control.controller_config import (
+    CONTROLLER_PARAMETERS,
+    GAMMA_CHOICES,
+    nominal_theta,
+)
 from auv_adaptive_control.gain_rule import loop_gains
-from auv_adaptive_control.law import AdaptiveController
-from auv_adaptive_control.laws import (LawGains, all_laws, get_law, law_names, register_law,
-                                       registered)
+from auv_adaptive_control.laws import (
+    LawGains,
+    all_laws,
+    get_law,
+    law_names,
+    register_law,
+    registered,
+)
+from auv_adaptive_control.laws.base import AdaptiveController
 from auv_common.core.reference import ReferenceSample
 from auv_common.core.vehicle_parameters import DAMPING_LINEAR, DAMPING_QUADRATIC, MASS
 

@@ -3,8 +3,8 @@ import math
 
 import pytest
 
-from auv_common.core.frames import rotate_to_world, wrap_angle
 from auv_adaptive_control.prediction import NominalModel, StatePredictor, advance_pose
+from auv_common.core.frames import rotate_to_world, wrap_angle
 
 MODEL = NominalModel((100.0, 109.0, 125.0, 28.8), (10.0, 0.0, 10.0, 1.8),
                      (222.15, 400.18, 225.76, 11.78))

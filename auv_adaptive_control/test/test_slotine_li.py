@@ -4,13 +4,17 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import given, strategies as st
+from hypothesis import given
+from hypothesis import strategies as st
 
 from auv_adaptive_control.adaptation import AdaptationParams, projection_bounds
-from auv_adaptive_control.law import AdaptiveController
+from auv_adaptive_control.laws.base import AdaptiveController
+from auv_adaptive_control.laws.slotine_li import (
+    SlotineLiParams,
+    reference_velocities,
+    slotine_li_regressor,
+)
 from auv_common.core.reference import ReferenceSample
-from auv_adaptive_control.slotine_li import (SlotineLiParams, reference_velocities,
-                                             slotine_li_regressor)
 from auv_common.core.vehicle_parameters import DAMPING_LINEAR, DAMPING_QUADRATIC, MASS
 
 THETA = np.array(SlotineLiParams.theta_of(MASS, DAMPING_LINEAR, DAMPING_QUADRATIC))

@@ -4,9 +4,18 @@ import itertools
 
 import pytest
 
-from auv_adaptive_control.supervisor import (ACTIVE, CONFLICT, ESTOP, FAULT, INACTIVE,
-                                             PRECEDENCE, STALE, WAITING, EstopLatch,
-                                             Supervisor)
+from auv_adaptive_control.supervisor import (
+    ACTIVE,
+    CONFLICT,
+    ESTOP,
+    FAULT,
+    INACTIVE,
+    PRECEDENCE,
+    STALE,
+    WAITING,
+    EstopLatch,
+    Supervisor,
+)
 
 
 def running(now: float = 0.0) -> Supervisor:

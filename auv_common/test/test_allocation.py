@@ -9,8 +9,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from auv_common.core.allocation import Allocator, controller_wrench6, largest_feasible_multiple
-from auv_common.core.thrusters import (PRESETS, Thruster, ThrusterLayout, layout,
-                                       layout_from_mapping)
+from auv_common.core.thrusters import PRESETS, Thruster, ThrusterLayout, layout, layout_from_mapping
 
 C45 = math.sqrt(0.5)
 

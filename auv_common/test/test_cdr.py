@@ -8,18 +8,27 @@ import pytest
 from geometry_msgs.msg import Transform, Twist, WrenchStamped
 from hypothesis import given, settings
 from hypothesis import strategies as st
-from rclpy.serialization import deserialize_message, serialize_message
 from nav_msgs.msg import Odometry
+from rclpy.serialization import deserialize_message, serialize_message
 from std_msgs.msg import Float64MultiArray
 from trajectory_msgs.msg import MultiDOFJointTrajectory, MultiDOFJointTrajectoryPoint
 
+from auv_common.core.reference import ReferenceSample
 from auv_common.ros import cdr
 from auv_common.ros.cdr import reference_arrays
-from auv_common.ros.messages import (alpha_hat_bytes, alpha_hat_message, fill_odometry, fill_wrench,
-                                     odometry_bytes, odometry_fields, reference_bytes,
-                                     reference_message, reference_window, wrench_bytes,
-                                     wrench_fields)
-from auv_common.core.reference import ReferenceSample
+from auv_common.ros.messages import (
+    alpha_hat_bytes,
+    alpha_hat_message,
+    fill_odometry,
+    fill_wrench,
+    odometry_bytes,
+    odometry_fields,
+    reference_bytes,
+    reference_message,
+    reference_window,
+    wrench_bytes,
+    wrench_fields,
+)
 
 finite = st.floats(-1e6, 1e6)
 specials = st.sampled_from([math.nan, math.inf, -math.inf, 0.0])

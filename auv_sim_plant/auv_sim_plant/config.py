@@ -9,11 +9,17 @@ import numpy as np
 from auv_common.core.parameters import NodeParameters, ParamSpec
 from auv_common.core.thrusters import ThrusterLayout, layout
 from auv_common.core.timebase import seconds, to_ns
-from auv_common.ros.topics import LOOP_RELIABILITY
 from auv_common.core.validation import choice, finite_scalar, finite_vector
+from auv_common.ros.topics import LOOP_RELIABILITY
 
-from .disturbances import (MAX_SEED, NO_MISMATCH, DisturbanceParams, Disturbances,
-                           apply_mismatch, mismatch_factors)
+from .disturbances import (
+    MAX_SEED,
+    NO_MISMATCH,
+    DisturbanceParams,
+    Disturbances,
+    apply_mismatch,
+    mismatch_factors,
+)
 from .dynamics import DAMPING_LINEAR, DAMPING_QUADRATIC, MASS, PLANT_MODELS, PlantParams
 from .dynamics6 import VEHICLES
 from .sampling import MAX_DELAY_S, sampling_steps

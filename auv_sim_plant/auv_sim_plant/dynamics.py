@@ -17,8 +17,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from auv_common.core.frames import (body_to_world, cs_to_body, cs_to_world, rotate_to_body,
-                                    world_to_body)
+from auv_common.core.frames import (
+    body_to_world,
+    cs_to_body,
+    cs_to_world,
+    rotate_to_body,
+    world_to_body,
+)
 from auv_common.core.validation import choice, finite_vector
 from auv_common.core.vehicle_parameters import DAMPING_LINEAR, DAMPING_QUADRATIC, MASS
 
@@ -68,7 +73,7 @@ def _current(params: PlantParams, current) -> list[float]:
 def rates(x, tau_body, params, vc, xp=math) -> tuple:
     """x' (8 entries) from the state ``x`` (8), body wrench (4) and world current ``vc``
     (3), each a sequence of floats, or of equal-shape numpy arrays (one entry per run of
-    a batch, auv_sim_plant.batch) with ``xp`` = frames.ARRAY_MATH. ``params``: anything
+    a batch, auv_bringup.batch) with ``xp`` = frames.ARRAY_MATH. ``params``: anything
     with ``model``, ``mass``, ``damping_linear``, ``damping_quadratic`` (floats or
     arrays per axis), e.g. a :class:`PlantParams`.
 

@@ -66,21 +66,21 @@ import time
 from collections import deque
 
 from geometry_msgs.msg import PoseStamped, WrenchStamped
-from numpy import ndarray
 from nav_msgs.msg import Odometry, Path
-from std_msgs.msg import Float64MultiArray
+from numpy import ndarray
 from rclpy.node import Node
 from rclpy.task import Future
 from rosgraph_msgs.msg import Clock
+from std_msgs.msg import Float64MultiArray
 
 from auv_common.core import frames
-from auv_common.ros import qos, topics
 from auv_common.core.allocation import controller_wrench6
+from auv_common.core.timebase import ns_to_stamp, seconds
+from auv_common.ros import qos, topics
 from auv_common.ros.messages import alpha_hat_message as labelled
 from auv_common.ros.messages import fill_wrench6, odometry_bytes, wrench_fields
 from auv_common.ros.node_main import run_node, wait_for_acks
 from auv_common.ros.ros_parameters import declare
-from auv_common.core.timebase import ns_to_stamp, seconds
 
 from .config import PLANT_PARAMETERS, PlantNodeConfig, make_disturbances, true_plant
 from .dynamics import initial_state, pose_and_body_twist_values, rk4_values

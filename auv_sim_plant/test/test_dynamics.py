@@ -3,12 +3,20 @@ from types import SimpleNamespace
 
 import numpy as np
 import pytest
-from hypothesis import given, settings, strategies as st
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from auv_common.core.frames import ARRAY_MATH, body_to_world
 from auv_common.core.vehicle_parameters import DAMPING_LINEAR, DAMPING_QUADRATIC, MASS
-from auv_sim_plant.dynamics import (PlantParams, derivative, initial_state,
-                                    pose_and_body_twist, rk4, rk4_step, stacked_rk4)
+from auv_sim_plant.dynamics import (
+    PlantParams,
+    derivative,
+    initial_state,
+    pose_and_body_twist,
+    rk4,
+    rk4_step,
+    stacked_rk4,
+)
 
 PAPER, BODY = PlantParams(model='paper'), PlantParams(model='body')
 

@@ -6,8 +6,16 @@ import math
 import numpy as np
 import pytest
 
-from auv_sim_plant.dynamics6 import (BLUEROV2_HEAVY, VEHICLES, Body6Params, coriolis,
-                                     derivative, energy, initial_state, rk4_step)
+from auv_sim_plant.dynamics6 import (
+    BLUEROV2_HEAVY,
+    VEHICLES,
+    Body6Params,
+    coriolis,
+    derivative,
+    energy,
+    initial_state,
+    rk4_step,
+)
 
 UNDAMPED = {name: dataclasses.replace(p, damping_linear=(0.0,) * 6,
                                       damping_quadratic=(0.0,) * 6)

@@ -12,8 +12,9 @@ from nav_msgs.msg import Odometry
 from rclpy.parameter import Parameter
 from rclpy.serialization import deserialize_message
 
-from auv_common.ros.messages import odometry_roll_pitch, wrench_bytes
 from auv_common.core.timebase import stamp_to_ns
+from auv_common.ros.messages import odometry_roll_pitch, wrench_bytes
+from auv_common.testing import IN_PROCESS_DOMAIN
 
 os.environ.setdefault('AMENT_PREFIX_PATH', sys.prefix)
 os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
@@ -32,7 +33,7 @@ class Capture:
 @pytest.fixture
 def ctx():
     c = rclpy.Context()
-    rclpy.init(context=c, domain_id=100)          # in-process: nothing is discovered
+    rclpy.init(context=c, domain_id=IN_PROCESS_DOMAIN)     # in-process: nothing is discovered
     yield c
     rclpy.try_shutdown(context=c)
 
@@ -179,8 +180,8 @@ def test_lockstep_thrusters_allocate_each_command_and_answer_it_before_the_next_
     with the BlueROV2's attitude hold in the demand) and publishes what allocator_node
     would, stamped and framed like the command, before the next odometry sample."""
     from auv_common.core.allocation import Allocator
-    from auv_common.ros.messages import wrench6_of
     from auv_common.core.thrusters import layout
+    from auv_common.ros.messages import wrench6_of
     from auv_sim_plant.vehicle import Body6Run
     node = plant(ctx, model='body6', vehicle='bluerov2-heavy', thrusters='bluerov2-heavy')
     journal = Journal()

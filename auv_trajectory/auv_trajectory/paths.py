@@ -17,8 +17,14 @@ from auv_common.core.frames import wrap_angle
 from auv_common.core.reference import ReferenceSample
 from auv_common.core.validation import finite_scalar, finite_vector
 
-from .profiles import (TURN_ACROSS, TURN_ALONG, heading_of, poly_derivatives, smoothstep5,
-                       smoothstep5_integral)
+from .profiles import (
+    TURN_ACROSS,
+    TURN_ALONG,
+    heading_of,
+    poly_derivatives,
+    smoothstep5,
+    smoothstep5_integral,
+)
 
 # A horizontal move shorter than this has no direction: the heading is held.
 MIN_HORIZONTAL_MOVE = 1e-6      # m

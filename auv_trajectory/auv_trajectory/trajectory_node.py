@@ -41,13 +41,13 @@ from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from trajectory_msgs.msg import MultiDOFJointTrajectory
 
-from auv_common.ros import qos, topics
-from auv_common.ros.node_main import run_node
 from auv_common.core.frames import wrap_angle
-from auv_common.ros.messages import fill_pose, reference_bytes
 from auv_common.core.reference import ReferenceSample
-from auv_common.ros.ros_parameters import declare
 from auv_common.core.timebase import seconds, stamp_to_ns
+from auv_common.ros import qos, topics
+from auv_common.ros.messages import fill_pose, reference_bytes
+from auv_common.ros.node_main import run_node
+from auv_common.ros.ros_parameters import declare
 
 from .config import TRAJECTORY_PARAMETERS, TrajectoryNodeConfig
 from .profiles import smoothstep5

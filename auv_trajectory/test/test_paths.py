@@ -8,7 +8,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 import yaml
-from hypothesis import assume, given, settings, strategies as st
+from hypothesis import assume, given, settings
+from hypothesis import strategies as st
 
 from auv_common.core.frames import world_to_body, wrap_angle
 from auv_trajectory.config import TRAJECTORY_PARAMETERS

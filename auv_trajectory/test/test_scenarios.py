@@ -9,8 +9,14 @@ import pytest
 from auv_common.core.parameters import ParamSpec
 from auv_common.core.reference import ReferenceSample
 from auv_trajectory.config import TRAJECTORY_PARAMETERS
-from auv_trajectory.scenarios import (all_scenarios, get_scenario, register_scenario,
-                                      registered, scenario_names, scenario_parameters)
+from auv_trajectory.scenarios import (
+    all_scenarios,
+    get_scenario,
+    register_scenario,
+    registered,
+    scenario_names,
+    scenario_parameters,
+)
 from auv_trajectory.trajectories import make_trajectory, sample
 
 SPECS = {s.name: s for s in TRAJECTORY_PARAMETERS.specs}

@@ -2,10 +2,16 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import given, strategies as st
+from hypothesis import given
+from hypothesis import strategies as st
 
-from auv_trajectory.trajectories import (SCENARIOS, make_trajectory, sample, sample_values,
-                                         smoothstep5)
+from auv_trajectory.trajectories import (
+    SCENARIOS,
+    make_trajectory,
+    sample,
+    sample_values,
+    smoothstep5,
+)
 
 CASES = [make_trajectory(scenario='paper-circle'), make_trajectory(scenario='paper-spiral'),
          make_trajectory(scenario='paper-spiral', blend_time=30.0,

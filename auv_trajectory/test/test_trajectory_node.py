@@ -10,10 +10,10 @@ import rclpy
 from rclpy.parameter import Parameter
 from rosgraph_msgs.msg import Clock
 
-from auv_common.ros.messages import reference_window
 from auv_common.core.timebase import ns_to_stamp
-from auv_trajectory.trajectory_node import Switch, TrajectoryNode, path_sampler, switch_to
+from auv_common.ros.messages import reference_window
 from auv_trajectory.trajectories import make_trajectory, sample
+from auv_trajectory.trajectory_node import Switch, TrajectoryNode, path_sampler, switch_to
 
 os.environ.setdefault('AMENT_PREFIX_PATH', sys.prefix)
 os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'

@@ -3,8 +3,17 @@ provides). Every module of this package is imported before the registry answers,
 built-in ones first, in the order of the ``law`` parameter's choices."""
 from __future__ import annotations
 
-from .base import (BUILTIN, LAWS, FloatLawParams, Law, LawGains, LawParams,  # noqa: F401
-                   preset_gamma, register_law, registered)
+from .base import (  # noqa: F401
+    BUILTIN,
+    LAWS,
+    FloatLawParams,
+    Law,
+    LawGains,
+    LawParams,
+    preset_gamma,
+    register_law,
+    registered,
+)
 
 
 def law_names() -> tuple[str, ...]:

@@ -5,9 +5,8 @@ from __future__ import annotations
 from types import MappingProxyType
 from typing import Mapping
 
-from ..slotine_li import SLOTINE_LI_PARAM_NAMES
 from .base import register_law
-from .slotine_li import SlotineLiLaw
+from .slotine_li import SLOTINE_LI_PARAM_NAMES, SlotineLiLaw
 
 
 class ComputedTorqueLaw(SlotineLiLaw):

@@ -8,8 +8,15 @@ from typing import Mapping, Sequence
 
 import numpy as np
 
-from ..law import PAPER_K_D, PAPER_LAMBDA, LawOutput, tracking_errors
-from .base import LawGains, gains_4, register_law
+from .base import (
+    PAPER_K_D,
+    PAPER_LAMBDA,
+    LawGains,
+    LawOutput,
+    gains_4,
+    register_law,
+    tracking_errors,
+)
 
 
 @dataclass(frozen=True)

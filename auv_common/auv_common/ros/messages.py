@@ -11,12 +11,12 @@ from nav_msgs.msg import Odometry
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 from trajectory_msgs.msg import MultiDOFJointTrajectory, MultiDOFJointTrajectoryPoint
 
-from auv_common.ros import cdr
 from auv_common.core import frames
-from auv_common.ros.cdr import FIELDS, reference_arrays, split_fields
-from auv_common.core.reference import ReferenceSample, ReferenceWindow
 from auv_common.core.input_checks import InputLimits, OutOfBounds, reference_bounds_problem
+from auv_common.core.reference import ReferenceSample, ReferenceWindow
 from auv_common.core.timebase import ns_to_stamp, stamp_to_ns
+from auv_common.ros import cdr
+from auv_common.ros.cdr import FIELDS, reference_arrays, split_fields
 
 REFERENCE_JOINT = 'base_link'   # the one "joint" of a reference window: the vehicle body
 

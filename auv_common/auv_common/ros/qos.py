@@ -19,6 +19,7 @@ import math
 
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
+from auv_common.ros import topics
 from auv_common.ros.topics import LOOP_RELIABILITY
 
 HISTORY_S = 2.0
@@ -68,6 +69,18 @@ ESTOP_LATCHED = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
 # gets the planned path, published once
 LATCHED = ESTOP_LATCHED
 
+# the QoS each loop topic is published with, by its name relative to the namespace: what
+# the recorder asks for and what ``auv-bag play`` offers
+TOPIC_QOS: dict[str, QoSProfile] = {
+    topics.ODOM: STATE,
+    topics.CMD_WRENCH: COMMAND,
+    topics.REFERENCE: REFERENCE,
+    topics.REFERENCE_POSE: REFERENCE,
+    topics.ALPHA_HAT: ESTIMATE,
+    topics.CLOCK: CLOCK,
+}
+
+
 # Subscriptions of the loop may request best effort instead (parameter loop_reliability
 # of the plant and recorder; the controller's inputs are best effort always): every
 # publisher stays reliable, so it still matches any subscriber (a vehicle driver's
@@ -78,7 +91,7 @@ LATCHED = ESTOP_LATCHED
 # gained. The price: no retransmission to these subscribers (lockstep recovers a lost
 # sample by the plant's resend). In lockstep the acknowledgements are what reliable costs
 # most (each wakes a writer thread on the loop's CPU): auv-sim picks best effort there for
-# the plant (auv_sim_plant.cli.loop_reliability) and keeps the recorder reliable, so a
+# the plant (auv_bringup.cli.loop_reliability) and keeps the recorder reliable, so a
 # sample the loop loses costs a resend and the bag still holds every one.
 def subscription(profile: QoSProfile, loop_reliability: str) -> QoSProfile:
     """``profile`` as a loop node's subscription requests it under ``loop_reliability``:

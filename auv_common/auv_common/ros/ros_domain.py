@@ -13,6 +13,8 @@ from typing import Mapping
 
 DOMAIN_ID_MAX = 232
 EPHEMERAL_DOMAINS = range(102, 215)
+# reserved for the benchmarks (bench/common.py): the tests never use them
+BENCHMARK_DOMAINS = (*range(100, 110), *range(120, 130))
 
 
 def domain_id_warning(domain_id: int) -> str | None:

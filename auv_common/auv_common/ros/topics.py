@@ -55,3 +55,12 @@ def resolve(topic: str, namespace: str = DEFAULT_NAMESPACE) -> str:
         return topic
     ns = '/' + namespace.strip('/') if namespace.strip('/') else ''
     return f'{ns}/{topic}'
+
+
+def leaf(topic: str) -> str:
+    """The project topic a recorded name stands for, whatever its namespace
+    ('/auv/reference/pose' -> 'reference/pose'); other names are returned as they are."""
+    for name in (REFERENCE_POSE, ODOM, CMD_WRENCH, REFERENCE, ALPHA_HAT):
+        if topic == name or topic.endswith('/' + name):
+            return name
+    return topic

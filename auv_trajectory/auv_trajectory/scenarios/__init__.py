@@ -5,8 +5,7 @@ from __future__ import annotations
 
 from auv_common.core.parameters import ParamSpec
 
-from .base import (BUILTIN, SCENARIOS, FloatPath, Path, Scenario,  # noqa: F401
-                   register_scenario, registered)
+from .base import BUILTIN, SCENARIOS, FloatPath, Path, Scenario, register_scenario, registered  # noqa: F401
 
 
 def scenario_names() -> tuple[str, ...]:

@@ -1,0 +1,150 @@
+"""The recorder's rules without DDS: topic selection, QoS choice, loss accounting, and the
+writer thread's bounded queue."""
+from __future__ import annotations
+
+import json
+import os
+import sys
+import threading
+from pathlib import Path
+
+os.environ.setdefault('AMENT_PREFIX_PATH', sys.prefix)   # ament index finds share/<pkg>
+
+import pytest
+from rclpy.qos import DurabilityPolicy
+from rclpy.serialization import serialize_message
+from std_msgs.msg import String
+
+from auv_bag import BagReader, BagWriter
+from auv_bag.parameter_snapshot import own_parameters
+from auv_bag.recorder_core import (
+    RequestedQos,
+    TopicLoss,
+    TopicSelection,
+    loss_summary,
+    recording_record,
+    requested_qos,
+)
+from auv_bag.writer_thread import ThreadedBagWriter
+from auv_common.ros import qos, topics
+
+
+def resolve_in_auv(name: str) -> str:
+    return name if name.startswith('/') else f'/auv/{name}'
+
+
+def test_default_selection_records_the_loop_safety_and_namespace() -> None:
+    sel = TopicSelection.build(topics.RECORDED_BY_DEFAULT, resolve_in_auv, '/auv')
+    for name in ('/auv/odom', '/auv/cmd_wrench', '/auv/reference/pose', '/auv/estop',
+                 '/diagnostics', '/clock', '/tf', '/tf_static', '/parameter_events',
+                 '/auv/thrusters/cmd'):
+        assert sel.matches(name), name
+    for name in ('/rosout', '/other/odom', '/auv/_hidden', '/auv/_private/x'):
+        assert not sel.matches(name), name
+
+
+def test_patterns_and_names() -> None:
+    sel = TopicSelection.build(['/sensors/*', 'cmd_?', '_exact'], resolve_in_auv, '/auv')
+    assert sel.matches('/sensors/imu/data')          # * crosses '/'
+    assert sel.matches('/auv/cmd_x') and not sel.matches('/auv/cmd_xy')
+    assert sel.matches('/auv/_exact')                # hidden, but named exactly
+    assert not sel.matches('/auv/odom')
+    everything = TopicSelection.build(['/*'], resolve_in_auv, '/auv')
+    assert everything.matches('/rosout') and everything.matches('/a/b/c')
+    root = TopicSelection.build(['*'], resolve_in_auv, '/')
+    assert root.matches('/odom') and root.matches('/auv/odom')
+    with pytest.raises(ValueError, match='empty'):
+        TopicSelection.build(['odom', ' '], resolve_in_auv, '/auv')
+
+
+@pytest.mark.parametrize('offered, force, wanted', [
+    ([], False, RequestedQos(True, False)),                        # nobody yet: reliable
+    ([('reliable', 'volatile')], False, RequestedQos(True, False)),
+    ([('best_effort', 'volatile')], False, RequestedQos(False, False)),
+    ([('reliable', 'transient_local')], False, RequestedQos(True, True)),
+    ([('reliable', 'transient_local'), ('reliable', 'volatile')], False,
+     RequestedQos(True, False)),
+    ([('reliable', 'volatile'), ('best_effort', 'volatile')], False,
+     RequestedQos(False, False)),
+    ([('reliable', 'volatile')], True, RequestedQos(False, False)),
+])
+def test_requested_qos_matches_every_publisher(offered, force, wanted) -> None:
+    assert requested_qos(offered, force) == wanted
+
+
+def test_requested_qos_before_any_publisher_is_what_is_expected() -> None:
+    expected = RequestedQos(True, True)
+    assert requested_qos([], False, expected) == expected
+    assert requested_qos([], True, expected) == RequestedQos(False, True)
+    assert requested_qos([('reliable', 'volatile')], False, expected) == RequestedQos(True,
+                                                                                       False)
+
+
+def test_sequence_gaps_single_publisher_restart_and_many_publishers() -> None:
+    loss = TopicLoss()
+    assert [loss.observe_sequence(s, True) for s in (5, 6, 9, 10)] == [0, 0, 2, 0]
+    assert loss.observe_sequence(1, True) == 0           # the publisher restarted
+    assert loss.observe_sequence(3, True) == 1
+    assert loss.observe_sequence(9, False) == 0          # two publishers: not attributable
+    assert loss.observe_sequence(4, True) == 0           # baseline taken again
+    assert loss.lost_sequence == 3
+    loss.lost_dds = 2                                    # the same loss, seen by DDS
+    loss.lost_queue_full = 4
+    assert loss.lost == 3 + 4
+
+
+def test_recording_record_and_summary() -> None:
+    ok, lossy = TopicLoss(received=10), TopicLoss(received=7, lost_sequence=3)
+    record = recording_record({'/a': ok, '/b': lossy}, {'/a': 10, '/b': 7})
+    assert json.loads(record['/b']) == {'received': 7, 'written': 7, 'lost': 3,
+                                        'lost_dds': 0, 'lost_sequence': 3,
+                                        'lost_queue_full': 0}
+    assert loss_summary({'/a': ok}) == 'nothing lost'
+    assert loss_summary({'/a': ok, '/b': lossy}).startswith('lost /b: 3 of 10')
+
+
+def test_publishers_keep_two_seconds_at_the_highest_rate_subscriptions_stay_shallow() -> None:
+    assert qos.history_depth() == 2000 == qos.STATE.depth == qos.COMMAND.depth
+    assert qos.history_depth(50.0) == 100
+    assert qos.subscription(qos.COMMAND, 'reliable').depth == qos.SUBSCRIPTION_DEPTH
+    assert qos.subscription(qos.INPUT_NEWEST, 'best_effort').depth == 1
+    assert qos.STATE.durability == DurabilityPolicy.TRANSIENT_LOCAL      # late readers
+    assert qos.subscription(qos.STATE, 'reliable').durability == DurabilityPolicy.VOLATILE
+    with pytest.raises(ValueError):
+        qos.history_depth(0.0)
+
+
+def test_own_parameters_leave_out_what_every_node_has() -> None:
+    values = {'gamma': 1.0, 'use_sim_time': True, 'qos_overrides./odom.depth': 5,
+              'start_type_description_service': True}
+    assert own_parameters(values) == {'gamma': 1.0}
+
+
+class _SlowWriter(BagWriter):
+    """A BagWriter whose writes wait for ``release``: a disk that has stalled."""
+
+    def __init__(self, bag_dir: Path) -> None:
+        super().__init__(bag_dir)
+        self.release = threading.Event()
+
+    def write(self, *args, **kwargs) -> None:
+        self.release.wait(30)
+        super().write(*args, **kwargs)
+
+
+def test_full_queue_refuses_instead_of_waiting_and_the_rest_is_written(tmp_path: Path
+                                                                      ) -> None:
+    data = serialize_message(String(data='x' * 1000))
+    slow = _SlowWriter(tmp_path / 'bag')
+    bag = ThreadedBagWriter(slow, limit_bytes=20 * len(data))
+    bag.add_topic('/t', 'std_msgs/msg/String', [], None)
+    bag.add_metadata('note', {'k': 'v'})
+    accepted = [bag.put('/t', data, 1_000 + i, 1_000 + i) for i in range(100)]
+    # the first message may already be in the writer (waiting), so 20 or 21 fit
+    assert 20 <= sum(accepted) <= 21 and not accepted[-1]
+    assert bag.queued_bytes <= bag.limit_bytes
+    slow.release.set()
+    bag.close()
+    with BagReader(tmp_path / 'bag') as r:
+        assert r.topics()['/t'].count == sum(accepted)
+        assert r.metadata() == {'note': {'k': 'v'}}

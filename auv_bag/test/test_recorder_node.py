@@ -1,0 +1,558 @@
+"""The recorder as a real process over DDS: no start gate, late and restarted publishers,
+QoS matching, loss accounting, metadata, SIGINT/SIGTERM, SIGKILL + repair.
+
+Each test has its own ROS_DOMAIN_ID (51..59, this module's range) and localhost-only
+discovery; every recorder process is ended by pid in a finally block.
+"""
+from __future__ import annotations
+
+import json
+import os
+import signal
+import socket
+import subprocess
+import sys
+import time
+from pathlib import Path
+from typing import Any, Callable, Iterator
+
+os.environ.setdefault('AMENT_PREFIX_PATH', sys.prefix)   # ament index finds share/<pkg>
+
+import pytest
+import rclpy
+import yaml
+from builtin_interfaces.msg import Time
+from diagnostic_msgs.msg import DiagnosticArray
+from geometry_msgs.msg import PoseStamped, Transform, WrenchStamped
+from mcap.reader import make_reader
+from mcap_ros2.decoder import DecoderFactory
+from nav_msgs.msg import Odometry
+from rclpy.context import Context
+from rclpy.duration import Duration as RclDuration
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from rosbags.rosbag2 import Reader as RosbagsReader
+from rosbags.typesys import Stores, get_types_from_msg, get_typestore
+from rosgraph_msgs.msg import Clock
+from std_msgs.msg import Bool, Float64MultiArray, String
+from trajectory_msgs.msg import MultiDOFJointTrajectory, MultiDOFJointTrajectoryPoint
+
+from auv_bag import BagError, BagReader, __version__, decode, qos_profile_map, repair, type_hash
+from auv_bag.cli import main as cli_main
+from auv_common.ros import qos, topics
+
+pytestmark = pytest.mark.dds      # every test here starts a recorder process
+
+PACKAGE_ROOT = Path(__file__).resolve().parents[1]      # .../auv_bag
+NS = '/auv'
+N = 100
+RUN_META = {'run': {'scenario': 'test', 'seed': '3'}, 'plant': {'dt': '0.001'}}
+PROFILES = {topics.ODOM: qos.STATE, topics.CMD_WRENCH: qos.COMMAND,
+            topics.REFERENCE: qos.REFERENCE, topics.REFERENCE_POSE: qos.REFERENCE,
+            topics.ALPHA_HAT: qos.ESTIMATE, topics.CLOCK: qos.CLOCK}
+CLASSES = {topics.ODOM: Odometry, topics.CMD_WRENCH: WrenchStamped,
+           topics.REFERENCE: MultiDOFJointTrajectory, topics.REFERENCE_POSE: PoseStamped,
+           topics.ALPHA_HAT: Float64MultiArray, topics.CLOCK: Clock}
+
+
+def make_message(topic: str, i: int) -> Any:
+    """A message whose content identifies ``i``; value() reads it back."""
+    m = CLASSES[topic]()
+    f = float(i)
+    if topic == topics.ODOM:
+        m.header.stamp = Time(sec=i, nanosec=1)
+        m.pose.pose.position.x = f
+    elif topic == topics.CMD_WRENCH:
+        m.header.stamp = Time(sec=i, nanosec=2)
+        m.wrench.force.x = f
+    elif topic == topics.REFERENCE:
+        p = MultiDOFJointTrajectoryPoint()
+        p.transforms = [Transform()]
+        p.transforms[0].translation.x = f
+        m.joint_names, m.points = ['base'], [p]
+    elif topic == topics.REFERENCE_POSE:
+        m.pose.position.y = f
+    elif topic == topics.ALPHA_HAT:
+        m.data = [f, -f, 0.5]
+    else:
+        m.clock = Time(sec=i, nanosec=3)
+    return m
+
+
+VALUE: dict[str, Callable[[Any], Any]] = {
+    topics.ODOM: lambda m: (int(m.header.stamp.sec), m.pose.pose.position.x),
+    topics.CMD_WRENCH: lambda m: (int(m.header.stamp.sec), m.wrench.force.x),
+    topics.REFERENCE: lambda m: (list(m.joint_names), m.points[0].transforms[0].translation.x),
+    topics.REFERENCE_POSE: lambda m: m.pose.position.y,
+    topics.ALPHA_HAT: lambda m: [float(v) for v in m.data],
+    topics.CLOCK: lambda m: (int(m.clock.sec), int(m.clock.nanosec)),
+}
+
+
+def abs_name(topic: str) -> str:
+    return topics.resolve(topic, NS)
+
+
+def rel_name(name: str) -> str | None:
+    return next((t for t in topics.TYPES if abs_name(t) == name), None)
+
+
+def value_of(topic: str, msg: Any) -> Any:
+    """VALUE of a loop topic's message; other topics (/parameter_events) only decode."""
+    read = VALUE.get(rel_name(topic) or '')
+    return read(msg) if read is not None else type(msg).__name__
+
+
+def expected_values(topic: str, indices: range) -> list[Any]:
+    return [VALUE[topic](make_message(topic, i)) for i in indices]
+
+
+# --- processes and the test's own ROS node --------------------------------------------
+def wait_until(predicate: Callable[[], bool], timeout: float, what: str,
+               rec: Recorder | None = None) -> None:
+    """Poll ``predicate``; fail with the recorder's log on timeout or if it exited."""
+    deadline = time.monotonic() + timeout
+    while not predicate():
+        exited = rec is not None and rec.proc.poll() is not None
+        if exited or time.monotonic() > deadline:
+            tail = rec.output()[-3000:] if rec is not None else ''
+            why = 'the recorder exited' if exited else f'timed out after {timeout} s'
+            raise AssertionError(f'{why} waiting for {what}\n{tail}')
+        time.sleep(0.05)
+
+
+def run_metadata_param(meta: dict[str, dict[str, str]]) -> str:
+    """-p value of run_metadata: JSON text, quoted so ROS's YAML parser keeps a string."""
+    return "run_metadata:='" + json.dumps(meta).replace("'", "''") + "'"
+
+
+class Recorder:
+    """The recorder subprocess; its output goes to a file (no pipe to fill up)."""
+
+    def __init__(self, bag_dir: Path, domain: int, log: Path, *params: str) -> None:
+        env = dict(os.environ)
+        env.update(ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST',
+                   PYTHONUNBUFFERED='1',
+                   PYTHONPATH=os.pathsep.join(filter(None, [str(PACKAGE_ROOT),
+                                                            env.get('PYTHONPATH')])))
+        env.setdefault('AMENT_PREFIX_PATH', sys.prefix)
+        cmd = [sys.executable, '-m', 'auv_bag.recorder_node', '--ros-args',
+               '-p', f'bag_dir:={bag_dir}', '-r', f'__ns:={NS}']
+        for p in params:
+            cmd += ['-p', p]
+        self.log = log
+        self._log_file = log.open('wb')
+        self.proc = subprocess.Popen(cmd, env=env, stdout=self._log_file,
+                                     stderr=subprocess.STDOUT)
+
+    def output(self) -> str:
+        return self.log.read_text()
+
+    def signal(self, sig: int) -> None:
+        os.kill(self.proc.pid, sig)
+
+    def wait(self, timeout: float = 30.0) -> int:
+        try:
+            return self.proc.wait(timeout=timeout)
+        except subprocess.TimeoutExpired:
+            raise AssertionError(f'recorder did not exit in {timeout} s\n'
+                                 f'{self.output()[-3000:]}') from None
+
+    def cleanup(self) -> None:
+        if self.proc.poll() is None:
+            os.kill(self.proc.pid, signal.SIGKILL)
+            self.proc.wait(timeout=10)
+        self._log_file.close()
+
+
+class Peer:
+    """An in-process rclpy node with its own Context, playing the plant and controller."""
+
+    def __init__(self, domain: int) -> None:
+        self.context = Context()
+        rclpy.init(context=self.context, domain_id=domain)
+        self.node = rclpy.create_node('test_peer', namespace=NS, context=self.context)
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+        self.pubs: dict[str, Any] = {}
+
+    def publisher(self, topic: str) -> Any:
+        self.pubs[topic] = self.node.create_publisher(CLASSES[topic], topic, PROFILES[topic])
+        return self.pubs[topic]
+
+    def subscribers(self, topic: str) -> int:
+        return self.node.count_subscribers(abs_name(topic))
+
+    def publish_rounds(self, indices: range) -> None:
+        for i in indices:
+            for topic, pub in self.pubs.items():
+                pub.publish(make_message(topic, i))
+            time.sleep(0.002)
+
+    def wait_acked(self) -> None:
+        for topic, pub in self.pubs.items():
+            assert pub.wait_for_all_acked(RclDuration(seconds=10)), topic
+
+    def close(self) -> None:
+        self.executor.shutdown()
+        self.node.destroy_node()
+        rclpy.try_shutdown(context=self.context)
+
+
+@pytest.fixture
+def localhost(monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setenv('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+
+
+@pytest.fixture
+def session(tmp_path: Path, localhost: None) -> Iterator[Callable[..., tuple[Recorder, Peer]]]:
+    """Starts a recorder and a peer on a domain; always ends both."""
+    started: list[Any] = []
+
+    def start(domain: int, *params: str, bag: str = 'run') -> tuple[Recorder, Peer]:
+        assert 51 <= domain <= 59
+        rec = Recorder(tmp_path / bag, domain, tmp_path / f'{bag}.log', *params)
+        started.append(rec)
+        peer = Peer(domain)
+        started.append(peer)
+        return rec, peer
+
+    try:
+        yield start
+    finally:
+        for thing in reversed(started):
+            if isinstance(thing, Recorder):
+                thing.cleanup()
+            else:
+                thing.close()
+
+
+def _publish_loop_topics(rec: Recorder, peer: Peer) -> None:
+    """The loop topics are subscribed before any publisher exists (a plant waiting for
+    the recorder's odom subscription can start); then every publisher is matched."""
+    wait_until(lambda: all(peer.subscribers(t) >= 1 for t in topics.TYPES), 30,
+               'the recorder subscribing every loop topic before any publisher', rec)
+    for topic in topics.TYPES:
+        peer.publisher(topic)
+    wait_until(lambda: all(p.get_subscription_count() >= 1 for p in peer.pubs.values()), 30,
+               'every publisher matched', rec)
+
+
+# --- checks on the bag ----------------------------------------------------------------
+def values_by_topic_mcap(mcap_path: Path) -> dict[str, list[Any]]:
+    out: dict[str, list[Any]] = {}
+    with mcap_path.open('rb') as f:
+        reader = make_reader(f, decoder_factories=[DecoderFactory()])
+        for _s, channel, _m, decoded in reader.iter_decoded_messages(log_time_order=True):
+            out.setdefault(channel.topic, []).append(value_of(channel.topic, decoded))
+    return out
+
+
+def values_by_topic_rosbags(bag: Path) -> dict[str, list[Any]]:
+    store = get_typestore(Stores.EMPTY)
+    out: dict[str, list[Any]] = {}
+    with RosbagsReader(bag) as reader:
+        for conn in reader.connections:
+            store.register(get_types_from_msg(conn.msgdef.data, conn.msgtype))
+        for conn, _stamp, raw in reader.messages():
+            msg = store.deserialize_cdr(raw, conn.msgtype)
+            out.setdefault(conn.topic, []).append(value_of(conn.topic, msg))
+    return out
+
+
+def values_by_topic_own(bag: Path) -> dict[str, list[Any]]:
+    out: dict[str, list[Any]] = {}
+    with BagReader(bag) as r:
+        for m in r.messages():
+            assert m.log_time_ns > 0 and m.publish_time_ns > 0
+            assert m.publish_time_ns <= m.log_time_ns + 1_000_000     # sent before received
+            out.setdefault(m.topic, []).append(value_of(m.topic, decode(m.type_name, m.data)))
+    return out
+
+
+LOOP_TOPICS = {abs_name(t) for t in topics.TYPES}
+
+
+def loop_only(values: dict[str, list[Any]]) -> dict[str, list[Any]]:
+    """The loop topics of a bag (the peer's node also publishes /parameter_events)."""
+    assert set(values) <= LOOP_TOPICS | {'/parameter_events'}, sorted(values)
+    return {t: v for t, v in values.items() if t in LOOP_TOPICS}
+
+
+def check_run_metadata(bag: Path, clock_mode: str) -> dict[str, dict[str, str]]:
+    """What the caller passed is there unchanged, beside what the recorder adds."""
+    with BagReader(bag) as r:
+        meta = r.metadata()
+    for name, record in RUN_META.items():
+        assert meta[name] == record
+    run = meta['auv_run']
+    assert run['package_version'] == __version__ and run['host'] == socket.gethostname()
+    assert run['clock_mode'] == clock_mode
+    return meta
+
+
+def recording_counts(bag: Path) -> dict[str, dict[str, int]]:
+    with BagReader(bag) as r:
+        record = r.metadata()['auv_recording']
+    return {topic: json.loads(text) for topic, text in record.items()}
+
+
+def check_complete_bag(bag: Path, indices: range, clock_mode: str = 'sim') -> None:
+    """Every published message is in the bag, per topic in order, for all readers."""
+    expected = {abs_name(t): expected_values(t, indices) for t in topics.TYPES}
+    own = values_by_topic_own(bag)
+    assert loop_only(own) == expected
+    assert loop_only(values_by_topic_mcap(bag / f'{bag.name}_0.mcap')) == expected
+    assert loop_only(values_by_topic_rosbags(bag)) == expected
+    info = yaml.safe_load((bag / 'metadata.yaml').read_text())['rosbag2_bagfile_information']
+    assert info['message_count'] == sum(len(v) for v in own.values())
+    for entry in info['topics_with_message_count']:
+        tm = entry['topic_metadata']
+        if tm['name'] not in LOOP_TOPICS:
+            continue
+        assert entry['message_count'] == len(indices)
+        assert tm['type_description_hash'] == type_hash(tm['type'])
+        profiles = tm['offered_qos_profiles']
+        assert len(profiles) == 1                       # the one publisher of the test
+        offered = qos_profile_map(PROFILES[rel_name(tm['name'])])
+        assert profiles[0]['reliability'] == offered['reliability'] == 'reliable'
+        assert profiles[0]['durability'] == offered['durability'] == 'transient_local'
+    check_run_metadata(bag, clock_mode)
+    counts = recording_counts(bag)
+    for name in LOOP_TOPICS:
+        assert counts[name] == {'received': len(indices), 'written': len(indices), 'lost': 0,
+                                'lost_dds': 0, 'lost_sequence': 0, 'lost_queue_full': 0}
+    with BagReader(bag) as r:
+        chan = r.channel_metadata()
+    for entry in info['topics_with_message_count']:
+        tm = entry['topic_metadata']
+        assert yaml.safe_load(chan[tm['name']]['offered_qos_profiles']) == \
+            tm['offered_qos_profiles']
+
+
+# --- tests ----------------------------------------------------------------------------
+# The SIGTERM case also runs with use_sim_time, as the simulation does: nothing may wait
+# for /clock (the plant publishes it only once it steps).
+@pytest.mark.parametrize('sig, domain, sim_time', [(signal.SIGINT, 51, 'false'),
+                                                   (signal.SIGTERM, 52, 'true')],
+                         ids=['SIGINT', 'SIGTERM-sim-time'])
+def test_records_everything_and_stops_cleanly(session: Callable[..., tuple[Recorder, Peer]],
+                                              tmp_path: Path, sig: int, domain: int,
+                                              sim_time: str) -> None:
+    rec, peer = session(domain, run_metadata_param(RUN_META), f'use_sim_time:={sim_time}')
+    _publish_loop_topics(rec, peer)
+    assert 'recorder ready' in rec.output()
+    peer.publish_rounds(range(N))
+    peer.wait_acked()
+    time.sleep(0.3)
+    rec.signal(sig)
+    assert rec.wait() == 0, rec.output()[-3000:]
+    check_complete_bag(tmp_path / 'run', range(N))
+
+
+def test_sigkill_then_repair(session: Callable[..., tuple[Recorder, Peer]],
+                             tmp_path: Path) -> None:
+    rec, peer = session(53, run_metadata_param(RUN_META))
+    _publish_loop_topics(rec, peer)
+    peer.publish_rounds(range(N))
+    peer.wait_acked()
+    time.sleep(1.5)                         # > the recorder's flush period: on disk now
+    peer.publish_rounds(range(N, N + 20))   # mid-stream when the kill comes
+    rec.signal(signal.SIGKILL)
+    assert rec.wait() == -signal.SIGKILL
+    bag = tmp_path / 'run'
+    assert not (bag / 'metadata.yaml').exists()
+    with pytest.raises(BagError, match='repair'):
+        BagReader(bag)
+    assert cli_main(['info', str(bag)]) == 2
+
+    report = repair(bag)
+    assert report.was_truncated and report.backup_path is not None
+    # the caller's records, auv_run, and perhaps the peer's parameters
+    assert report.backup_path.exists() and report.metadata_records >= len(RUN_META) + 1
+    for reader in (values_by_topic_own, values_by_topic_rosbags):
+        got = reader(bag)
+        for topic in topics.TYPES:
+            values = got[abs_name(topic)]
+            # every flushed message is back, in order; the rest are a prefix of the tail
+            assert values[:N] == expected_values(topic, range(N))
+            assert values[N:] == expected_values(topic, range(N, N + len(values) - N))
+    assert values_by_topic_mcap(bag / 'run_0.mcap') == values_by_topic_own(bag)
+    check_run_metadata(bag, 'sim')
+
+
+def test_refuses_bad_bag_dir(session: Callable[..., tuple[Recorder, Peer]],
+                             tmp_path: Path) -> None:
+    used = tmp_path / 'used'
+    used.mkdir()
+    (used / 'precious.txt').write_text('keep me')
+    rec, _peer = session(54, bag='used')
+    assert rec.wait() == 2
+    assert 'not empty' in rec.output()
+    assert sorted(p.name for p in used.iterdir()) == ['precious.txt']
+    rec2, _ = session(54, 'run_metadata:=not-json', bag='other')
+    assert rec2.wait() == 2
+    assert 'run_metadata' in rec2.output()
+    assert not (tmp_path / 'other').exists()
+
+
+def test_named_topics_only(session: Callable[..., tuple[Recorder, Peer]],
+                           tmp_path: Path) -> None:
+    rec, peer = session(55, 'topics:=[cmd_wrench, /clock]')
+    wait_until(lambda: 'recorder ready' in rec.output(), 30, 'the ready log line', rec)
+    for topic in topics.TYPES:
+        peer.publisher(topic)
+    wait_until(lambda: peer.subscribers(topics.CMD_WRENCH) >= 1 and
+               peer.subscribers(topics.CLOCK) >= 1, 30, 'recorder subscriptions', rec)
+    peer.publish_rounds(range(10))
+    peer.wait_acked()
+    time.sleep(0.3)
+    assert peer.subscribers(topics.ODOM) == 0
+    rec.signal(signal.SIGINT)
+    assert rec.wait() == 0
+    with BagReader(tmp_path / 'run') as r:
+        assert {k: v.count for k, v in r.topics().items()} == {'/auv/cmd_wrench': 10,
+                                                                '/clock': 10}
+
+
+def test_late_restarted_latched_and_best_effort_publishers(
+        session: Callable[..., tuple[Recorder, Peer]], tmp_path: Path) -> None:
+    """Topics appear after the start, one publisher restarts, the e-stop is latched before
+    the recorder has subscribed it, one topic is best effort: all are recorded; topics
+    outside the namespace or hidden are not."""
+    rec, peer = session(56)
+    wait_until(lambda: 'recorder ready' in rec.output(), 30, 'the ready log line', rec)
+    time.sleep(1.0)                     # well after the start: nothing was there before
+    node = peer.node
+    latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
+    estop = node.create_publisher(Bool, topics.ESTOP, latched)
+    estop.publish(Bool(data=True))      # before any subscriber: only a latched reader gets it
+    best_effort = QoSProfile(depth=10, reliability=ReliabilityPolicy.BEST_EFFORT)
+    status = node.create_publisher(String, 'status', best_effort)
+    diagnostics = node.create_publisher(DiagnosticArray, topics.DIAGNOSTICS, 10)
+    elsewhere = node.create_publisher(String, '/elsewhere/chatter', 10)
+    hidden = node.create_publisher(String, '_hidden', 10)
+    sensor = node.create_publisher(String, 'sensor', 10)
+    wait_until(lambda: all(p.get_subscription_count() >= 1
+                           for p in (estop, status, diagnostics, sensor)), 30,
+               'the recorder subscribing the new topics', rec)
+    for i in range(20):
+        for pub in (status, sensor, elsewhere, hidden):
+            pub.publish(String(data=f'first {i}'))
+        time.sleep(0.005)
+    diagnostics.publish(DiagnosticArray())
+    for pub in (sensor, diagnostics):
+        assert pub.wait_for_all_acked(RclDuration(seconds=10))
+    node.destroy_publisher(sensor)          # the driver restarts: a new process
+    time.sleep(0.5)
+    restarted = Peer(56)
+    try:
+        sensor = restarted.node.create_publisher(String, 'sensor', 10)
+        wait_until(lambda: sensor.get_subscription_count() >= 1, 30,
+                   'the recorder matching the restarted publisher', rec)
+        for i in range(20):
+            sensor.publish(String(data=f'second {i}'))
+        assert sensor.wait_for_all_acked(RclDuration(seconds=10))
+        time.sleep(0.3)
+    finally:
+        restarted.close()
+    rec.signal(signal.SIGINT)
+    assert rec.wait() == 0, rec.output()[-3000:]
+    assert 'recording /auv/estop [std_msgs/msg/Bool] (reliable, transient local)' in \
+        rec.output()
+
+    bag = tmp_path / 'run'
+    with BagReader(bag) as r:
+        recorded = r.topics()
+        got: dict[str, list[Any]] = {}
+        for m in r.messages():
+            got.setdefault(m.topic, []).append(decode(m.type_name, m.data))
+    assert '/elsewhere/chatter' not in recorded and '/auv/_hidden' not in recorded
+    assert [m.data for m in got['/auv/estop']] == [True]
+    assert len(got['/diagnostics']) == 1
+    assert [m.data for m in got['/auv/sensor']] == (
+        [f'first {i}' for i in range(20)] + [f'second {i}' for i in range(20)])
+    status_values = [m.data for m in got['/auv/status']]
+    assert status_values and set(status_values) <= {f'first {i}' for i in range(20)}
+    info = yaml.safe_load((bag / 'metadata.yaml').read_text())['rosbag2_bagfile_information']
+    offered = {e['topic_metadata']['name']: e['topic_metadata']['offered_qos_profiles']
+               for e in info['topics_with_message_count']}
+    assert [p['reliability'] for p in offered['/auv/status']] == ['best_effort']
+    assert [p['durability'] for p in offered['/auv/estop']] == ['transient_local']
+    assert {t: len(v) for t, v in values_by_topic_rosbags(bag).items()} == {
+        t: i.count for t, i in recorded.items() if i.count}
+
+
+def test_stalled_recorder_loses_nothing_publishers_hold_and_counts_the_rest(
+        session: Callable[..., tuple[Recorder, Peer]], tmp_path: Path) -> None:
+    """SIGSTOP, a burst, SIGCONT: a topic whose publisher keeps the project's history is
+    complete; one whose publisher keeps 10 loses messages, and every one is counted."""
+    rec, peer = session(57, 'topics:=[odom, cmd_wrench]')
+    wait_until(lambda: peer.subscribers(topics.ODOM) >= 1 and
+               peer.subscribers(topics.CMD_WRENCH) >= 1, 30, 'recorder subscriptions', rec)
+    odom = peer.publisher(topics.ODOM)                    # the project's history
+    shallow = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+    cmd = peer.node.create_publisher(WrenchStamped, topics.CMD_WRENCH, shallow)
+    wait_until(lambda: odom.get_subscription_count() >= 1 and cmd.get_subscription_count() >= 1,
+               30, 'publishers matched', rec)
+    burst = min(qos.STATE.depth, 1000)
+    # one message first: a gap is seen against the last sequence number received (what a
+    # publisher sent before the recorder's first sample from it is not counted)
+    odom.publish(make_message(topics.ODOM, 0))
+    cmd.publish(make_message(topics.CMD_WRENCH, 0))
+    for pub in (odom, cmd):
+        assert pub.wait_for_all_acked(RclDuration(seconds=20))
+    rec.signal(signal.SIGSTOP)
+    try:
+        for i in range(1, burst):
+            odom.publish(make_message(topics.ODOM, i))
+            cmd.publish(make_message(topics.CMD_WRENCH, i))
+    finally:
+        rec.signal(signal.SIGCONT)
+    for pub in (odom, cmd):
+        assert pub.wait_for_all_acked(RclDuration(seconds=20))
+    time.sleep(0.3)
+    rec.signal(signal.SIGINT)
+    assert rec.wait() == 0, rec.output()[-3000:]
+    bag = tmp_path / 'run'
+    got = values_by_topic_own(bag)
+    assert got[abs_name(topics.ODOM)] == expected_values(topics.ODOM, range(burst))
+    counts = recording_counts(bag)
+    assert counts[abs_name(topics.ODOM)]['lost'] == 0
+    commands = got.get(abs_name(topics.CMD_WRENCH), [])
+    cmd_counts = counts[abs_name(topics.CMD_WRENCH)]
+    assert cmd_counts['written'] == len(commands)
+    assert len(commands) + cmd_counts['lost'] == burst       # nothing lost unsaid
+    if cmd_counts['lost']:
+        assert 'lost' in rec.output()
+
+
+def test_parameter_services_answer_while_recording(
+        session: Callable[..., tuple[Recorder, Peer]], tmp_path: Path) -> None:
+    # no executor spins the recorder: its wait loop serves ros2 param get/set itself
+    from rcl_interfaces.srv import GetParameters, SetParameters
+    from rclpy.parameter import Parameter, parameter_value_to_python
+    rec, peer = session(58, run_metadata_param(RUN_META), 'rescan_period:=0.5')
+    _publish_loop_topics(rec, peer)
+    get = peer.node.create_client(GetParameters, f'{NS}/recorder/get_parameters')
+    put = peer.node.create_client(SetParameters, f'{NS}/recorder/set_parameters')
+    assert get.wait_for_service(timeout_sec=30) and put.wait_for_service(timeout_sec=30)
+
+    def call(client: Any, request: Any) -> Any:
+        future = client.call_async(request)
+        peer.executor.spin_until_future_complete(future, timeout_sec=30)
+        assert future.done(), rec.output()[-2000:]
+        return future.result()
+
+    answer = call(get, GetParameters.Request(names=['bag_dir', 'rescan_period']))
+    values = [parameter_value_to_python(v) for v in answer.values]
+    assert values == [str(tmp_path / 'run'), 0.5]
+    refused = call(put, SetParameters.Request(
+        parameters=[Parameter('rescan_period', value=-1.0).to_parameter_msg()]))
+    assert not refused.results[0].successful and refused.results[0].reason
+    peer.publish_rounds(range(N))            # still recording while it answers
+    peer.wait_acked()
+    rec.signal(signal.SIGINT)
+    assert rec.wait() == 0, rec.output()[-3000:]
+    check_complete_bag(tmp_path / 'run', range(N))
