@@ -1,0 +1,52 @@
+"""Supervisor segments from the controller's /diagnostics statuses."""
+import numpy as np
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from rclpy.serialization import serialize_message
+
+from auv_bag.reader import TopicMessages
+from auv_bag.states import Segment, active_mask, recorded_segments
+
+
+def _array(t_s: float, state: str, reason: str, name='/auv/controller: adaptive control'):
+    msg = DiagnosticArray()
+    msg.header.stamp.sec, nanosec = divmod(int(round(t_s * 1e9)), 1_000_000_000)
+    msg.header.stamp.nanosec = nanosec
+    msg.status = [DiagnosticStatus(name='/auv/allocator: allocation', values=[
+                      KeyValue(key='state', value='OK')]),
+                  DiagnosticStatus(name=name, values=[KeyValue(key='state', value=state),
+                                                      KeyValue(key='reason', value=reason)])]
+    return serialize_message(msg)
+
+
+def _messages(*rows) -> TopicMessages:
+    data = [_array(*r) for r in rows] + [b'\x00\x01 not a message']
+    n = len(data)
+    return TopicMessages('diagnostic_msgs/msg/DiagnosticArray', data,
+                         np.arange(n, dtype=np.int64), np.arange(n, dtype=np.int64))
+
+
+def test_a_run_with_an_estop_gives_its_segments_in_order() -> None:
+    found = recorded_segments(_messages(
+        (0.0, 'INACTIVE', 'lifecycle inactive'), (1.0, 'WAITING', 'no command yet'),
+        (2.0, 'ACTIVE', 'commanding'), (3.0, 'ACTIVE', 'commanding'),
+        (5.0, 'ESTOP', 'e-stop latched by a true on estop'), (6.0, 'INACTIVE', 'released'),
+        (7.0, 'ACTIVE', 'commanding'), (9.0, 'ACTIVE', 'commanding')))
+    assert [(s.state, s.start_ns / 1e9, s.end_ns / 1e9) for s in found] == [
+        ('INACTIVE', 0.0, 1.0), ('WAITING', 1.0, 2.0), ('ACTIVE', 2.0, 5.0),
+        ('ESTOP', 5.0, 6.0), ('INACTIVE', 6.0, 7.0), ('ACTIVE', 7.0, 9.0)]
+    assert found[3].reason == 'e-stop latched by a true on estop'
+    stamps = np.array([1.5, 2.0, 4.9, 5.0, 6.5, 7.0, 9.0, 9.5]) * 1e9
+    assert active_mask(stamps.astype(np.int64), found).tolist() == [
+        False, True, True, False, False, True, True, False]
+
+
+def test_no_controller_status_gives_no_segment() -> None:
+    found = recorded_segments(_messages((0.0, 'ACTIVE', 'x', '/auv/other: thing')))
+    assert found == []
+    assert not active_mask(np.array([0], dtype=np.int64), found).any()
+
+
+def test_a_segment_as_a_dict_is_in_seconds_from_an_origin() -> None:
+    seg = Segment('ACTIVE', 2_000_000_000, 5_000_000_000, 'commanding')
+    assert seg.as_dict(1_000_000_000) == {'state': 'ACTIVE', 'start_s': 1.0, 'end_s': 4.0,
+                                          'reason': 'commanding'}
