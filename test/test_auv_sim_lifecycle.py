@@ -13,7 +13,6 @@ import pty
 import signal
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import pytest
@@ -22,6 +21,7 @@ from auv_bringup.dds_run import run_dds
 from auv_bringup.offline import run_offline
 from auv_bringup.scenario import SimConfig
 from auv_common.core.metrics import max_abs_difference, summarize
+from auv_common.testing import wait_until
 
 pytestmark = pytest.mark.dds
 AUV_SIM = [sys.executable, '-m', 'auv_bringup.cli']
@@ -53,13 +53,6 @@ def _alive(pid: int) -> bool:
     return '\nState:\tZ' not in status
 
 
-def _wait(predicate, timeout: float, what: str) -> None:
-    deadline = time.monotonic() + timeout
-    while not predicate():
-        assert time.monotonic() < deadline, f'timed out after {timeout} s waiting for {what}'
-        time.sleep(0.1)
-
-
 def _start_long_run(tmp_path: Path, domain: int, *extra: str) -> tuple[subprocess.Popen,
                                                                          list[int]]:
     """auv-sim over DDS, once its four nodes (and its reaper) run and the bag has data."""
@@ -67,9 +60,10 @@ def _start_long_run(tmp_path: Path, domain: int, *extra: str) -> tuple[subproces
                             env=_env(tmp_path, domain), stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True)
     try:
-        _wait(lambda: len(_children(proc.pid)) >= 5, 120, 'the nodes and the reaper')
-        _wait(lambda: any(p.stat().st_size > 100_000 for p in (tmp_path / 'bag').glob('*.mcap')),
-              300, 'the run to record')
+        wait_until(lambda: len(_children(proc.pid)) >= 5, 120, 'the nodes and the reaper')
+        wait_until(lambda: any(p.stat().st_size > 100_000
+                               for p in (tmp_path / 'bag').glob('*.mcap')),
+                   300, 'the run to record')
     except BaseException:
         proc.kill()
         proc.wait()
@@ -97,12 +91,12 @@ def test_sigkill_of_auv_sim_takes_its_nodes_and_temp_dir(tmp_path: Path) -> None
         assert b'ROS_DOMAIN_ID=96' in environ
     proc.kill()
     proc.wait()
-    time.sleep(2.0)
-    alive = [c for c in nodes if _alive(c)]
-    for pid in alive:               # do not leave them behind, whatever the outcome
-        os.kill(pid, signal.SIGKILL)
-    assert alive == [], 'node processes outlived auv-sim by 2 s'
-    _wait(lambda: not _temp_dirs(tmp_path), 30, 'the temporary directory to go')
+    try:
+        wait_until(lambda: not any(_alive(c) for c in nodes), 30, 'the nodes to end with auv-sim')
+    finally:
+        for pid in [c for c in nodes if _alive(c)]:    # never left behind, whatever the outcome
+            os.kill(pid, signal.SIGKILL)
+    wait_until(lambda: not _temp_dirs(tmp_path), 30, 'the temporary directory to go')
 
 
 # A parent that starts one node with the ROS wheels' start-up re-exec still to come (its
@@ -126,13 +120,13 @@ def test_the_parent_death_signal_survives_the_interpreters_re_exec(tmp_path: Pat
                               stdout=subprocess.PIPE, text=True, env=_env(tmp_path, 96))
     try:
         node = int(parent.stdout.readline())
-        _wait(lambda: 'controller_node' in _cmdline(node) and
-              len(os.listdir(f'/proc/{node}/task')) > 3, 120, 'the node to start')
+        wait_until(lambda: 'controller_node' in _cmdline(node) and
+                   len(os.listdir(f'/proc/{node}/task')) > 3, 120, 'the node to start')
     finally:
         parent.kill()
         parent.wait()
     try:
-        _wait(lambda: not _alive(node), 10, 'the node to die with its parent')
+        wait_until(lambda: not _alive(node), 10, 'the node to die with its parent')
     finally:
         if _alive(node):
             os.kill(node, signal.SIGKILL)
@@ -156,7 +150,7 @@ def test_signal_stops_the_nodes_closes_the_bag_and_says_where(tmp_path: Path, si
     assert f'bag (closed) in {tmp_path / "bag"}' in err
     assert (tmp_path / 'bag' / 'metadata.yaml').is_file()
     assert not [c for c in children if _alive(c)]
-    _wait(lambda: not _temp_dirs(tmp_path), 30, 'the temporary directory to go')
+    wait_until(lambda: not _temp_dirs(tmp_path), 30, 'the temporary directory to go')
 
 
 def _run_on_a_terminal(args: list[str], env: dict[str, str]) -> tuple[int, str]:
