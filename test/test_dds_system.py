@@ -49,7 +49,7 @@ def test_auv_sim_cli_over_dds_prints_and_writes_the_summary(tmp_path, domain_id)
         [sys.executable, '-m', 'auv_bringup.cli', '--scenario', 'paper-spiral',
          '--plant', 'paper', '--law', 'paper', '--gamma', 'recommended', '--alpha0', '0.5',
          '--start', 'reference', '--duration', '3', '--transport', 'dds', '--clock',
-         'lockstep', '--bag', str(tmp_path / 'bag'), '--summary', str(out),
+         'lockstep', '--bag', str(tmp_path / 'bag'), '--summary', str(out), '--json',
          '--domain-id', str(domain_id)], capture_output=True, text=True, timeout=300)
     assert proc.returncode == 0, proc.stderr
     summary = json.loads(out.read_text())

@@ -12,28 +12,41 @@ import argparse
 import datetime as _dt
 import json
 import math
-import re
 import signal
 import sys
 from pathlib import Path
 from typing import Any, Sequence
 
 from auv_adaptive_control.adaptation import MODES as ADAPTATION_MODES
-from auv_adaptive_control.controller_config import GAMMA_CHOICES, SATURATION_PRESETS
+from auv_adaptive_control.controller_config import (
+    CONTROLLER_PARAMETERS,
+    GAMMA_CHOICES,
+    MAX_SATURATION,
+    SATURATION_PRESETS,
+)
 from auv_adaptive_control.laws import law_names
 from auv_common.core.metrics import summarize
-from auv_common.core.outputs import missing_parent
 from auv_common.core.timebase import to_ns
 from auv_common.ros.ros_domain import domain_id_warning, resolve_domain_id
-from auv_sim_plant.config import CLOCK_MODES
+from auv_sim_plant.config import CLOCK_MODES, PLANT_PARAMETERS
 from auv_sim_plant.dynamics6 import VEHICLES
 from auv_sim_plant.vehicle import THRUSTER_CHOICES
 from auv_trajectory.config import TRAJECTORY_PARAMETERS
 from auv_trajectory.scenarios import get_scenario, scenario_names
 
-from . import progress
+from . import arguments, progress
+from .arguments import (
+    OneLineParser,
+    UsageError,  # noqa: F401 (config_from_argv raises it)
+    node_parameter,
+    number,
+    numbers,
+    spec_range,
+)
 from .processes import cpu_affinity, loop_batch, permitted_rt_priority
-from .scenario import GAINS, NODES, SIM_PLANTS, STARTS, SimConfig
+from .run_size import run_size_problem
+from .run_summary import summary_lines
+from .scenario import GAINS, SIM_PLANTS, STARTS, SimConfig
 
 # --noise POSE,TWIST: the std of x, y, z (m) and u, v, w (m/s); psi and r get 1/10 of it
 NOISE_ANGLE_FACTOR = 0.1
@@ -61,33 +74,9 @@ LIST_FLAGS = ('--current', '--current-gm', '--noise', '--noise-pose', '--noise-t
 
 
 def attach_negative_values(argv: Sequence[str]) -> list[str]:
-    """``--current -0.1,0,0`` as ``--current=-0.1,0,0``: argparse would take a value that
-    starts with a minus and is not a plain number for an option."""
-    out: list[str] = []
-    i = 0
-    while i < len(argv):
-        if argv[i] in LIST_FLAGS and i + 1 < len(argv) and re.match(r'-\.?\d', argv[i + 1]):
-            out.append(f'{argv[i]}={argv[i + 1]}')
-            i += 2
-        else:
-            out.append(argv[i])
-            i += 1
-    return out
-
-
-def _floats(*sizes: int):
-    """argparse type: comma-separated numbers, as many as one of ``sizes``."""
-    def parse(text: str) -> list[float]:
-        try:
-            values = [float(v) for v in text.split(',')]
-        except ValueError:
-            values = []
-        if len(values) not in sizes or not all(math.isfinite(v) for v in values):
-            raise argparse.ArgumentTypeError(
-                f'expected {" or ".join(map(str, sizes))} comma-separated finite numbers, '
-                f'got {text!r}')
-        return values
-    return parse
+    """``--current -0.1,0,0`` as ``--current=-0.1,0,0`` (arguments.attach_negative_values
+    for auv-sim's list flags)."""
+    return arguments.attach_negative_values(argv, LIST_FLAGS)
 
 
 def _saturation(text: str) -> dict[str, Any]:
@@ -95,27 +84,33 @@ def _saturation(text: str) -> dict[str, Any]:
     parameters."""
     if text in SATURATION_PRESETS:
         return {'saturation_preset': text}
-    return {'saturation_preset': 'custom', 'saturation': _floats(4)(text)}
+    return {'saturation_preset': 'custom',
+            'saturation': numbers(4, low=0.0, high=MAX_SATURATION, low_open=True)(text)}
 
 
-def _param(text: str) -> tuple[str, str, Any]:
-    """'node.name=value' with value parsed as JSON (numbers, lists, true/false) or text."""
-    try:
-        key, raw = text.split('=', 1)
-        node, name = key.split('.', 1)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f'expected NODE.NAME=VALUE, got {text!r}') from None
-    if node not in NODES:
-        raise argparse.ArgumentTypeError(f'node must be one of {", ".join(NODES)}: {text!r}')
-    try:
-        value = json.loads(raw)
-    except json.JSONDecodeError:
-        value = raw
-    return node, name, value
+def _plant(name: str, **kwargs: Any):
+    """argparse type of a flag that sets plant parameter ``name``: its declared range."""
+    low, high = spec_range(PLANT_PARAMETERS, name)
+    return number(low, high, **kwargs)
 
 
-def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog='auv-sim', description=__doc__)
+def _current_gm(text: str) -> list[float]:
+    """--current-gm TAU,SIGMA: each in the range of its plant parameter."""
+    values = numbers(2)(text)
+    for label, name, unit, value in zip(('TAU', 'SIGMA'), ('current_gm_time_constant',
+                                                           'current_gm_sigma'),
+                                        ('s', 'm/s'), values):
+        low, high = spec_range(PLANT_PARAMETERS, name)
+        if not low <= value <= high:
+            raise argparse.ArgumentTypeError(f'{label} must be in [{low:g}, {high:g}] {unit}, '
+                                             f'got {value:g}')
+    return values
+
+
+def build_parser(raise_errors: bool = False) -> OneLineParser:
+    """auv-sim's parser; a refusal is one line and exit status 2 (or, with
+    ``raise_errors``, an arguments.UsageError)."""
+    p = OneLineParser(prog='auv-sim', description=__doc__, raise_errors=raise_errors)
     p.add_argument('--scenario', choices=scenario_names(), default='paper-circle')
     p.add_argument('--plant', choices=SIM_PLANTS, default='paper',
                    help='body6: the 6-DOF plant')
@@ -124,37 +119,43 @@ def build_parser() -> argparse.ArgumentParser:
                    help='Gamma preset of the law (default: its own; for the paper law the '
                    'printed one, for slotine-li the recommended one; recommended: positive '
                    'definite; custom: the vector given by --param controller.gamma=[...])')
-    p.add_argument('--alpha0', type=float, default=0.5, metavar='FRACTION',
+    p.add_argument('--alpha0', type=number(*spec_range(CONTROLLER_PARAMETERS, 'alpha0_fraction')),
+                   default=0.5, metavar='FRACTION',
                    help='initial estimate as a fraction of the true parameters')
     p.add_argument('--start', choices=STARTS, default='origin',
                    help='origin: at rest at eta = 0; reference: at rest at eta_d(0)')
-    p.add_argument('--duration', type=float, metavar='SECONDS',
+    p.add_argument('--duration', type=_plant('duration', low_open=True, unit='s'),
+                   metavar='SECONDS',
                    help='simulated time (default: the paper\'s, 700 s circle, 1500 s spiral; '
                    'helix 700 s, excite 600 s, waypoints and lawnmower: until the path ends)')
-    p.add_argument('--dt', type=float, default=0.01, help='plant step and sample time, s')
-    p.add_argument('--blend-time', type=float, default=None, metavar='SECONDS',
+    p.add_argument('--dt', type=_plant('dt', unit='s'), default=0.01, metavar='SECONDS',
+                   help='plant step and sample time, s')
+    p.add_argument('--blend-time', type=number(*spec_range(TRAJECTORY_PARAMETERS, 'blend_time'),
+                                               unit='s'),
+                   default=None, metavar='SECONDS',
                    help='quintic blend-in of the reference from the start pose (0: off; '
                    'default: 30 s for slotine-li and computed-torque starting away from '
                    'the reference, else off)')
     dist = p.add_argument_group('disturbances (plant; all off by default)')
-    dist.add_argument('--current', type=_floats(3), metavar='VX,VY,VZ',
+    dist.add_argument('--current', type=numbers(3), metavar='VX,VY,VZ',
                       help='ocean current, world frame NED, m/s (body plant only); the mean '
                       'of the Gauss-Markov current if --current-gm is given')
-    dist.add_argument('--current-gm', type=_floats(2), metavar='TAU,SIGMA',
+    dist.add_argument('--current-gm', type=_current_gm, metavar='TAU,SIGMA',
                       help='first-order Gauss-Markov current: time constant (s) and '
                       'stationary std per axis (m/s)')
-    dist.add_argument('--noise', type=_floats(2), metavar='POSE_STD,TWIST_STD',
+    dist.add_argument('--noise', type=numbers(2, low=0.0), metavar='POSE_STD,TWIST_STD',
                       help='white noise on the odometry: std of x, y, z (m) and of u, v, w '
                       '(m/s); psi and r get a tenth of it (rad, rad/s)')
-    dist.add_argument('--noise-pose', type=_floats(4), metavar='X,Y,Z,PSI',
+    dist.add_argument('--noise-pose', type=numbers(4, low=0.0), metavar='X,Y,Z,PSI',
                       help='pose noise std per axis (m, rad); overrides --noise\'s pose part')
-    dist.add_argument('--noise-twist', type=_floats(4), metavar='U,V,W,R',
+    dist.add_argument('--noise-twist', type=numbers(4, low=0.0), metavar='U,V,W,R',
                       help='twist noise std per axis (m/s, rad/s); overrides --noise\'s '
                       'twist part')
-    dist.add_argument('--mismatch', type=_floats(1, 12), metavar='F|F1,...,F12',
+    dist.add_argument('--mismatch', type=numbers(1, 12, low=0.0, low_open=True),
+                      metavar='F|F1,...,F12',
                       help='true plant = nominal x factors on mass (4), linear (4) and '
                       'quadratic damping (4); one number scales all 12')
-    dist.add_argument('--seed', type=int, default=0,
+    dist.add_argument('--seed', type=_plant('seed', integer=True), default=0,
                       help='seed of the current process and the noise (default 0)')
     ctrl = p.add_argument_group('controller robustness')
     ctrl.add_argument('--saturation', type=_saturation, metavar='paper|vehicle|X,Y,Z,N',
@@ -171,11 +172,15 @@ def build_parser() -> argparse.ArgumentParser:
                      help='allocation to this layout and the thruster model in the loop '
                      '(over DDS in lockstep the plant allocates each stamped command; in '
                      'real time allocator_node does; the plant\'s thruster model either way)')
-    veh.add_argument('--odom-rate', type=float, default=0.0, metavar='HZ',
+    veh.add_argument('--odom-rate', type=_plant('odom_rate', unit='Hz'), default=0.0,
+                     metavar='HZ',
                      help='odometry rate the controller gets (0: every plant step)')
-    veh.add_argument('--odom-delay', type=float, default=0.0, metavar='SECONDS',
+    veh.add_argument('--odom-delay', type=_plant('odom_delay', unit='s'), default=0.0,
+                     metavar='SECONDS',
                      help='odometry delay (a whole number of plant steps)')
-    veh.add_argument('--control-rate', type=float, default=0.0, metavar='HZ',
+    veh.add_argument('--control-rate',
+                     type=number(*spec_range(CONTROLLER_PARAMETERS, 'control_rate'), unit='Hz'),
+                     default=0.0, metavar='HZ',
                      help='the controller at its own rate: commands from the newest '
                      'odometry state predicted to their time (0: each sample answered when '
                      'it arrives; offline a whole number of plant steps; over DDS --clock '
@@ -209,21 +214,28 @@ def build_parser() -> argparse.ArgumentParser:
                    'off: normal scheduling; a number: that priority, or an error if not '
                    'permitted')
     p.add_argument('--bag', type=Path, metavar='DIR',
-                   help='bag directory (dds; default bags/<scenario>-<UTC time>)')
+                   help='bag directory, new or empty (dds default: bags/<scenario>-<UTC '
+                   'time>; offline: a bag of the run is written only when given)')
     p.add_argument('--no-bag', action='store_true', help='dds: keep no bag')
-    p.add_argument('--summary', type=Path, metavar='FILE.json', help='write the summary here')
-    p.add_argument('--param', type=_param, action='append', default=[], metavar='NODE.NAME=V',
+    p.add_argument('--summary', type=Path, metavar='FILE.json',
+                   help='write the summary JSON here')
+    p.add_argument('--json', action='store_true',
+                   help='print the summary JSON instead of the short summary')
+    p.add_argument('--param', type=node_parameter, action='append', default=[],
+                   metavar='NODE.NAME=V',
                    help='extra node parameter, e.g. plant.current=[0.1,0,0] (repeatable)')
-    p.add_argument('--domain-id', type=int, default=None,
+    p.add_argument('--domain-id', type=int, default=None, metavar='N',
                    help='ROS_DOMAIN_ID of the DDS run, 0-232 (default: $ROS_DOMAIN_ID or 0; '
                    '102-214 may collide with Linux ephemeral ports)')
     p.add_argument('--discovery-range', default='LOCALHOST',
                    choices=('LOCALHOST', 'SUBNET', 'SYSTEM_DEFAULT', 'OFF'),
                    help='ROS_AUTOMATIC_DISCOVERY_RANGE of the node processes')
-    p.add_argument('--timeout', type=float, help='dds: wall-clock limit of the run, s')
+    p.add_argument('--timeout', type=number(0.0, low_open=True, unit='s'), metavar='SECONDS',
+                   help='dds: wall-clock limit of the run, s (default: from the run\'s '
+                   'length)')
     p.add_argument('--quiet', action='store_true',
-                   help='do not print the summary, nor the progress line (shown on a '
-                   'terminal only)')
+                   help='print nothing but errors: no summary, no progress line (shown on '
+                   'a terminal only)')
     return p
 
 
@@ -311,13 +323,10 @@ def _stop_on_signal(signum: int, _frame: Any) -> None:
     raise StopRun(signum)
 
 
-def _run_dds(parser: argparse.ArgumentParser, args: argparse.Namespace,
-             config: SimConfig) -> tuple[int, dict[str, Any] | None]:
+def _run_dds(parser: argparse.ArgumentParser, args: argparse.Namespace, config: SimConfig,
+             bag: Path | None) -> tuple[int, dict[str, Any] | None]:
     """The DDS run of ``config``: (exit status, summary or None if there is none)."""
     from .dds_run import run_dds
-    bag = None if args.no_bag else (args.bag or default_bag_dir(config.scenario))
-    if bag is not None and bag.exists() and any(bag.iterdir()):
-        parser.error(f'bag directory {bag} exists and is not empty')
     try:
         domain = resolve_domain_id(args.domain_id)
     except ValueError as exc:
@@ -331,6 +340,8 @@ def _run_dds(parser: argparse.ArgumentParser, args: argparse.Namespace,
         parser.error(f'--cpu-affinity: {exc}')
     priority = loop_rt_priority(parser, args.rt_priority, config.clock)
     batch = priority is None and loop_batch(args.rt_priority, config.clock)
+    if bag is not None and args.bag is None:
+        bag.parent.mkdir(exist_ok=True)         # the default's bags/ beside the user
     for s in (signal.SIGINT, signal.SIGTERM):
         signal.signal(s, _stop_on_signal)
     shown = None
@@ -366,6 +377,26 @@ def _run_dds(parser: argparse.ArgumentParser, args: argparse.Namespace,
     return 0, summary
 
 
+def _run_offline(parser: argparse.ArgumentParser, args: argparse.Namespace,
+                 config: SimConfig, bag: Path | None) -> tuple[int, dict[str, Any] | None]:
+    """The offline run of ``config`` (its bag written to ``bag`` if given): (exit
+    status, summary or None)."""
+    from .offline import SimulationDiverged, run_offline
+    try:
+        log = run_offline(config, engine=args.engine)
+    except SimulationDiverged as exc:
+        print(f'auv-sim: {exc}', file=sys.stderr)
+        return 1, None
+    except ValueError as exc:               # a configuration the run refuses
+        parser.error(arguments.with_flag(str(exc), args.param))
+    summary = summarize(log)
+    if bag is not None:
+        from .offline_bag import write_offline_bag
+        write_offline_bag(config, log, bag)
+        summary.setdefault('run', {})['bag'] = str(bag)
+    return 0, summary
+
+
 def _bag_state(bag: Path | None) -> str:
     if bag is None:
         return 'no bag kept (--no-bag)'
@@ -374,6 +405,48 @@ def _bag_state(bag: Path | None) -> str:
     if bag.exists():
         return f'bag in {bag} is incomplete: run auv-bag repair {bag}'
     return 'no bag was written'
+
+
+def checked_run(parser: OneLineParser,
+                argv: Sequence[str]) -> tuple[argparse.Namespace, SimConfig, Path | None]:
+    """The arguments, the configuration and the bag directory (None: no bag) of a run,
+    every argument checked before any work: a value out of its range, a run too large
+    for this machine (steps, memory, disk), an output path that cannot be written are
+    refused through ``parser.error``, in one line naming the flag."""
+    args = parser.parse_args(attach_negative_values(list(argv)))
+    if args.bag is not None and args.no_bag:
+        parser.error('--bag and --no-bag: give one of them')
+    try:
+        config = config_from_args(args)
+    except ValueError as exc:
+        parser.error(arguments.with_flag(str(exc), args.param))
+    if args.transport != 'offline' and config.offline_only:
+        flags = ', '.join(arguments.FLAG_OF_NAME.get(n, n) for n in config.offline_only)
+        parser.error(f'{flags}: offline only in lockstep (--transport offline, or --clock '
+                     'realtime)')
+    problem = arguments.output_file_problem(args.summary)
+    if problem:
+        parser.error(f'--summary: {problem}')
+    if args.transport == 'offline' or args.no_bag:
+        bag = args.bag
+    else:
+        bag = args.bag or default_bag_dir(config.scenario)
+    if bag is not None and args.bag is None and not bag.parent.exists():
+        problem = arguments.new_directory_problem(bag.parent)    # made for the default
+    else:
+        problem = arguments.new_directory_problem(bag)
+    if problem:
+        parser.error(f'--bag: {problem}')
+    problem = run_size_problem(config.duration, config.dt, bag)
+    if problem:
+        parser.error(problem)
+    return args, config, bag
+
+
+def config_from_argv(argv: Sequence[str]) -> SimConfig:
+    """The configuration auv-sim would run for ``argv``, every argument checked as
+    auv-sim checks it (arguments.UsageError with its one-line refusal)."""
+    return checked_run(build_parser(raise_errors=True), argv)[1]
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -391,39 +464,21 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 def _main(argv: Sequence[str] | None) -> int:
     parser = build_parser()
-    args = parser.parse_args(attach_negative_values(sys.argv[1:] if argv is None
-                                                    else list(argv)))
-    try:
-        config = config_from_args(args)
-    except ValueError as exc:
-        parser.error(str(exc))
-    if args.transport != 'offline' and config.offline_only:
-        parser.error(f'{", ".join(config.offline_only)}: offline only in lockstep '
-                     '(--transport offline, or --clock realtime)')
-    for flag, path in (('--summary', args.summary), ('--bag', args.bag)):
-        problem = missing_parent(path)
-        if problem:
-            parser.error(f'{flag}: {problem}')
-    if args.transport == 'offline':
-        from .offline import SimulationDiverged, run_offline
-        try:
-            summary = summarize(run_offline(config, engine=args.engine))
-        except SimulationDiverged as exc:
-            print(f'auv-sim: {exc}', file=sys.stderr)
-            return 1
-        except ValueError as exc:               # a configuration the run refuses
-            parser.error(str(exc))
-        status = 0
-    else:
-        status, summary = _run_dds(parser, args, config)
-        if summary is None:
-            return status
+    args, config, bag = checked_run(parser, sys.argv[1:] if argv is None else argv)
+    run = _run_offline if args.transport == 'offline' else _run_dds
+    status, summary = run(parser, args, config, bag)
+    if summary is None:
+        return status
     summary['config'] = {**config.as_dict(), 'transport': args.transport}
     text = json.dumps(summary, indent=2)
     if args.summary:
         args.summary.write_text(text + '\n')
-    if not args.quiet:
+    if args.json:
         print(text)
+    elif not args.quiet:
+        note = ('--no-bag' if args.no_bag else
+                'an offline run writes one with --bag DIR')
+        print('\n'.join(summary_lines(summary, bag, args.summary, note)))
     return status
 
 

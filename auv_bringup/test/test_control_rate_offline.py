@@ -64,4 +64,4 @@ def test_command_line(tmp_path, capsys):
     assert '"control_rate": 20.0' in out.read_text()
     with pytest.raises(SystemExit):
         main(['--control-rate', '20', '--transport', 'dds', '--quiet'])   # lockstep
-    assert 'control_rate: offline only' in capsys.readouterr().err
+    assert '--control-rate: offline only' in capsys.readouterr().err

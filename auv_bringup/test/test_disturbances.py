@@ -413,7 +413,7 @@ def test_waypoints_duration_follows_the_waypoints_and_the_dt_grid():
     (['--noise', 'a,b'], 'expected 2 comma-separated'),
     (['--adaptation', 'magic'], 'invalid choice'),
     (['--current', '0.1,0,0'], 'current must be'),                  # paper plant
-    (['--plant', 'body', '--noise', '-1,0'], r'noise_pose_std\[0\] must be >= 0'),
+    (['--plant', 'body', '--noise', '-1,0'], r'--noise: expected 2 .* each >= 0'),
 ])
 def test_bad_flags_are_usage_errors(capsys, argv, match):
     with pytest.raises(SystemExit) as exc:
