@@ -5,9 +5,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
-import os
 import re
-from pathlib import Path
 from typing import Any, Callable, Mapping, NoReturn, Sequence
 
 from auv_common.core.parameters import NodeParameters
@@ -126,43 +124,6 @@ def attach_negative_values(argv: Sequence[str], list_flags: Sequence[str]) -> li
             out.append(argv[i])
             i += 1
     return out
-
-
-def _parent_problem(path: Path) -> str | None:
-    """Why nothing can be created at ``path`` (its directory missing or not writable)."""
-    parent = path.absolute().parent
-    if not parent.is_dir():
-        return f'the directory {parent} does not exist (create it first)'
-    if not os.access(parent, os.W_OK | os.X_OK):
-        return f'the directory {parent} is not writable'
-    return None
-
-
-def output_file_problem(path: Path | None) -> str | None:
-    """Why a file cannot be written at ``path``, or None (also for no path)."""
-    if path is None:
-        return None
-    if path.is_dir():
-        return f'{path} is a directory: give a file name, e.g. {path / "summary.json"}'
-    if path.exists() and not os.access(path, os.W_OK):
-        return f'{path} is not writable'
-    return _parent_problem(path)
-
-
-def new_directory_problem(path: Path | None) -> str | None:
-    """Why ``path`` cannot become a new directory (a bag's), or None (also for no
-    path): it must not exist, or be an empty directory, in a writable directory."""
-    if path is None:
-        return None
-    if path.exists() and not path.is_dir():
-        return f'{path} exists and is not a directory: give a new directory'
-    if path.is_dir():
-        if any(path.iterdir()):
-            return f'the directory {path} exists and is not empty: give a new one'
-        if not os.access(path, os.W_OK | os.X_OK):
-            return f'the directory {path} is not writable'
-        return None
-    return _parent_problem(path)
 
 
 # the first name of a node parameter or configuration field in a refusal -> the flag

@@ -26,6 +26,7 @@ from auv_adaptive_control.controller_config import (
 )
 from auv_adaptive_control.laws import law_names
 from auv_common.core.metrics import summarize
+from auv_common.core.outputs import new_directory_problem, output_file_problem
 from auv_common.core.timebase import to_ns
 from auv_common.ros.ros_domain import domain_id_warning, resolve_domain_id
 from auv_sim_plant.config import CLOCK_MODES, PLANT_PARAMETERS
@@ -424,7 +425,7 @@ def checked_run(parser: OneLineParser,
         flags = ', '.join(arguments.FLAG_OF_NAME.get(n, n) for n in config.offline_only)
         parser.error(f'{flags}: offline only in lockstep (--transport offline, or --clock '
                      'realtime)')
-    problem = arguments.output_file_problem(args.summary)
+    problem = output_file_problem(args.summary)
     if problem:
         parser.error(f'--summary: {problem}')
     if args.transport == 'offline' or args.no_bag:
@@ -432,9 +433,9 @@ def checked_run(parser: OneLineParser,
     else:
         bag = args.bag or default_bag_dir(config.scenario)
     if bag is not None and args.bag is None and not bag.parent.exists():
-        problem = arguments.new_directory_problem(bag.parent)    # made for the default
+        problem = new_directory_problem(bag.parent)    # made for the default
     else:
-        problem = arguments.new_directory_problem(bag)
+        problem = new_directory_problem(bag)
     if problem:
         parser.error(f'--bag: {problem}')
     problem = run_size_problem(config.duration, config.dt, bag)
