@@ -12,7 +12,7 @@ export ROS_AUTOMATIC_DISCOVERY_RANGE ?= LOCALHOST
 DEMO_DOMAIN ?= $(or $(ROS_DOMAIN_ID),42)
 
 .PHONY: venv install demo test test-fast bench lint clean paper-table config matrix figures \
-  performance-doc
+  performance-doc docs
 
 $(VENV)/.deps: requirements.txt requirements-test.txt
 	$(PYTHON) -m venv $(VENV)
@@ -47,8 +47,14 @@ clean:
 paper-table: install
 	$(PY) bench/paper_table.py --readme README.md
 
+SOURCES_PATH := auv_common:auv_adaptive_control:auv_sim_plant:auv_trajectory:auv_bag:auv_bringup
+
 config: venv
-	PYTHONPATH=auv_common:auv_adaptive_control:auv_sim_plant:auv_trajectory:auv_bag:auv_bringup $(PY) -m auv_bringup.write_config
+	PYTHONPATH=$(SOURCES_PATH) $(PY) -m auv_bringup.write_config
+
+# the parts of docs/ the code defines (topic QoS, auv-sim's flags), between their markers
+docs: venv
+	PYTHONPATH=$(SOURCES_PATH) $(PY) tools/docs.py
 
 bench: install
 	$(PY) bench/run_all.py

@@ -32,6 +32,24 @@ class OneLineParser(argparse.ArgumentParser):
         self.exit(2, f'{self.prog}: error: {message} (see {self.prog} --help)\n')
 
 
+def shown_default(action: argparse.Action) -> str | None:
+    """A flag's default as --help and the docs show it, or None: off, or a default its
+    help explains (one that depends on other flags)."""
+    default = action.default
+    if default is None or default is False or default == [] or default is argparse.SUPPRESS:
+        return None
+    return str(default)
+
+
+class DefaultsHelpFormatter(argparse.HelpFormatter):
+    """--help with each flag's default (:func:`shown_default`) after its help."""
+
+    def _get_help_string(self, action: argparse.Action) -> str:
+        text = action.help or ''
+        default = shown_default(action)
+        return text if default is None else f'{text} (default: {default})'
+
+
 def spec_range(spec: NodeParameters, name: str) -> tuple[float | None, float | None]:
     """(low, high) of a node parameter's declared range: a flag that sets the parameter
     takes the same range."""

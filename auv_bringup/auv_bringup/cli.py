@@ -1,10 +1,7 @@
-"""auv-sim: run a scenario offline or over DDS, record it, print and save its summary.
-
-Disturbances (all off by default, all seeded by --seed): --current (mean ocean current),
---current-gm (Gauss-Markov current around it), --noise / --noise-pose / --noise-twist
-(white noise on the published odometry), --mismatch (true plant = nominal x factors).
-Controller robustness: --saturation, --adaptation. A --param for the same node parameter
-wins over these flags.
+"""auv-sim: run a scenario offline or over DDS, record it, and end with a short summary
+(settle times, errors, forces, the bag and the command to analyse it); its JSON goes to
+--summary FILE.json, and to stdout with --json. A --param for a node parameter wins over
+the flags that set it.
 """
 from __future__ import annotations
 
@@ -37,6 +34,7 @@ from auv_trajectory.scenarios import get_scenario, scenario_names
 
 from . import arguments, progress
 from .arguments import (
+    DefaultsHelpFormatter,
     OneLineParser,
     UsageError,  # noqa: F401 (config_from_argv raises it)
     node_parameter,
@@ -45,7 +43,7 @@ from .arguments import (
     spec_range,
 )
 from .processes import cpu_affinity, loop_batch, permitted_rt_priority
-from .run_size import run_size_problem
+from .run_size import MAX_STEPS, run_size_problem
 from .run_summary import summary_lines
 from .scenario import GAINS, SIM_PLANTS, STARTS, SimConfig
 
@@ -108,35 +106,52 @@ def _current_gm(text: str) -> list[float]:
     return values
 
 
+def _durations() -> str:
+    """Each scenario's default duration, for --duration's help."""
+    def one(name: str) -> str:
+        fixed = getattr(get_scenario(name), 'duration', None)
+        return f'{name} {fixed:g} s' if fixed is not None else f'{name} until its path ends'
+    return ', '.join(one(name) for name in scenario_names())
+
+
 def build_parser(raise_errors: bool = False) -> OneLineParser:
     """auv-sim's parser; a refusal is one line and exit status 2 (or, with
     ``raise_errors``, an arguments.UsageError)."""
-    p = OneLineParser(prog='auv-sim', description=__doc__, raise_errors=raise_errors)
-    p.add_argument('--scenario', choices=scenario_names(), default='paper-circle')
-    p.add_argument('--plant', choices=SIM_PLANTS, default='paper',
-                   help='body6: the 6-DOF plant')
-    p.add_argument('--law', choices=law_names(), default='paper')
-    p.add_argument('--gamma', choices=GAMMA_CHOICES, default='default',
-                   help='Gamma preset of the law (default: its own; for the paper law the '
-                   'printed one, for slotine-li the recommended one; recommended: positive '
-                   'definite; custom: the vector given by --param controller.gamma=[...])')
-    p.add_argument('--alpha0', type=number(*spec_range(CONTROLLER_PARAMETERS, 'alpha0_fraction')),
-                   default=0.5, metavar='FRACTION',
-                   help='initial estimate as a fraction of the true parameters')
-    p.add_argument('--start', choices=STARTS, default='origin',
-                   help='origin: at rest at eta = 0; reference: at rest at eta_d(0)')
-    p.add_argument('--duration', type=_plant('duration', low_open=True, unit='s'),
-                   metavar='SECONDS',
-                   help='simulated time (default: the paper\'s, 700 s circle, 1500 s spiral; '
-                   'helix 700 s, excite 600 s, waypoints and lawnmower: until the path ends)')
-    p.add_argument('--dt', type=_plant('dt', unit='s'), default=0.01, metavar='SECONDS',
-                   help='plant step and sample time, s')
-    p.add_argument('--blend-time', type=number(*spec_range(TRAJECTORY_PARAMETERS, 'blend_time'),
-                                               unit='s'),
-                   default=None, metavar='SECONDS',
-                   help='quintic blend-in of the reference from the start pose (0: off; '
-                   'default: 30 s for slotine-li and computed-torque starting away from '
-                   'the reference, else off)')
+    p = OneLineParser(prog='auv-sim', description=__doc__, raise_errors=raise_errors,
+                      formatter_class=DefaultsHelpFormatter)
+    run = p.add_argument_group('what to run')
+    run.add_argument('--scenario', choices=scenario_names(), default='paper-circle',
+                     help='the trajectory (docs/control.md)')
+    run.add_argument('--plant', choices=SIM_PLANTS, default='paper',
+                     help='paper: the paper\'s world-frame model; body: the 4-DOF body-frame '
+                     'model; body6: the 6-DOF plant')
+    run.add_argument('--law', choices=law_names(), default='paper', help='the control law')
+    run.add_argument('--gamma', choices=GAMMA_CHOICES, default='default',
+                     help='Gamma preset of the law. default: its own (the paper law: the '
+                     'printed one; slotine-li: the recommended one); recommended: positive '
+                     'definite; custom: the vector given by --param controller.gamma=[...]')
+    run.add_argument('--alpha0',
+                     type=number(*spec_range(CONTROLLER_PARAMETERS, 'alpha0_fraction')),
+                     default=0.5, metavar='FRACTION',
+                     help='initial estimate as a fraction of the true parameters')
+    run.add_argument('--start', choices=STARTS, default='origin',
+                     help='origin: at rest at eta = 0; reference: at rest at eta_d(0)')
+    run.add_argument('--duration', type=_plant('duration', low_open=True, unit='s'),
+                     metavar='SECONDS',
+                     help=f'simulated time, s (default: the scenario\'s: {_durations()}); '
+                     f'at most {MAX_STEPS:,} steps of --dt')
+    run.add_argument('--dt', type=_plant('dt', unit='s'), default=0.01, metavar='SECONDS',
+                     help='plant step and sample time, s')
+    run.add_argument('--blend-time',
+                     type=number(*spec_range(TRAJECTORY_PARAMETERS, 'blend_time'), unit='s'),
+                     default=None, metavar='SECONDS',
+                     help='quintic blend-in of the reference from the start pose, s (0: off; '
+                     'default: 30 s for slotine-li and computed-torque starting away from '
+                     'the reference, else off)')
+    run.add_argument('--param', type=node_parameter, action='append', default=[],
+                     metavar='NODE.NAME=V',
+                     help='a node parameter (trajectory, plant or controller), e.g. '
+                     'plant.current=[0.1,0,0]; repeatable; wins over the flags')
     dist = p.add_argument_group('disturbances (plant; all off by default)')
     dist.add_argument('--current', type=numbers(3), metavar='VX,VY,VZ',
                       help='ocean current, world frame NED, m/s (body plant only); the mean '
@@ -156,16 +171,15 @@ def build_parser(raise_errors: bool = False) -> OneLineParser:
                       metavar='F|F1,...,F12',
                       help='true plant = nominal x factors on mass (4), linear (4) and '
                       'quadratic damping (4); one number scales all 12')
-    dist.add_argument('--seed', type=_plant('seed', integer=True), default=0,
-                      help='seed of the current process and the noise (default 0)')
+    dist.add_argument('--seed', type=_plant('seed', integer=True), default=0, metavar='N',
+                      help='seed of the current process and the noise')
     ctrl = p.add_argument_group('controller robustness')
     ctrl.add_argument('--saturation', type=_saturation, metavar='paper|vehicle|X,Y,Z,N',
                       help='body-frame wrench limits (N, N m, each > 0): a preset, or custom '
                       'values (default: paper, the paper\'s forces unclipped)')
     ctrl.add_argument('--adaptation', choices=ADAPTATION_MODES, default='none',
-                      help='robust modification of the adaptation (default: none, the '
-                      'paper\'s law as printed; the controller node\'s own default is '
-                      'projection)')
+                      help='robust modification of the adaptation (none: the paper\'s law as '
+                      'printed; the controller node\'s own default is projection)')
     veh = p.add_argument_group('vehicle, thrusters and sensor rates (off by default)')
     veh.add_argument('--vehicle', choices=tuple(VEHICLES), default='paper',
                      help='the 6-DOF plant\'s vehicle (with --plant body6)')
@@ -174,15 +188,15 @@ def build_parser(raise_errors: bool = False) -> OneLineParser:
                      '(over DDS in lockstep the plant allocates each stamped command; in '
                      'real time allocator_node does; the plant\'s thruster model either way)')
     veh.add_argument('--odom-rate', type=_plant('odom_rate', unit='Hz'), default=0.0,
-                     metavar='HZ',
-                     help='odometry rate the controller gets (0: every plant step)')
+                     metavar='HZ', help='odometry rate the controller gets, Hz (0: every '
+                     'plant step)')
     veh.add_argument('--odom-delay', type=_plant('odom_delay', unit='s'), default=0.0,
                      metavar='SECONDS',
-                     help='odometry delay (a whole number of plant steps)')
+                     help='odometry delay, s (a whole number of plant steps)')
     veh.add_argument('--control-rate',
                      type=number(*spec_range(CONTROLLER_PARAMETERS, 'control_rate'), unit='Hz'),
                      default=0.0, metavar='HZ',
-                     help='the controller at its own rate: commands from the newest '
+                     help='the controller at its own rate, Hz: commands from the newest '
                      'odometry state predicted to their time (0: each sample answered when '
                      'it arrives; offline a whole number of plant steps; over DDS --clock '
                      'realtime)')
@@ -190,53 +204,58 @@ def build_parser(raise_errors: bool = False) -> OneLineParser:
                      help='auto: K_D and Lambda by the gain rule for the control rate (or '
                      'the odometry rate when none is given) and the odometry delay left '
                      'after prediction (docs/sensor-rates.md)')
-    p.add_argument('--transport', choices=('offline', 'dds'), default='offline')
-    p.add_argument('--engine', choices=('auto', 'general', 'lean'), default='auto',
-                   help='offline: accepted for scripts that pass it; every name runs the '
-                   'one offline loop (the ControllerCore as the node runs it, every law)')
-    p.add_argument('--clock', choices=CLOCK_MODES, default='lockstep')
-    p.add_argument('--loop-reliability', choices=('auto', 'reliable', 'best_effort'),
-                   default='auto',
-                   help='dds: what the loop subscriptions of the plant request (the '
-                   'controller\'s inputs are best effort always, the recorder\'s reliable; '
-                   'publishers stay reliable). auto (default): best_effort in lockstep (the '
-                   'faster; the plant resends what the loop loses), reliable in realtime')
-    p.add_argument('--cpu-affinity', default='auto',
-                   metavar='auto|pair|off|NODE=CPU[+CPU],...',
-                   help='dds: CPUs of the node processes (Linux). pair: with 2 or more '
-                   'CPUs, plant and controller share one, trajectory and recorder the '
-                   'others; auto (default): pair in lockstep, off in realtime; off: the '
-                   'scheduler places them; or explicit, e.g. plant=0,controller=0,recorder=1')
-    p.add_argument('--rt-priority', default='auto', metavar='auto|off|1-99',
-                   help='dds: SCHED_FIFO priority of plant and controller (Linux; needs '
-                   'root, CAP_SYS_NICE or an rtprio limit). auto (default): 40 in realtime '
-                   'where permitted (else a note and normal scheduling), SCHED_BATCH in '
-                   'lockstep (a wake-up does not preempt: each finishes its turn); '
-                   'off: normal scheduling; a number: that priority, or an error if not '
-                   'permitted')
-    p.add_argument('--bag', type=Path, metavar='DIR',
-                   help='bag directory, new or empty (dds default: bags/<scenario>-<UTC '
-                   'time>; offline: a bag of the run is written only when given)')
-    p.add_argument('--no-bag', action='store_true', help='dds: keep no bag')
-    p.add_argument('--summary', type=Path, metavar='FILE.json',
-                   help='write the summary JSON here')
-    p.add_argument('--json', action='store_true',
-                   help='print the summary JSON instead of the short summary')
-    p.add_argument('--param', type=node_parameter, action='append', default=[],
-                   metavar='NODE.NAME=V',
-                   help='extra node parameter, e.g. plant.current=[0.1,0,0] (repeatable)')
-    p.add_argument('--domain-id', type=int, default=None, metavar='N',
-                   help='ROS_DOMAIN_ID of the DDS run, 0-232 (default: $ROS_DOMAIN_ID or 0; '
-                   '102-214 may collide with Linux ephemeral ports)')
-    p.add_argument('--discovery-range', default='LOCALHOST',
-                   choices=('LOCALHOST', 'SUBNET', 'SYSTEM_DEFAULT', 'OFF'),
-                   help='ROS_AUTOMATIC_DISCOVERY_RANGE of the node processes')
-    p.add_argument('--timeout', type=number(0.0, low_open=True, unit='s'), metavar='SECONDS',
-                   help='dds: wall-clock limit of the run, s (default: from the run\'s '
-                   'length)')
-    p.add_argument('--quiet', action='store_true',
-                   help='print nothing but errors: no summary, no progress line (shown on '
-                   'a terminal only)')
+    how = p.add_argument_group('how to run it')
+    how.add_argument('--transport', choices=('offline', 'dds'), default='offline',
+                     help='offline: one process, no DDS; dds: the nodes as processes over '
+                     'DDS, recorded to a bag')
+    how.add_argument('--engine', choices=('auto', 'general', 'lean'), default='auto',
+                     help='offline: accepted for scripts that pass it; every name runs the '
+                     'one offline loop (the ControllerCore as the node runs it, every law)')
+    how.add_argument('--clock', choices=CLOCK_MODES, default='lockstep',
+                     help='dds: lockstep (the plant steps when the command of the step has '
+                     'arrived: the offline numbers) or realtime (the plant steps on the wall '
+                     'clock)')
+    how.add_argument('--loop-reliability', choices=('auto', 'reliable', 'best_effort'),
+                     default='auto',
+                     help='dds: what the loop subscriptions of the plant request (the '
+                     'controller\'s inputs are best effort always, the recorder\'s reliable; '
+                     'publishers stay reliable). auto: best_effort in lockstep (the '
+                     'faster; the plant resends what the loop loses), reliable in realtime')
+    how.add_argument('--timeout', type=number(0.0, low_open=True, unit='s'), metavar='SECONDS',
+                     help='dds: wall-clock limit of the run, s (default: from the run\'s '
+                     'length)')
+    procs = p.add_argument_group('DDS processes')
+    procs.add_argument('--domain-id', type=int, default=None, metavar='N',
+                       help='ROS_DOMAIN_ID of the DDS run, 0-232 (default: $ROS_DOMAIN_ID or '
+                       '0; 102-214 may collide with Linux ephemeral ports)')
+    procs.add_argument('--discovery-range', default='LOCALHOST',
+                       choices=('LOCALHOST', 'SUBNET', 'SYSTEM_DEFAULT', 'OFF'),
+                       help='ROS_AUTOMATIC_DISCOVERY_RANGE of the node processes')
+    procs.add_argument('--cpu-affinity', default='auto',
+                       metavar='auto|pair|off|NODE=CPU[+CPU],...',
+                       help='CPUs of the node processes (Linux). pair: with 2 or more CPUs, '
+                       'plant and controller share one, trajectory and recorder the others; '
+                       'auto: pair in lockstep, off in realtime; off: the scheduler places '
+                       'them; or explicit, e.g. plant=0,controller=0,recorder=1')
+    procs.add_argument('--rt-priority', default='auto', metavar='auto|off|1-99',
+                       help='SCHED_FIFO priority of plant and controller (Linux; needs root, '
+                       'CAP_SYS_NICE or an rtprio limit). auto: 40 in realtime where '
+                       'permitted (else a note and normal scheduling), SCHED_BATCH in '
+                       'lockstep (a wake-up does not preempt: each finishes its turn); off: '
+                       'normal scheduling; a number: that priority, or an error if not '
+                       'permitted')
+    out = p.add_argument_group('output')
+    out.add_argument('--bag', type=Path, metavar='DIR',
+                     help='bag directory, new or empty (dds default: bags/<scenario>-<UTC '
+                     'time>; offline: a bag of the run is written only when given)')
+    out.add_argument('--no-bag', action='store_true', help='dds: keep no bag')
+    out.add_argument('--summary', type=Path, metavar='FILE.json',
+                     help='write the summary JSON here')
+    out.add_argument('--json', action='store_true',
+                     help='print the summary JSON instead of the short summary')
+    out.add_argument('--quiet', action='store_true',
+                     help='print nothing but errors: no summary, no progress line (shown on '
+                     'a terminal only)')
     return p
 
 
