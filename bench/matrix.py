@@ -29,7 +29,9 @@ from typing import Any
 import numpy as np
 from common import write_between_markers
 
+from auv_adaptive_control.adaptation import MODES as ADAPTATION_MODES
 from auv_adaptive_control.controller_config import CONTROLLER_PARAMETERS
+from auv_adaptive_control.laws import adaptive_laws, all_laws
 from auv_adaptive_control.laws.slotine_li import SLOTINE_LI_GAMMA_RECOMMENDED
 from auv_bringup.offline import SimulationDiverged, run_offline
 from auv_bringup.scenario import SimConfig
@@ -40,8 +42,17 @@ from auv_sim_plant.config import PLANT_PARAMETERS, true_plant
 RESULTS = Path('bench/results')
 LIMITS = [200.0, 200.0, 300.0, 50.0]       # surge, sway (N), heave (N), yaw (N m)
 IDENTIFICATION_GAMMA = [5.0 * g for g in SLOTINE_LI_GAMMA_RECOMMENDED]
-LAWS = [('paper', 'paper'), ('paper', 'recommended'), ('slotine-li', 'default'),
-        ('pd', 'default'), ('computed-torque', 'default')]
+
+
+def law_gammas() -> list[tuple[str, str]]:
+    """(law, Gamma preset) of every registered law: a law whose presets give different
+    Gammas runs with each named preset, any other with its default."""
+    out = []
+    for law in all_laws():
+        named = [p for p in law.gamma_presets if p != 'default']
+        distinct = {tuple(law.gamma_presets[p]) for p in named}
+        out += [(law.name, p) for p in named] if len(distinct) > 1 else [(law.name, 'default')]
+    return out
 
 
 @dataclass(frozen=True)
@@ -57,15 +68,15 @@ def cases(quick: bool) -> list[Case]:
     out = []
     for scenario in ('paper-circle', 'paper-spiral'):
         for plant in ('paper', 'body'):
-            for law, gamma in LAWS:
+            for law, gamma in law_gammas():
                 out.append(Case(f'{law}/{gamma}', 'none', SimConfig(
                     scenario=scenario, plant=plant, law=law, gamma=gamma, start='reference',
                     duration=dur[scenario])))
     sea = dict(current=(0.1, 0.0, 0.0), noise_pose_std=(0.01, 0.01, 0.01, 0.001),
                noise_twist_std=(0.01, 0.01, 0.01, 0.001), seed=1)
     long = 600.0 if quick else 6000.0
-    for law in ('slotine-li', 'paper'):
-        for mode in ('none', 'projection', 'leakage', 'deadzone'):
+    for law in (law.name for law in adaptive_laws()):
+        for mode in ADAPTATION_MODES:
             # dead zone above the noise-level |s| (~ Lambda x 1 cm + 1 cm/s = 0.5 m/s)
             extra = {'deadzone': 1.0} if mode == 'deadzone' else {}
             out.append(Case(f'{law}/{mode}', 'noise+current+saturation', SimConfig(

@@ -1,6 +1,7 @@
-"""docs/sensor-rates.md's table: the lowest odometry rate at which each law converges,
-with its default gains and with ``gains auto`` (gain_rule), without delay and with a
-delay, on the 6-DOF plant (the paper's vehicle lifted to 6 DOF), Case 1 from the origin;
+"""docs/sensor-rates.md's table: the lowest odometry rate at which each adaptive law of
+the registry (auv_adaptive_control.laws.adaptive_laws) converges, with its default gains
+and with ``gains auto`` (gain_rule), without delay and with a delay, on the 6-DOF plant
+(the paper's vehicle lifted to 6 DOF), Case 1 from the origin;
 and with the controller at its own rate (``control_rate`` 20 and 50 Hz, the newest state
 predicted to each command, ``gains auto``) with the delay, with the adaptation as printed
 (auv-sim's default, ``none``) and with ``projection`` (the controller node's default).
@@ -26,13 +27,14 @@ from concurrent.futures import ProcessPoolExecutor
 
 from common import table_command
 
+from auv_adaptive_control.laws import adaptive_laws
 from auv_bringup.offline import SimulationDiverged, run_offline
 from auv_bringup.scenario import SimConfig
 from auv_common.core.metrics import summarize
 from auv_common.ros.ros_domain import resolve_domain_id
 
 RATES = (100.0, 50.0, 20.0, 10.0, 5.0, 2.0, 1.0)
-LAWS = ('paper', 'slotine-li')
+LAWS = tuple(law.name for law in adaptive_laws())
 GAINS = ('default', 'auto')
 DELAYS = (0.0, 0.1)
 CONTROL_RATES = (20.0, 50.0)     # the controller at its own rate: with gains auto, 100 ms late

@@ -1,5 +1,6 @@
-"""docs/vehicles.md's table: what the paper's law and Slotine-Li do on the 6-DOF plant
-(both vehicles) and with thrusters in the loop, beside the 4-DOF plants. Case 1
+"""docs/vehicles.md's table: what each adaptive law of the registry
+(auv_adaptive_control.laws.adaptive_laws) does on the 6-DOF plant (both vehicles) and
+with thrusters in the loop, beside the 4-DOF plants. Case 1
 (circle, 700 s), alpha_hat(0) = 0.5 alpha, odometry every step. Writes
 docs/vehicles.json and rewrites the table between the markers in docs/vehicles.md.
 Rerun:  .venv/bin/python bench/vehicle_table.py   (--jobs N, --duration S)
@@ -12,6 +13,7 @@ from concurrent.futures import ProcessPoolExecutor
 
 from common import table_command
 
+from auv_adaptive_control.laws import adaptive_laws
 from auv_bringup.offline import SimulationDiverged, run_offline
 from auv_bringup.scenario import SimConfig
 from auv_common.core.frames import wrap_angle
@@ -25,7 +27,7 @@ SETUPS = (('paper', 'paper', 'none', 'origin'), ('body', 'paper', 'none', 'origi
           ('body6', 'bluerov2-heavy', 'bluerov2-heavy', 'reference'),
           ('body6', 'bluerov2-heavy', 'none', 'origin'),
           ('body6', 'bluerov2-heavy', 'bluerov2-heavy', 'origin'))
-LAWS = ('paper', 'slotine-li')
+LAWS = tuple(law.name for law in adaptive_laws())
 
 
 def run(case: tuple) -> dict:

@@ -1,8 +1,9 @@
 """Parameters of controller_node and the validated config they build (pure)."""
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
-from typing import Any, Mapping
+from typing import Any, Iterable, Mapping
 
 from auv_common.core.input_checks import InputLimits
 from auv_common.core.parameters import NodeParameters, ParamSpec
@@ -13,8 +14,8 @@ from auv_common.core.vehicle_parameters import DAMPING_LINEAR, DAMPING_QUADRATIC
 from .adaptation import MODES as ADAPTATION_MODES
 from .adaptation import AdaptationParams, projection_bounds
 from .gain_rule import MAX_PERIOD, gains_for_rate, rule_period_and_delay
-from .laws import LawGains, LawParams, all_laws, get_law, law_names
-from .laws.base import PAPER_K_D, PAPER_LAMBDA
+from .laws import Law, LawGains, LawParams, all_laws, get_law, law_names
+from .laws.base import PAPER_K_D, PAPER_LAMBDA, law_parameter_name
 from .laws.paper import GAMMA_PRESETS
 
 # Table 1: the vehicle the controller is told about (scaled by alpha0_fraction at start)
@@ -134,7 +135,8 @@ def _build(v: Mapping[str, Any]) -> ControllerNodeConfig:
         k_d, lam = _auto_gains(law_name, v, k_d, lam, mass, damping, control_rate,
                                max_prediction)
     law = get_law(law_name).build(LawGains(k_d=k_d, lam=lam, gamma=_gamma(law_name, v),
-                                           theta0=theta0))
+                                           theta0=theta0,
+                                           parameters=law_parameter_values(law_name, v)))
     low, high = projection_bounds(nominal, v['projection_bounds'])
     adaptation = AdaptationParams(mode=choice('adaptation', v['adaptation'], ADAPTATION_MODES),
                                   low=low, high=high, sigma=v['leakage_sigma'],
@@ -315,3 +317,34 @@ CONTROLLER_PARAMETERS: NodeParameters[ControllerNodeConfig] = NodeParameters(
     ),
     build=_build,
 )
+
+
+# ---------------------------------------------------------------------------------------
+# The laws' own parameters (laws/base.py, Law.parameters): the controller declares each
+# law's as <law>.<name> (law_parameter_name), checks every one against the range its law
+# declares, whichever law runs, and hands the running law's values to its build
+# (LawGains.parameters), which validates them as a whole.
+
+def law_parameter_specs(laws: Iterable[Law]) -> tuple[ParamSpec, ...]:
+    """The controller's specs of the laws' own parameters, under their controller
+    names."""
+    return tuple(dataclasses.replace(spec, name=law_parameter_name(law.name, spec.name),
+                                     description=f'{law.name} law: {spec.description}')
+                 for law in laws for spec in law.parameters)
+
+
+def law_parameter_values(law_name: str, v: Mapping[str, Any]) -> dict[str, Any]:
+    """The values of law ``law_name``'s own parameters by their names in the law, after
+    every law's declared in ``v`` is checked against its declared range (a law
+    registered after the controller's specs were made gets its defaults)."""
+    for spec in law_parameter_specs(all_laws()):
+        numeric = isinstance(spec.default, (int, float)) and not isinstance(spec.default, bool)
+        if spec.name in v and numeric:
+            finite_scalar(spec.name, v[spec.name], low=spec.low, high=spec.high)
+    return {spec.name: v.get(law_parameter_name(law_name, spec.name), spec.default)
+            for spec in get_law(law_name).parameters}
+
+
+CONTROLLER_PARAMETERS = dataclasses.replace(
+    CONTROLLER_PARAMETERS,
+    specs=(*CONTROLLER_PARAMETERS.specs, *law_parameter_specs(all_laws())))

@@ -10,6 +10,7 @@ from .base import (  # noqa: F401
     Law,
     LawGains,
     LawParams,
+    law_parameter_name,
     preset_gamma,
     register_law,
     registered,
@@ -24,6 +25,12 @@ def law_names() -> tuple[str, ...]:
 def all_laws() -> tuple[Law, ...]:
     """The registered laws, in the order of :func:`law_names`."""
     return LAWS.entries()
+
+
+def adaptive_laws() -> tuple[Law, ...]:
+    """The registered laws that adapt their estimate (Gamma presets of their own; a law
+    without them has Gamma fixed), in the order of :func:`law_names`."""
+    return tuple(law for law in all_laws() if law.gamma_presets)
 
 
 def get_law(name: str) -> Law:

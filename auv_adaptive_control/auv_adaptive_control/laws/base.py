@@ -12,11 +12,13 @@ law").
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Callable, Mapping, Protocol, Sequence
+from types import MappingProxyType
+from typing import TYPE_CHECKING, Any, Callable, Mapping, Protocol, Sequence
 
 import numpy as np
 
 from auv_common.core.frames import wrap_angle
+from auv_common.core.parameters import ParamSpec
 from auv_common.core.registry import Registry
 from auv_common.core.validation import finite_vector
 
@@ -90,13 +92,19 @@ class FloatLawParams(LawParams, Protocol):
 
 @dataclass(frozen=True)
 class LawGains:
-    """What the controller's parameters give every law: validated K_D, Lambda, Gamma
-    (the law's own length, from :meth:`Law.gamma`) and the initial estimate theta0."""
+    """What the controller's parameters give a law: validated K_D, Lambda, Gamma (the
+    law's own length, from :meth:`Law.gamma`), the initial estimate theta0, and the
+    values of the law's own parameters (``Law.parameters``) by their names, for its
+    ``build`` to validate."""
 
     k_d: tuple[float, ...]
     lam: tuple[float, ...]
     gamma: tuple[float, ...]
     theta0: tuple[float, ...]
+    parameters: Mapping[str, Any] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, 'parameters', MappingProxyType(dict(self.parameters)))
 
 
 class Law(Protocol):
@@ -113,6 +121,9 @@ class Law(Protocol):
     gamma_presets: Mapping[str, tuple[float, ...]]
     float_path: bool                 # its LawParams is a FloatLawParams
     vectorised: bool                 # auv_bringup.batch simulates it
+    # parameters of its own (may be empty): the controller declares each as
+    # law_parameter_name(name, spec.name) and hands their values to build
+    parameters: tuple[ParamSpec, ...]
 
     def theta_of(self, mass: Sequence[float], damping_linear: Sequence[float],
                  damping_quadratic: Sequence[float]) -> list[float]:
@@ -124,7 +135,8 @@ class Law(Protocol):
         ...
 
     def build(self, gains: LawGains) -> LawParams:
-        """The validated law (ValueError naming the field)."""
+        """The validated law, its own parameters' values in ``gains.parameters``
+        (ValueError naming the field)."""
         ...
 
 
@@ -149,11 +161,36 @@ BUILTIN = ('paper', 'slotine_li', 'pd', 'computed_torque')
 LAWS: Registry[Law] = Registry('law', 'auv_adaptive_control.laws', BUILTIN)
 
 
+def law_parameter_name(law_name: str, name: str) -> str:
+    """The controller's name of law ``law_name``'s own parameter ``name``:
+    'slotine-li', 'phi' -> 'slotine_li.phi'. No controller parameter has a dot, and no two
+    laws share a prefix (register_law), so the names cannot collide."""
+    return f'{law_name.replace("-", "_")}.{name}'
+
+
 def register_law(law: Law) -> Law:
-    """Make ``law`` known by its name; a second law of the same name is refused."""
+    """Make ``law`` known by its name; a second law of the same name is refused, and so
+    is a law whose parameters are not ParamSpecs with plain names or whose parameter
+    prefix another law has."""
+    known = LAWS.registered().get(law.name)
+    if known is not None and known is not law:
+        return LAWS.register(law)               # refused, naming the law
     if law.frame not in FRAMES:
         raise ValueError(f'law {law.name!r}: frame must be one of {", ".join(FRAMES)}, '
                          f'got {law.frame!r}')
+    specs = getattr(law, 'parameters', None)
+    if not isinstance(specs, tuple) or not all(isinstance(s, ParamSpec) for s in specs):
+        raise ValueError(f'law {law.name!r}: parameters must be a tuple of ParamSpecs '
+                         '(() for none)')
+    names = [s.name for s in specs]
+    if len(set(names)) != len(names) or not all(n and '.' not in n for n in names):
+        raise ValueError(f'law {law.name!r}: parameter names must be unique, non-empty and '
+                         f'without dots, got {names}')
+    prefix = law_parameter_name(law.name, '')
+    for other in LAWS.registered().values():
+        if other.name != law.name and law_parameter_name(other.name, '') == prefix:
+            raise ValueError(f'law {law.name!r}: its parameters would be named {prefix}* as '
+                             f'those of law {other.name!r}')
     return LAWS.register(law)
 
 

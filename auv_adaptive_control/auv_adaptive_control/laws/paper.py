@@ -161,6 +161,7 @@ class PaperLaw:
                                       'default': GAMMA_PRESETS['paper']})
     float_path = True
     vectorised = True
+    parameters = ()                  # no parameters of its own
 
     def theta_of(self, mass: Sequence[float], damping_linear: Sequence[float],
                  damping_quadratic: Sequence[float]) -> list[float]:

@@ -54,6 +54,7 @@ class PDLaw:
     gamma_presets: Mapping[str, tuple[float, ...]] = MappingProxyType({})
     float_path = False
     vectorised = False
+    parameters = ()                  # no parameters of its own
 
     def theta_of(self, mass: Sequence[float], damping_linear: Sequence[float],
                  damping_quadratic: Sequence[float]) -> list[float]:

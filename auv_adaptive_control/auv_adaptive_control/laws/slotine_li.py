@@ -117,6 +117,7 @@ class SlotineLiLaw:
                                       'default': SLOTINE_LI_GAMMA_RECOMMENDED})
     float_path = False
     vectorised = False
+    parameters = ()                  # no parameters of its own
 
     def theta_of(self, mass: Sequence[float], damping_linear: Sequence[float],
                  damping_quadratic: Sequence[float]) -> list[float]:
