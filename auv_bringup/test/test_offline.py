@@ -48,7 +48,8 @@ def test_invalid_configurations_are_refused(kwargs, match):
 def test_cli_refuses_bad_flags_with_usage_error(capsys):
     with pytest.raises(SystemExit) as exc:
         auv_sim(['--duration', '-5'])
-    assert exc.value.code == 2 and 'duration must be > 0' in capsys.readouterr().err
+    assert exc.value.code == 2
+    assert 'argument --duration: expected a number in (0, ' in capsys.readouterr().err
 
 
 def test_cli_offline_writes_summary(tmp_path):
