@@ -1,9 +1,10 @@
-"""auv-sim as a user runs it: killed, interrupted, on a terminal, with bad domains and
-output paths; and every law's short DDS run analysed as its offline run.
+"""auv-sim as a user runs it: killed, interrupted, on a terminal (at most 40 lines, naming
+the bag and the next command), with bad domains and output paths; and every law's short
+DDS run analysed as its offline run.
 
-Each test uses its own ROS_DOMAIN_ID (96-99, 26-29) and localhost discovery; auv-sim
-runs with TMPDIR in the test's directory, so its temporary directory can be watched.
-Every process started is ended by its pid.
+Each test uses its own ROS_DOMAIN_ID (96-99, 26-30, or the domain_id fixture's) and
+localhost discovery; auv-sim runs with TMPDIR in the test's directory, so its temporary
+directory can be watched. Every process started is ended by its pid.
 """
 from __future__ import annotations
 
@@ -159,10 +160,13 @@ def test_signal_stops_the_nodes_closes_the_bag_and_says_where(tmp_path: Path, si
     _wait(lambda: not _temp_dirs(tmp_path), 30, 'the temporary directory to go')
 
 
-def _run_on_a_terminal(args: list[str], env: dict[str, str]) -> tuple[int, str]:
-    """Run with stderr on a pseudo-terminal; (exit code, what it wrote there)."""
+def _run_on_a_terminal(args: list[str], env: dict[str, str],
+                       stdout_too: bool = False) -> tuple[int, str]:
+    """Run with stderr (and stdout with ``stdout_too``) on a pseudo-terminal; (exit code,
+    what it wrote there)."""
     master, slave = pty.openpty()
-    proc = subprocess.Popen(args, env=env, stdout=subprocess.DEVNULL, stderr=slave)
+    proc = subprocess.Popen(args, env=env, stdout=slave if stdout_too else subprocess.DEVNULL,
+                            stderr=slave, cwd=env.get('TMPDIR'))
     os.close(slave)
     chunks = []
     try:
@@ -194,6 +198,29 @@ def test_progress_on_a_terminal_only(tmp_path: Path) -> None:
     piped = subprocess.run(args, env=_env(tmp_path, 99), capture_output=True, text=True,
                            timeout=300)
     assert piped.returncode == 0 and 'auv-sim: sim' not in piped.stderr
+
+
+def test_a_lockstep_run_shows_at_most_40_lines_naming_the_bag_and_the_next_command(
+        tmp_path: Path, domain_id: int) -> None:
+    """As `make demo` shows it on a terminal: the progress line and the short summary."""
+    bag, out = tmp_path / 'bag', tmp_path / 'summary.json'
+    code, shown = _run_on_a_terminal(
+        [*AUV_SIM, '--scenario', 'paper-circle', '--plant', 'paper', '--law', 'paper',
+         '--gamma', 'paper', '--transport', 'dds', '--clock', 'lockstep', '--duration', '20',
+         '--bag', str(bag), '--summary', str(out)], _env(tmp_path, domain_id),
+        stdout_too=True)
+    assert code == 0, shown
+    lines = shown.replace('\r\n', '\n').split('\n')
+    if lines[-1] == '':
+        lines.pop()
+    assert len(lines) <= 40, shown
+    assert any(line.startswith('\rauv-sim: sim ') for line in lines), shown   # progress
+    assert f'bag:      {bag}' in lines and f'summary:  {out}' in lines, shown
+    assert lines[-1] == f'next:     auv-bag analyze {bag} --plots {bag}-plots', shown
+    assert 'Traceback' not in shown and '{' not in shown
+    summary = json.loads(out.read_text())
+    assert summary['config']['transport'] == 'dds' and summary['samples'] == 2001
+    assert (bag / 'metadata.yaml').is_file()
 
 
 @pytest.mark.parametrize('args,env_domain,reason', [

@@ -12,7 +12,7 @@ _THRESHOLD_NAMES = {'0.1': '0.1 m, 0.01 rad', '0.01': '1 cm, 1 mrad'}
 _FORCE_UNITS = ('N', 'N', 'N', 'N m')
 
 
-def number(value: float | None) -> str:
+def compact(value: float | None) -> str:
     """A value in a few significant digits, without an exponent for everyday sizes."""
     if value is None:
         return '-'
@@ -25,13 +25,13 @@ def number(value: float | None) -> str:
 
 
 def _settle(value: float | None) -> str:
-    return 'not settled' if value is None else f'{number(value)} s'
+    return 'not settled' if value is None else f'{compact(value)} s'
 
 
 def _mm(axis: str, value: float | None) -> str:
     if value is None:
         return '-'
-    return f'{number(1000 * value)} {"mrad" if axis == "psi" else "mm"}'
+    return f'{compact(1000 * value)} {"mrad" if axis == "psi" else "mm"}'
 
 
 def _table(rows: Sequence[tuple[str, Sequence[str]]], header: Sequence[str]) -> list[str]:
@@ -64,9 +64,8 @@ def summary_lines(summary: Mapping[str, Any], bag: Path | None,
     rms, peak = summary['rms_error_after_50s'], summary['peak_abs_tau']
     rows.append((f'RMS error after {RMS_AFTER_S:g} s', [_mm(a, rms[a]) for a in AXES]))
     rows.append((f'peak |force| ({summary["tau_frame"]} frame)',
-                 [f'{number(peak[a])} {u}' for a, u in zip(AXES, _FORCE_UNITS)]))
-    lines = [what_ran(summary['config']) if 'config' in summary else 'auv-sim: run done',
-             *_table(rows, AXES)]
+                 [f'{compact(peak[a])} {u}' for a, u in zip(AXES, _FORCE_UNITS)]))
+    lines = [what_ran(summary['config']), *_table(rows, AXES)]
     attitude = [a for a in ('roll', 'pitch') if a in rms]
     if attitude:
         lines.append(f'roll, pitch RMS after {RMS_AFTER_S:g} s: '
@@ -85,4 +84,4 @@ def summary_lines(summary: Mapping[str, Any], bag: Path | None,
     return lines
 
 
-__all__ = ['number', 'summary_lines', 'what_ran']
+__all__ = ['compact', 'summary_lines', 'what_ran']

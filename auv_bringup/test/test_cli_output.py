@@ -11,7 +11,7 @@ import pytest
 
 from auv_bag.cli import main as auv_bag
 from auv_bringup import cli
-from auv_bringup.run_summary import number, summary_lines
+from auv_bringup.run_summary import compact, summary_lines
 
 MAX_LINES = 40
 RUN = ['--scenario', 'paper-circle', '--duration', '60', '--transport', 'offline']
@@ -37,10 +37,10 @@ def test_an_offline_run_prints_a_short_summary_naming_the_bag_and_the_next_comma
     assert (bag / 'metadata.yaml').is_file()
     rms = _row(lines, 'RMS error after 50 s')
     assert rms[1::2] == ['mm', 'mm', 'mm', 'mrad']
-    assert rms[0::2] == [number(1000 * summary['rms_error_after_50s'][a])
+    assert rms[0::2] == [compact(1000 * summary['rms_error_after_50s'][a])
                          for a in ('x', 'y', 'z', 'psi')]
     peak = ' '.join(_row(lines, 'peak |force| (world frame)'))
-    assert peak == ' '.join(f'{number(summary["peak_abs_tau"][a])} {unit}' for a, unit in
+    assert peak == ' '.join(f'{compact(summary["peak_abs_tau"][a])} {unit}' for a, unit in
                             (('x', 'N'), ('y', 'N'), ('z', 'N'), ('psi', 'N m')))
     assert _row(lines, 'settled to 0.1 m, 0.01 rad')[1::2] == ['s'] * 4
 
@@ -81,8 +81,13 @@ def test_summary_lines_of_a_6dof_run_and_of_unsettled_axes():
         'rms_error_after_50s': {'x': 0.0012, 'y': 2e-9, 'z': None, 'psi': 0.0,
                                 'roll': 0.001, 'pitch': 0.002},
         'peak_abs_tau': {'x': 12345.6, 'y': 0.5, 'z': 0.0, 'psi': 3.0},
-        'tau_frame': 'body', 'samples': 11, 'duration_s': 0.1}
+        'tau_frame': 'body', 'samples': 11, 'duration_s': 0.1,
+        'config': {'scenario': 'helix', 'law': 'slotine-li', 'gamma': 'default',
+                   'plant': 'body6', 'duration': 0.1, 'dt': 0.01, 'transport': 'dds',
+                   'clock': 'realtime'}}
     lines = summary_lines(summary, None, None, '--no-bag')
+    assert lines[0] == ('auv-sim: helix, law slotine-li (Gamma default), plant body6, 0.1 s in '
+                        'steps of 0.01 s, over DDS (realtime)')
     assert _row(lines, 'settled to 1 cm, 1 mrad') == ['not', 'settled'] * 4
     assert _row(lines, 'RMS error after 50 s') == ['1.2', 'mm', '2.0e-06', 'mm', '-', '0',
                                                    'mrad']
