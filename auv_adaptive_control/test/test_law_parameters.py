@@ -11,7 +11,13 @@ from auv_adaptive_control.controller_config import (
     CONTROLLER_PARAMETERS,
     law_parameter_specs,
 )
-from auv_adaptive_control.laws import law_names, law_parameter_name, register_law, registered
+from auv_adaptive_control.laws import (
+    all_laws,
+    law_names,
+    law_parameter_name,
+    register_law,
+    registered,
+)
 from auv_adaptive_control.laws.base import PAPER_K_D
 from auv_adaptive_control.laws.pd import PDLaw, PDParams
 from auv_common.core.parameters import ParamSpec
@@ -52,7 +58,9 @@ def test_the_law_declares_its_parameters_under_its_own_prefix(softened):
         'softened_pd.softening', 0.5, 'softened-pd law: fraction of K_D taken off', low=0.0,
         high=0.9)
     assert specs['softened_pd.weights'].default == [1.0] * 4
-    assert not any('.' in s.name for s in CONTROLLER_PARAMETERS.specs)   # no collision
+    own = {s.name for s in law_parameter_specs(all_laws())}
+    assert own >= {'softened_pd.softening', 'softened_pd.weights'}
+    assert not any('.' in s.name for s in softened.specs if s.name not in own)   # no collision
 
 
 def test_its_values_reach_its_build(softened):

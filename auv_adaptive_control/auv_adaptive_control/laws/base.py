@@ -163,7 +163,7 @@ LAWS: Registry[Law] = Registry('law', 'auv_adaptive_control.laws', BUILTIN)
 
 def law_parameter_name(law_name: str, name: str) -> str:
     """The controller's name of law ``law_name``'s own parameter ``name``:
-    'slotine-li', 'phi' -> 'slotine_li.phi'. No controller parameter has a dot, and no two
+    'my-law', 'phi' -> 'my_law.phi'. No controller parameter has a dot, and no two
     laws share a prefix (register_law), so the names cannot collide."""
     return f'{law_name.replace("-", "_")}.{name}'
 
