@@ -19,14 +19,18 @@ setup(
         (f'share/{PACKAGE}/profiles', glob(f'{PACKAGE}/profiles/*.yaml')),
     ],
     install_requires=['setuptools'],
+    # auv-sweep's report draws its figures with it where it is installed
+    extras_require={'plots': ['matplotlib']},
     zip_safe=False,
     maintainer='AUV adaptive control maintainers',
     maintainer_email='maintainers@auv-adaptive-control.invalid',
     description=('Bring-up of the AUV adaptive tracking system: launch files for simulation '
-                 'and vehicles, and the runner auv-sim (offline, batch and DDS runs)'),
+                 'and vehicles, the runner auv-sim (offline, batch and DDS runs) and '
+                 'auv-sweep (many offline runs on a Dask cluster)'),
     license='Apache-2.0',
     entry_points={
-        'console_scripts': ['auv-sim = auv_bringup.cli:main'],
+        'console_scripts': ['auv-sim = auv_bringup.cli:main',
+                            'auv-sweep = auv_bringup.sweep.command:main'],
         # auv-bag's subcommands and controller description that need the laws
         'auv_bag.commands': ['rerun-controller = auv_bringup.bag_commands:add_rerun_controller'],
         'auv_bag.controllers': [

@@ -292,6 +292,35 @@ def config_from_args(args: argparse.Namespace) -> SimConfig:
                      control_rate=args.control_rate, **_disturbances(args))
 
 
+class RefusedArgv(ValueError):
+    """An auv-sim command line that auv-sim refuses, with the message it would print."""
+
+
+def refusing_parser() -> argparse.ArgumentParser:
+    """:func:`build_parser` whose errors raise :class:`RefusedArgv` instead of printing
+    the usage and exiting (for a caller that checks many command lines)."""
+    parser = build_parser()
+
+    def refuse(message: str) -> None:
+        raise RefusedArgv(message)
+    parser.error = refuse                       # type: ignore[method-assign]
+    return parser
+
+
+def offline_config(argv: Sequence[str],
+                   parser: argparse.ArgumentParser | None = None) -> SimConfig:
+    """The configuration ``auv-sim ARGV`` runs offline, or :class:`RefusedArgv` with
+    auv-sim's own message for what it refuses (its parser, then the configuration's
+    checks); ``parser``: one from :func:`refusing_parser`, to reuse."""
+    args = (parser or refusing_parser()).parse_args(attach_negative_values(list(argv)))
+    if args.transport != 'offline':
+        raise RefusedArgv(f'--transport {args.transport}: this run is offline')
+    try:
+        return config_from_args(args)
+    except ValueError as exc:
+        raise RefusedArgv(str(exc)) from None
+
+
 def default_bag_dir(scenario: str) -> Path:
     stamp = _dt.datetime.now(_dt.timezone.utc).strftime('%Y%m%dT%H%M%SZ')
     return Path('bags') / f'{scenario}-{stamp}'
