@@ -9,6 +9,7 @@ not 100,000 futures at once.
 from __future__ import annotations
 
 import logging
+import signal
 from collections import deque
 from contextlib import contextmanager
 from dataclasses import dataclass, field
@@ -48,9 +49,16 @@ def connect(scheduler: str | None, workers: int) -> Iterator[Any]:
         if scheduler:
             client = distributed.Client(scheduler, timeout=CONNECT_TIMEOUT_S)
         else:
-            cluster = distributed.LocalCluster(
-                n_workers=workers, threads_per_worker=1, processes=True, host='127.0.0.1',
-                dashboard_address=None, silence_logs=logging.ERROR)
+            # the worker processes start with SIGINT ignored (and keep it so): Ctrl-C on
+            # a terminal signals the whole process group, and it is this process that
+            # stops the sweep, cancelling their tasks, then the cluster
+            previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
+            try:
+                cluster = distributed.LocalCluster(
+                    n_workers=workers, threads_per_worker=1, processes=True,
+                    host='127.0.0.1', dashboard_address=None, silence_logs=logging.ERROR)
+            finally:
+                signal.signal(signal.SIGINT, previous)
             client = distributed.Client(cluster)
     except (OSError, TimeoutError, ValueError) as exc:
         where = f'the scheduler at {scheduler}' if scheduler else 'a local cluster'

@@ -147,7 +147,8 @@ def _main(argv: Sequence[str] | None) -> int:
                      f'{checked.refused[0]["id"]}: {checked.refused[0]["error"]}')
     runs_file.append(checked.refused)
     left = checked.runnable
-    print(f'auv-sweep: {len(spec)} runs ({spec.grid_points} grid points x {spec.n}); '
+    points = f'{spec.grid_points} grid point{"s" * (spec.grid_points != 1)}'
+    print(f'auv-sweep: {len(spec)} runs ({points} x {spec.n}); '
           f'{len(done)} already in {runs_file.path}'
           + (f'; {len(checked.refused)} refused by auv-sim (rows with the reason)'
              if checked.refused else '')
