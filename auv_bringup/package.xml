@@ -5,7 +5,8 @@
   <version>0.1.0</version>
   <description>Bring-up of the AUV adaptive tracking system: the launch files of the whole
     system (simulation and vehicle), the vehicle profiles, the runner auv-sim (offline,
-    batch and DDS runs) and the auv-bag subcommands that need the controller.</description>
+    batch and DDS runs), auv-sweep (many offline runs on a Dask cluster) and the auv-bag
+    subcommands that need the controller.</description>
   <maintainer email="maintainers@auv-adaptive-control.invalid">AUV adaptive control maintainers</maintainer>
   <license>Apache-2.0</license>
 
@@ -21,12 +22,16 @@
   <exec_depend>rosgraph_msgs</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
+  <!-- auv-sweep needs dask and distributed, which have no rosdep key: pip install them
+       (requirements.txt pins them) -->
 
   <test_depend>std_msgs</test_depend>
   <test_depend>geometry_msgs</test_depend>
   <test_depend>nav_msgs</test_depend>
   <test_depend>python3-pytest</test_depend>
   <test_depend>python3-hypothesis</test_depend>
+  <!-- the figures of auv-sweep's report (optional at run time: the plots extra) -->
+  <test_depend>python3-matplotlib</test_depend>
   <!-- the tests read bags with the pip package mcap, which this key installs -->
   <test_depend>mcap-ros2-support</test_depend>
 

@@ -182,6 +182,13 @@ MODULE_KEYS = {'numpy': 'python3-numpy', 'yaml': 'python3-yaml', 'mcap': 'mcap-r
                'mcap_ros2': 'mcap-ros2-support'}
 
 
+# third-party modules without a rosdep key: rosdep/base.yaml and python.yaml of
+# ros/rosdistro (at 8468e88ccd52) have none for dask or distributed, auv-sweep's engine.
+# pip installs them (requirements.txt); docs/sweeps.md says so for a colcon workspace, and
+# auv-sweep says so when they are missing.
+PIP_ONLY = {'dask', 'distributed'}
+
+
 def _dependencies(package: str) -> dict[str, set[str]]:
     root = ET.parse(REPO / package / 'package.xml').getroot()
     return {tag: {e.text for e in root.findall(tag)}
@@ -210,7 +217,7 @@ def test_every_third_party_import_has_its_dependency_key(package):
                      and node.module else [])
             for name in names:
                 top = name.split('.')[0]
-                if (top in sys.stdlib_module_names or top in OWN_PACKAGES
+                if (top in sys.stdlib_module_names or top in OWN_PACKAGES or top in PIP_ONLY
                         or (path.parent / f'{top}.py').exists()):      # a test's helper
                     continue
                 if top.endswith(('_msgs', '_srvs', '_interfaces')):
