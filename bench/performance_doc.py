@@ -36,6 +36,8 @@ stamps and the recorded publish and receive times. Every DDS part runs as `auv-s
 by default (the nodes' EventsExecutor; in lockstep best-effort loop subscriptions and plant
 and controller on one CPU, `SCHED_BATCH`; in real time reliable subscriptions and, where permitted,
 `SCHED_FIFO` 40 for plant and controller); the rows marked otherwise change one thing.
+The section on sweeps at the end is written by its own command, `bench/sweep.py`, on the
+day it names; a new page keeps it as it was.
 These are benchmarks, not tests: nothing fails on speed, and a loaded machine measures
 less. The targets are absolute, for a 2-core machine; what the CPU-bound rows measure
 scales with the machine's Python speed, in the machine table (a slower machine misses
@@ -43,9 +45,28 @@ targets a faster one meets with the same code).
 """
 
 
-def page(doc: dict, source: str, figure: str | None) -> str:
+# sections other commands write between their markers: a new page keeps them as they were
+KEPT_SECTIONS = {'sweep': 'python bench/sweep.py --doc docs/performance.md'}
+
+
+def kept_sections(old: str) -> str:
+    """The blocks of :data:`KEPT_SECTIONS` in the page ``old``, markers included (one that
+    is not there: its markers around how to write it)."""
+    out = []
+    for marker, command in KEPT_SECTIONS.items():
+        begin, end = f'<!-- {marker}:begin -->', f'<!-- {marker}:end -->'
+        _, found, rest = old.partition(begin)
+        if found and end in rest:
+            out.append(begin + rest.split(end, 1)[0] + end)
+        else:
+            out.append(f'{begin}\nNot measured on this page yet: `{command}`.\n{end}')
+    return '\n\n'.join(out)
+
+
+def page(doc: dict, source: str, figure: str | None, kept: str = '') -> str:
     """The Markdown page of one suite's JSON ``doc``; ``figure`` is the latency figure's
-    path relative to docs/, or None if there is none."""
+    path relative to docs/, or None if there is none; ``kept``: the blocks of
+    :func:`kept_sections`, at the end."""
     body = report(doc).split('\n')
     if body and body[0].startswith('# '):
         body = body[1:]                       # the page has its own title
@@ -56,7 +77,7 @@ def page(doc: dict, source: str, figure: str | None) -> str:
                  'The share of commands answered within a latency, per real-time run '
                  '(colour: rate; line style: what the run changes). Commands that never '
                  'came are not in it: they are the "missing cmds" column.\n')
-    return text
+    return text + (f'\n{kept}\n' if kept else '')
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -88,7 +109,8 @@ def main(argv: list[str] | None = None) -> int:
     except ValueError:
         source = args.json.name
     out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text(page(doc, source, figure))
+    out.write_text(page(doc, source, figure,
+                        kept_sections(out.read_text() if out.exists() else '')))
     print(out)
     return 0
 

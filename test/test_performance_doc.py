@@ -57,3 +57,24 @@ def test_missing_or_foreign_json_is_refused_with_the_reason(tmp_path: Path) -> N
     done = generate(tmp_path, foreign)
     assert done.returncode == 2 and 'not a bench/run_all.py result' in done.stderr
     assert not (tmp_path / 'docs' / 'performance.md').exists()
+
+
+SWEEP_BLOCK = ('<!-- sweep:begin -->\n## Sweeps on a Dask cluster (bench/sweep.py)\n\n'
+               '| a | b |\n|---|---|\n| 1 | 2 |\n<!-- sweep:end -->')
+
+
+def test_a_new_page_keeps_the_sweep_section_or_marks_where_it_goes(tmp_path: Path) -> None:
+    page = tmp_path / 'docs' / 'performance.md'
+    done = generate(tmp_path, FIXTURE)
+    assert done.returncode == 0, done.stderr
+    text = page.read_text()
+    assert ('<!-- sweep:begin -->\nNot measured on this page yet: `python bench/sweep.py '
+            '--doc docs/performance.md`.\n<!-- sweep:end -->') in text
+    # what bench/sweep.py --doc wrote between the markers stays when the page is made anew
+    page.write_text(text.replace(text[text.index('<!-- sweep:begin -->'):
+                                      text.index('<!-- sweep:end -->') + 18], SWEEP_BLOCK))
+    done = generate(tmp_path, FIXTURE)
+    assert done.returncode == 0, done.stderr
+    text = page.read_text()
+    assert text.count(SWEEP_BLOCK) == 1 and text.count('<!-- sweep:begin -->') == 1
+    assert table_problems(text) == []

@@ -314,7 +314,7 @@ def offline_config(argv: Sequence[str],
     checks); ``parser``: one from :func:`refusing_parser`, to reuse."""
     args = (parser or refusing_parser()).parse_args(attach_negative_values(list(argv)))
     if args.transport != 'offline':
-        raise RefusedArgv(f'--transport {args.transport}: this run is offline')
+        raise RefusedArgv(f'--transport {args.transport}: expected an offline run')
     try:
         return config_from_args(args)
     except ValueError as exc:

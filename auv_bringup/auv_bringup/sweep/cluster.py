@@ -111,11 +111,12 @@ class Outcome:
 
 
 def run_tasks(client: Any, tasks: Sequence[Task], on_records: Callable[[list], None],
-              stop: Callable[[], bool], tick: Callable[[], None]) -> Outcome:
-    """Every task on the cluster, at most :data:`TASKS_PER_THREAD` per worker thread in
-    flight (two while there is no worker yet); ``on_records`` gets each finished task's
-    records, ``tick`` is called at least every :data:`WAKE_S`, and ``stop()`` true
-    cancels what is in flight and returns."""
+              stop: Callable[[], bool], tick: Callable[[], None],
+              function: Callable[[Task], list] = run_task) -> Outcome:
+    """``function`` of every task on the cluster, at most :data:`TASKS_PER_THREAD` per
+    worker thread in flight (two while there is no worker yet); ``on_records`` gets each
+    finished task's records, ``tick`` is called at least every :data:`WAKE_S`, and
+    ``stop()`` true cancels what is in flight and returns."""
     distributed = _distributed()
     waiting = deque(tasks)
     in_flight: set[Any] = set()
@@ -127,7 +128,7 @@ def run_tasks(client: Any, tasks: Sequence[Task], on_records: Callable[[list], N
             break
         window = max(2, TASKS_PER_THREAD * threads(client)) if waiting else 0
         while waiting and len(in_flight) < window:
-            in_flight.add(client.submit(run_task, waiting.popleft(), pure=False))
+            in_flight.add(client.submit(function, waiting.popleft(), pure=False))
         try:
             done = distributed.wait(list(in_flight), timeout=WAKE_S,
                                     return_when='FIRST_COMPLETED').done

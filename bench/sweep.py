@@ -1,0 +1,234 @@
+"""Benchmark: auv-sweep on a local Dask cluster against run_batch's process pool.
+
+The same 1000 runs (alpha0 ~ U(0.25, 1.5), the paper's circle, 60 s at dt 0.01 s), from
+one spec: (a) run_batch over a process pool of W processes, one batch per process, as
+bench/offline_batch.py runs it; (b) the sweep's engine on a local cluster of W workers
+(one thread each): its tasks handed out by the windowed loop, every record appended to
+a runs.jsonl and fsynced, at the default batch size and at a smaller one; the two
+interleaved, repeat by repeat, on warm workers (pool and cluster start not timed);
+(c) ``auv-sweep`` end to end, once (cluster start, the check, the runs, the report).
+Beside it the costs that bound a sweep on many workers: the loop's per-task overhead
+(no-op tasks through the same loop), the check of a run before the sweep, a record's
+append. The scaling to many workers is derived from those measurements.
+
+    python bench/sweep.py [--runs 1000] [--workers 2] [--repeats 3]
+                          [--json FILE] [--doc docs/performance.md]
+"""
+from __future__ import annotations
+
+import argparse
+import multiprocessing
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
+
+import yaml
+from common import RESULTS, loadavg, machine_info, setup_paths, write_between_markers, write_json
+
+setup_paths()
+
+MARKER = 'sweep'
+RUN_DURATION = 60.0
+SMALL_BATCH = 100
+NOOP_TASKS = 300
+SPEC = {'base': {'duration': RUN_DURATION},
+        'samples': {'n': 1000, 'seed': 20140101, 'vary': {'alpha0': {'uniform': [0.25, 1.5]}}}}
+WORKERS_ON_PAPER = (2, 8, 32, 128, 512)
+
+
+def pool_batch(argvs: list[list[str]]) -> int:
+    """One process's share: its runs' configurations from their argv, one batch."""
+    from auv_bringup.batch import run_batch
+    from auv_bringup.cli import offline_config, refusing_parser
+    parser = refusing_parser()
+    return run_batch([offline_config(a, parser) for a in argvs]).runs
+
+
+def noop_task(task: list) -> list:
+    return []
+
+
+def timed(function, *args) -> float:
+    t = time.perf_counter()
+    function(*args)
+    return time.perf_counter() - t
+
+
+def measure(runs: int, workers: int, repeats: int) -> dict:
+    from auv_bringup.cli import offline_config, refusing_parser
+    from auv_bringup.sweep import cluster
+    from auv_bringup.sweep.execution import check, run_task
+    from auv_bringup.sweep.spec import auv_sim_options, parse_spec
+    from auv_bringup.sweep.store import RunsFile
+
+    doc = dict(SPEC, samples=dict(SPEC['samples'], n=runs))
+    spec = parse_spec(doc, auv_sim_options(refusing_parser()))
+    t = time.perf_counter()
+    checked = check(spec.runs())
+    check_s = time.perf_counter() - t
+    argvs = [argv for group in checked.groups for _, argv in group]
+    assert len(argvs) == runs and not checked.singles and not checked.refused
+    out: dict = {'runs': runs, 'workers': workers, 'run_duration_s': RUN_DURATION,
+                 'run_samples': int(RUN_DURATION / 0.01) + 1, 'repeats': repeats,
+                 'check_s_per_run': check_s / runs, 'loadavg_before': loadavg()}
+    parser = refusing_parser()
+    out['parser_s'] = min(timed(refusing_parser) for _ in range(20))
+    out['argv_to_config_s'] = min(timed(offline_config, argvs[0], parser) for _ in range(50))
+    sizes = {'default': checked.tasks(workers), 'small': checked.tasks(workers, SMALL_BATCH)}
+    out['batch_sizes'] = {k: len(v[0]) for k, v in sizes.items()}
+    out['tasks'] = {k: len(v) for k, v in sizes.items()}
+    chunks = [argvs[i::workers] for i in range(workers)]
+    rows: dict[str, list[float]] = {'pool': [], 'default': [], 'small': []}
+    with tempfile.TemporaryDirectory() as scratch, \
+            ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context('spawn')) as pool, \
+            cluster.connect(None, workers) as client:
+        list(pool.map(pool_batch, [argvs[:2]] * workers))                  # warm
+        cluster.run_tasks(client, checked.tasks(workers, 2)[:2 * workers], lambda r: None,
+                          lambda: False, lambda: None)                      # warm
+        for i in range(repeats):
+            rows['pool'].append(timed(lambda: list(pool.map(pool_batch, chunks))))
+            for name, tasks in sizes.items():
+                runs_file = RunsFile(Path(scratch) / f'{name}-{i}')
+                runs_file.path.parent.mkdir()
+                outcome = None
+
+                def sweep() -> None:
+                    nonlocal outcome
+                    outcome = cluster.run_tasks(client, tasks, runs_file.append,
+                                                lambda: False, lambda: None)
+                rows[name].append(timed(sweep))
+                assert outcome.finished == len(tasks) and not outcome.failures
+                assert sum(1 for _ in runs_file.scan()) == runs
+            print(f'repeat {i + 1}: ' + ', '.join(f'{k} {v[-1]:.2f} s' for k, v in rows.items()),
+                  flush=True)
+        noop = timed(lambda: cluster.run_tasks(client, [[]] * NOOP_TASKS, lambda r: None,
+                                               lambda: False, lambda: None, noop_task))
+        out['task_overhead_s'] = noop / NOOP_TASKS
+        # a record's append: 500 records of real runs in one write and fsync
+        records = run_task(sizes['default'][0][:2]) * 250
+        runs_file = RunsFile(Path(scratch))
+        out['append_500_s'] = statistics.median(timed(runs_file.append, records)
+                                                for _ in range(5))
+    for name, walls in rows.items():
+        wall = statistics.median(walls)
+        out[name] = {'wall_s': wall, 'runs_per_s': runs / wall,
+                     'run_steps_per_s': runs * out['run_samples'] / wall, 'repeats_s': walls}
+    for name in ('default', 'small'):
+        out[name]['ratio_to_pool'] = out[name]['runs_per_s'] / out['pool']['runs_per_s']
+    out['end_to_end'] = end_to_end(doc, workers)
+    out['loadavg_after'] = loadavg()
+    return out
+
+
+def end_to_end(doc: dict, workers: int) -> dict:
+    """``auv-sweep`` as a user runs it, once: start to exit."""
+    with tempfile.TemporaryDirectory() as scratch:
+        spec = Path(scratch) / 'spec.yaml'
+        spec.write_text(yaml.safe_dump(doc))
+        cmd = [str(Path(sys.executable).with_name('auv-sweep')), str(spec), '--out',
+               str(Path(scratch) / 'out'), '--workers', str(workers)]
+        t = time.perf_counter()
+        done = subprocess.run(cmd, capture_output=True, text=True, timeout=1800)
+        wall = time.perf_counter() - t
+    if done.returncode != 0:
+        return {'error': f'exit status {done.returncode}: {done.stdout[-500:]}{done.stderr[-500:]}'}
+    return {'wall_s': wall, 'runs_per_s': doc['samples']['n'] / wall}
+
+
+def on_paper(m: dict) -> list[dict]:
+    """Throughput on W workers from the measured costs: each worker at the measured rate
+    per worker (a task of the default batch size at a time), the client and scheduler
+    handing out at most 1 / (per-task overhead + one task's appends) tasks per second,
+    the check before the sweep once per run."""
+    per_worker = m['default']['runs_per_s'] / m['workers']
+    batch = m['batch_sizes']['default']
+    per_task = m['task_overhead_s'] + m['append_500_s'] * batch / 500
+    client_bound = batch / per_task
+    out = []
+    for w in WORKERS_ON_PAPER:
+        rate = min(w * per_worker, client_bound)
+        runs = 100_000
+        out.append({'workers': w, 'runs_per_s': rate, 'bound': 'workers'
+                    if w * per_worker < client_bound else 'client and scheduler',
+                    'hours_100k': (runs / rate + runs * m['check_s_per_run']) / 3600})
+    return out
+
+
+def section(m: dict) -> str:
+    d, s, p, e = m['default'], m['small'], m['pool'], m['end_to_end']
+    rows = [
+        [f'run_batch, process pool of {m["workers"]}', '1 batch per process',
+         f'{p["wall_s"]:.2f}', f'{p["runs_per_s"]:.0f}', '1.00'],
+        [f'auv-sweep engine, local cluster of {m["workers"]}',
+         f'{m["tasks"]["default"]} tasks of {m["batch_sizes"]["default"]} (default)',
+         f'{d["wall_s"]:.2f}', f'{d["runs_per_s"]:.0f}', f'{d["ratio_to_pool"]:.2f}'],
+        [f'auv-sweep engine, local cluster of {m["workers"]}',
+         f'{m["tasks"]["small"]} tasks of {m["batch_sizes"]["small"]} (--batch '
+         f'{SMALL_BATCH})', f'{s["wall_s"]:.2f}', f'{s["runs_per_s"]:.0f}',
+         f'{s["ratio_to_pool"]:.2f}'],
+        ['auv-sweep command, end to end', 'default',
+         f'{e["wall_s"]:.2f}' if 'wall_s' in e else e.get('error', '-'),
+         f'{e["runs_per_s"]:.0f}' if 'runs_per_s' in e else '-', '-']]
+    table = ['| engine | tasks | wall s | runs / s | x pool |', '|---|---|---|---|---|']
+    table += ['| ' + ' | '.join(r) + ' |' for r in rows]
+    costs = ['| cost (measured) | value |', '|---|---|',
+             f'| per task, the loop of no-op tasks ({NOOP_TASKS}) | '
+             f'{1e3 * m["task_overhead_s"]:.2f} ms |',
+             f'| check of a run before the sweep (parser, configuration, batch group) | '
+             f'{1e3 * m["check_s_per_run"]:.2f} ms |',
+             f'| append of 500 records (one write, fsync) | {1e3 * m["append_500_s"]:.1f} ms |',
+             f'| on a worker, per task: auv-sim\'s parser | {1e3 * m["parser_s"]:.2f} ms |',
+             f'| on a worker, per run: argv to configuration | '
+             f'{1e3 * m["argv_to_config_s"]:.2f} ms |']
+    paper = ['| workers | runs / s | bound by | 100,000 runs of 60 s, h |', '|---|---|---|---|']
+    paper += [f'| {r["workers"]} | {r["runs_per_s"]:.0f} | {r["bound"]} | '
+              f'{r["hours_100k"]:.2f} |' for r in on_paper(m)]
+    target = 'met' if d['ratio_to_pool'] >= 0.8 else 'not met'
+    return '\n'.join([
+        '## Sweeps on a Dask cluster (bench/sweep.py)', '',
+        f'Generated by `python bench/sweep.py --doc docs/performance.md` on '
+        f'{m["machine"]["nproc"]} x {m["machine"]["cpu_model"]} (load average '
+        f'{m["loadavg_before"]} before, {m["loadavg_after"]} after), '
+        f'{m["started_utc"]} UTC. {m["runs"]} runs of {m["run_duration_s"]:g} s (alpha0 '
+        f'~ U(0.25, 1.5), the paper\'s circle), the same runs for every engine; medians of '
+        f'{m["repeats"]} repeats, interleaved; pool and cluster started and warm before the '
+        f'clock starts (the end-to-end row includes the cluster\'s start, the check and the '
+        f'report).', '', *table, '',
+        f'Target: the sweep on a local cluster of 2 workers at >= 0.8 x the process pool: '
+        f'{d["ratio_to_pool"]:.2f}, {target}.', '', *costs, '',
+        'On paper (derived from the measured numbers above, not measured): W workers '
+        'like these run W x the measured rate per worker, until the client and scheduler '
+        'bound it: they hand out one task per (per-task overhead + its records\' append), '
+        f'that is {m["batch_sizes"]["default"]} runs per task at most so often; the check '
+        'of every run before the sweep adds its time once. A worker on another machine '
+        'adds the network\'s round trip to the per-task overhead.', '', *paper])
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument('--runs', type=int, default=1000)
+    ap.add_argument('--workers', type=int, default=2)
+    ap.add_argument('--repeats', type=int, default=3)
+    ap.add_argument('--json', type=Path, default=RESULTS / 'sweep.json')
+    ap.add_argument('--doc', type=Path, help='write the section between the page\'s '
+                    f'<!-- {MARKER}:begin --> and <!-- {MARKER}:end --> markers')
+    args = ap.parse_args(argv)
+    if args.runs < args.workers or args.workers < 1 or args.repeats < 1:
+        ap.error('need --workers >= 1, --runs >= --workers and --repeats >= 1')
+    started = time.strftime('%Y-%m-%d %H:%M', time.gmtime())
+    m = measure(args.runs, args.workers, args.repeats)
+    m.update(machine=machine_info(), started_utc=started, on_paper=on_paper(m))
+    write_json(args.json, m)
+    text = section(m)
+    print(text)
+    if args.doc:
+        write_between_markers(args.doc, MARKER, text)
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())
