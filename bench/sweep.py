@@ -48,8 +48,9 @@ def pool_batch(argvs: list[list[str]]) -> int:
     return run_batch([offline_config(a, parser) for a in argvs]).runs
 
 
-def noop_task(task: list) -> list:
-    return []
+def noop_task(task: list):
+    from auv_bringup.sweep.execution import Finished
+    return Finished([], 0, b'')
 
 
 def timed(function, *args) -> float:
@@ -63,7 +64,7 @@ def measure(runs: int, workers: int, repeats: int) -> dict:
     from auv_bringup.sweep import cluster
     from auv_bringup.sweep.execution import check, run_task
     from auv_bringup.sweep.spec import auv_sim_options, parse_spec
-    from auv_bringup.sweep.store import RunsFile
+    from auv_bringup.sweep.store import RunsFile, encode
 
     doc = dict(SPEC, samples=dict(SPEC['samples'], n=runs))
     spec = parse_spec(doc, auv_sim_options(refusing_parser()))
@@ -87,7 +88,7 @@ def measure(runs: int, workers: int, repeats: int) -> dict:
             ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context('spawn')) as pool, \
             cluster.connect(None, workers) as client:
         list(pool.map(pool_batch, [argvs[:2]] * workers))                  # warm
-        cluster.run_tasks(client, checked.tasks(workers, 2)[:2 * workers], lambda r: None,
+        cluster.run_tasks(client, checked.tasks(workers, 2)[:2 * workers], lambda f: None,
                           lambda: False, lambda: None)                      # warm
         for i in range(repeats):
             rows['pool'].append(timed(lambda: list(pool.map(pool_batch, chunks))))
@@ -98,27 +99,32 @@ def measure(runs: int, workers: int, repeats: int) -> dict:
 
                 def sweep() -> None:
                     nonlocal outcome
-                    outcome = cluster.run_tasks(client, tasks, runs_file.append,
-                                                lambda: False, lambda: None)
+                    outcome = cluster.run_tasks(
+                        client, tasks, lambda f: runs_file.append_lines(f.lines, f.ids),
+                        lambda: False, lambda: None)
                 rows[name].append(timed(sweep))
                 assert outcome.finished == len(tasks) and not outcome.failures
                 assert sum(1 for _ in runs_file.scan()) == runs
             print(f'repeat {i + 1}: ' + ', '.join(f'{k} {v[-1]:.2f} s' for k, v in rows.items()),
                   flush=True)
-        noop = timed(lambda: cluster.run_tasks(client, [[]] * NOOP_TASKS, lambda r: None,
+        noop = timed(lambda: cluster.run_tasks(client, [[]] * NOOP_TASKS, lambda f: None,
                                                lambda: False, lambda: None, noop_task))
         out['task_overhead_s'] = noop / NOOP_TASKS
-        # a record's append: 500 records of real runs in one write and fsync
+        # the client's share of a task of 500 records of real runs: one write and fsync
         records = run_task(sizes['default'][0][:2]) * 250
+        data, ids = encode(records), [r['id'] for r in records]
         runs_file = RunsFile(Path(scratch))
-        out['append_500_s'] = statistics.median(timed(runs_file.append, records)
+        out['append_500_s'] = statistics.median(timed(runs_file.append_lines, data, ids)
                                                 for _ in range(5))
+        out['encode_500_s'] = statistics.median(timed(encode, records) for _ in range(5))
     for name, walls in rows.items():
         wall = statistics.median(walls)
         out[name] = {'wall_s': wall, 'runs_per_s': runs / wall,
                      'run_steps_per_s': runs * out['run_samples'] / wall, 'repeats_s': walls}
     for name in ('default', 'small'):
-        out[name]['ratio_to_pool'] = out[name]['runs_per_s'] / out['pool']['runs_per_s']
+        # repeat by repeat (each beside its pool run, under the same load), the median
+        out[name]['ratios_to_pool'] = [p / s for p, s in zip(rows['pool'], rows[name])]
+        out[name]['ratio_to_pool'] = statistics.median(out[name]['ratios_to_pool'])
     out['end_to_end'] = end_to_end(doc, workers)
     out['loadavg_after'] = loadavg()
     return out
@@ -180,7 +186,10 @@ def section(m: dict) -> str:
              f'{1e3 * m["task_overhead_s"]:.2f} ms |',
              f'| check of a run before the sweep (parser, configuration, batch group) | '
              f'{1e3 * m["check_s_per_run"]:.2f} ms |',
-             f'| append of 500 records (one write, fsync) | {1e3 * m["append_500_s"]:.1f} ms |',
+             f'| append of a task of 500 records (one write, fsync) | '
+             f'{1e3 * m["append_500_s"]:.1f} ms |',
+             f'| on a worker, per task of 500 runs: their records as JSON lines | '
+             f'{1e3 * m["encode_500_s"]:.1f} ms |',
              f'| on a worker, per task: auv-sim\'s parser | {1e3 * m["parser_s"]:.2f} ms |',
              f'| on a worker, per run: argv to configuration | '
              f'{1e3 * m["argv_to_config_s"]:.2f} ms |']
@@ -195,9 +204,11 @@ def section(m: dict) -> str:
         f'{m["loadavg_before"]} before, {m["loadavg_after"]} after), '
         f'{m["started_utc"]} UTC. {m["runs"]} runs of {m["run_duration_s"]:g} s (alpha0 '
         f'~ U(0.25, 1.5), the paper\'s circle), the same runs for every engine; medians of '
-        f'{m["repeats"]} repeats, interleaved; pool and cluster started and warm before the '
-        f'clock starts (the end-to-end row includes the cluster\'s start, the check and the '
-        f'report).', '', *table, '',
+        f'{m["repeats"]} repeats, interleaved (x pool: the median of each repeat\'s ratio to '
+        f'the pool run beside it); pool and cluster started and warm before the clock starts '
+        f'(the end-to-end row includes the cluster\'s start, the check and the report). A '
+        f'batch of fewer runs runs fewer runs per second: the engine\'s numpy calls of a step '
+        f'are shared by the runs of its batch.', '', *table, '',
         f'Target: the sweep on a local cluster of 2 workers at >= 0.8 x the process pool: '
         f'{d["ratio_to_pool"]:.2f}, {target}.', '', *costs, '',
         'On paper (derived from the measured numbers above, not measured): W workers '

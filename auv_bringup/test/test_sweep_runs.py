@@ -12,7 +12,7 @@ import yaml
 from auv_bringup.cli import main as auv_sim
 from auv_bringup.cli import refusing_parser
 from auv_bringup.sweep import report
-from auv_bringup.sweep.execution import check, run_task
+from auv_bringup.sweep.execution import check, finished_task, run_task
 from auv_bringup.sweep.spec import auv_sim_options, parse_spec
 from auv_bringup.sweep.store import RunsFile, RunsFileError, write_results
 from auv_common.core.metrics import max_abs_difference
@@ -105,6 +105,11 @@ def test_a_refused_or_diverging_run_is_a_row_with_its_error(tmp_path, capsys):
     # a refused argv reaching a worker is a row too
     (rec,) = run_task([(2, refused[2]['argv'])])
     assert rec['error'] == refused[2]['error']
+    # what a worker returns: the same records as runs.jsonl lines, their ids, the failures
+    done = finished_task(task)
+    assert done.ids == [run_id for run_id, _ in task] and done.failed == len(wild)
+    assert [json.loads(line) for line in done.lines.splitlines()] == [
+        json.loads(json.dumps(records[i])) for i in done.ids]
 
 
 # --- runs.jsonl ----------------------------------------------------------------------------

@@ -16,7 +16,7 @@ from dataclasses import dataclass, field
 from importlib import metadata
 from typing import Any, Callable, Iterator, Sequence
 
-from .execution import Task, run_task
+from .execution import Finished, Task, finished_task
 
 CONNECT_TIMEOUT_S = 20.0
 WAKE_S = 0.25            # the longest the loop waits before it looks at a stop or a new worker
@@ -110,12 +110,12 @@ class Outcome:
     undone: int = 0             # tasks not finished (failed, cancelled or never sent)
 
 
-def run_tasks(client: Any, tasks: Sequence[Task], on_records: Callable[[list], None],
+def run_tasks(client: Any, tasks: Sequence[Task], on_finished: Callable[[Finished], None],
               stop: Callable[[], bool], tick: Callable[[], None],
-              function: Callable[[Task], list] = run_task) -> Outcome:
+              function: Callable[[Task], Finished] = finished_task) -> Outcome:
     """``function`` of every task on the cluster, at most :data:`TASKS_PER_THREAD` per
-    worker thread in flight (two while there is no worker yet); ``on_records`` gets each
-    finished task's records, ``tick`` is called at least every :data:`WAKE_S`, and
+    worker thread in flight (two while there is no worker yet); ``on_finished`` gets each
+    finished task's result, ``tick`` is called at least every :data:`WAKE_S`, and
     ``stop()`` true cancels what is in flight and returns."""
     distributed = _distributed()
     waiting = deque(tasks)
@@ -137,7 +137,7 @@ def run_tasks(client: Any, tasks: Sequence[Task], on_records: Callable[[list], N
         for future in done:
             in_flight.discard(future)
             if future.status == 'finished':
-                on_records(future.result())
+                on_finished(future.result())
                 out.finished += 1
             else:
                 error = future.exception() if future.status == 'error' else future.status

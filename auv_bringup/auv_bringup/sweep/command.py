@@ -21,7 +21,7 @@ from auv_common.core.outputs import missing_parent
 from ..cli import refusing_parser
 from ..progress import format_duration
 from . import cluster
-from .execution import MAX_BATCH, check
+from .execution import MAX_BATCH, Finished, check
 from .report import collect, write_report
 from .spec import SpecError, SweepSpec, load_spec
 from .store import REPORT_FILE, RESULTS_FILE, RUNS_FILE, RunsFile, RunsFileError, write_results
@@ -81,9 +81,9 @@ class Progress:
         self.t0 = time.monotonic()
         self.next = 0.0
 
-    def add(self, records: list[dict[str, Any]]) -> None:
-        self.done += len(records)
-        self.failed += sum(r['error'] is not None for r in records)
+    def add(self, done: int, failed: int) -> None:
+        self.done += done
+        self.failed += failed
 
     def tick(self, force: bool = False) -> None:
         now = time.monotonic()
@@ -187,9 +187,9 @@ def _run(args: argparse.Namespace, spec: SweepSpec, checked, runs_file: RunsFile
             tasks = checked.tasks(cluster.threads(client), args.batch)
             print(f'auv-sweep: {checked.runnable} runs in {len(tasks)} tasks on {where}')
 
-            def finished(records: list[dict[str, Any]]) -> None:
-                runs_file.append(records)
-                progress.add(records)
+            def finished(task: Finished) -> None:
+                runs_file.append_lines(task.lines, task.ids)
+                progress.add(len(task.ids), task.failed)
             outcome = cluster.run_tasks(client, tasks, finished, stop, progress.tick)
     except cluster.ClusterError as exc:
         print(f'auv-sweep: error: {exc}', file=sys.stderr)

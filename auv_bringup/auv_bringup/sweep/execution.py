@@ -22,6 +22,7 @@ from ..cli import RefusedArgv, offline_config, refusing_parser
 from ..offline import SimulationDiverged, run_offline
 from ..scenario import SimConfig
 from .spec import Run
+from .store import encode
 
 MAX_BATCH = 500             # runs per task: past a few hundred a batch gains little per run
 Task = list[tuple[int, list[str]]]      # (run id, argv) of each run of one task
@@ -30,6 +31,23 @@ Task = list[tuple[int, list[str]]]      # (run id, argv) of each run of one task
 def record(run_id: int, argv: Sequence[str], summary: dict[str, Any] | None = None,
            error: str | None = None) -> dict[str, Any]:
     return {'id': run_id, 'argv': list(argv), 'summary': summary, 'error': error}
+
+
+@dataclass(frozen=True)
+class Finished:
+    """A finished task as its worker returns it: the records already encoded (the
+    worker's time, not the client's), their ids and how many failed."""
+
+    ids: list[int]
+    failed: int
+    lines: bytes
+
+
+def finished_task(task: Task) -> Finished:
+    """:func:`run_task`, encoded for runs.jsonl (what a worker runs)."""
+    records = run_task(task)
+    return Finished([r['id'] for r in records], sum(r['error'] is not None for r in records),
+                    encode(records))
 
 
 def with_config(summary: dict[str, Any], config: SimConfig) -> dict[str, Any]:

@@ -63,9 +63,12 @@ class RunsFile:
                 yield parse_record(f.readline(), f'{self.path} run {run_id}')
 
     def append(self, records: Iterable[dict[str, Any]]) -> None:
-        """The records as whole lines in one write, then on disk (fsync)."""
-        data = b''.join(json.dumps(r, separators=(',', ':')).encode() + b'\n'
-                        for r in records)
+        records = list(records)
+        self.append_lines(encode(records), [r['id'] for r in records])
+
+    def append_lines(self, data: bytes, ids: list[int]) -> None:
+        """Whole lines (the records of ``ids``, in order) in one write, then on disk
+        (fsync)."""
         if not data:
             return
         fd = os.open(self.path, os.O_WRONLY | os.O_APPEND | os.O_CREAT, 0o644)
@@ -77,9 +80,14 @@ class RunsFile:
             os.fsync(fd)
         finally:
             os.close(fd)
-        for line in data.splitlines(keepends=True):
-            self.offsets.setdefault(json.loads(line)['id'], offset)
+        for run_id, line in zip(ids, data.splitlines(keepends=True)):
+            self.offsets.setdefault(run_id, offset)
             offset += len(line)
+
+
+def encode(records: Iterable[dict[str, Any]]) -> bytes:
+    """The records as runs.jsonl's lines: one compact JSON object a line."""
+    return b''.join(json.dumps(r, separators=(',', ':')).encode() + b'\n' for r in records)
 
 
 def parse_record(line: bytes, where: str) -> dict[str, Any]:
