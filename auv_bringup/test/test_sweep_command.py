@@ -85,3 +85,13 @@ def test_a_resume_with_every_run_done_runs_nothing_and_starts_no_cluster(tmp_pat
     assert (out / 'runs.jsonl').read_bytes() == before
     assert (out / 'results.csv').read_text().count('\n') == 4
     assert (out / 'report.md').read_text().startswith('# Sweep spec.yaml')
+
+
+def test_a_scheduler_that_cannot_be_reached_is_a_clear_error(tmp_path, capsys):
+    spec = tmp_path / 'spec.yaml'
+    spec.write_text('base: {duration: 1}')
+    assert command.main([str(spec), '--out', str(tmp_path / 'out'), '--scheduler',
+                         'no-port-here']) == 2
+    err = capsys.readouterr().err
+    assert err.startswith('auv-sweep: error: cannot reach the scheduler at no-port-here')
+    assert 'Traceback' not in err and not (tmp_path / 'out' / 'runs.jsonl').exists()

@@ -153,10 +153,8 @@ def _main(argv: Sequence[str] | None) -> int:
           + (f'; {len(checked.refused)} refused by auv-sim (rows with the reason)'
              if checked.refused else '')
           + (f'; {left} to run' if left else '; nothing to run'))
-    status = 0
-    if left:
-        status = _run(args, spec, checked, runs_file, len(done) + len(checked.refused))
-    return _finish(args, spec, runs_file, status)
+    status = _run(args, spec, checked, runs_file, len(done) + len(checked.refused)) if left else 0
+    return status if status == 2 else _finish(args, spec, runs_file, status)
 
 
 def resume_check(runs_file: RunsFile, spec: SweepSpec) -> set[int]:

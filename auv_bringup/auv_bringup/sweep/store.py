@@ -57,6 +57,8 @@ class RunsFile:
 
     def records_by_id(self) -> Iterator[dict[str, Any]]:
         """The records found by the last :meth:`scan`, in id order."""
+        if not self.offsets:
+            return
         with open(self.path, 'rb') as f:
             for run_id in sorted(self.offsets):
                 f.seek(self.offsets[run_id])
