@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import argparse
 import multiprocessing
+import os
 import statistics
 import subprocess
 import sys
@@ -27,13 +28,21 @@ from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 import yaml
-from common import RESULTS, loadavg, machine_info, setup_paths, write_between_markers, write_json
+from common import (
+    RESULTS,
+    loadavg,
+    machine_info,
+    proc_cpu_s,
+    setup_paths,
+    write_between_markers,
+    write_json,
+)
 
 setup_paths()
 
 MARKER = 'sweep'
 RUN_DURATION = 60.0
-SMALL_BATCH = 100
+SMALL_BATCH = 250
 NOOP_TASKS = 300
 SPEC = {'base': {'duration': RUN_DURATION},
         'samples': {'n': 1000, 'seed': 20140101, 'vary': {'alpha0': {'uniform': [0.25, 1.5]}}}}
@@ -57,6 +66,26 @@ def timed(function, *args) -> float:
     t = time.perf_counter()
     function(*args)
     return time.perf_counter() - t
+
+
+def worker_pid(_: object = None) -> int:
+    time.sleep(0.05)            # so that every process of a pool takes one
+    return os.getpid()
+
+
+class CpuClock:
+    """Wall time and the CPU seconds of this process and of ``pids`` over a block."""
+
+    def __init__(self, pids: set[int]) -> None:
+        self.pids = pids
+
+    def cpu(self) -> float:
+        return time.process_time() + sum(proc_cpu_s(p) or 0.0 for p in self.pids)
+
+    def __call__(self, function) -> tuple[float, float]:
+        cpu, t = self.cpu(), time.perf_counter()
+        function()
+        return time.perf_counter() - t, self.cpu() - cpu
 
 
 def measure(runs: int, workers: int, repeats: int) -> dict:
@@ -83,15 +112,20 @@ def measure(runs: int, workers: int, repeats: int) -> dict:
     out['batch_sizes'] = {k: len(v[0]) for k, v in sizes.items()}
     out['tasks'] = {k: len(v) for k, v in sizes.items()}
     chunks = [argvs[i::workers] for i in range(workers)]
-    rows: dict[str, list[float]] = {'pool': [], 'default': [], 'small': []}
+    walls: dict[str, list[float]] = {'pool': [], 'default': [], 'small': []}
+    cpus: dict[str, list[float]] = {name: [] for name in walls}
     with tempfile.TemporaryDirectory() as scratch, \
             ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context('spawn')) as pool, \
             cluster.connect(None, workers) as client:
         list(pool.map(pool_batch, [argvs[:2]] * workers))                  # warm
         cluster.run_tasks(client, checked.tasks(workers, 2)[:2 * workers], lambda f: None,
                           lambda: False, lambda: None)                      # warm
+        clocks = {'pool': CpuClock(set(pool.map(worker_pid, range(2 * workers)))),
+                  'sweep': CpuClock(set(client.run(os.getpid).values()))}
         for i in range(repeats):
-            rows['pool'].append(timed(lambda: list(pool.map(pool_batch, chunks))))
+            wall, cpu = clocks['pool'](lambda: list(pool.map(pool_batch, chunks)))
+            walls['pool'].append(wall)
+            cpus['pool'].append(cpu)
             for name, tasks in sizes.items():
                 runs_file = RunsFile(Path(scratch) / f'{name}-{i}')
                 runs_file.path.parent.mkdir()
@@ -102,14 +136,19 @@ def measure(runs: int, workers: int, repeats: int) -> dict:
                     outcome = cluster.run_tasks(
                         client, tasks, lambda f: runs_file.append_lines(f.lines, f.ids),
                         lambda: False, lambda: None)
-                rows[name].append(timed(sweep))
+                wall, cpu = clocks['sweep'](sweep)
+                walls[name].append(wall)
+                cpus[name].append(cpu)
                 assert outcome.finished == len(tasks) and not outcome.failures
                 assert sum(1 for _ in runs_file.scan()) == runs
-            print(f'repeat {i + 1}: ' + ', '.join(f'{k} {v[-1]:.2f} s' for k, v in rows.items()),
-                  flush=True)
-        noop = timed(lambda: cluster.run_tasks(client, [[]] * NOOP_TASKS, lambda f: None,
-                                               lambda: False, lambda: None, noop_task))
-        out['task_overhead_s'] = noop / NOOP_TASKS
+            print(f'repeat {i + 1}: ' + ', '.join(
+                f'{k} {v[-1]:.2f} s ({cpus[k][-1]:.1f} CPU s)' for k, v in walls.items()),
+                flush=True)
+        # no-op tasks through the same loop: its wall time per task at this window, and the
+        # CPU time of this process (client and scheduler) per task, which bounds many workers
+        wall, cpu = CpuClock(set())(lambda: cluster.run_tasks(
+            client, [[]] * NOOP_TASKS, lambda f: None, lambda: False, lambda: None, noop_task))
+        out['task_overhead_s'], out['task_client_cpu_s'] = wall / NOOP_TASKS, cpu / NOOP_TASKS
         # the client's share of a task of 500 records of real runs: one write and fsync
         records = run_task(sizes['default'][0][:2]) * 250
         data, ids = encode(records), [r['id'] for r in records]
@@ -117,14 +156,18 @@ def measure(runs: int, workers: int, repeats: int) -> dict:
         out['append_500_s'] = statistics.median(timed(runs_file.append_lines, data, ids)
                                                 for _ in range(5))
         out['encode_500_s'] = statistics.median(timed(encode, records) for _ in range(5))
-    for name, walls in rows.items():
-        wall = statistics.median(walls)
+    for name in walls:
+        wall, cpu = statistics.median(walls[name]), statistics.median(cpus[name])
         out[name] = {'wall_s': wall, 'runs_per_s': runs / wall,
-                     'run_steps_per_s': runs * out['run_samples'] / wall, 'repeats_s': walls}
+                     'run_steps_per_s': runs * out['run_samples'] / wall, 'repeats_s': walls[name],
+                     'cpu_s': cpu, 'cpu_s_per_run': cpu / runs, 'repeats_cpu_s': cpus[name]}
     for name in ('default', 'small'):
         # repeat by repeat (each beside its pool run, under the same load), the median
-        out[name]['ratios_to_pool'] = [p / s for p, s in zip(rows['pool'], rows[name])]
+        out[name]['ratios_to_pool'] = [p / s for p, s in zip(walls['pool'], walls[name])]
         out[name]['ratio_to_pool'] = statistics.median(out[name]['ratios_to_pool'])
+        # the same on CPU time: what the ratio is where each process has a CPU of its own
+        out[name]['cpu_ratio_to_pool'] = statistics.median(
+            p / s for p, s in zip(cpus['pool'], cpus[name]))
     out['end_to_end'] = end_to_end(doc, workers)
     out['loadavg_after'] = loadavg()
     return out
@@ -146,44 +189,47 @@ def end_to_end(doc: dict, workers: int) -> dict:
 
 
 def on_paper(m: dict) -> list[dict]:
-    """Throughput on W workers from the measured costs: each worker at the measured rate
-    per worker (a task of the default batch size at a time), the client and scheduler
-    handing out at most 1 / (per-task overhead + one task's appends) tasks per second,
-    the check before the sweep once per run."""
-    per_worker = m['default']['runs_per_s'] / m['workers']
+    """Throughput on W workers from the measured costs: each worker a CPU of its own at
+    the measured CPU time per run (the whole local cluster's, client and scheduler
+    included), the client and scheduler handing out at most one task of the default
+    batch size per (their CPU time per task + its append) seconds, the check before the
+    sweep once per run."""
+    per_worker = 1.0 / m['default']['cpu_s_per_run']
     batch = m['batch_sizes']['default']
-    per_task = m['task_overhead_s'] + m['append_500_s'] * batch / 500
-    client_bound = batch / per_task
+    client_bound = batch / (m['task_client_cpu_s'] + m['append_500_s'] * batch / 500)
     out = []
     for w in WORKERS_ON_PAPER:
         rate = min(w * per_worker, client_bound)
-        runs = 100_000
-        out.append({'workers': w, 'runs_per_s': rate, 'bound': 'workers'
-                    if w * per_worker < client_bound else 'client and scheduler',
-                    'hours_100k': (runs / rate + runs * m['check_s_per_run']) / 3600})
+        out.append({'workers': w, 'runs_per_s': rate,
+                    'bound': 'workers' if w * per_worker < client_bound
+                    else 'client and scheduler',
+                    'hours_100k': (1e5 / rate + 1e5 * m['check_s_per_run']) / 3600})
     return out
 
 
 def section(m: dict) -> str:
-    d, s, p, e = m['default'], m['small'], m['pool'], m['end_to_end']
-    rows = [
-        [f'run_batch, process pool of {m["workers"]}', '1 batch per process',
-         f'{p["wall_s"]:.2f}', f'{p["runs_per_s"]:.0f}', '1.00'],
-        [f'auv-sweep engine, local cluster of {m["workers"]}',
-         f'{m["tasks"]["default"]} tasks of {m["batch_sizes"]["default"]} (default)',
-         f'{d["wall_s"]:.2f}', f'{d["runs_per_s"]:.0f}', f'{d["ratio_to_pool"]:.2f}'],
-        [f'auv-sweep engine, local cluster of {m["workers"]}',
-         f'{m["tasks"]["small"]} tasks of {m["batch_sizes"]["small"]} (--batch '
-         f'{SMALL_BATCH})', f'{s["wall_s"]:.2f}', f'{s["runs_per_s"]:.0f}',
-         f'{s["ratio_to_pool"]:.2f}'],
-        ['auv-sweep command, end to end', 'default',
-         f'{e["wall_s"]:.2f}' if 'wall_s' in e else e.get('error', '-'),
-         f'{e["runs_per_s"]:.0f}' if 'runs_per_s' in e else '-', '-']]
-    table = ['| engine | tasks | wall s | runs / s | x pool |', '|---|---|---|---|---|']
+    d, p, e = m['default'], m['pool'], m['end_to_end']
+
+    def row(name: str, tasks: str, r: dict) -> list[str]:
+        return [name, tasks, f'{r["wall_s"]:.2f}', f'{r["runs_per_s"]:.0f}',
+                f'{r.get("ratio_to_pool", 1.0):.2f}', f'{1e3 * r["cpu_s_per_run"]:.1f}',
+                f'{r.get("cpu_ratio_to_pool", 1.0):.2f}']
+    w = m['workers']
+    rows = [row(f'run_batch, process pool of {w}', '1 batch per process', p),
+            *(row(f'auv-sweep engine, local cluster of {w}',
+                  f'{m["tasks"][k]} tasks of {m["batch_sizes"][k]}' + label, m[k])
+              for k, label in (('default', ' (default)'), ('small', f' (--batch {SMALL_BATCH})'))),
+            ['auv-sweep command, end to end', 'default',
+             f'{e["wall_s"]:.2f}' if 'wall_s' in e else e.get('error', '-'),
+             f'{e["runs_per_s"]:.0f}' if 'runs_per_s' in e else '-', '-', '-', '-']]
+    table = ['| engine | tasks | wall s | runs / s | x pool | CPU ms per run | x pool, CPU |',
+             '|---|---|---|---|---|---|---|']
     table += ['| ' + ' | '.join(r) + ' |' for r in rows]
     costs = ['| cost (measured) | value |', '|---|---|',
-             f'| per task, the loop of no-op tasks ({NOOP_TASKS}) | '
+             f'| per task, the loop of no-op tasks ({NOOP_TASKS}): wall time | '
              f'{1e3 * m["task_overhead_s"]:.2f} ms |',
+             f'| per task, the same: CPU time of the client and its scheduler | '
+             f'{1e3 * m["task_client_cpu_s"]:.2f} ms |',
              f'| check of a run before the sweep (parser, configuration, batch group) | '
              f'{1e3 * m["check_s_per_run"]:.2f} ms |',
              f'| append of a task of 500 records (one write, fsync) | '
@@ -196,7 +242,7 @@ def section(m: dict) -> str:
     paper = ['| workers | runs / s | bound by | 100,000 runs of 60 s, h |', '|---|---|---|---|']
     paper += [f'| {r["workers"]} | {r["runs_per_s"]:.0f} | {r["bound"]} | '
               f'{r["hours_100k"]:.2f} |' for r in on_paper(m)]
-    target = 'met' if d['ratio_to_pool'] >= 0.8 else 'not met'
+    met = lambda ratio: 'met' if ratio >= 0.8 else 'not met'      # noqa: E731
     return '\n'.join([
         '## Sweeps on a Dask cluster (bench/sweep.py)', '',
         f'Generated by `python bench/sweep.py --doc docs/performance.md` on '
@@ -204,19 +250,25 @@ def section(m: dict) -> str:
         f'{m["loadavg_before"]} before, {m["loadavg_after"]} after), '
         f'{m["started_utc"]} UTC. {m["runs"]} runs of {m["run_duration_s"]:g} s (alpha0 '
         f'~ U(0.25, 1.5), the paper\'s circle), the same runs for every engine; medians of '
-        f'{m["repeats"]} repeats, interleaved (x pool: the median of each repeat\'s ratio to '
-        f'the pool run beside it); pool and cluster started and warm before the clock starts '
-        f'(the end-to-end row includes the cluster\'s start, the check and the report). A '
-        f'batch of fewer runs runs fewer runs per second: the engine\'s numpy calls of a step '
-        f'are shared by the runs of its batch.', '', *table, '',
-        f'Target: the sweep on a local cluster of 2 workers at >= 0.8 x the process pool: '
-        f'{d["ratio_to_pool"]:.2f}, {target}.', '', *costs, '',
-        'On paper (derived from the measured numbers above, not measured): W workers '
-        'like these run W x the measured rate per worker, until the client and scheduler '
-        'bound it: they hand out one task per (per-task overhead + its records\' append), '
-        f'that is {m["batch_sizes"]["default"]} runs per task at most so often; the check '
-        'of every run before the sweep adds its time once. A worker on another machine '
-        'adds the network\'s round trip to the per-task overhead.', '', *paper])
+        f'{m["repeats"]} repeats, interleaved; pool and cluster started and warm before the '
+        'clock starts (the end-to-end row includes the cluster\'s start, the check and the '
+        'report). x pool: the median of each repeat\'s ratio to the pool run beside it, in '
+        'wall time and in CPU time (of every process of the engine: the pool\'s, or the '
+        'workers\' and the client\'s with its scheduler); the CPU ratio is the wall ratio of '
+        'a machine where each process has a CPU of its own, which a shared machine\'s wall '
+        'time is not. A batch of fewer runs costs more per run: the engine\'s numpy calls '
+        'of a step are shared by the runs of its batch.', '', *table, '',
+        f'Target: the sweep on a local cluster of {w} workers at >= 0.8 x the process '
+        f'pool: {d["ratio_to_pool"]:.2f} in wall time ({met(d["ratio_to_pool"])}), '
+        f'{d["cpu_ratio_to_pool"]:.2f} in CPU time ({met(d["cpu_ratio_to_pool"])}).', '',
+        *costs, '',
+        'On paper (derived from the measured numbers above, not measured): W workers, '
+        'each on a CPU of its own, run W / (the CPU time per run) runs per second, until the '
+        'client and scheduler bound it: they hand out one task per (their CPU time per task '
+        f'+ its records\' append), {m["batch_sizes"]["default"]} runs per task; the check of '
+        'every run before the sweep adds its time once. A worker on another machine adds '
+        'the network\'s round trip to the per-task overhead, and the records\' transfer '
+        '(about 3 kB a run) to the client.', '', *paper])
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -9,7 +9,9 @@ not 100,000 futures at once.
 from __future__ import annotations
 
 import logging
+import math
 import signal
+import time
 from collections import deque
 from contextlib import contextmanager
 from dataclasses import dataclass, field
@@ -121,12 +123,15 @@ def run_tasks(client: Any, tasks: Sequence[Task], on_finished: Callable[[Finishe
     waiting = deque(tasks)
     in_flight: set[Any] = set()
     out = Outcome()
+    window, counted = 2, -math.inf
     while waiting or in_flight:
         if stop():
             client.cancel(list(in_flight))
             out.stopped = True
             break
-        window = max(2, TASKS_PER_THREAD * threads(client)) if waiting else 0
+        if waiting and time.monotonic() - counted > WAKE_S:     # workers come and go
+            window = max(2, TASKS_PER_THREAD * threads(client))
+            counted = time.monotonic()
         while waiting and len(in_flight) < window:
             in_flight.add(client.submit(function, waiting.popleft(), pure=False))
         try:
@@ -136,13 +141,13 @@ def run_tasks(client: Any, tasks: Sequence[Task], on_finished: Callable[[Finishe
             done = set()
         for future in done:
             in_flight.discard(future)
-            if future.status == 'finished':
-                on_finished(future.result())
-                out.finished += 1
+            try:
+                result = future.result()        # raises the task's error, if it had one
+            except Exception as exc:            # any: the task failed, or its result was lost
+                out.failures.append(f'{type(exc).__name__}: {exc}')
             else:
-                error = future.exception() if future.status == 'error' else future.status
-                out.failures.append(f'{type(error).__name__}: {error}'
-                                    if isinstance(error, BaseException) else str(error))
+                on_finished(result)
+                out.finished += 1
             future.release()
         tick()
     out.undone = len(tasks) - out.finished

@@ -21,7 +21,7 @@ from auv_common.core.outputs import missing_parent
 from ..cli import refusing_parser
 from ..progress import format_duration
 from . import cluster
-from .execution import MAX_BATCH, Finished, check
+from .execution import MAX_BATCH, Checked, Finished, check
 from .report import collect, write_report
 from .spec import SpecError, SweepSpec, load_spec
 from .store import REPORT_FILE, RESULTS_FILE, RUNS_FILE, RunsFile, RunsFileError, write_results
@@ -169,19 +169,20 @@ def resume_check(runs_file: RunsFile, spec: SweepSpec) -> set[int]:
     return done
 
 
-def _run(args: argparse.Namespace, spec: SweepSpec, checked, runs_file: RunsFile,
+def _run(args: argparse.Namespace, spec: SweepSpec, checked: Checked, runs_file: RunsFile,
          before: int) -> int:
+    """The checked runs on the cluster: the exit status."""
     stop = Stop()
     progress = Progress(len(spec), before)
     where = (f'the scheduler at {args.scheduler}' if args.scheduler else
              f'a local cluster of {args.workers or os.cpu_count()} workers')
     try:
         with cluster.connect(args.scheduler, args.workers or os.cpu_count() or 1) as client:
-            for note in cluster.check_workers(client):
-                print(f'auv-sweep: warning: {note}', file=sys.stderr)
             if not cluster.wait_for_workers(
                     client, stop, lambda text: print(f'auv-sweep: {text}', file=sys.stderr)):
                 return 128 + stop.signum
+            for note in cluster.check_workers(client):
+                print(f'auv-sweep: warning: {note}', file=sys.stderr)
             tasks = checked.tasks(cluster.threads(client), args.batch)
             print(f'auv-sweep: {checked.runnable} runs in {len(tasks)} tasks on {where}')
 
@@ -213,14 +214,8 @@ def _run(args: argparse.Namespace, spec: SweepSpec, checked, runs_file: RunsFile
 
 def _finish(args: argparse.Namespace, spec: SweepSpec, runs_file: RunsFile, status: int
             ) -> int:
-    """results.csv and report.md from runs.jsonl as it is, and the last lines."""
-    try:
-        for _ in runs_file.scan():          # indexes the file: rows are read back by id
-            pass
-    except RunsFileError as exc:
-        print(f'auv-sweep: error: {exc}', file=sys.stderr)
-        return 2
-
+    """results.csv and report.md from runs.jsonl as it is (every record in it: those it
+    held, read by :func:`resume_check`, and those appended since), and the last lines."""
     def pairs():
         for rec in runs_file.records_by_id():
             yield spec.run_at(rec['id']).options, rec
