@@ -12,11 +12,12 @@ Beside it the costs that bound a sweep on many workers: the loop's per-task over
 append. The scaling to many workers is derived from those measurements.
 
     python bench/sweep.py [--runs 1000] [--workers 2] [--repeats 3]
-                          [--json FILE] [--doc docs/performance.md]
+                          [--json FILE] [--doc docs/performance.md] [--from-json FILE]
 """
 from __future__ import annotations
 
 import argparse
+import json
 import multiprocessing
 import os
 import statistics
@@ -207,6 +208,10 @@ def on_paper(m: dict) -> list[dict]:
     return out
 
 
+def ratios(pool: dict, sweep: dict, key: str) -> str:
+    return ', '.join(f'{a / b:.2f}' for a, b in zip(pool.get(key, []), sweep.get(key, [])))
+
+
 def section(m: dict) -> str:
     d, p, e = m['default'], m['pool'], m['end_to_end']
 
@@ -260,13 +265,17 @@ def section(m: dict) -> str:
         'of a step are shared by the runs of its batch.', '', *table, '',
         f'Target: the sweep on a local cluster of {w} workers at >= 0.8 x the process '
         f'pool: {d["ratio_to_pool"]:.2f} in wall time ({met(d["ratio_to_pool"])}), '
-        f'{d["cpu_ratio_to_pool"]:.2f} in CPU time ({met(d["cpu_ratio_to_pool"])}).', '',
+        f'{d["cpu_ratio_to_pool"]:.2f} in CPU time ({met(d["cpu_ratio_to_pool"])}). Each '
+        f'repeat\'s ratio, wall: {ratios(p, d, "repeats_s")}; CPU: '
+        f'{ratios(p, d, "repeats_cpu_s")}.', '',
         *costs, '',
         'On paper (derived from the measured numbers above, not measured): W workers, '
         'each on a CPU of its own, run W / (the CPU time per run) runs per second, until the '
         'client and scheduler bound it: they hand out one task per (their CPU time per task '
         f'+ its records\' append), {m["batch_sizes"]["default"]} runs per task; the check of '
-        'every run before the sweep adds its time once. A worker on another machine adds '
+        'every run before the sweep adds its time once, on the client '
+        f'({1e5 * m["check_s_per_run"]:.0f} s for 100,000 runs: the most of the hours below '
+        'beyond a few dozen workers). A worker on another machine adds '
         'the network\'s round trip to the per-task overhead, and the records\' transfer '
         '(about 3 kB a run) to the client.', '', *paper])
 
@@ -279,13 +288,18 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument('--json', type=Path, default=RESULTS / 'sweep.json')
     ap.add_argument('--doc', type=Path, help='write the section between the page\'s '
                     f'<!-- {MARKER}:begin --> and <!-- {MARKER}:end --> markers')
+    ap.add_argument('--from-json', type=Path, metavar='FILE',
+                    help='measure nothing: the section of a JSON this command wrote')
     args = ap.parse_args(argv)
     if args.runs < args.workers or args.workers < 1 or args.repeats < 1:
         ap.error('need --workers >= 1, --runs >= --workers and --repeats >= 1')
-    started = time.strftime('%Y-%m-%d %H:%M', time.gmtime())
-    m = measure(args.runs, args.workers, args.repeats)
-    m.update(machine=machine_info(), started_utc=started, on_paper=on_paper(m))
-    write_json(args.json, m)
+    if args.from_json:
+        m = json.loads(args.from_json.read_text())
+    else:
+        started = time.strftime('%Y-%m-%d %H:%M', time.gmtime())
+        m = measure(args.runs, args.workers, args.repeats)
+        m.update(machine=machine_info(), started_utc=started, on_paper=on_paper(m))
+        write_json(args.json, m)
     text = section(m)
     print(text)
     if args.doc:

@@ -12,6 +12,7 @@ from test_docs import link_targets, table_problems
 
 ROOT = Path(__file__).resolve().parents[1]
 FIXTURE = ROOT / 'test' / 'data' / 'bench_small.json'
+SWEEP_FIXTURE = ROOT / 'test' / 'data' / 'sweep_small.json'
 SCRIPT = ROOT / 'bench' / 'performance_doc.py'
 
 
@@ -78,3 +79,22 @@ def test_a_new_page_keeps_the_sweep_section_or_marks_where_it_goes(tmp_path: Pat
     text = page.read_text()
     assert text.count(SWEEP_BLOCK) == 1 and text.count('<!-- sweep:begin -->') == 1
     assert table_problems(text) == []
+
+
+def test_the_sweep_section_renders_from_its_json_and_says_what_is_derived() -> None:
+    code = ('import json, sys; sys.path.insert(0, "bench"); import sweep; '
+            f'm = json.load(open({str(SWEEP_FIXTURE)!r})); '
+            'print(json.dumps({"text": sweep.section(m), "paper": sweep.on_paper(m)}))')
+    done = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True,
+                          timeout=120, cwd=ROOT, check=True)
+    out = json.loads(done.stdout)
+    text, paper = out['text'], out['paper']
+    assert text.startswith('## Sweeps on a Dask cluster (bench/sweep.py)\n')
+    assert table_problems(text) == []
+    assert 'Target: the sweep on a local cluster of 2 workers at >= 0.8 x the process pool' \
+        in text
+    assert 'On paper (derived from the measured numbers above, not measured)' in text
+    assert "Each repeat's ratio, wall: 0.73, 1.10, 1.23, 1.31, 0.81; CPU: " in text
+    rates = [r['runs_per_s'] for r in paper]
+    assert rates == sorted(rates) and paper[-1]['bound'] == 'client and scheduler'
+    assert paper[0]['bound'] == 'workers'

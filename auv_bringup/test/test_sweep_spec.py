@@ -77,6 +77,11 @@ def test_a_negative_value_is_attached_to_its_flag():
     assert offline_config(run.argv).current == (-0.1, 0.0, 0.0)
 
 
+def test_transport_offline_may_be_said():
+    assert spec_of('base: {transport: offline, seed: 1}').run_at(0).argv == (
+        '--transport', 'offline', '--seed', '1')
+
+
 def test_a_seed_the_spec_sets_is_kept_and_an_empty_spec_section_means_defaults():
     spec = spec_of('grid: {seed: [1, 2]}')
     assert [r.argv for r in spec.runs()] == [('--seed', '1'), ('--seed', '2')]
@@ -89,7 +94,8 @@ def test_a_seed_the_spec_sets_is_kept_and_an_empty_spec_section_means_defaults()
     ('bases: {duration: 1}', 'unknown key bases'),
     ('base: {durations: 60}', 'auv-sim has no option --durations'),
     ('base: {noise_pose: [0, 0, 0, 0]}', 'did you mean noise-pose'),
-    ('base: {transport: dds}', 'every run of a sweep is offline'),
+    ('base: {transport: dds}', 'every run of a sweep is transport offline'),
+    ('grid: {transport: [offline, dds]}', r'grid.transport\[1\]: every run of a sweep is'),
     ('grid: {bag: [a, b]}', 'applies to DDS runs only'),
     ('base: {summary: s.json}', 'keeps every summary'),
     ('base: {alpha0: 0.5}\ngrid: {alpha0: [0.5, 1]}', 'alpha0 is in both base and grid'),

@@ -19,7 +19,7 @@ from typing import Any, Iterable
 import numpy as np
 
 from .spec import SweepSpec
-from .store import RESULTS_FILE, RUNS_FILE
+from .store import REPORT_FILE, RESULTS_FILE, RUNS_FILE
 
 WORST = 10               # worst runs listed
 BINS = 5                 # bins of a drawn number
@@ -124,13 +124,12 @@ def factor_groups(spec: SweepSpec, name: str, runs: Runs) -> list[tuple[str, np.
     return out
 
 
-def write_report(directory: Path, spec: SweepSpec, spec_name: str, runs: Runs,
-                 draw_figures: bool = True) -> Path:
+def write_report(directory: Path, spec: SweepSpec, spec_name: str, runs: Runs) -> Path:
     """DIR/report.md (and DIR/figures/*.png where matplotlib is installed)."""
     position, yaw = np.array(runs.position_mm), np.array(runs.yaw_mrad)
     failed = runs.failed
     done = len(runs.ids) - len(failed)
-    plt = _pyplot() if draw_figures else None
+    plt = _pyplot()
     figures = directory / FIGURES
     lines = [f'# Sweep {spec_name}', '',
              *_table(['runs', 'done', 'failed', 'not run yet', 'grid points',
@@ -147,7 +146,7 @@ def write_report(directory: Path, spec: SweepSpec, spec_name: str, runs: Runs,
     if done and not np.isfinite(position).any():
         lines += ['No run lasts beyond 50 s: give `duration` above 50 for a tracking error.',
                   '']
-    if plt is None and draw_figures:
+    if plt is None:
         lines += ['Figures: matplotlib is not installed here. `pip install matplotlib`, '
                   'then run the same auv-sweep command again: it runs nothing new and '
                   'draws them.', '']
@@ -172,7 +171,7 @@ def write_report(directory: Path, spec: SweepSpec, spec_name: str, runs: Runs,
             lines += [_distribution_figure(plt, figures, spec, runs, position), '']
     lines += _worst(spec, runs, position, yaw)
     lines += _failures(runs)
-    path = directory / 'report.md'
+    path = directory / REPORT_FILE
     path.write_text('\n'.join(lines).rstrip() + '\n')
     return path
 

@@ -32,13 +32,14 @@ DISTRIBUTIONS = ('uniform', 'normal', 'choice')
 _DDS_ONLY = 'applies to DDS runs only (every run of a sweep is offline)'
 # auv-sim options a spec cannot set: the sweep decides them, or they are for DDS runs
 NOT_IN_A_SWEEP = {
-    'transport': 'every run of a sweep is offline',
     'summary': 'the sweep keeps every summary in DIR/runs.jsonl',
     'quiet': 'the runs of a sweep print nothing',
     'help': 'not an option of a run',
     **dict.fromkeys(('clock', 'loop-reliability', 'cpu-affinity', 'rt-priority', 'bag',
                      'no-bag', 'domain-id', 'discovery-range', 'timeout'), _DDS_ONLY),
 }
+# options a spec may name with this value only
+ONLY_VALUE = {'transport': 'offline'}
 SEED_OPTION = 'seed'
 
 
@@ -250,6 +251,9 @@ def _value(where: str, option: Option, value: Any) -> Any:
     """One value of ``option`` as a run takes it (SpecError if it cannot be one)."""
     if value is None:
         return None
+    if option.name in ONLY_VALUE and value != ONLY_VALUE[option.name]:
+        raise SpecError(f'{where}: every run of a sweep is {option.name} '
+                        f'{ONLY_VALUE[option.name]}, got {value!r}')
     if option.kind == 'flag':
         if not isinstance(value, bool):
             raise SpecError(f'{where}: --{option.name} is a switch: true or false, got '
