@@ -90,6 +90,7 @@ def number(low: float | None = None, high: float | None = None, *, low_open: boo
         if not _check(float(value), low, high, low_open):
             raise argparse.ArgumentTypeError(f'expected {wanted}, got {text}')
         return value
+    parse.integer = integer             # what a tool that writes such values must give
     return parse
 
 

@@ -66,7 +66,8 @@ def auv_sim_options(parser: argparse.ArgumentParser) -> dict[str, Option]:
                 'repeat' if isinstance(action, argparse._AppendAction) else 'value')
         for flag in action.option_strings:
             if flag.startswith('--'):
-                out[flag[2:]] = Option(flag[2:], kind, action.type is int)
+                integer = action.type is int or getattr(action.type, 'integer', False) is True
+                out[flag[2:]] = Option(flag[2:], kind, integer)
     return out
 
 
