@@ -29,7 +29,8 @@ def no_cluster(monkeypatch):
 @pytest.mark.parametrize('text,reason', [
     ('base: {durations: 60}', 'auv-sim has no option --durations'),
     ('samples: {n: 0}', 'samples.n: expected a whole number >= 1'),
-    ('grid: {alpha0: [-1, -2]}', 'auv-sim refuses every run; run 0: alpha0 must be >= 0'),
+    ('grid: {alpha0: [-1, -2]}',
+     'auv-sim refuses every run; run 0: argument --alpha0: expected a number in [0, 100]'),
     ('base: {gamma: nope}', "auv-sim refuses every run; run 0: argument --gamma: invalid"),
 ])
 def test_a_bad_spec_is_refused_before_any_run(tmp_path, capsys, no_cluster, text, reason):
