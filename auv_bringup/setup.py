@@ -28,7 +28,9 @@ setup(
     entry_points={
         'console_scripts': ['auv-sim = auv_bringup.cli:main'],
         # auv-bag's subcommands and controller description that need the laws
-        'auv_bag.commands': ['rerun-controller = auv_bringup.bag_commands:add_rerun_controller'],
+        'auv_bag.commands': [
+            'rerun-controller = auv_bringup.bag_commands:add_rerun_controller',
+            'identify = auv_bringup.identification.commands:add_identify'],
         'auv_bag.controllers': [
             'auv_adaptive_control = auv_bringup.bag_commands:describe_controller'],
     },

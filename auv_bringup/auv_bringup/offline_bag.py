@@ -30,9 +30,14 @@ _OFFSETS_NS = {'clock': 0, 'odom': 1_000, 'cmd': 2_000, 'alpha': 3_000}
 
 
 def write_offline_bag(config: SimConfig, log: RunLog, bag_dir: Path,
-                      namespace: str = topics.DEFAULT_NAMESPACE) -> Path:
+                      namespace: str = topics.DEFAULT_NAMESPACE, every: int = 1) -> Path:
     """Write ``log`` (an offline run of ``config`` with its rates: run_offline's) as a
-    bag in ``bag_dir`` (a new directory); returns it."""
+    bag in ``bag_dir`` (a new directory); returns it. ``every``: odometry, command and
+    estimate of every ``every``-th sample only (a run whose odometry came at a sensor's
+    rate, without delay, recorded as a vehicle records it: each sample with the command
+    that answered it)."""
+    if every < 1:
+        raise ValueError(f'every must be >= 1, got {every}')
     if log.eta_dot is None or log.eta_d_dot is None or log.eta_d_ddot is None:
         raise ValueError('the run log lacks the rates a bag carries (use run_offline)')
     names = list(log.names)
@@ -54,6 +59,8 @@ def write_offline_bag(config: SimConfig, log: RunLog, bag_dir: Path,
                 w.write(cid[topics.REFERENCE], reference_bytes(
                     t, dt_ns, refs[k:k + WINDOW_POINTS], WORLD_FRAME), t, t)
             w.write(clock, _clock_bytes(t), t + _OFFSETS_NS['clock'], t)
+            if k % every:
+                continue
             w.write(cid[topics.ODOM], odometry_bytes(t, log.eta[k], nu[k], WORLD_FRAME,
                                                      BODY_FRAME),
                     t + _OFFSETS_NS['odom'], t + _OFFSETS_NS['odom'])

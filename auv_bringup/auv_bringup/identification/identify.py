@@ -1,0 +1,266 @@
+"""A dive's model identified (pure numpy): the ACTIVE time split into a part to fit and a
+held-out part to validate on, the filtered equations solved (estimation.py) with the
+command delay that explains them best, each parameter's excitation said
+(excitation.py), and the identified model simulated under the recorded wrench over the
+held-out part, compared with the measured body velocities."""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from auv_common.core.validation import finite_scalar
+
+from .estimation import (
+    Dive,
+    ScaledSystem,
+    Solution,
+    axis_weights,
+    best_delay,
+    equation_times,
+    filtered_wrench,
+    parameter_names,
+    regressor,
+)
+from .excitation import ParameterExcitation, assess
+from .model import VELOCITIES, BodyModel, simulate_twist, velocity_fit_percent
+
+MIN_EQUATIONS_PER_PARAMETER = 8
+MIN_HOLDOUT_SPAN_S = 2.0        # a held-out piece shorter than this is not simulated
+FIT_TARGET_PERCENT = 90.0       # what the report asks of every axis before trusting it
+TOP_SPEED_QUANTILE = 0.95       # a dive's typical top speed: this quantile of |nu|
+
+
+@dataclass(frozen=True)
+class Settings:
+    """How a dive is identified: kernel half-width (s), spacing of the equations (s,
+    default a quarter of the half-width), a bias per axis or not, the share of ACTIVE
+    time held out for validation, the command delay (s; None: estimated within
+    [0, max_delay] on a grid of delay_step)."""
+
+    half_width: float = 1.0
+    stride: float | None = None
+    bias: bool = False
+    holdout: float = 0.25
+    delay: float | None = None
+    max_delay: float = 0.5
+    delay_step: float = 0.002
+
+    def __post_init__(self) -> None:
+        finite_scalar('smoothing', self.half_width, low=0.05, high=60.0)
+        if self.stride is not None:
+            finite_scalar('stride', self.stride, low=1e-3, high=self.half_width * 2.0)
+        finite_scalar('holdout', self.holdout, low=0.0, high=0.9)
+        if self.delay is not None:
+            finite_scalar('delay', self.delay, low=0.0, high=5.0)
+        finite_scalar('max_delay', self.max_delay, low=0.0, high=5.0)
+        finite_scalar('delay_step', self.delay_step, low=1e-4, low_open=False, high=1.0)
+
+    @property
+    def spacing(self) -> float:
+        return self.stride if self.stride is not None else self.half_width / 4.0
+
+    @property
+    def lags(self) -> int:
+        """Equations apart whose errors share samples: the kernel's whole width."""
+        return int(math.ceil(2.0 * self.half_width / self.spacing))
+
+
+@dataclass
+class Validation:
+    """The identified model simulated over the held-out spans: times, measured and
+    simulated body twist, and the fit per velocity (None: not moving, or nothing held
+    out)."""
+
+    t: np.ndarray
+    measured: np.ndarray
+    simulated: np.ndarray
+    fit_percent: dict[str, float | None]
+    spans: list[tuple[float, float]]
+
+
+@dataclass
+class Identification:
+    names: tuple[str, ...]
+    solution: Solution
+    excitation: dict[str, ParameterExcitation]
+    validation: Validation
+    delay_s: float
+    delay_estimated: bool
+    settings: Settings
+    training_spans: list[tuple[float, float]]
+    equation_times: np.ndarray
+    equations: int
+    regressor: np.ndarray = field(repr=False)
+    wrench: np.ndarray = field(repr=False)
+
+    @property
+    def values(self) -> dict[str, float]:
+        return dict(zip(self.names, self.solution.values.tolist()))
+
+    @property
+    def std(self) -> dict[str, float | None]:
+        return {n: (float(s) if np.isfinite(s) else None)
+                for n, s in zip(self.names, self.solution.std)}
+
+    @property
+    def trusted(self) -> bool:
+        """Every parameter good and every moving axis fitted to FIT_TARGET_PERCENT."""
+        fits = [v for v in self.validation.fit_percent.values() if v is not None]
+        return (all(e.status == 'good' for e in self.excitation.values()) and bool(fits)
+                and all(v >= FIT_TARGET_PERCENT for v in fits))
+
+    def model(self, fallback: BodyModel | None = None
+              ) -> tuple[BodyModel, list[str], list[str]]:
+        """The identified model, the parameters taken from ``fallback`` instead (one the
+        data do not determine, or a mass that is not positive) and those clipped at zero
+        (a damping estimated below zero)."""
+        values, kept, clipped = self.values, [], []
+        for name, value in list(values.items()):
+            undetermined = (self.excitation[name].status == 'not_excited'
+                            or not np.isfinite(value))
+            if name.startswith(('mass', 'inertia')) and (undetermined or value <= 0.0):
+                values[name] = _fallback_value(name, fallback)
+                kept.append(name)
+            elif undetermined:
+                values[name] = _fallback_value(name, fallback)
+                kept.append(name)
+            elif name.startswith(('linear', 'quadratic')) and value < 0.0:
+                values[name] = 0.0
+                clipped.append(name)
+        return BodyModel.from_values(values), kept, clipped
+
+
+def _value(model: BodyModel, name: str) -> float:
+    kind, axis = name.rsplit('_', 1)
+    index = ('x', 'y', 'z', 'yaw').index(axis)
+    table = {'mass': model.mass, 'inertia': model.mass, 'linear_damping': model.linear_damping,
+             'quadratic_damping': model.quadratic_damping, 'bias': model.bias}
+    return float(table[kind][index])
+
+
+def _fallback_value(name: str, fallback: BodyModel | None) -> float:
+    if fallback is not None:
+        return _value(fallback, name)
+    if name.startswith(('mass', 'inertia')):
+        raise ValueError(f'{name} is not determined by the data and no nominal model was '
+                         'given to take it from')
+    return 0.0
+
+
+def top_speed(dive: Dive, spans: list[tuple[float, float]]) -> np.ndarray:
+    """Per axis the TOP_SPEED_QUANTILE of |nu| over the samples in ``spans``."""
+    inside = np.zeros(len(dive.t), dtype=bool)
+    for a, b in spans:
+        inside |= (dive.t >= a) & (dive.t <= b)
+    if not inside.any():
+        return np.zeros(4)
+    return np.quantile(np.abs(dive.nu[inside]), TOP_SPEED_QUANTILE, axis=0)
+
+
+def split_time(spans: tuple[tuple[float, float], ...], holdout: float) -> float:
+    """The time after which ``holdout`` of the ACTIVE time lies."""
+    total = sum(b - a for a, b in spans)
+    left = holdout * total
+    for a, b in reversed(spans):
+        if b - a >= left:
+            return b - left
+        left -= b - a
+    return spans[0][0] if spans else 0.0
+
+
+def _clip(spans, after: float = -np.inf, until: float = np.inf) -> list[tuple[float, float]]:
+    out = []
+    for a, b in spans:
+        a, b = max(a, after), min(b, until)
+        if b > a:
+            out.append((float(a), float(b)))
+    return out
+
+
+def identify(dive: Dive, settings: Settings = Settings()) -> Identification:
+    """Identify the body model from ``dive``; ValueError (one line) when the data are too
+    few."""
+    if len(dive.t) < 2 or len(dive.t_cmd) < 2:
+        raise ValueError('too few samples: the dive needs odometry and commands in ACTIVE '
+                         'time')
+    names = parameter_names(settings.bias)
+    spans = tuple(_clip(dive.spans, dive.t[0], dive.t[-1]))
+    split = split_time(spans, settings.holdout) if settings.holdout > 0.0 else np.inf
+    max_delay = settings.max_delay if settings.delay is None else settings.delay
+    at, span = equation_times(Dive(dive.t, dive.eta, dive.nu, dive.t_cmd, dive.tau, spans),
+                              settings.half_width, settings.spacing, max_delay, until=split)
+    needed = MIN_EQUATIONS_PER_PARAMETER * len(names)
+    if len(at) < needed:
+        active = sum(b - a for a, b in spans)
+        raise ValueError(f'too little data: {active:.1f} s of ACTIVE time with odometry and '
+                         f'commands give {len(at)} equations to fit, {needed} are needed '
+                         f'(record a longer dive: docs/identification.md)')
+    x = regressor(dive, at, settings.half_width, settings.bias)
+
+    def wrench_at(delay: float) -> np.ndarray:
+        return filtered_wrench(dive, at, settings.half_width, delay)
+
+    delay = settings.delay
+    if delay is None:
+        weights = axis_weights(x, wrench_at(0.0), span, settings.lags)
+        delay = best_delay(ScaledSystem(x, weights), wrench_at, settings.max_delay,
+                           settings.delay_step)
+        delay = min(max(delay, 0.0), settings.max_delay)
+    y = wrench_at(delay)
+    weights = axis_weights(x, y, span, settings.lags)
+    solution = ScaledSystem(x, weights).solve(y, span, settings.lags)
+    excitation = assess(solution, names, y, top_speed(dive, result_spans := _clip(
+        spans, until=split)))
+    result = Identification(
+        names=names, solution=solution, excitation=excitation,
+        validation=Validation(np.zeros(0), np.zeros((0, 4)), np.zeros((0, 4)),
+                              dict.fromkeys(VELOCITIES), []),
+        delay_s=float(delay), delay_estimated=settings.delay is None, settings=settings,
+        training_spans=result_spans, equation_times=at, equations=len(at),
+        regressor=x, wrench=y)
+    result.validation = validate(dive, result, _clip(spans, after=split))
+    return result
+
+
+def validate(dive: Dive, result: Identification, spans: list[tuple[float, float]]
+             ) -> Validation:
+    """The identified model (parameters the data do not determine at zero, damping
+    clipped at zero) simulated from the measured state at the start of each held-out
+    span under the recorded wrench."""
+    values = {n: (v if np.isfinite(v) else 0.0) for n, v in result.values.items()}
+    for n in values:
+        if n.startswith(('mass', 'inertia')) and values[n] <= 0.0:
+            return _no_validation(spans)
+    model = BodyModel.from_values(values)
+    t_out, measured, simulated, used = [], [], [], []
+    for a, b in spans:
+        rows = np.nonzero((dive.t >= a) & (dive.t <= b))[0]
+        if len(rows) < 2 or dive.t[rows[-1]] - dive.t[rows[0]] < MIN_HOLDOUT_SPAN_S:
+            continue
+        t = dive.t[rows]
+        nu_sim = simulate_twist(model, t, dive.eta[rows[0]], dive.nu[rows[0]],
+                                dive.t_cmd + result.delay_s, dive.tau)
+        t_out.append(t)
+        measured.append(dive.nu[rows])
+        simulated.append(nu_sim)
+        used.append((float(t[0]), float(t[-1])))
+    if not t_out:
+        return _no_validation(spans)
+    m, s = np.concatenate(measured), np.concatenate(simulated)
+    return Validation(np.concatenate(t_out), m, s,
+                      dict(zip(VELOCITIES, velocity_fit_percent(m, s))), used)
+
+
+def _no_validation(spans) -> Validation:
+    return Validation(np.zeros(0), np.zeros((0, 4)), np.zeros((0, 4)),
+                      dict.fromkeys(VELOCITIES), [])
+
+
+def summary_parameters(result: Identification) -> dict[str, Any]:
+    """``parameters`` of the summary JSON: name -> {"value", "std"} (null: unknown)."""
+    std = result.std
+    return {n: {'value': float(v) if np.isfinite(v) else None, 'std': std[n]}
+            for n, v in result.values.items()}
