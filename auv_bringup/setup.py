@@ -30,7 +30,8 @@ setup(
         # auv-bag's subcommands and controller description that need the laws
         'auv_bag.commands': [
             'rerun-controller = auv_bringup.bag_commands:add_rerun_controller',
-            'identify = auv_bringup.identification.commands:add_identify'],
+            'identify = auv_bringup.identification.commands:add_identify',
+            'whatif = auv_bringup.identification.commands:add_whatif'],
         'auv_bag.controllers': [
             'auv_adaptive_control = auv_bringup.bag_commands:describe_controller'],
     },

@@ -40,13 +40,13 @@ from auv_sim_plant.loop import (
     no_cyclic_gc,
     run_loop,
 )
-from auv_sim_plant.sampling import OdometryLine, sampling_steps, steps_of
+from auv_sim_plant.sampling import OdometryLine, steps_of
 from auv_sim_plant.vehicle import Body6Run, Thrusters
 from auv_trajectory.trajectories import sample_values, sample_values_at
 
 from .scenario import SimConfig, true_parameters
 
-__all__ = ['ENGINES', 'SimulationDiverged', 'run_offline']
+__all__ = ['ENGINES', 'SimulationDiverged', 'run_closed_loop', 'run_offline']
 
 # one engine: the names of the engines it replaced are accepted for the same run
 ENGINES = ('auto', 'general', 'lean')
@@ -61,37 +61,48 @@ def run_offline(config: SimConfig, engine: str = 'auto') -> RunLog:
     if traj.dt_ns != dt_ns:
         raise ValueError(f'trajectory dt ({traj.dt_ns} ns) must equal the plant dt '
                          f'({dt_ns} ns) for the offline run')
+    return run_closed_loop(
+        ctrl_cfg, plant_cfg,
+        lambda: reference_table(traj.trajectory, dt_ns, plant_cfg.steps),
+        true_parameters(config.law, true_plant(plant_cfg)), label=f' ({config.law} law)')
+
+
+def run_closed_loop(ctrl_cfg, plant_cfg, reference, theta_true, label: str = '') -> RunLog:
+    """The closed loop of the controller ``ctrl_cfg`` on the plant ``plant_cfg`` (its
+    vehicle, thrusters, disturbances, odometry rate and delay, start and duration),
+    following ``reference()``: the (step -> reference, arrays) of
+    :func:`reference_table`, made while the collector rests. ``theta_true``: the true
+    parameters the log carries."""
+    dt_ns = plant_cfg.dt_ns
     plant = true_plant(plant_cfg)
-    label = f' ({config.law} law)'
     ctrl = _CoreController(ControllerCore(ctrl_cfg), dt_ns, label)
     if ctrl_cfg.control_rate > 0.0:
         ctrl = _RateController(ctrl, seconds(dt_ns))
     x0 = plant_cfg.initial_pose, plant_cfg.initial_twist
     vehicle = VehiclePlant(
         Thrusters(*plant_cfg.thrusters) if plant_cfg.thrusters else None,
-        Body6Run(config.vehicle, *x0) if config.plant == 'body6' else None,
+        Body6Run(plant_cfg.vehicle, *x0) if plant_cfg.vehicle else None,
         WrenchPlant(initial_state(plant, *x0).tolist(), plant, dt_ns, label=label),
         dt_ns, label, ctrl)
-    h = seconds(dt_ns)
     with no_cyclic_gc():        # set-up, loop and log: none of them makes a cycle
-        reference, reference_arrays = reference_table(traj.trajectory, dt_ns, plant_cfg.steps)
+        reference_step, reference_arrays = reference()
         recorder = _RunRecorder(ctrl.core, vehicle, reference_arrays)
         loop = Loop(steps=plant_cfg.steps,
                     # the wrench plant itself when it is alone: one call less per step
                     plant=vehicle.four if vehicle.thrusters is None and vehicle.body6 is None
                     else vehicle, disturbances=make_disturbances(plant_cfg),
-                    reference=reference, controller=ctrl, record=recorder.add,
-                    line=OdometryLine(*sampling_steps(config.odom_rate, config.odom_delay, h)),
+                    reference=reference_step, controller=ctrl, record=recorder.add,
+                    line=OdometryLine(plant_cfg.odom_every, plant_cfg.odom_delay_steps),
                     idle=[0.0] * 4,
                     tick=ctrl.tick if isinstance(ctrl, _RateController) else None)
         wall0 = time.perf_counter()
         run_loop(loop)
         wall = time.perf_counter() - wall0
         n = plant_cfg.steps + 1
-        log = recorder.run_log(dt_ns, true_parameters(config.law, plant),
+        log = recorder.run_log(dt_ns, theta_true,
                                {'wall_time_s': wall, 'steps_per_s': n / wall if wall > 0
                                 else None, 'engine': 'offline'})
-        del loop, recorder, reference      # their objects freed while the collector rests
+        del loop, recorder, reference_step      # their objects freed while the collector rests
     return log
 
 

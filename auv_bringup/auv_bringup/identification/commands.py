@@ -4,10 +4,12 @@ too little data, a bad option or profile) prints one line and exits 2."""
 from __future__ import annotations
 
 import argparse
+import json
 import sys
 from pathlib import Path
+from typing import Any
 
-from auv_bag.cli import EXIT_OK, EXIT_USAGE, Progress
+from auv_bag.cli import EXIT_OK, EXIT_USAGE, Progress, write_json
 
 from ..profiles import write_profile
 
@@ -115,3 +117,97 @@ def add_identify(sub: argparse._SubParsersAction) -> None:
                    help='namespace of the topics if the bag has several (e.g. auv)')
     p.add_argument('--quiet', action='store_true', help='no progress on stderr')
     p.set_defaults(func=_identify)
+
+
+def _fmt(v: Any, scale: float = 1.0, digits: int = 4) -> str:
+    return '-' if v is None else f'{v * scale:.{digits}g}'
+
+
+def whatif_table(result) -> str:
+    """Recorded against predicted tracking, per axis, with units."""
+    from auv_common.core.metrics import AXES
+    rows = [('RMS error after 50 s', 'rms_error_after_50s', 'mm, mrad', 1e3),
+            ('max |error| after 50 s', 'max_abs_error_after_50s', 'mm, mrad', 1e3),
+            ('final |error|', 'final_abs_error', 'mm, mrad', 1e3),
+            ('settle 0.1 m / 0.01 rad', 'settle_time_s', 's', 1.0),
+            ('peak |tau|', 'peak_abs_tau', 'N, N m', 1.0)]
+    width = 34
+    lines = [f'what-if: law {result.parameters.get("law")}, '
+             + ('changed: ' + ', '.join(f'{k}={json.dumps(v)}'
+                                        for k, v in result.overrides.items())
+                if result.overrides else 'parameters as recorded')
+             + f'; {result.end_s - result.start_s:.1f} s from t = {result.start_s:.1f} s, '
+             f'odometry {1.0 / result.sensor.period_s:.3g} Hz, delay '
+             f'{result.sensor.delay_s * 1e3:.0f} ms ({result.sensor.delay_source})',
+             f'{"":<{width}} {"":<10}' + ''.join(f'{a:>10}' for a in AXES)]
+    for label, key, unit, scale in rows:
+        for which, summary in (('recorded', result.recorded), ('predicted', result.predicted)):
+            values = summary[key]['0.1'] if key == 'settle_time_s' else summary[key]
+            lines.append(f'{label + f" ({unit})":<{width}} {which:<10}' + ''.join(
+                f'{_fmt(values[a], scale):>10}' for a in AXES))
+    return '\n'.join(lines)
+
+
+def _whatif(args: argparse.Namespace) -> int:
+    from ..profiles import load_profile
+    from .whatif import controller_override, what_if
+    overrides: dict[str, Any] = {}
+    try:
+        for text in args.param:
+            name, value = controller_override(text)
+            overrides[name] = value
+        profile = load_profile(args.profile)
+    except ValueError as exc:
+        return _error('whatif', str(exc))
+    if args.law is not None:
+        overrides['law'] = args.law
+    progress = Progress('auv-bag whatif', args.quiet)
+    try:
+        result = what_if(Path(args.bag), profile, overrides, namespace=args.namespace,
+                         progress=progress.update)
+    except ValueError as exc:
+        return _error('whatif', str(exc))
+    finally:
+        progress.close()
+    print(whatif_table(result))
+    if args.summary:
+        write_json(args.summary, result.summary(str(args.bag), str(args.profile)))
+        print(f'summary: {args.summary}')
+    if args.plots:
+        from auv_bag.plots import MissingMatplotlib
+
+        from .figures import whatif_figure
+        try:
+            print(f'figures: {whatif_figure(result, args.plots, f"auv-bag whatif {args.bag}")}')
+        except MissingMatplotlib as exc:
+            print(f'auv-bag whatif: no figures written: {exc}', file=sys.stderr)
+    return EXIT_OK
+
+
+def add_whatif(sub: argparse._SubParsersAction) -> None:
+    from auv_adaptive_control.laws import law_names
+    p = sub.add_parser(
+        'whatif', help='predict the tracking of the recorded or a changed controller on a '
+                       'vehicle profile\'s model',
+        description='Simulate, in closed loop on the profile\'s model (and its thrusters), '
+                    'the controller as recorded in the bag (its law and parameters) or as '
+                    'changed by --law and --param, following the recorded reference from '
+                    'the recorded initial state with the recorded odometry rate and delay; '
+                    'print its tracking beside the recorded one.')
+    p.add_argument('bag', help='bag directory (or a lone .mcap file)')
+    p.add_argument('--profile', required=True, metavar='FILE.yaml',
+                   help='the vehicle profile whose model is simulated (a file, e.g. from '
+                        'auv-bag identify --profile, or an installed name)')
+    p.add_argument('--law', choices=law_names(), help='adaptive law (default: as recorded)')
+    p.add_argument('--param', action='append', default=[], metavar='controller.NAME=VALUE',
+                   help='controller parameter, value as JSON, e.g. '
+                        "controller.k_d='[5.0, 5.0, 5.0, 2.0]' (repeatable)")
+    p.add_argument('--summary', type=Path, metavar='FILE.json',
+                   help='write the recorded and the predicted summaries as JSON')
+    p.add_argument('--plots', type=Path, metavar='DIR',
+                   help="write tracking_errors.png here (needs matplotlib: pip install "
+                        "'auv_bag[plots]')")
+    p.add_argument('--namespace', default=None,
+                   help='namespace of the topics if the bag has several (e.g. auv)')
+    p.add_argument('--quiet', action='store_true', help='no progress on stderr')
+    p.set_defaults(func=_whatif)

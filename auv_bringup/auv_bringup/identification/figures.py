@@ -80,3 +80,26 @@ def _save(plt: Any, fig: Any, path: Path) -> Path:
     fig.savefig(path, dpi=110)
     plt.close(fig)
     return path
+
+
+def whatif_figure(result, out_dir: Path, title: str) -> Path:
+    """``tracking_errors.png`` in ``out_dir``: the recorded and the predicted tracking
+    error per axis."""
+    plt = _pyplot()
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    fig, axes = plt.subplots(4, 1, figsize=(10, 8.5), sharex=True)
+    units = ('m', 'm', 'm', 'rad')
+    for i, ax in enumerate(axes):
+        ax.plot(result.t, result.recorded_error[:, i], color='tab:blue', linewidth=1.0,
+                label='recorded')
+        ax.plot(result.t, result.predicted_error[:, i], color='tab:orange', linestyle='--',
+                linewidth=1.2, label='predicted')
+        ax.set_ylabel(f'{("x", "y", "z", "psi")[i]} error ({units[i]})')
+        ax.grid(True, alpha=0.3)
+    axes[0].legend(loc='upper right', fontsize='small')
+    axes[-1].set_xlabel('t (s)')
+    changed = ', '.join(f'{k}={v}' for k, v in result.overrides.items()) or 'as recorded'
+    fig.suptitle(f'{title}\ntracking error, recorded and predicted ({changed})')
+    fig.tight_layout()
+    return _save(plt, fig, out_dir / 'tracking_errors.png')
