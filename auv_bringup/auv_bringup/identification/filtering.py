@@ -41,6 +41,14 @@ def kernel_integral(s: np.ndarray, half_width: float) -> np.ndarray:
     return 0.5 + _C * u * (1.0 + v * (-1.0 + v * (0.6 - v / 7.0)))
 
 
+def derivative_noise_gain(half_width: float, spacing: float) -> float:
+    """The standard deviation of (h' * x) for white noise of unit standard deviation on
+    samples ``spacing`` s apart: sqrt(spacing * integral of h'^2)."""
+    # integral of u^2 (1 - u^2)^4 over [-1, 1], expanded term by term
+    moment = 2.0 * (1.0 / 3.0 - 4.0 / 5.0 + 6.0 / 7.0 - 4.0 / 9.0 + 1.0 / 11.0)
+    return float(np.sqrt(spacing * 36.0 * _C ** 2 * moment / half_width ** 3))
+
+
 @dataclass(frozen=True)
 class KernelFilter:
     """The filter of half-width ``half_width`` (s) evaluated at times ``at`` (s)."""

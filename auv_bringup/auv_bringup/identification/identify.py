@@ -24,13 +24,15 @@ from .estimation import (
     parameter_names,
     regressor,
 )
-from .excitation import ParameterExcitation, assess
+from .excitation import AxisMotion, ParameterExcitation, assess
+from .filtering import derivative_noise_gain
 from .model import VELOCITIES, BodyModel, simulate_twist, velocity_fit_percent
 
 MIN_EQUATIONS_PER_PARAMETER = 8
 MIN_HOLDOUT_SPAN_S = 2.0        # a held-out piece shorter than this is not simulated
 FIT_TARGET_PERCENT = 90.0       # what the report asks of every axis before trusting it
 TOP_SPEED_QUANTILE = 0.95       # a dive's typical top speed: this quantile of |nu|
+NOISE_FLOOR = 1e-9              # m/s, rad/s: noise-free data count as this noisy
 
 
 @dataclass(frozen=True)
@@ -91,6 +93,7 @@ class Identification:
     delay_estimated: bool
     settings: Settings
     training_spans: list[tuple[float, float]]
+    motion: list[AxisMotion]
     equation_times: np.ndarray
     equations: int
     regressor: np.ndarray = field(repr=False)
@@ -150,14 +153,39 @@ def _fallback_value(name: str, fallback: BodyModel | None) -> float:
     return 0.0
 
 
-def top_speed(dive: Dive, spans: list[tuple[float, float]]) -> np.ndarray:
-    """Per axis the TOP_SPEED_QUANTILE of |nu| over the samples in ``spans``."""
+def noise_level(nu: np.ndarray) -> np.ndarray:
+    """Per axis the measurement noise of the twist samples ``nu`` (n, 4), from their
+    second differences (robust: the median absolute deviation), which white noise of
+    standard deviation s gives a standard deviation of sqrt(6) s."""
+    if len(nu) < 3:
+        return np.full(4, np.inf)
+    d2 = nu[2:] - 2.0 * nu[1:-1] + nu[:-2]
+    mad = np.median(np.abs(d2 - np.median(d2, axis=0)), axis=0)
+    return 1.4826 * mad / np.sqrt(6.0)
+
+
+def axis_motion(dive: Dive, spans: list[tuple[float, float]], accel: np.ndarray,
+                half_width: float) -> list[AxisMotion]:
+    """How each axis moved over the samples in ``spans``; ``accel`` (m, 4) the filtered
+    accelerations of the equations."""
     inside = np.zeros(len(dive.t), dtype=bool)
     for a, b in spans:
         inside |= (dive.t >= a) & (dive.t <= b)
-    if not inside.any():
-        return np.zeros(4)
-    return np.quantile(np.abs(dive.nu[inside]), TOP_SPEED_QUANTILE, axis=0)
+    nu = dive.nu[inside]
+    if len(nu) < 3:
+        return [AxisMotion(0.0, 0.0, 0.0, 0.0)] * 4
+    speed = np.abs(nu)
+    top = np.quantile(speed, TOP_SPEED_QUANTILE, axis=0)
+    noise = np.maximum(noise_level(nu), NOISE_FLOOR)
+    spacing = float(np.median(np.diff(dive.t[inside])))
+    accel_noise = noise * derivative_noise_gain(half_width, spacing)
+    accel_rms = np.sqrt(np.mean(accel ** 2, axis=0)) if len(accel) else np.zeros(4)
+    return [AxisMotion(top_speed=float(top[a]),
+                       speed_spread=float(np.std(speed[:, a]) / top[a]) if top[a] > 0.0
+                       else 0.0,
+                       velocity_snr=float(np.std(nu[:, a]) / noise[a]),
+                       acceleration_snr=float(accel_rms[a] / accel_noise[a]))
+            for a in range(4)]
 
 
 def split_time(spans: tuple[tuple[float, float], ...], holdout: float) -> float:
@@ -212,14 +240,16 @@ def identify(dive: Dive, settings: Settings = Settings()) -> Identification:
     y = wrench_at(delay)
     weights = axis_weights(x, y, span, settings.lags)
     solution = ScaledSystem(x, weights).solve(y, span, settings.lags)
-    excitation = assess(solution, names, y, top_speed(dive, result_spans := _clip(
-        spans, until=split)))
+    training = _clip(spans, until=split)
+    motion = axis_motion(dive, training, np.stack([x[:, a, a] for a in range(4)], axis=1),
+                         settings.half_width)
+    excitation = assess(solution, names, y, motion)
     result = Identification(
         names=names, solution=solution, excitation=excitation,
         validation=Validation(np.zeros(0), np.zeros((0, 4)), np.zeros((0, 4)),
                               dict.fromkeys(VELOCITIES), []),
         delay_s=float(delay), delay_estimated=settings.delay is None, settings=settings,
-        training_spans=result_spans, equation_times=at, equations=len(at),
+        training_spans=training, motion=motion, equation_times=at, equations=len(at),
         regressor=x, wrench=y)
     result.validation = validate(dive, result, _clip(spans, after=split))
     return result

@@ -30,6 +30,7 @@ def summary(result: Identification, record: RecordedDive, bag: str,
                 'holdout_s': held_out, 'holdout_samples': int(len(validation.t)),
                 'target_percent': FIT_TARGET_PERCENT},
         'excitation': {n: e.as_dict() for n, e in result.excitation.items()},
+        'motion': {v: m.as_dict() for v, m in zip(VELOCITIES, result.motion)},
         'trusted': result.trusted,
         'condition_number': (result.solution.condition
                              if np.isfinite(result.solution.condition) else None),
