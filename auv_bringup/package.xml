@@ -23,6 +23,8 @@
   <exec_depend>python3-yaml</exec_depend>
 
   <test_depend>std_msgs</test_depend>
+  <test_depend>diagnostic_msgs</test_depend>
+  <test_depend>python3-matplotlib</test_depend>
   <test_depend>geometry_msgs</test_depend>
   <test_depend>nav_msgs</test_depend>
   <test_depend>python3-pytest</test_depend>

@@ -200,3 +200,31 @@ def test_the_fit_of_a_still_axis_is_none() -> None:
 def _record(result):
     from auv_bringup.identification.bag_data import RecordedDive
     return RecordedDive(dive=None, origin_ns=0, topics={}, wrench='commanded', segments=[])
+
+
+@pytest.mark.parametrize('vehicle', ['bluerov2-heavy', 'paper'])
+def test_the_dive_at_a_profiles_limits_stays_within_them_and_the_saturation(
+        vehicle: str) -> None:
+    """The identification dive (excite within the profile's trajectory limits, as the
+    profile sets the trajectory node's parameters): within the limits at every instant,
+    and the wrench the profile's nominal model needs well within its saturation."""
+    from auv_bringup.profiles import load_profile
+    from auv_trajectory.trajectories import make_trajectory, sample
+    profile = load_profile(vehicle)
+    limits = profile.node_parameters()['trajectory']
+    path = make_trajectory(scenario='excite', excite_within_limits=True, **limits)
+    m = profile.model
+    plant = PlantParams(model='body', mass=m.mass, damping_linear=m.linear_damping,
+                        damping_quadratic=m.quadratic_damping)
+    peak_wrench, peak_rates = np.zeros(4), np.zeros(4)
+    for t in np.arange(0.0, 600.0, 0.1):
+        ref = sample(path, float(t))
+        peak_wrench = np.maximum(peak_wrench, np.abs(inverse_dynamics(
+            ref.eta, ref.eta_dot, ref.eta_ddot, plant)))
+        peak_rates = np.maximum(peak_rates, [
+            np.linalg.norm(ref.eta_dot[:3]), np.linalg.norm(ref.eta_ddot[:3]),
+            abs(ref.eta_dot[3]), abs(ref.eta_ddot[3])])
+    bounds = [limits[k] for k in ('max_speed', 'max_acceleration', 'max_yaw_rate',
+                                  'max_yaw_acceleration')]
+    assert np.all(peak_rates <= np.array(bounds) * (1.0 + 1e-9))
+    assert np.all(peak_wrench <= 0.7 * np.array(profile.saturation)), peak_wrench

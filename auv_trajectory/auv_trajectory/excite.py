@@ -18,6 +18,12 @@ With the defaults (amplitude 1, w0 = 0.1 rad/s) the body speeds reach about 0.5 
 checks that it stays within 70 % with the plant's inverse dynamics, and test_paths.py
 that the 12-column regressor is well conditioned along it. Forces grow with the
 amplitude times w0 (damping) and w0^2 (inertia): scale with care.
+
+For a vehicle, :meth:`Excite.within` scales the sinusoids (keeping their shape per axis)
+so that the reference, its ramp included, reaches but never exceeds a speed, an
+acceleration, a yaw rate and a yaw acceleration (a vehicle profile's trajectory limits):
+the bounds of :meth:`Excite.peak_rates` add up every component's peak, so no instant
+exceeds them.
 """
 from __future__ import annotations
 
@@ -30,6 +36,11 @@ from auv_common.core.reference import ReferenceSample
 from auv_common.core.validation import finite_scalar, finite_vector
 
 from .profiles import smoothstep5
+
+# the quintic ramp's largest first and second derivatives in u: 15/8 at u = 1/2, and
+# 10/sqrt(3) at u = (3 -+ sqrt(3))/6
+RAMP_RATE_MAX = 15.0 / 8.0
+RAMP_ACCELERATION_MAX = 10.0 / math.sqrt(3.0)
 
 # per axis x, y, z, psi: (frequency multipliers of w0, amplitudes at excite_amplitude 1
 # (m or rad), phases (rad))
@@ -58,6 +69,41 @@ class Excite:
                                                             nonnegative=True))
         finite_scalar('excite_frequency', self.frequency, low=0.0, low_open=True, high=10.0)
         finite_scalar('ramp_time', self.ramp_time, low=0.0, low_open=True)
+
+    def peaks(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Per axis the largest |f|, |f'|, |f''| of the multi-sine can reach (the sum of
+        its components' amplitudes, in m or rad and per s, s^2)."""
+        out = [np.zeros(4), np.zeros(4), np.zeros(4)]
+        for axis, (mults, amps, _) in enumerate(DESIGN):
+            for k, a in zip(mults, amps):
+                w = k * self.frequency
+                for order in range(3):
+                    out[order][axis] += self.amplitude[axis] * a * w ** order
+        return out[0], out[1], out[2]
+
+    def peak_rates(self) -> tuple[float, float, float, float]:
+        """Bounds on the reference's speed and acceleration (norms over x, y, z: m/s,
+        m/s^2), yaw rate and yaw acceleration (rad/s, rad/s^2), ramp included."""
+        f, fd, fdd = self.peaks()
+        ramp = self.ramp_time
+        rate = f * RAMP_RATE_MAX / ramp + fd
+        accel = f * RAMP_ACCELERATION_MAX / ramp ** 2 + 2.0 * fd * RAMP_RATE_MAX / ramp + fdd
+        return (float(np.linalg.norm(rate[:3])), float(np.linalg.norm(accel[:3])),
+                float(rate[3]), float(accel[3]))
+
+    def within(self, max_speed: float, max_acceleration: float, max_yaw_rate: float,
+               max_yaw_acceleration: float) -> Excite:
+        """This excitation scaled (x, y, z by one factor, yaw by another) to the largest
+        that stays within the limits (peak_rates)."""
+        speed, accel, yaw_rate, yaw_accel = self.peak_rates()
+
+        def factor(pairs) -> float:
+            return min((limit / peak for limit, peak in pairs if peak > 0.0), default=1.0)
+        move = factor(((max_speed, speed), (max_acceleration, accel)))
+        turn = factor(((max_yaw_rate, yaw_rate), (max_yaw_acceleration, yaw_accel)))
+        amplitude = tuple(a * move for a in self.amplitude[:3]) + (self.amplitude[3] * turn,)
+        return Excite(center=self.center, amplitude=amplitude, frequency=self.frequency,
+                      ramp_time=self.ramp_time)
 
     def multisine(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """f(t), f'(t), f''(t) without the ramp."""

@@ -40,6 +40,16 @@
     excite_amplitude: [1.0, 1.0, 1.0, 1.0]
     # excite: base angular frequency w0, rad/s (the components are at w0 x sqrt of primes up to 89)
     excite_frequency: 0.1
+    # excite: scale the sinusoids (their shape per axis from excite_amplitude) to the largest that keeps the reference within max_speed and max_acceleration, its yaw within max_yaw_rate and max_yaw_acceleration (a vehicle profile's limits): the identification dive, docs/identification.md
+    excite_within_limits: false
+    # the vehicle's speed limit for the reference, m/s
+    max_speed: 0.5
+    # the vehicle's acceleration limit for the reference, m/s^2
+    max_acceleration: 0.2
+    # the vehicle's yaw rate limit for the reference, rad/s
+    max_yaw_rate: 0.5
+    # the vehicle's yaw acceleration limit for the reference, rad/s^2
+    max_yaw_acceleration: 0.5
     # quintic blend-in from blend_from onto the path over this many seconds; 0 disables it
     blend_time: 0.0
     # start pose [x, y, z, psi] of the blend-in (m, rad), vehicle at rest

@@ -17,3 +17,14 @@ HEADING = ParamSpec('heading', math.pi / 3.0, 'desired yaw psi_d of the circle a
                     'all)', low=-10.0, high=10.0)
 RAMP_TIME = ParamSpec('ramp_time', 20.0, 'lawnmower and excite: quintic ramp from rest '
                       '(and, lawnmower, back to rest at the end), s', low=1e-3, high=1e5)
+# what the trajectory may ask of a vehicle (a vehicle profile sets them: its trajectory
+# limits); the excite scenario scales to them when asked (excite_within_limits)
+MAX_SPEED = ParamSpec('max_speed', 0.5, 'the vehicle\'s speed limit for the reference, m/s',
+                      low=1e-3, high=100.0)
+MAX_ACCELERATION = ParamSpec('max_acceleration', 0.2, 'the vehicle\'s acceleration limit for '
+                             'the reference, m/s^2', low=1e-3, high=100.0)
+MAX_YAW_RATE = ParamSpec('max_yaw_rate', 0.5, 'the vehicle\'s yaw rate limit for the '
+                         'reference, rad/s', low=1e-3, high=100.0)
+MAX_YAW_ACCELERATION = ParamSpec('max_yaw_acceleration', 0.5, 'the vehicle\'s yaw '
+                                 'acceleration limit for the reference, rad/s^2', low=1e-3,
+                                 high=100.0)
