@@ -44,13 +44,13 @@ def multisine_wrench(t: np.ndarray, axes=(0, 1, 2, 3), rng=None) -> np.ndarray:
 
 
 def open_loop_dive(tau: np.ndarray, t: np.ndarray, noise: float = NOISE,
-                   model: BodyModel = TRUTH, seed: int = 1) -> Dive:
+                   model: BodyModel = TRUTH, seed: int = 1, coriolis: bool = True) -> Dive:
     """The body plant (its RK4) driven by ``tau`` held from each stamp plus a small
     unrecorded force (the water's; DISTURBANCE, white at the command rate), its twist
     measured at the stamps with white noise."""
     rng = np.random.default_rng(seed)
     felt = tau + rng.normal(0.0, 1.0, tau.shape) * np.array(DISTURBANCE) * (noise > 0.0)
-    nu = simulate_twist(model, t, np.zeros(4), np.zeros(4), t, felt)
+    nu = simulate_twist(model, t, np.zeros(4), np.zeros(4), t, felt, coriolis=coriolis)
     std = np.array([noise, noise, noise, noise / 10.0])
     return Dive(t=t, eta=np.zeros((len(t), 4)), nu=nu + rng.normal(0.0, 1.0, nu.shape) * std,
                 t_cmd=t, tau=tau, spans=((float(t[0]), float(t[-1])),))
@@ -111,6 +111,23 @@ def test_an_exciting_dive_gives_each_parameter_within_its_standard_error(
     assert result.delay_s < 0.005
     assert all(v is not None and v >= 95.0 for v in result.validation.fit_percent.values())
     assert result.trusted and verdict(result).startswith('trusted')
+    assert result.coriolis == 'body' and result.uncoupled_residual_ratio > 10.0
+
+
+def test_a_vehicle_whose_axes_do_not_couple_is_seen_so() -> None:
+    """A simulator without the Coriolis terms (as some drivers' are): the uncoupled model
+    is chosen and its masses found; forced to the body model, the fit says it is wrong."""
+    t = np.arange(0.0, 200.0, 1.0 / RATE_HZ)
+    dive = open_loop_dive(multisine_wrench(t), t, coriolis=False)
+    result = identify(dive, Settings())
+    assert result.coriolis == 'none'
+    for name, value in result.values.items():
+        assert abs(value - TRUE_VALUES[name]) <= 4.0 * result.std[name], name
+        if not name.startswith('linear'):
+            assert abs(value / TRUE_VALUES[name] - 1.0) < 0.02, name
+    assert result.trusted
+    forced = identify(dive, Settings(coriolis='body'))
+    assert forced.coriolis == 'body' and not forced.trusted
 
 
 def test_the_standard_errors_are_honest_over_many_noise_draws() -> None:

@@ -25,7 +25,7 @@ def _identify(args: argparse.Namespace) -> int:
     from .identify import Settings, identify
     try:
         settings = Settings(half_width=args.smoothing, bias=args.bias, holdout=args.holdout,
-                            delay=args.delay)
+                            delay=args.delay, coriolis=args.coriolis)
     except ValueError as exc:
         return _error('identify', str(exc))
     progress = Progress('auv-bag identify', args.quiet)
@@ -77,6 +77,7 @@ def _seconds_or_auto(text: str) -> float | None:
 
 def add_identify(sub: argparse._SubParsersAction) -> None:
     from .bag_data import WRENCH_SOURCES
+    from .identify import CORIOLIS
     p = sub.add_parser(
         'identify', help='identify the vehicle\'s body-frame model from a recorded dive',
         description='Estimate the body-frame 4-DOF model (masses with added mass, linear '
@@ -101,6 +102,10 @@ def add_identify(sub: argparse._SubParsersAction) -> None:
                         "pip install 'auv_bag[plots]')")
     p.add_argument('--bias', action='store_true',
                    help='also estimate a constant force per axis (buoyancy, trim)')
+    p.add_argument('--coriolis', choices=CORIOLIS, default='auto',
+                   help="body: the body model's Coriolis terms; none: axes that do not "
+                        'couple (a simulator without them); auto (default): body unless the '
+                        'data clearly say none')
     p.add_argument('--holdout', type=float, default=0.25, metavar='FRACTION',
                    help='share of the ACTIVE time, at its end, held out for validation '
                         '(default 0.25)')

@@ -77,11 +77,13 @@ def equation_times(dive: Dive, half_width: float, stride: float, max_delay: floa
     return np.concatenate(times), np.concatenate(spans)
 
 
-def regressor(dive: Dive, at: np.ndarray, half_width: float, bias: bool) -> np.ndarray:
-    """X (len(at), 4, 12 or 16): the filtered regressor at the evaluation times."""
+def regressor(dive: Dive, at: np.ndarray, half_width: float, bias: bool,
+              coriolis: bool = True) -> np.ndarray:
+    """X (len(at), 4, 12 or 16): the filtered regressor at the evaluation times (without
+    ``coriolis``: of a vehicle whose axes do not couple)."""
     f = KernelFilter(half_width, at)
     n = len(at)
-    motion = f.samples(dive.t, motion_rows(dive.nu).reshape(len(dive.t), -1))
+    motion = f.samples(dive.t, motion_rows(dive.nu, coriolis).reshape(len(dive.t), -1))
     accel = f.samples(dive.t, dive.nu, derivative=True)
     x = motion.reshape(n, 4, len(PARAMETERS)) + acceleration_rows(accel)
     if bias:

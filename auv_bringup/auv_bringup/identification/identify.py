@@ -11,7 +11,7 @@ from typing import Any
 
 import numpy as np
 
-from auv_common.core.validation import finite_scalar
+from auv_common.core.validation import choice, finite_scalar
 
 from .estimation import (
     Dive,
@@ -29,6 +29,10 @@ from .filtering import derivative_noise_gain
 from .model import VELOCITIES, BodyModel, simulate_twist, velocity_fit_percent
 
 MIN_EQUATIONS_PER_PARAMETER = 8
+CORIOLIS = ('auto', 'body', 'none')
+# auto: the uncoupled model is taken when it leaves less than this share of the body
+# model's residual (a real vehicle has the Coriolis terms: the data must say otherwise)
+UNCOUPLED_RESIDUAL_RATIO = 0.5
 MIN_HOLDOUT_SPAN_S = 2.0        # a held-out piece shorter than this is not simulated
 FIT_TARGET_PERCENT = 90.0       # what the report asks of every axis before trusting it
 TOP_SPEED_QUANTILE = 0.95       # a dive's typical top speed: this quantile of |nu|
@@ -40,7 +44,9 @@ class Settings:
     """How a dive is identified: kernel half-width (s), spacing of the equations (s,
     default a quarter of the half-width), a bias per axis or not, the share of ACTIVE
     time held out for validation, the command delay (s; None: estimated within
-    [0, max_delay] on a grid of delay_step)."""
+    [0, max_delay] on a grid of delay_step), and the Coriolis terms (body: the body
+    model's; none: axes that do not couple; auto: the body model's unless the data
+    clearly say the axes do not couple)."""
 
     half_width: float = 1.0
     stride: float | None = None
@@ -49,8 +55,10 @@ class Settings:
     delay: float | None = None
     max_delay: float = 0.5
     delay_step: float = 0.002
+    coriolis: str = 'auto'
 
     def __post_init__(self) -> None:
+        choice('coriolis', self.coriolis, CORIOLIS)
         finite_scalar('smoothing', self.half_width, low=0.05, high=60.0)
         if self.stride is not None:
             finite_scalar('stride', self.stride, low=1e-3, high=self.half_width * 2.0)
@@ -98,6 +106,9 @@ class Identification:
     equations: int
     regressor: np.ndarray = field(repr=False)
     wrench: np.ndarray = field(repr=False)
+    coriolis: str = 'body'                       # 'body' or 'none': the model fitted
+    # auto: the uncoupled model's residual over the body model's (None: not compared)
+    uncoupled_residual_ratio: float | None = None
 
     @property
     def values(self) -> dict[str, float]:
@@ -226,20 +237,21 @@ def identify(dive: Dive, settings: Settings = Settings()) -> Identification:
         raise ValueError(f'too little data: {active:.1f} s of ACTIVE time with odometry and '
                          f'commands give {len(at)} equations to fit, {needed} are needed '
                          f'(record a longer dive: docs/identification.md)')
-    x = regressor(dive, at, settings.half_width, settings.bias)
 
     def wrench_at(delay: float) -> np.ndarray:
         return filtered_wrench(dive, at, settings.half_width, delay)
 
-    delay = settings.delay
-    if delay is None:
-        weights = axis_weights(x, wrench_at(0.0), span, settings.lags)
-        delay = best_delay(ScaledSystem(x, weights), wrench_at, settings.max_delay,
-                           settings.delay_step)
-        delay = min(max(delay, 0.0), settings.max_delay)
-    y = wrench_at(delay)
-    weights = axis_weights(x, y, span, settings.lags)
-    solution = ScaledSystem(x, weights).solve(y, span, settings.lags)
+    fits = {c: _fit(dive, at, span, settings, c == 'body', wrench_at)
+            for c in (('body', 'none') if settings.coriolis == 'auto'
+                      else (settings.coriolis,))}
+    # the body model's Coriolis terms unless the data say clearly that the axes do not
+    # couple (an uncoupled model explains them with a fraction of the residual)
+    ratio = (fits['none'].cost / fits['body'].cost if len(fits) == 2 and fits['body'].cost > 0
+             else None)
+    coriolis = ('none' if ratio is not None and ratio < UNCOUPLED_RESIDUAL_RATIO
+                else next(iter(fits)))
+    chosen = fits[coriolis]
+    x, y, solution, delay = chosen.x, chosen.y, chosen.solution, chosen.delay
     training = _clip(spans, until=split)
     motion = axis_motion(dive, training, np.stack([x[:, a, a] for a in range(4)], axis=1),
                          settings.half_width)
@@ -250,9 +262,43 @@ def identify(dive: Dive, settings: Settings = Settings()) -> Identification:
                               dict.fromkeys(VELOCITIES), []),
         delay_s=float(delay), delay_estimated=settings.delay is None, settings=settings,
         training_spans=training, motion=motion, equation_times=at, equations=len(at),
-        regressor=x, wrench=y)
+        regressor=x, wrench=y, coriolis=coriolis, uncoupled_residual_ratio=ratio)
     result.validation = validate(dive, result, _clip(spans, after=split))
     return result
+
+
+@dataclass
+class _Fit:
+    x: np.ndarray
+    y: np.ndarray
+    solution: Solution
+    delay: float
+    cost: float         # relative_residual of the solution
+
+
+def _fit(dive: Dive, at: np.ndarray, span: np.ndarray, settings: Settings, coriolis: bool,
+         wrench_at) -> _Fit:
+    """The least-squares fit of one model (with or without the Coriolis terms): the
+    command delay (given, or the one that explains the data best) and the solution."""
+    x = regressor(dive, at, settings.half_width, settings.bias, coriolis)
+    delay = settings.delay
+    if delay is None:
+        weights = axis_weights(x, wrench_at(0.0), span, settings.lags)
+        delay = best_delay(ScaledSystem(x, weights), wrench_at, settings.max_delay,
+                           settings.delay_step)
+        delay = min(max(delay, 0.0), settings.max_delay)
+    y = wrench_at(delay)
+    weights = axis_weights(x, y, span, settings.lags)
+    solution = ScaledSystem(x, weights).solve(y, span, settings.lags)
+    return _Fit(x, y, solution, float(delay), relative_residual(solution.residual, y))
+
+
+def relative_residual(residual: np.ndarray, y: np.ndarray) -> float:
+    """sum over the axes of (|residual| / |filtered wrench|)^2: what a model leaves
+    unexplained, comparable between models (each axis against its own force)."""
+    norms = np.linalg.norm(y, axis=0)
+    share = np.linalg.norm(residual, axis=0) / np.where(norms > 0.0, norms, 1.0)
+    return float(np.sum(share ** 2))
 
 
 def validate(dive: Dive, result: Identification, spans: list[tuple[float, float]]
@@ -272,7 +318,8 @@ def validate(dive: Dive, result: Identification, spans: list[tuple[float, float]
             continue
         t = dive.t[rows]
         nu_sim = simulate_twist(model, t, dive.eta[rows[0]], dive.nu[rows[0]],
-                                dive.t_cmd + result.delay_s, dive.tau)
+                                dive.t_cmd + result.delay_s, dive.tau,
+                                coriolis=result.coriolis == 'body')
         t_out.append(t)
         measured.append(dive.nu[rows])
         simulated.append(nu_sim)

@@ -5,8 +5,9 @@ recorded wrench.
     M nu' + C(nu) nu + D(nu) nu = tau + b
 
 with M = diag(mass_x, mass_y, mass_z, inertia_yaw) (added mass included), the Coriolis
-terms of the body model, D(nu) = linear + quadratic |nu| per axis and b an optional
-constant force per axis (buoyancy, trim). The equation's rows are the adaptive law's
+terms of the body model (or none, for a vehicle whose axes do not couple), D(nu) =
+linear + quadratic |nu| per axis and b an optional constant force per axis (buoyancy,
+trim). The equation's rows are the adaptive law's
 regressor (auv_adaptive_control's Slotine-Li law) with the reference velocity equal to
 the velocity, so the law, the plant and the identification share one equation.
 """
@@ -18,7 +19,7 @@ import numpy as np
 
 from auv_adaptive_control.laws.slotine_li import slotine_li_regressor
 from auv_common.core.validation import finite_vector
-from auv_sim_plant.dynamics import PlantParams, rk4
+from auv_sim_plant.dynamics import PlantParams, damped_acceleration, rk4
 
 AXES = ('x', 'y', 'z', 'yaw')
 VELOCITIES = ('u', 'v', 'w', 'r')
@@ -51,11 +52,16 @@ def unit_of(name: str) -> str:
     return 'N m' if name == 'bias_yaw' else unit
 
 
-def motion_rows(nu: np.ndarray) -> np.ndarray:
+def motion_rows(nu: np.ndarray, coriolis: bool = True) -> np.ndarray:
     """(n, 4, 12): the rows that give C(nu) nu + D(nu) nu from the 12 parameters at each
-    body twist ``nu`` (n, 4) (the regressor at zero acceleration)."""
+    body twist ``nu`` (n, 4) (the regressor at zero acceleration); without ``coriolis``
+    D(nu) nu only (a vehicle whose axes do not couple)."""
     zero = np.zeros(4)
-    return np.array([slotine_li_regressor(row, row, zero) for row in np.asarray(nu, float)])
+    rows = np.array([slotine_li_regressor(row, row, zero) for row in np.asarray(nu, float)])
+    if not coriolis:            # the masses' entries off their own axis are C(nu) nu's
+        for axis in range(4):
+            rows[:, [a for a in range(4) if a != axis], axis] = 0.0
+    return rows.reshape(len(rows), 4, len(PARAMETERS))
 
 
 def acceleration_rows(nu_dot: np.ndarray) -> np.ndarray:
@@ -97,12 +103,14 @@ class BodyModel:
 
 
 def simulate_twist(model: BodyModel, t: np.ndarray, eta0: np.ndarray, nu0: np.ndarray,
-                   t_cmd: np.ndarray, tau: np.ndarray) -> np.ndarray:
+                   t_cmd: np.ndarray, tau: np.ndarray, coriolis: bool = True) -> np.ndarray:
     """The body twist (len(t), 4) of ``model`` started at (eta0, nu0) at t[0] under the
     wrench ``tau[k]`` held from ``t_cmd[k]`` to the next command (plus the bias), by the
-    plant's RK4 in steps of at most MAX_STEP_S that fall on every sample and command."""
+    body plant's RK4 (without ``coriolis``: its damped axes alone) in steps of at most
+    MAX_STEP_S that fall on every sample and command."""
     params = model.plant()
     vc = [0.0, 0.0, 0.0]
+    step = rk4 if coriolis else _decoupled_rk4
     t = np.asarray(t, dtype=float)
     events = np.union1d(t, t_cmd[(t_cmd > t[0]) & (t_cmd < t[-1])])
     held = np.searchsorted(t_cmd, events, side='right') - 1    # the command in force
@@ -117,7 +125,7 @@ def simulate_twist(model: BodyModel, t: np.ndarray, eta0: np.ndarray, nu0: np.nd
         n = max(1, int(np.ceil(span / MAX_STEP_S - 1e-9)))
         force_list = force.tolist()
         for _ in range(n):
-            x = rk4(x, force_list, params, vc, span / n)
+            x = step(x, force_list, params, vc, span / n)
         if not np.all(np.isfinite(x)):
             out[at:] = np.nan
             return out
@@ -125,6 +133,23 @@ def simulate_twist(model: BodyModel, t: np.ndarray, eta0: np.ndarray, nu0: np.nd
             out[at] = x[4:]
             at += 1
     return out
+
+
+def _decoupled_rk4(x, force, params: PlantParams, vc, dt: float) -> list[float]:
+    """One RK4 step of the body twist of uncoupled axes, M nu' = force - D(nu) nu (the
+    plant's damping per axis); the pose is not needed and kept."""
+    m, lin, quad = params.mass, params.damping_linear, params.damping_quadratic
+
+    def rates(nu):
+        return [damped_acceleration(f, v, a, b, c)
+                for f, v, a, b, c in zip(force, nu, lin, quad, m)]
+    nu = x[4:]
+    k1 = rates(nu)
+    k2 = rates([v + 0.5 * dt * k for v, k in zip(nu, k1)])
+    k3 = rates([v + 0.5 * dt * k for v, k in zip(nu, k2)])
+    k4 = rates([v + dt * k for v, k in zip(nu, k3)])
+    return [*x[:4], *(v + dt / 6.0 * (a + 2.0 * b + 2.0 * c + d)
+                      for v, a, b, c, d in zip(nu, k1, k2, k3, k4))]
 
 
 def velocity_fit_percent(measured: np.ndarray, simulated: np.ndarray) -> list[float | None]:

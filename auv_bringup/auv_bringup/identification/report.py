@@ -40,11 +40,14 @@ def summary(result: Identification, record: RecordedDive, bag: str,
             'training': [list(s) for s in result.training_spans],
             'holdout': [list(s) for s in validation.spans]},
         'time_origin_ns': record.origin_ns,
+        'coriolis': result.coriolis,
+        'uncoupled_residual_ratio': result.uncoupled_residual_ratio,
         'command_delay_s': result.delay_s,
         'command_delay_estimated': result.delay_estimated,
         'wrench': record.wrench, 'topics': dict(record.topics),
         'equations': result.equations,
         'settings': {'smoothing_s': result.settings.half_width,
+                     'coriolis': result.settings.coriolis,
                      'equation_spacing_s': result.settings.spacing,
                      'bias': result.settings.bias, 'holdout': result.settings.holdout},
         'skipped': dict(record.skipped),
@@ -68,7 +71,7 @@ def table(result: Identification, record: RecordedDive) -> str:
     delay = ('estimated' if result.delay_estimated else 'given')
     lines = [f'identified from {training:.1f} s of {where}, {held:.1f} s held out; '
              f'{result.equations} equations; {record.wrench} wrench; command delay '
-             f'{result.delay_s * 1e3:.1f} ms ({delay})',
+             f'{result.delay_s * 1e3:.1f} ms ({delay})', coriolis_line(result),
              f'{"parameter":<22} {"value":>11} {"std":>11}  {"unit":<10} excitation']
     std = result.std
     for name, value in result.values.items():
@@ -81,6 +84,16 @@ def table(result: Identification, record: RecordedDive) -> str:
         f'{axis} {"-" if fits[axis] is None else f"{fits[axis]:.1f}"}' for axis in VELOCITIES))
     lines.append(verdict(result))
     return '\n'.join(lines)
+
+
+def coriolis_line(result: Identification) -> str:
+    ratio = result.uncoupled_residual_ratio
+    if result.coriolis == 'none':
+        return ('model: uncoupled axes, no Coriolis terms: the data say this vehicle\'s axes '
+                'do not couple' + (f' (the body model leaves {1.0 / ratio:.3g} times the '
+                                   'residual)' if ratio else ''))
+    return ('model: the body model with its Coriolis terms' + (
+        f' (uncoupled axes would leave {ratio:.3g} times the residual)' if ratio else ''))
 
 
 def verdict(result: Identification) -> str:
