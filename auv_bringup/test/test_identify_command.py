@@ -239,3 +239,31 @@ def test_whatif_refuses_what_it_cannot_run_in_one_line(short_bag: Path, tmp_path
                 w.write(ids[m.topic], m.data, m.log_time_ns, m.publish_time_ns)
     assert 'reference' in _one_line_error(capsys, 'whatif', str(no_reference), '--profile',
                                           'paper')
+
+
+def test_a_drivers_remapped_topics_are_found_by_the_recorded_roles(
+        short_bag: Path, tmp_path: Path, capsys) -> None:
+    """Odometry on /mavros/local_position/odom and commands on /bluerov/wrench, named by
+    the roles record, beside another odometry topic that is not the vehicle's."""
+    renamed = {'/auv/odom': '/mavros/local_position/odom', '/auv/cmd_wrench': '/bluerov/wrench'}
+    bag = tmp_path / 'bag'
+    with BagReader(short_bag) as reader:
+        info, metadata, msgs = reader.topics(), reader.metadata(), list(reader.messages())
+    with BagWriter(bag) as w:
+        ids = {t: w.add_topic(renamed.get(t, t), i.type, [qos_profile_map(qos.LOOP)])
+               for t, i in info.items()}
+        decoy = w.add_topic('/sonar/odom', topics.TYPES[topics.ODOM],
+                            [qos_profile_map(qos.LOOP)])
+        for name, record in metadata.items():
+            w.add_run_metadata(name, record)
+        w.add_run_metadata('auv_topic_roles', {'odometry': renamed['/auv/odom'],
+                                               'command': renamed['/auv/cmd_wrench']})
+        for m in msgs:
+            w.write(ids[m.topic], m.data, m.log_time_ns, m.publish_time_ns)
+            if m.topic == '/auv/odom':
+                w.write(decoy, messages.odometry_bytes(m.log_time_ns, np.zeros(4), np.ones(4),
+                                                       'odom_ned', 'base_link_frd'),
+                        m.log_time_ns, m.publish_time_ns)
+    doc, _ = _identify(bag, tmp_path, capsys)
+    assert doc['topics']['odometry'] == renamed['/auv/odom']
+    assert doc['topics']['wrench'] == renamed['/auv/cmd_wrench']

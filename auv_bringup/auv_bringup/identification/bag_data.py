@@ -21,6 +21,9 @@ from auv_common.ros import topics
 from .estimation import Dive
 
 WRENCH_SOURCES = ('auto', 'commanded', 'achievable')
+# the metadata record in which a recorder names the topic of each role (odometry,
+# command, ...): a driver's remapped topics are found by it
+ROLES_RECORD = 'auv_topic_roles'
 WRENCH_TYPE = topics.TYPES[topics.CMD_WRENCH]
 ODOMETRY_TYPE = topics.TYPES[topics.ODOM]
 
@@ -86,9 +89,17 @@ def read_dive(bag: Path, namespace: str | None = None, wrench: str = 'auto',
         raise ValueError(f'wrench must be one of {", ".join(WRENCH_SOURCES)}, got {wrench!r}')
     with BagReader(bag) as reader:
         info = reader.topics()
-        odom = find_topic(info, topics.ODOM, ODOMETRY_TYPE, namespace)
-        cmd = find_topic(info, topics.CMD_WRENCH, WRENCH_TYPE, namespace,
-                         exclude=(topics.CMD_WRENCH_ACHIEVABLE,))
+        metadata = reader.metadata()
+        roles = metadata.get(ROLES_RECORD, {}) if namespace is None else {}
+
+        def role(name: str, type_name: str) -> str | None:
+            topic = roles.get(name)
+            return topic if topic in info and info[topic].type == type_name else None
+        odom = role('odometry', ODOMETRY_TYPE) or find_topic(info, topics.ODOM, ODOMETRY_TYPE,
+                                                             namespace)
+        cmd = role('command', WRENCH_TYPE) or find_topic(
+            info, topics.CMD_WRENCH, WRENCH_TYPE, namespace,
+            exclude=(topics.CMD_WRENCH_ACHIEVABLE,))
         achievable = find_topic(info, topics.CMD_WRENCH_ACHIEVABLE, WRENCH_TYPE, namespace,
                                 exclude=None)
         have = ', '.join(f'{t} ({i.type})' for t, i in info.items()) or 'no topics'
@@ -104,7 +115,6 @@ def read_dive(bag: Path, namespace: str | None = None, wrench: str = 'auto',
             raise BagError(f'{bag}: no {what} topic to identify from (it has {have})')
         diagnostics = [t for t, i in info.items() if t == topics.DIAGNOSTICS
                        and i.type == DIAGNOSTICS_TYPE]
-        metadata = reader.metadata()
         messages = reader.messages_by_topic([odom, wrench_topic, *diagnostics], progress)
     states = bulk.odometry_states(messages[odom].data)
     forces = bulk.wrench_commands(messages[wrench_topic].data)
