@@ -57,8 +57,9 @@ def test_a_drivers_dive_is_identified(tmp_path: Path, domain_id: int, capsys) ->
             nodes.stop(name)
         if vehicle is not None:
             vehicle.close()
-    summary = tmp_path / 'identified.json'
-    assert bag_main(['identify', str(bag), '--quiet', '--summary', str(summary)]) == 0
+    summary, profile = tmp_path / 'identified.json', tmp_path / 'identified.yaml'
+    assert bag_main(['identify', str(bag), '--quiet', '--summary', str(summary),
+                     '--profile', str(profile)]) == 0
     out = capsys.readouterr().out
     doc = json.loads(summary.read_text())
     assert doc['segments']['source'] == 'diagnostics'
@@ -71,3 +72,22 @@ def test_a_drivers_dive_is_identified(tmp_path: Path, domain_id: int, capsys) ->
     # DELAY_S after the state it measures
     assert DELAY_S - 0.01 <= doc['command_delay_s'] <= DELAY_S + 0.05, doc['command_delay_s']
     assert math.isfinite(doc['condition_number'])
+
+    # what-if on the identified profile: the recorded controller as it tracked, a detuned
+    # one worse
+    predictions = {}
+    for label, extra in (('recorded', []),
+                         ('detuned', ['--param', 'controller.gain_preset="default"',
+                                      '--param', 'controller.k_d=[1.0, 1.0, 1.0, 0.2]',
+                                      '--param', 'controller.lambda=[0.3, 0.3, 0.3, 0.3]'])):
+        out = tmp_path / f'{label}.json'
+        assert bag_main(['whatif', str(bag), '--profile', str(profile), '--quiet',
+                         '--summary', str(out), *extra]) == 0
+        predictions[label] = json.loads(out.read_text())
+    assert predictions['recorded']['sensor']['odom_rate_hz'] == pytest.approx(RATE_HZ, rel=0.01)
+    recorded = predictions['recorded']['recorded']['rms_error_after_50s']
+    as_recorded = predictions['recorded']['predicted']['rms_error_after_50s']
+    detuned = predictions['detuned']['predicted']['rms_error_after_50s']
+    for axis in ('x', 'y', 'z', 'psi'):
+        assert as_recorded[axis] <= 2.0 * recorded[axis] + 2e-3, axis
+        assert detuned[axis] > 3.0 * as_recorded[axis], axis

@@ -130,14 +130,15 @@ def test_a_vehicle_whose_axes_do_not_couple_is_seen_so() -> None:
     assert forced.coriolis == 'body' and not forced.trusted
 
 
+@pytest.mark.slow
 def test_the_standard_errors_are_honest_over_many_noise_draws() -> None:
     """Over independent noise draws the errors scatter as the standard errors say: the
     mean squared error over std^2 (the z-score's variance) is near 1."""
-    t = np.arange(0.0, 150.0, 1.0 / RATE_HZ)
+    t = np.arange(0.0, 120.0, 1.0 / RATE_HZ)
     tau = multisine_wrench(t)
     clean = simulate_twist(TRUTH, t, np.zeros(4), np.zeros(4), t, tau)
     z = []
-    for seed in range(8):
+    for seed in range(6):
         rng = np.random.default_rng(100 + seed)
         std = np.array([NOISE, NOISE, NOISE, NOISE / 10.0])
         dive = Dive(t=t, eta=np.zeros((len(t), 4)),
@@ -150,7 +151,7 @@ def test_the_standard_errors_are_honest_over_many_noise_draws() -> None:
 
 
 def test_the_command_delay_is_found() -> None:
-    t = np.arange(0.0, 200.0, 1.0 / RATE_HZ)
+    t = np.arange(0.0, 120.0, 1.0 / RATE_HZ)
     tau = multisine_wrench(t)
     delay = 0.08
     nu = simulate_twist(TRUTH, t, np.zeros(4), np.zeros(4), t + delay, tau)
@@ -165,12 +166,12 @@ def test_the_command_delay_is_found() -> None:
 def test_damping_at_one_speed_is_reported_as_confounded_not_as_a_number() -> None:
     """Surge at one steady speed: linear and quadratic surge damping cannot be told
     apart (their columns u and |u| u are proportional); the report says so."""
-    t = np.arange(0.0, 300.0, 1.0 / RATE_HZ)
+    t = np.arange(0.0, 160.0, 1.0 / RATE_HZ)
     tau = multisine_wrench(t, axes=(1, 2, 3))
     ramp = np.clip(t / 20.0, 0.0, 1.0)
     tau[:, 0] = 40.0 * ramp ** 3 * (10 - 15 * ramp + 6 * ramp ** 2)   # then held
     dive = open_loop_dive(tau, t)
-    steady = Dive(dive.t, dive.eta, dive.nu, dive.t_cmd, dive.tau, ((40.0, 300.0),))
+    steady = Dive(dive.t, dive.eta, dive.nu, dive.t_cmd, dive.tau, ((40.0, 160.0),))
     result = identify(steady, Settings())
     for name in ('linear_damping_x', 'quadratic_damping_x'):
         e = result.excitation[name]

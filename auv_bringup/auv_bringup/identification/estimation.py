@@ -21,10 +21,10 @@ import numpy as np
 from .filtering import KernelFilter
 from .model import BIASES, PARAMETERS, acceleration_rows, motion_rows
 
-RANK_TOLERANCE = 1e-9       # singular values below this share of the largest: null space
+RANK_TOLERANCE = 1e-7       # singular values below this share of the largest: null space
 GAP_SAMPLES = 5             # a gap of more than this many median intervals breaks the data
 MIN_GAP_S = 0.25            # ... and at least this long
-COARSE_STEPS = 5            # the delay's first grid: this many fine steps apart
+DELAY_REFINEMENT = 4        # each grid of the delay's search this much finer than the last
 
 
 @dataclass(frozen=True)
@@ -144,9 +144,15 @@ class ScaledSystem:
         scale = np.linalg.norm(a, axis=0)
         self.scale = np.where(scale > 0.0, scale, 1.0)
         self.a = a / self.scale
-        u, s, vt = np.linalg.svd(self.a, full_matrices=False)
+        # the SVD from the small Gram matrix (the columns are scaled: well conditioned
+        # enough to square), far cheaper than factoring the tall matrix itself
+        eigenvalues, v = np.linalg.eigh(self.a.T @ self.a)
+        order = np.argsort(eigenvalues)[::-1]
+        s = np.sqrt(np.maximum(eigenvalues[order], 0.0))
+        vt = v[:, order].T
         self.rank = int(np.sum(s > RANK_TOLERANCE * (s[0] if len(s) else 0.0)))
-        self.u, self.s, self.vt = u[:, :self.rank], s, vt
+        self.u = (self.a @ vt[:self.rank].T) / s[:self.rank]
+        self.s, self.vt = s, vt
 
     def weighted(self, y: np.ndarray) -> np.ndarray:
         return (y * self.weights[None, :]).reshape(-1)
@@ -203,22 +209,28 @@ def axis_weights(x: np.ndarray, y: np.ndarray, span: np.ndarray, lags: int,
 
 def best_delay(system: ScaledSystem, wrench_at, max_delay: float, step: float) -> float:
     """The command delay in [0, max_delay] whose filtered wrench the model explains best
-    (least weighted residual): on a grid of COARSE_STEPS steps, then of ``step`` around
-    the best coarse point, refined by a parabola through the best fine point."""
+    (least weighted residual): on a grid of DELAY_REFINEMENT^2 steps, then of
+    DELAY_REFINEMENT steps around its best point, then of ``step`` around that one,
+    refined by a parabola through the best fine point and its neighbours."""
     if max_delay <= 0.0:
         return 0.0
-    coarse = max(step, COARSE_STEPS * step)
 
-    def cost(grid: np.ndarray) -> np.ndarray:
-        return np.array([system.residual_norm2(wrench_at(d)) for d in grid])
-    grid = np.arange(0.0, max_delay + 1e-12, coarse)
-    best = float(grid[int(np.argmin(cost(grid)))])
-    fine = np.arange(max(0.0, best - coarse), min(max_delay, best + coarse) + 1e-12, step)
-    values = cost(fine)
-    k = int(np.argmin(values))
-    if 0 < k < len(fine) - 1:
-        c0, c1, c2 = values[k - 1], values[k], values[k + 1]
+    def best_of(grid: np.ndarray) -> tuple[int, np.ndarray]:
+        cost = np.array([system.residual_norm2(wrench_at(d)) for d in grid])
+        return int(np.argmin(cost)), cost
+    best, spacing = 0.0, step * DELAY_REFINEMENT ** 2
+    lo, hi = 0.0, max_delay
+    while True:
+        grid = np.arange(lo, hi + 1e-12, spacing)
+        k, cost = best_of(grid)
+        best = float(grid[k])
+        if spacing <= step:
+            break
+        lo, hi = max(0.0, best - spacing), min(max_delay, best + spacing)
+        spacing = max(step, spacing / DELAY_REFINEMENT)
+    if 0 < k < len(grid) - 1:
+        c0, c1, c2 = cost[k - 1], cost[k], cost[k + 1]
         curvature = c0 - 2.0 * c1 + c2
         if curvature > 0.0:
-            return float(fine[k] + 0.5 * step * (c0 - c2) / curvature)
-    return float(fine[k])
+            return float(best + 0.5 * spacing * (c0 - c2) / curvature)
+    return best

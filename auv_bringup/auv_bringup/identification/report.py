@@ -86,14 +86,18 @@ def table(result: Identification, record: RecordedDive) -> str:
     return '\n'.join(lines)
 
 
+def _times(v: float) -> str:
+    return f'{v:,.0f}' if v >= 100.0 else f'{v:.2g}'
+
+
 def coriolis_line(result: Identification) -> str:
     ratio = result.uncoupled_residual_ratio
     if result.coriolis == 'none':
         return ('model: uncoupled axes, no Coriolis terms: the data say this vehicle\'s axes '
-                'do not couple' + (f' (the body model leaves {1.0 / ratio:.3g} times the '
+                'do not couple' + (f' (the body model leaves {_times(1.0 / ratio)} times the '
                                    'residual)' if ratio else ''))
     return ('model: the body model with its Coriolis terms' + (
-        f' (uncoupled axes would leave {ratio:.3g} times the residual)' if ratio else ''))
+        f' (uncoupled axes would leave {_times(ratio)} times the residual)' if ratio else ''))
 
 
 def verdict(result: Identification) -> str:
