@@ -143,10 +143,15 @@ def whatif_table(result) -> str:
                 if result.overrides else 'parameters as recorded')
              + f'; {result.end_s - result.start_s:.1f} s from t = {result.start_s:.1f} s, '
              f'odometry {1.0 / result.sensor.period_s:.3g} Hz, delay '
-             f'{result.sensor.delay_s * 1e3:.0f} ms ({result.sensor.delay_source})',
+             f'{result.sensor.delay_s * 1e3:.0f} ms ({result.sensor.delay_source}), noise '
+             f'{result.noise[0][0] * 1e3:.2g} mm, {result.noise[1][0] * 1e3:.2g} mm/s (x, u)',
              f'{"":<{width}} {"":<10}' + ''.join(f'{a:>10}' for a in AXES)]
+    if result.predicted is None:
+        lines.append(f'predicted: the closed loop diverges: {result.diverged}')
     for label, key, unit, scale in rows:
         for which, summary in (('recorded', result.recorded), ('predicted', result.predicted)):
+            if summary is None:
+                continue
             values = summary[key]['0.1'] if key == 'settle_time_s' else summary[key]
             lines.append(f'{label + f" ({unit})":<{width}} {which:<10}' + ''.join(
                 f'{_fmt(values[a], scale):>10}' for a in AXES))

@@ -53,16 +53,15 @@ def _breaks(t: np.ndarray) -> np.ndarray:
 
 
 def equation_times(dive: Dive, half_width: float, stride: float, max_delay: float,
-                   until: float = np.inf, after: float = -np.inf
-                   ) -> tuple[np.ndarray, np.ndarray]:
+                   until: float = np.inf) -> tuple[np.ndarray, np.ndarray]:
     """(times, span index): evaluation times every ``stride`` s whose whole kernel window
-    lies in one ACTIVE span between ``after`` and ``until``, covered by odometry and by
-    commands (delayed by up to ``max_delay``) without a gap."""
+    lies in one ACTIVE span before ``until``, covered by odometry and by commands
+    (delayed by up to ``max_delay``) without a gap."""
     gaps = np.vstack([_breaks(dive.t), _breaks(dive.t_cmd)])
     times, spans = [], []
     first_cmd = dive.t_cmd[0] + max_delay if len(dive.t_cmd) else np.inf
     for k, (a, b) in enumerate(dive.spans):
-        lo = max(a, after, first_cmd, dive.t[0] if len(dive.t) else np.inf) + half_width
+        lo = max(a, first_cmd, dive.t[0] if len(dive.t) else np.inf) + half_width
         hi = min(b, until, dive.t[-1] if len(dive.t) else -np.inf) - half_width
         if hi < lo:
             continue

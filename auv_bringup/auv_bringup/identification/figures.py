@@ -93,8 +93,9 @@ def whatif_figure(result, out_dir: Path, title: str) -> Path:
     for i, ax in enumerate(axes):
         ax.plot(result.t, result.recorded_error[:, i], color='tab:blue', linewidth=1.0,
                 label='recorded')
-        ax.plot(result.t, result.predicted_error[:, i], color='tab:orange', linestyle='--',
-                linewidth=1.2, label='predicted')
+        if len(result.predicted_error):
+            ax.plot(result.t, result.predicted_error[:, i], color='tab:orange',
+                    linestyle='--', linewidth=1.2, label='predicted')
         ax.set_ylabel(f'{("x", "y", "z", "psi")[i]} error ({units[i]})')
         ax.grid(True, alpha=0.3)
     axes[0].legend(loc='upper right', fontsize='small')

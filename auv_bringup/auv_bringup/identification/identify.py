@@ -135,10 +135,7 @@ class Identification:
         for name, value in list(values.items()):
             undetermined = (self.excitation[name].status == 'not_excited'
                             or not np.isfinite(value))
-            if name.startswith(('mass', 'inertia')) and (undetermined or value <= 0.0):
-                values[name] = _fallback_value(name, fallback)
-                kept.append(name)
-            elif undetermined:
+            if undetermined or (name.startswith(('mass', 'inertia')) and value <= 0.0):
                 values[name] = _fallback_value(name, fallback)
                 kept.append(name)
             elif name.startswith(('linear', 'quadratic')) and value < 0.0:
@@ -147,17 +144,9 @@ class Identification:
         return BodyModel.from_values(values), kept, clipped
 
 
-def _value(model: BodyModel, name: str) -> float:
-    kind, axis = name.rsplit('_', 1)
-    index = ('x', 'y', 'z', 'yaw').index(axis)
-    table = {'mass': model.mass, 'inertia': model.mass, 'linear_damping': model.linear_damping,
-             'quadratic_damping': model.quadratic_damping, 'bias': model.bias}
-    return float(table[kind][index])
-
-
 def _fallback_value(name: str, fallback: BodyModel | None) -> float:
     if fallback is not None:
-        return _value(fallback, name)
+        return fallback.value(name)
     if name.startswith(('mass', 'inertia')):
         raise ValueError(f'{name} is not determined by the data and no nominal model was '
                          'given to take it from')
@@ -255,16 +244,13 @@ def identify(dive: Dive, settings: Settings = Settings()) -> Identification:
     training = _clip(spans, until=split)
     motion = axis_motion(dive, training, np.stack([x[:, a, a] for a in range(4)], axis=1),
                          settings.half_width)
-    excitation = assess(solution, names, y, motion)
-    result = Identification(
-        names=names, solution=solution, excitation=excitation,
-        validation=Validation(np.zeros(0), np.zeros((0, 4)), np.zeros((0, 4)),
-                              dict.fromkeys(VELOCITIES), []),
+    return Identification(
+        names=names, solution=solution, excitation=assess(solution, names, y, motion),
+        validation=validate(dive, dict(zip(names, solution.values.tolist())), delay,
+                            coriolis == 'body', _clip(spans, after=split)),
         delay_s=float(delay), delay_estimated=settings.delay is None, settings=settings,
         training_spans=training, motion=motion, equation_times=at, equations=len(at),
         regressor=x, wrench=y, coriolis=coriolis, uncoupled_residual_ratio=ratio)
-    result.validation = validate(dive, result, _clip(spans, after=split))
-    return result
 
 
 @dataclass
@@ -301,15 +287,14 @@ def relative_residual(residual: np.ndarray, y: np.ndarray) -> float:
     return float(np.sum(share ** 2))
 
 
-def validate(dive: Dive, result: Identification, spans: list[tuple[float, float]]
-             ) -> Validation:
-    """The identified model (parameters the data do not determine at zero, damping
+def validate(dive: Dive, identified: dict[str, float], delay: float, coriolis: bool,
+             spans: list[tuple[float, float]]) -> Validation:
+    """The ``identified`` model (a parameter the data do not determine at zero, damping
     clipped at zero) simulated from the measured state at the start of each held-out
-    span under the recorded wrench."""
-    values = {n: (v if np.isfinite(v) else 0.0) for n, v in result.values.items()}
-    for n in values:
-        if n.startswith(('mass', 'inertia')) and values[n] <= 0.0:
-            return _no_validation(spans)
+    span under the recorded wrench acting ``delay`` s after its stamps."""
+    values = {n: (v if np.isfinite(v) else 0.0) for n, v in identified.items()}
+    if any(values[n] <= 0.0 for n in values if n.startswith(('mass', 'inertia'))):
+        return _no_validation()
     model = BodyModel.from_values(values)
     t_out, measured, simulated, used = [], [], [], []
     for a, b in spans:
@@ -318,20 +303,19 @@ def validate(dive: Dive, result: Identification, spans: list[tuple[float, float]
             continue
         t = dive.t[rows]
         nu_sim = simulate_twist(model, t, dive.eta[rows[0]], dive.nu[rows[0]],
-                                dive.t_cmd + result.delay_s, dive.tau,
-                                coriolis=result.coriolis == 'body')
+                                dive.t_cmd + delay, dive.tau, coriolis=coriolis)
         t_out.append(t)
         measured.append(dive.nu[rows])
         simulated.append(nu_sim)
         used.append((float(t[0]), float(t[-1])))
     if not t_out:
-        return _no_validation(spans)
+        return _no_validation()
     m, s = np.concatenate(measured), np.concatenate(simulated)
     return Validation(np.concatenate(t_out), m, s,
                       dict(zip(VELOCITIES, velocity_fit_percent(m, s))), used)
 
 
-def _no_validation(spans) -> Validation:
+def _no_validation() -> Validation:
     return Validation(np.zeros(0), np.zeros((0, 4)), np.zeros((0, 4)),
                       dict.fromkeys(VELOCITIES), [])
 

@@ -94,6 +94,14 @@ class BodyModel:
         return cls(tuple(get[:4]), tuple(get[4:8]), tuple(get[8:]),
                    tuple(float(values.get(n, 0.0)) for n in BIASES))
 
+    def value(self, name: str) -> float:
+        """The value of the parameter ``name`` (PARAMETERS, BIASES)."""
+        kind, axis = name.rsplit('_', 1)
+        table = {'mass': self.mass, 'inertia': self.mass,
+                 'linear_damping': self.linear_damping,
+                 'quadratic_damping': self.quadratic_damping, 'bias': self.bias}
+        return float(table[kind][AXES.index(axis)])
+
     def plant(self) -> PlantParams:
         """The body plant of this model (damping clipped at zero: a plant refuses less)."""
         return PlantParams(model='body', mass=self.mass,

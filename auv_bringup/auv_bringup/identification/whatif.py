@@ -22,19 +22,21 @@ from auv_bag import bulk
 from auv_bag.analysis import run_data_from_bag
 from auv_bag.reader import BagError, BagReader
 from auv_bag.states import DIAGNOSTICS_TYPE, Segment, active_mask, recorded_segments
-from auv_common.core.frames import rotate_to_body
+from auv_common.core.frames import ARRAY_MATH, rotate_to_body
 from auv_common.core.metrics import RunLog, summarize
 from auv_common.ros import topics
 from auv_sim_plant.config import PLANT_PARAMETERS, true_plant
 
-from ..offline import run_closed_loop
+from ..offline import SimulationDiverged, run_closed_loop
 from ..profiles import VehicleProfile
 from ..rerun import build_config, parse_param, recorded_parameters, select_topics
 from ..scenario import true_parameters
+from .identify import noise_level
 
 MAX_STEP_S = 0.01            # the simulated plant's step, at most
 MAX_SENSOR_DELAY_S = 1.0     # a receive delay beyond this is a clock offset, not a delay
 CONTROLLER_PREFIX = 'controller.'
+NOISE_SEED = 0               # the simulated odometry noise's seed: a what-if repeats
 
 
 def controller_override(text: str) -> tuple[str, Any]:
@@ -57,8 +59,11 @@ class Sensor:
 
 @dataclass
 class WhatIf:
+    """The recorded and the predicted summaries (``predicted`` None: the closed loop
+    diverged, ``diverged`` says where), and what the prediction used."""
+
     recorded: dict[str, Any]
-    predicted: dict[str, Any]
+    predicted: dict[str, Any] | None
     parameters: dict[str, Any]
     overrides: dict[str, Any]
     sensor: Sensor
@@ -67,16 +72,28 @@ class WhatIf:
     end_s: float
     t: np.ndarray                # s, the compared samples
     recorded_error: np.ndarray   # (n, 4)
-    predicted_error: np.ndarray  # (n, 4)
+    predicted_error: np.ndarray  # (n, 4); empty when diverged
+    diverged: str | None = None
+    noise: tuple[list[float], list[float]] = ([0.0] * 4, [0.0] * 4)   # pose, twist std
 
     def summary(self, bag: str, profile: str) -> dict[str, Any]:
         return {'bag': bag, 'profile': profile, 'law': self.parameters.get('law'),
                 'overrides': self.overrides, 'recorded': self.recorded,
-                'predicted': self.predicted,
+                'predicted': self.predicted, 'diverged': self.diverged,
                 'sensor': {'odom_rate_hz': 1.0 / self.sensor.period_s,
                            'odom_delay_s': self.sensor.delay_s,
                            'odom_delay_source': self.sensor.delay_source},
-                'plant_dt_s': self.dt, 'span_s': [self.start_s, self.end_s]}
+                'plant_dt_s': self.dt, 'span_s': [self.start_s, self.end_s],
+                'odometry_noise': {'pose_std': self.noise[0], 'twist_std': self.noise[1]}}
+
+
+def odometry_noise(eta: np.ndarray, eta_dot: np.ndarray) -> tuple[list[float], list[float]]:
+    """The white noise of recorded odometry (pose x, y, z, psi; twist u, v, w, r), from
+    the samples' second differences (identify.noise_level)."""
+    pose = eta.copy()
+    pose[:, 3] = np.unwrap(pose[:, 3])
+    nu = np.stack(rotate_to_body(eta[:, 3], eta_dot.T, ARRAY_MATH), axis=1)
+    return ([float(v) for v in noise_level(pose)], [float(v) for v in noise_level(nu)])
 
 
 def _sensor(t_ns: np.ndarray, log_ns: np.ndarray, plant: Mapping[str, Any]) -> Sensor:
@@ -139,37 +156,46 @@ def what_if(bag: Path, profile: VehicleProfile, overrides: Mapping[str, Any], *,
     steps = max(1, round((end_ns - start_ns) / 1e9 / dt))
     eta0 = data.log.eta[rows[0]]
     nu0 = np.array(rotate_to_body(eta0[3], data.log.eta_dot[rows[0]]))
+    noise_pose, noise_twist = odometry_noise(data.log.eta[rows], data.log.eta_dot[rows])
     m = profile.model
     plant = {'model': 'body', 'mass': list(m.mass), 'damping_linear': list(m.linear_damping),
              'damping_quadratic': list(m.quadratic_damping), 'dt': dt,
              'duration': steps * dt, 'initial_pose': [float(v) for v in eta0],
              'initial_twist': [float(v) for v in nu0], 'odom_rate': 1.0 / (every * dt),
-             'odom_delay': round(sensor.delay_s / dt) * dt}
+             'odom_delay': round(sensor.delay_s / dt) * dt,
+             'noise_pose_std': noise_pose, 'noise_twist_std': noise_twist, 'seed': NOISE_SEED}
     if profile.thrusters is not None:
         plant['thrusters'] = profile.thrusters
     plant_cfg = PLANT_PARAMETERS.build_from(plant)
     windows = bulk.reference_windows(messages[names[topics.REFERENCE]].data)
     step_ns = start_ns + np.arange(steps + 1, dtype=np.int64) * plant_cfg.dt_ns
     reference = _reference(windows, step_ns)
-    log = run_closed_loop(config, plant_cfg, lambda: reference,
-                          true_parameters(values['law'], true_plant(plant_cfg)),
-                          label=' (what-if)')
+    recorded_log = _at(data.log, rows, data.log.t_ns[rows])
+    result = WhatIf(recorded=summarize(recorded_log), predicted=None, parameters=values,
+                    overrides=changed, sensor=sensor, dt=dt,
+                    start_s=float(data.log.t_ns[rows[0]]) / 1e9,
+                    end_s=float(data.log.t_ns[rows[-1]]) / 1e9,
+                    t=data.log.t_ns[rows] / 1e9, recorded_error=recorded_log.errors(),
+                    predicted_error=np.zeros((0, 4)), noise=(noise_pose, noise_twist))
+    try:
+        log = run_closed_loop(config, plant_cfg, lambda: reference,
+                              true_parameters(values['law'], true_plant(plant_cfg)),
+                              label=' (what-if)')
+    except SimulationDiverged as exc:       # a result: this controller loses the vehicle
+        result.diverged = str(exc)
+        return result
     # the prediction at the recorded ACTIVE samples: the plant step of each stamp
     k = np.clip(np.round((t_ns[rows] - start_ns) / plant_cfg.dt_ns).astype(int), 0, steps)
-    predicted_log = RunLog(t_ns=data.log.t_ns[rows], eta=log.eta[k], eta_d=log.eta_d[k],
-                           tau_body=log.tau_body[k], theta_hat=log.theta_hat[k],
-                           names=log.names, theta_true=log.theta_true,
-                           law_frame=log.law_frame)
-    recorded_log = RunLog(t_ns=data.log.t_ns[rows], eta=data.log.eta[rows],
-                          eta_d=data.log.eta_d[rows], tau_body=data.log.tau_body[rows],
-                          theta_hat=data.log.theta_hat[rows], names=data.log.names,
-                          theta_true=data.log.theta_true, law_frame=data.log.law_frame)
-    return WhatIf(recorded=summarize(recorded_log), predicted=summarize(predicted_log),
-                  parameters=values, overrides=changed, sensor=sensor, dt=dt,
-                  start_s=float(data.log.t_ns[rows[0]]) / 1e9,
-                  end_s=float(data.log.t_ns[rows[-1]]) / 1e9,
-                  t=data.log.t_ns[rows] / 1e9, recorded_error=recorded_log.errors(),
-                  predicted_error=predicted_log.errors())
+    predicted_log = _at(log, k, data.log.t_ns[rows])
+    result.predicted, result.predicted_error = summarize(predicted_log), predicted_log.errors()
+    return result
+
+
+def _at(log: RunLog, rows: np.ndarray, t_ns: np.ndarray) -> RunLog:
+    """The samples ``rows`` of ``log``, at the times ``t_ns``."""
+    return RunLog(t_ns=t_ns, eta=log.eta[rows], eta_d=log.eta_d[rows],
+                  tau_body=log.tau_body[rows], theta_hat=log.theta_hat[rows],
+                  names=log.names, theta_true=log.theta_true, law_frame=log.law_frame)
 
 
 def _reference(windows: bulk.Windows, step_ns: np.ndarray):
