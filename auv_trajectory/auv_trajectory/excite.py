@@ -20,10 +20,10 @@ that the 12-column regressor is well conditioned along it. Forces grow with the
 amplitude times w0 (damping) and w0^2 (inertia): scale with care.
 
 For a vehicle, :meth:`Excite.within` scales the sinusoids (keeping their shape per axis)
-so that the reference, its ramp included, reaches but never exceeds a speed, an
-acceleration, a yaw rate and a yaw acceleration (a vehicle profile's trajectory limits):
-the bounds of :meth:`Excite.peak_rates` add up every component's peak, so no instant
-exceeds them.
+to the largest whose bounds (:meth:`Excite.peak_rates`) meet a speed, an acceleration, a
+yaw rate and a yaw acceleration (a vehicle profile's trajectory limits): the bounds add up
+every component's peak, ramp included, so the reference stays within the limits at
+every instant (below the binding one, as the components never all peak at once).
 """
 from __future__ import annotations
 

@@ -47,9 +47,10 @@ def _identify(args: argparse.Namespace) -> int:
     print(report.table(result, record))
     if profile is not None:
         write_profile(profile, args.profile, header)
-        print(f'profile: {args.profile}')
+        print(f'profile: {args.profile}' + ('' if result.trusted else
+                                            ' (from numbers not trusted yet: see above)'))
     if args.summary:
-        report.write_summary(args.summary, report.summary(
+        write_json(args.summary, report.summary(
             result, record, str(args.bag), str(args.profile) if args.profile else None))
         print(f'summary: {args.summary}')
     if args.plots:
@@ -63,6 +64,8 @@ def _identify(args: argparse.Namespace) -> int:
             print(f'auv-bag identify: no figures written: {exc}', file=sys.stderr)
     if args.profile is not None:
         print(f'next: auv-bag whatif {args.bag} --profile {args.profile}')
+    else:
+        print('next: add --profile FILE.yaml to write a vehicle profile with this model')
     return EXIT_OK
 
 

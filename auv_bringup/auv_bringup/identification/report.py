@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import json
 from dataclasses import fields, replace
-from pathlib import Path
 from typing import Any, Mapping
 
 import numpy as np
@@ -208,6 +207,3 @@ def profile_header(notes: str, base: str) -> str:
     return ('Written by auv-bag identify: the nominal model is the identified one; the '
             f'other entries come from {base}.\n{notes}')
 
-
-def write_summary(path: Path, doc: dict[str, Any]) -> None:
-    path.write_text(json.dumps(doc, indent=2, allow_nan=False) + '\n')
