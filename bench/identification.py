@@ -209,7 +209,8 @@ def table(rows: list[dict], durations: list[dict], plans: list[dict]) -> str:
              "relative to the axis' damping coefficient at the dive's top speed (the true "
              'linear damping of the BlueROV2 in sway and yaw is 0). Target (body plant): '
              f'masses and quadratic damping within {TARGET_PERCENT:g} %, fit >= '
-             f'{FIT_TARGET:g} %.', '', HEADER, RULE]
+             f'{FIT_TARGET:g} %; the 6-DOF rows say whether they are within the same '
+             'bounds.', '', HEADER, RULE]
     lines += [table_row(r) for r in rows]
     lines += ['', 'How long to dive: the BlueROV2 Heavy on the body plant at 10 Hz odometry.',
               '', HEADER, RULE]
