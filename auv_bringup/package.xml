@@ -26,6 +26,8 @@
        (requirements.txt pins them) -->
 
   <test_depend>std_msgs</test_depend>
+  <test_depend>diagnostic_msgs</test_depend>
+  <test_depend>python3-matplotlib</test_depend>
   <test_depend>geometry_msgs</test_depend>
   <test_depend>nav_msgs</test_depend>
   <test_depend>python3-pytest</test_depend>
