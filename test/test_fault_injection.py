@@ -166,9 +166,10 @@ def loop_on(tmp_path: Path):
 
 
 def bag_odom_stamps(bag: Path) -> list[int]:
+    """In the order received: the log times are sim time, which the restart sets back."""
     with BagReader(bag) as r:
         return [stamp_to_ns(decode(m.type_name, m.data).header.stamp)
-                for m in r.messages(['/auv/odom'])]
+                for m in r.messages(['/auv/odom'], log_time_order=False)]
 
 
 # --- plant killed and restarted -----------------------------------------------------------

@@ -4,24 +4,35 @@ A bag is a directory with ``metadata.yaml`` and ``<name>_0.mcap`` (what ``ros2 b
 the recorder write) or a lone ``.mcap`` file. Every problem a user can cause (missing
 path, no metadata.yaml, a file cut off by a kill, a file that is not MCAP) is a
 ``BagError`` with a message that says what to do, never a traceback from a library.
+
+Messages are read a chunk at a time (chunks.py): a damaged chunk is skipped, and
+``damaged`` lists it with the messages it held, so what is readable is still read.
 """
 from __future__ import annotations
 
+import heapq
 import importlib
-import io
 import os
 import struct
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from functools import lru_cache
 from pathlib import Path
 from typing import Any, Callable, Iterable, Iterator, Mapping, NamedTuple
 
 import numpy as np
 import yaml
-from mcap.exceptions import McapError
 from mcap.reader import SeekingReader
-from mcap.records import Chunk
-from mcap.stream_reader import get_chunk_data_stream
+
+from .chunks import (
+    MESSAGE_INDEX_HEAD,
+    OP_MESSAGE,
+    ChunkError,
+    chunk_records,
+    index_count,
+    indexed_counts,
+    records_in,
+    split_messages,
+)
 
 MAGIC = b'\x89MCAP0\r\n'
 FOOTER_RECORD_SIZE = 1 + 8 + 8 + 8 + 4      # opcode, length, summary_start, offset, crc
@@ -122,36 +133,41 @@ class TopicMessages:
     publish_time_ns: np.ndarray      # (n,) int64
 
 
-_RECORD = struct.Struct('<BQ')                   # opcode, content length
-_MESSAGE = struct.Struct('<BQHIQQ')              # ... channel, sequence, log and publish time
-_CHUNK_HEAD = struct.Struct('<BQQQQII')          # opcode .. crc, compression name length
-OP_MESSAGE, OP_CHUNK = 0x05, 0x06
+@dataclass(frozen=True)
+class DamagedChunk:
+    """A chunk that could not be read: where, which log times, why, and how many
+    messages of each topic it held (None: its message index is damaged too)."""
+
+    offset: int
+    length: int
+    start_ns: int
+    end_ns: int
+    reason: str
+    lost: dict[str, int | None] = field(default_factory=dict)
+
+    def describe(self, origin_ns: int = 0) -> str:
+        held = ', '.join(f'{t} {"?" if n is None else n}' for t, n in self.lost.items())
+        return (f'chunk at byte {self.offset} ({self.length} bytes, log time '
+                f'{(self.start_ns - origin_ns) / 1e9:.3f}-{(self.end_ns - origin_ns) / 1e9:.3f}'
+                f' s): {self.reason}; skipped ' + (held or 'its messages'))
 
 
-def _chunk_records(raw: bytes, where: str) -> bytes:
-    """The decompressed records of one Chunk record (``raw``, opcode first), by the mcap
-    library's own decompression (zstd, lz4 or none)."""
-    op, _length, start, end, size, crc, name_len = _CHUNK_HEAD.unpack_from(raw, 0)
-    if op != OP_CHUNK:
-        raise BagError(f'{where}: the chunk index points at a record that is not a chunk')
-    at = _CHUNK_HEAD.size
-    compression = raw[at:at + name_len].decode('ascii', errors='replace')
-    at += name_len + 8                              # records length, then the records
-    chunk = Chunk(compression=compression, data=raw[at:], message_end_time=end,
-                  message_start_time=start, uncompressed_crc=crc, uncompressed_size=size)
-    try:
-        stream, length = get_chunk_data_stream(chunk)
-        return stream.read(length)
-    except Exception as exc:        # noqa: BLE001  whatever the decompressor raises
-        raise BagError(f'{where}: corrupt or unsupported chunk ({compression}): '
-                       f'{exc}') from None
+def lost_per_topic(damaged: Iterable[DamagedChunk]) -> dict[str, int | None]:
+    """Messages per topic in damaged chunks (None where a count is not known)."""
+    out: dict[str, int | None] = {}
+    for chunk in damaged:
+        for topic, n in chunk.lost.items():
+            known = out.get(topic, 0)
+            out[topic] = None if n is None or known is None else known + n
+    return out
 
 
 class BagReader:
     """Random-access reader of one complete bag (directory or lone .mcap).
 
     Use as a context manager or call ``close()``. Opening checks everything that can be
-    checked up front so that iteration only fails on corruption inside a chunk.
+    checked up front (magic, footer, summary); chunks are checked as they are read, and
+    a damaged one is skipped and listed in ``damaged`` (offset -> DamagedChunk).
     """
 
     def __init__(self, path: str | os.PathLike[str]) -> None:
@@ -160,15 +176,18 @@ class BagReader:
         if not mcap_is_complete(self.mcap_path):
             where = self.bag_dir or self.mcap_path
             raise BagError(f'{self.mcap_path} is truncated (no summary or footer: the '
-                           f'recorder was probably killed); run `auv-bag repair {where}`')
+                           f'recorder was probably killed or could not write); run '
+                           f'`auv-bag repair {where}`')
         self._file = self.mcap_path.open('rb')
+        self._size = self.mcap_path.stat().st_size
         try:
             self._reader = SeekingReader(self._file)
             header = self._reader.get_header()
             summary = self._reader.get_summary()
-        except (McapError, struct.error, ValueError, EOFError, OSError) as exc:
+        except Exception as exc:    # noqa: BLE001 - whatever a damaged summary makes mcap raise
             self._file.close()
-            raise BagError(f'{self.mcap_path}: corrupt MCAP file: {exc}') from None
+            raise BagError(f'{self.mcap_path}: its summary section is damaged ({exc}); run '
+                           f'`auv-bag repair {self.bag_dir or self.mcap_path}`') from None
         if header.profile != 'ros2':
             self._file.close()
             raise BagError(f'{self.mcap_path}: an MCAP file but not a ROS 2 bag '
@@ -178,6 +197,8 @@ class BagReader:
             raise BagError(f'{self.mcap_path}: MCAP file without a summary section; '
                            f'run `auv-bag repair` on it')
         self._summary = summary
+        self.damaged: dict[int, DamagedChunk] = {}
+        self._topic = {cid: ch.topic for cid, ch in summary.channels.items()}
 
     # --- context manager --------------------------------------------------------------
     def __enter__(self) -> BagReader:
@@ -191,7 +212,7 @@ class BagReader:
 
     # --- contents ----------------------------------------------------------------------
     def topics(self) -> dict[str, TopicInfo]:
-        """Topic name -> (type, message count), in channel order."""
+        """Topic name -> (type, message count as the summary says), in channel order."""
         stats = self._summary.statistics
         counts = stats.channel_message_counts if stats else {}
         out: dict[str, TopicInfo] = {}
@@ -226,34 +247,178 @@ class BagReader:
     def duration_ns(self) -> int:
         return self.end_time_ns - self.start_time_ns
 
+    @property
+    def chunk_count(self) -> int:
+        return len(self._summary.chunk_indexes)
+
     def metadata(self) -> dict[str, dict[str, str]]:
-        """The MCAP Metadata records (run metadata), name -> key/value map."""
+        """The MCAP Metadata records (run metadata), name -> key/value map; of records
+        with one name, the last."""
         try:
             return {m.name: dict(m.metadata) for m in self._reader.iter_metadata()}
-        except (McapError, struct.error, ValueError, EOFError) as exc:
-            raise BagError(f'{self.mcap_path}: corrupt metadata record: {exc}') from None
+        except Exception as exc:    # noqa: BLE001 - what a damaged record makes mcap raise
+            raise BagError(f'{self.mcap_path}: corrupt metadata record: {exc}; run '
+                           f'`auv-bag repair {self.bag_dir or self.mcap_path}`') from None
 
-    def messages(self, topics: Iterable[str] | None = None) -> Iterator[BagMessage]:
-        """Every message (optionally of ``topics`` only) in log-time order, undecoded."""
-        schemas = self._summary.schemas
+    # --- chunks ------------------------------------------------------------------------
+    def _chunk(self, index: Any) -> bytes | None:
+        """The records of one chunk, or None (and the chunk in ``damaged``)."""
+        if index.chunk_start_offset in self.damaged:
+            return None
         try:
-            for _schema, channel, msg in self._reader.iter_messages(
-                    topics=list(topics) if topics is not None else None,
-                    log_time_order=True):
-                s = schemas.get(channel.schema_id)
-                yield BagMessage(channel.topic, s.name if s else '', msg.log_time,
-                                 msg.publish_time, msg.data)
-        except (McapError, struct.error, ValueError, EOFError, io.UnsupportedOperation) as exc:
-            raise BagError(f'{self.mcap_path}: corrupt data: {exc}') from None
+            self._file.seek(index.chunk_start_offset)
+            return chunk_records(self._file.read(index.chunk_length))
+        except (ChunkError, OSError, struct.error) as exc:
+            self.damaged[index.chunk_start_offset] = DamagedChunk(
+                index.chunk_start_offset, index.chunk_length, index.message_start_time,
+                index.message_end_time, str(exc), self._indexed_counts(index))
+            return None
+
+    def _indexed_counts(self, index: Any) -> dict[str, int | None]:
+        """Messages per topic in a chunk, from the message index records after it."""
+        return indexed_counts(self._file, index.message_index_offsets, self._topic)
+
+    def _chunk_indexes(self) -> list[Any]:
+        return sorted(self._summary.chunk_indexes, key=lambda c: c.chunk_start_offset)
+
+    def verify(self, progress: Callable[[int, int], None] | None = None
+               ) -> list[DamagedChunk]:
+        """Read every chunk once; the damaged ones (also in ``damaged``)."""
+        indexes = self._chunk_indexes()
+        for k, index in enumerate(indexes, 1):
+            self._chunk(index)
+            if progress is not None:
+                progress(k, len(indexes))
+        return list(self.damaged.values())
+
+    def readable_counts(self) -> dict[str, int | None]:
+        """Messages per topic that can be read: the summary's counts less those of the
+        damaged chunks found so far (None where that number is not known)."""
+        lost = lost_per_topic(self.damaged.values())
+        out: dict[str, int | None] = {}
+        for topic, info in self.topics().items():
+            n = lost.get(topic, 0)
+            out[topic] = None if n is None else info.count - n
+        return out
+
+    def topic_times(self) -> dict[str, tuple[int, int]]:
+        """Topic -> (first, last) log time of its messages, from the message indexes
+        (a chunk whose index is unreadable contributes its chunk's time span)."""
+        out: dict[str, tuple[int, int]] = {}
+        for index in self._chunk_indexes():
+            for cid, offset in index.message_index_offsets.items():
+                topic = self._topic.get(cid)
+                if topic is None:
+                    continue
+                span = self._index_span(offset, cid)
+                if span is None:
+                    span = (index.message_start_time, index.message_end_time)
+                first, last = out.get(topic, span)
+                out[topic] = (min(first, span[0]), max(last, span[1]))
+        return out
+
+    def _index_span(self, offset: int, cid: int) -> tuple[int, int] | None:
+        n = index_count(self._file, offset, cid)
+        if not n:
+            return None
+        try:
+            self._file.seek(offset + MESSAGE_INDEX_HEAD.size)
+            entries = np.frombuffer(self._file.read(16 * n), dtype='<u8')
+        except (OSError, ValueError):
+            return None
+        if len(entries) != 2 * n:
+            return None
+        stamps = entries[0::2]
+        return int(stamps.min()), int(stamps.max())
+
+    # --- messages ----------------------------------------------------------------------
+    def messages(self, topics: Iterable[str] | None = None,
+                 log_time_order: bool = True) -> Iterator[BagMessage]:
+        """Every readable message (optionally of ``topics`` only), undecoded, in log-time
+        order, or with ``log_time_order`` False in the order they were written (the
+        order received: log times in sim time go back when a simulation restarts);
+        damaged chunks are skipped (see ``damaged``)."""
+        wanted = None if topics is None else set(topics)
+        summary = self._summary
+        channels = {cid: (ch.topic, summary.schemas[ch.schema_id].name
+                          if ch.schema_id in summary.schemas else '')
+                    for cid, ch in summary.channels.items()
+                    if wanted is None or ch.topic in wanted}
+        if not summary.chunk_indexes:
+            yield from self._library_messages(channels, log_time_order)
+            return
+        if not log_time_order:
+            for index in self._chunk_indexes():
+                for log_time, _order, cid, publish_time, data in self._chunk_messages(
+                        index, channels, 0):
+                    topic, type_name = channels[cid]
+                    yield BagMessage(topic, type_name, log_time, publish_time, data)
+            return
+        # chunks may overlap in time: a message is yielded once every chunk that starts
+        # at or before its log time has been read
+        indexes = sorted(summary.chunk_indexes,
+                         key=lambda c: (c.message_start_time, c.chunk_start_offset))
+        heap: list[tuple[int, int, int, int, bytes]] = []
+        k = 0
+        while k < len(indexes) or heap:
+            while k < len(indexes) and (not heap or indexes[k].message_start_time <= heap[0][0]):
+                for item in self._chunk_messages(indexes[k], channels, k << 32):
+                    heapq.heappush(heap, item)
+                k += 1
+            if heap:
+                log_time, _order, cid, publish_time, data = heapq.heappop(heap)
+                topic, type_name = channels[cid]
+                yield BagMessage(topic, type_name, log_time, publish_time, data)
+
+    def _chunk_messages(self, index: Any, channels: Mapping[int, Any], order: int
+                        ) -> list[tuple[int, int, int, int, bytes]]:
+        """(log time, order, channel, publish time, data) of the messages of one chunk
+        on ``channels``, in file order (``order`` counts on from the given number);
+        none from a damaged chunk."""
+        records = self._chunk(index)
+        if records is None:
+            return []
+        out = []
+        try:
+            for op, start, end in records_in(records):
+                if op != OP_MESSAGE:
+                    continue
+                if end - start < 22:
+                    raise ChunkError('a message record shorter than its header')
+                cid, _seq, log_time, publish_time = struct.unpack_from('<HIQQ', records, start)
+                if cid in channels:
+                    out.append((log_time, order, cid, publish_time, records[start + 22:end]))
+                    order += 1
+        except ChunkError as exc:
+            self.damaged[index.chunk_start_offset] = DamagedChunk(
+                index.chunk_start_offset, index.chunk_length, index.message_start_time,
+                index.message_end_time, str(exc), self._indexed_counts(index))
+            return []
+        return out
 
     __iter__ = messages
+
+    def _library_messages(self, channels: dict[int, tuple[str, str]],
+                          log_time_order: bool) -> Iterator[BagMessage]:
+        """A file without chunk indexes, read by the mcap library."""
+        try:
+            for _schema, channel, msg in self._reader.iter_messages(
+                    log_time_order=log_time_order):
+                if channel.id in channels:
+                    topic, type_name = channels[channel.id]
+                    yield BagMessage(topic, type_name, msg.log_time, msg.publish_time,
+                                     msg.data)
+        except Exception as exc:    # noqa: BLE001 - whatever damaged data makes mcap raise
+            raise BagError(f'{self.mcap_path}: corrupt data: {exc}; run `auv-bag repair '
+                           f'{self.bag_dir or self.mcap_path}`') from None
 
     def messages_by_topic(self, topics: Iterable[str] | None = None,
                           progress: Callable[[int, int], None] | None = None
                           ) -> dict[str, TopicMessages]:
-        """Every message of ``topics`` (default: all), grouped by topic, each topic in
-        log-time order (stable: messages with equal log times keep their file order).
-        ``progress(done, total)`` is called after each chunk with the messages read.
+        """Every readable message of ``topics`` (default: all), grouped by topic, each
+        topic in log-time order (stable: messages with equal log times keep their file
+        order); damaged chunks are skipped (see ``damaged``). ``progress(done, total)``
+        is called after each chunk with the messages read.
 
         Reads the chunks itself, record by record, without making an object per message:
         the analysis of a long bag spent most of its time in the mcap library's per-message
@@ -266,19 +431,20 @@ class BagReader:
             return self._grouped(self.messages(wanted))
         data: dict[int, list[bytes]] = {cid: [] for cid in channels}
         times: dict[int, list[int]] = {cid: [] for cid in channels}
-        where = str(self.mcap_path)
         counts = summary.statistics.channel_message_counts if summary.statistics else {}
         total = sum(counts.get(cid, 0) for cid in channels) or 1
-        try:
-            for index in sorted(summary.chunk_indexes, key=lambda c: c.chunk_start_offset):
-                self._file.seek(index.chunk_start_offset)
-                raw = self._file.read(index.chunk_length)
-                records = _chunk_records(raw, where)
-                _split_records(records, channels, data, times)
-                if progress is not None:
-                    progress(min(total, sum(len(v) for v in data.values())), total)
-        except (struct.error, OSError, ValueError) as exc:
-            raise BagError(f'{where}: corrupt data: {exc}') from None
+        for index in self._chunk_indexes():
+            records = self._chunk(index)
+            if records is not None:
+                try:
+                    split_messages(records, channels, data, times)
+                except ChunkError as exc:
+                    self.damaged[index.chunk_start_offset] = DamagedChunk(
+                        index.chunk_start_offset, index.chunk_length,
+                        index.message_start_time, index.message_end_time, str(exc),
+                        self._indexed_counts(index))
+            if progress is not None:
+                progress(min(total, sum(len(v) for v in data.values())), total)
         out: dict[str, TopicMessages] = {}
         for cid, ch in channels.items():
             schema = summary.schemas.get(ch.schema_id)
@@ -301,31 +467,6 @@ class BagReader:
                                      np.array([m.log_time_ns for m in ms], dtype=np.int64),
                                      np.array([m.publish_time_ns for m in ms], dtype=np.int64))
                 for topic, ms in rows.items()}
-
-
-def _split_records(records: bytes, channels: Mapping[int, Any],
-                   data: dict[int, list[bytes]], times: dict[int, list[int]]) -> None:
-    """Append the messages of one chunk's records to ``data`` and ``times`` (log and
-    publish time, flat) of their channel; other records are skipped.
-
-    One unpack per record reads a message's header whole (a record of another kind
-    only uses its opcode and length from it); this loop is most of a long bag's read."""
-    pos, end = 0, len(records)
-    unpack_message = _MESSAGE.unpack_from
-    tail = end - _MESSAGE.size
-    while pos < end:
-        if pos <= tail:
-            op, length, cid, _, log_time, publish_time = unpack_message(records, pos)
-        else:                                       # a short last record
-            op, length = _RECORD.unpack_from(records, pos)
-        start, pos = pos + 31, pos + 9 + length
-        if op != OP_MESSAGE:
-            continue
-        if pos > end or length < 22:
-            raise ValueError('a message record runs past the end of its chunk')
-        if cid in channels:
-            data[cid].append(records[start:pos])
-            times[cid] += (log_time, publish_time)
 
 
 def _merge(a: TopicMessages, b: TopicMessages) -> TopicMessages:
@@ -369,5 +510,6 @@ def decode(type_name: str, raw: bytes) -> Any:
     return deserialize_message(raw, message_class(type_name))
 
 
-__all__ = ['BagError', 'BagMessage', 'BagReader', 'TopicInfo', 'TopicMessages', 'decode',
+__all__ = ['BagError', 'BagMessage', 'BagReader', 'DamagedChunk', 'TopicInfo',
+           'TopicMessages', 'decode', 'lost_per_topic',
            'find_mcap', 'load_metadata_yaml', 'mcap_is_complete', 'message_class']

@@ -12,6 +12,8 @@ from dataclasses import dataclass, field
 from typing import Callable, Iterable, Mapping, Sequence
 
 GLOB_CHARACTERS = frozenset('*?[')
+RECORDING_RECORD = 'auv_recording'                   # topic -> JSON counts of loss
+FAILURE_RECORD = 'auv_recording_failure'             # why writing stopped, and when
 
 
 def is_pattern(name: str) -> bool:
@@ -86,43 +88,77 @@ def requested_qos(offered: Iterable[tuple[str, str]], force_best_effort: bool = 
 class TopicLoss:
     """What the recorder took off DDS for one topic and what went missing on the way.
 
-    Two views of the same loss on the way from the publishers: ``lost_dds``, the
-    middleware's message-lost count, and ``lost_sequence``, gaps in the publication
-    sequence numbers (counted while the topic has exactly one publisher: the message info
-    carries no publisher id to tell several apart; what a publisher sent before the
-    recorder's first sample from it cannot be told from what it sent before the recorder
-    joined, and is not counted). Fast DDS reports both for a reliable reader whose
-    publisher dropped samples from its history; ``lost`` takes the larger, so one loss is
-    not counted twice. ``lost_queue_full``: taken but not written because the writer's
-    queue had reached its memory limit.
+    The publication sequence number of each sample counts per publisher from 1, so
+    while a topic has one publisher they tell what never arrived: a first sample with
+    number n means n - 1 were sent before the recorder matched the publisher
+    (``lost_before_match``: a recorder that joined late, a restarted publisher), a jump
+    from n to n + k + 1 means k were lost between (``lost_sequence``). The message info
+    names no publisher, so with several publishers at once neither is counted
+    (``several_publishers`` says so). ``lost_dds`` is the middleware's own count of
+    samples it knows it lost; Fast DDS reports a loss both ways, so ``lost`` takes the
+    larger view. ``lost_queue_full``: taken but refused because the writer's queue had
+    reached its memory limit; ``lost_write``: taken but not in the file because
+    writing failed (disk full, file size limit, I/O error), set when the bag is closed.
     """
 
     received: int = 0
     lost_dds: int = 0
     lost_sequence: int = 0
+    lost_before_match: int = 0
     lost_queue_full: int = 0
+    lost_write: int = 0
+    several_publishers: bool = False
     _last_sequence: int | None = field(default=None, repr=False)
+    _seen: bool = field(default=False, repr=False)
 
     @property
     def lost(self) -> int:
-        return max(self.lost_dds, self.lost_sequence) + self.lost_queue_full
+        on_the_way = max(self.lost_dds, self.lost_sequence + self.lost_before_match)
+        return on_the_way + self.lost_queue_full + self.lost_write
 
     def observe_sequence(self, sequence: int, single_publisher: bool) -> int:
-        """Account for one message's publication sequence number; the gap before it."""
-        last, self._last_sequence = self._last_sequence, (sequence if single_publisher
-                                                          else None)
-        if not single_publisher or last is None or sequence <= 0:
+        """Account for one sample's publication sequence number (0: the middleware gives
+        none); the messages it shows missing before it."""
+        first, self._seen = not self._seen, True
+        if not single_publisher:
+            self.several_publishers = True
+            self._last_sequence = None      # which publisher stays is not known
             return 0
-        if sequence <= last:        # a restarted publisher counts from 1 again
+        if sequence <= 0:
             return 0
-        gap = sequence - last - 1
-        self.lost_sequence += gap
-        return gap
+        last, self._last_sequence = self._last_sequence, sequence
+        if last is None:
+            if not first:                   # one publisher left of several: no baseline
+                return 0
+        elif sequence > last:
+            gap = sequence - last - 1
+            self.lost_sequence += gap
+            return gap
+        # the topic's first sample, or a new publisher (a restart counts from 1 again)
+        self.lost_before_match += sequence - 1
+        return sequence - 1
 
-    def as_dict(self, written: int) -> dict[str, int]:
+    def as_dict(self, written: int) -> dict[str, int | bool]:
         return {'received': self.received, 'written': written, 'lost': self.lost,
                 'lost_dds': self.lost_dds, 'lost_sequence': self.lost_sequence,
-                'lost_queue_full': self.lost_queue_full}
+                'lost_before_match': self.lost_before_match,
+                'lost_queue_full': self.lost_queue_full, 'lost_write': self.lost_write,
+                'several_publishers': self.several_publishers}
+
+
+@dataclass(frozen=True)
+class WriteFailure:
+    """Why the recorder stopped writing and which span of log time is missing: from the
+    last message in the file to the last one received (nanoseconds of log time)."""
+
+    reason: str
+    written_until_ns: int
+    lost_until_ns: int
+
+    def as_record(self) -> dict[str, str]:
+        return {'reason': self.reason, 'written_until_ns': str(self.written_until_ns),
+                'lost_until_ns': str(self.lost_until_ns),
+                'lost_span_s': f'{max(0, self.lost_until_ns - self.written_until_ns) / 1e9:.3f}'}
 
 
 def recording_record(losses: Mapping[str, TopicLoss], written: Mapping[str, int]
@@ -132,16 +168,21 @@ def recording_record(losses: Mapping[str, TopicLoss], written: Mapping[str, int]
             for topic, loss in sorted(losses.items())}
 
 
+def _causes(x: TopicLoss) -> str:
+    parts = {'before the recorder matched': x.lost_before_match,
+             'sequence gaps': x.lost_sequence, 'middleware': x.lost_dds,
+             'queue full': x.lost_queue_full, 'not written': x.lost_write}
+    return ', '.join(f'{what} {n}' for what, n in parts.items() if n)
+
+
 def loss_summary(losses: Mapping[str, TopicLoss]) -> str:
     """One line for the log: 'nothing lost' or the topics that lost messages."""
     lossy = {t: loss for t, loss in losses.items() if loss.lost}
     if not lossy:
         return 'nothing lost'
-    return 'lost ' + ', '.join(
-        f'{t}: {x.lost} of {x.received + max(x.lost_dds, x.lost_sequence)} (middleware '
-        f'{x.lost_dds}, sequence gaps {x.lost_sequence}, queue full {x.lost_queue_full})'
-        for t, x in sorted(lossy.items()))
+    return 'lost ' + ', '.join(f'{t}: {x.lost} ({_causes(x)})' for t, x in sorted(lossy.items()))
 
 
-__all__ = ['RELIABLE_VOLATILE', 'RequestedQos', 'TopicLoss', 'TopicSelection', 'is_pattern',
-           'loss_summary', 'recording_record', 'requested_qos']
+__all__ = ['FAILURE_RECORD', 'RECORDING_RECORD', 'RELIABLE_VOLATILE', 'RequestedQos',
+           'TopicLoss', 'TopicSelection', 'WriteFailure', 'is_pattern', 'loss_summary',
+           'recording_record', 'requested_qos']

@@ -1,45 +1,56 @@
 """Recorder node: topics of the graph, received raw, into a rosbag2 MCAP bag.
 
 Raw (``raw=True``) subscriptions hand over the CDR bytes exactly as sent, so nothing is
-deserialized and the file holds what was on the wire. Nothing waits for anything: the
-loop topics (types known) are subscribed at once, so a plant that waits for the
-recorder's odometry subscription can start; every ``rescan_period`` the graph is read
-again and each new topic that ``topics`` selects is subscribed with its discovered type
-and a QoS its publishers can match (best effort for a best-effort publisher,
-transient local when every publisher is, so a latched e-stop is caught). A topic whose
-publishers change what they offer is subscribed anew. With or without /clock.
+deserialized and the file holds what was on the wire; the callback's message info gives
+the send time and the publication sequence number. Nothing waits for anything: the loop
+topics (types known) are subscribed at once, so a plant that waits for the recorder's
+odometry subscription can start; every ``rescan_period`` the graph is read again and
+each new topic that ``topics`` selects is subscribed with its discovered type and a QoS
+its publishers can match (best effort for a best-effort publisher, transient local when
+every publisher is, so a latched e-stop is caught). A topic whose publishers change what
+they offer is subscribed anew. The controller node (``controller``) is asked which
+topics it subscribes to and publishes: those are recorded too, remapped or not, and the
+bag says which one is the odometry, reference, command and estimate (roles.py).
 
-Three threads. This one takes messages off DDS: one wait on every subscription, then
-every subscription is emptied with ``take_message`` into the writer's queue (an rclpy
-executor would run one callback per ``spin_once``, ~0.2 ms of Python per message,
-bench/bench_recorder.py). The bag writer thread (bag.writer_thread) writes, compresses
-and flushes; its queue is bounded in memory and a message that does not fit is counted
-lost, never waited for. The parameter reader thread (parameter_snapshot) reads the
-parameters of every node in the namespace and writes them as metadata.
+Log times are the node clock's, as rosbag2 records them: the receive time, or sim time
+with ``use_sim_time`` (a simulated run's bag then lasts its simulated duration).
 
-What is lost is counted per topic (the middleware's message-lost events, gaps in the
-publication sequence numbers, a full queue), logged (throttled) and written at the end
-as the ``auv_recording`` metadata record. SIGINT or SIGTERM stop cleanly: what DDS
-already delivered is taken, the MCAP file is finished, metadata.yaml written, exit 0.
+Three threads. The executor's (rclpy's SingleThreadedExecutor: the EventsExecutor of
+this rclpy cannot pass the message info) runs the callbacks, the graph scans and the
+parameter services; a callback only queues the bytes. The bag writer thread
+(writer_thread) writes, compresses and flushes; its queue is bounded in memory and a
+message that does not fit is counted lost, never waited for. The parameter reader
+thread (parameter_snapshot) reads the parameters of every node in the namespace and
+writes them as metadata.
+
+What is lost is counted per topic (the middleware's message-lost events, the publication
+sequence numbers: what a late recorder missed and gaps, a full queue, a failed write),
+logged (throttled) and written at the end as the ``auv_recording`` metadata record and
+in metadata.yaml's custom data. /diagnostics carries the recorder's status every second:
+OK, WARN once something was lost, ERROR with the reason when the bag cannot be written
+(disk full, file size limit, I/O error); then the recorder stops, the bag finished if
+the disk allows (writing stops while there is room to finish it), else left for
+``auv-bag repair``, and exits 1. SIGINT or SIGTERM stop cleanly: what DDS already
+delivered is taken, the MCAP file is finished, metadata.yaml written, exit 0.
 """
 from __future__ import annotations
 
 import json
-import os
 import signal
 import socket
 import sys
-import threading
 import time
 from dataclasses import dataclass
 from types import FrameType
 from typing import Any, Callable, Mapping
 
 import rclpy
-from rclpy.event_handler import QoSSubscriptionEventType
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from rclpy.clock import Clock, ClockType
+from rclpy.duration import Duration
+from rclpy.event_handler import PublisherEventCallbacks, SubscriptionEventCallbacks
 from rclpy.exceptions import ParameterException
-from rclpy.executors import ExternalShutdownException
-from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
@@ -53,23 +64,37 @@ from . import __version__
 from .parameter_snapshot import ParameterSnapshotReader, Snapshot, own_parameters
 from .reader import BagError, message_class
 from .recorder_core import (
+    FAILURE_RECORD,
+    RECORDING_RECORD,
     RELIABLE_VOLATILE,
     RequestedQos,
     TopicLoss,
     TopicSelection,
+    WriteFailure,
     loss_summary,
     recording_record,
     requested_qos,
 )
-from .writer import BagWriter, message_definition, qos_profile_map, type_hash
+from .roles import CONTROLLER_KEY, ROLES_RECORD, roles_of
+from .writer import (
+    BagWriteError,
+    BagWriter,
+    message_definition,
+    qos_profile_map,
+    type_hash,
+    write_metadata_yaml,
+)
 from .writer_thread import ThreadedBagWriter
 
 WAIT_S = 0.1            # longest wait of the loop: how soon a stop request is seen
 DRAIN_BUDGET_S = 0.5    # at stop, time allowed to take messages DDS already delivered
+STATUS_PERIOD_S = 1.0   # the recorder's status on /diagnostics
+ACK_TIMEOUT_S = 2.0     # the last status's delivery before the recorder goes
 RUN_RECORD = 'auv_run'
 PARAMETERS_RECORD = 'auv_node_parameters'            # node short name -> JSON values
 PARAMETERS_FQN_RECORD = 'auv_node_parameters_fqn'    # fully qualified name -> JSON values
-RECORDING_RECORD = 'auv_recording'                   # topic -> JSON counts of loss
+# topics of the controller that are not recorded for it: its log
+NOT_RECORDED = frozenset({'/rosout'})
 
 
 @dataclass(frozen=True)
@@ -84,6 +109,7 @@ class RecorderConfig:
     queue_limit_mb: int = 256
     rescan_period: float = 0.5
     read_parameters: bool = True
+    controller: str = 'controller'
 
 
 def parse_run_metadata(text: str) -> dict[str, dict[str, str]]:
@@ -125,7 +151,7 @@ def _build(values: Mapping[str, Any]) -> RecorderConfig:
         _bounded_int('queue_limit_mb', values['queue_limit_mb'], *QUEUE_MB_RANGE),
         finite_scalar('rescan_period', values['rescan_period'], low=RESCAN_RANGE[0],
                       high=RESCAN_RANGE[1]),
-        bool(values['read_parameters']))
+        bool(values['read_parameters']), str(values['controller']).strip())
 
 
 DEPTH_RANGE = (10, 100_000)
@@ -162,6 +188,10 @@ RECORDER_PARAMETERS: NodeParameters[RecorderConfig] = NodeParameters(
                   high=RESCAN_RANGE[1]),
         ParamSpec('read_parameters', True, 'Read the parameters of every node in the '
                   'namespace into the bag metadata', read_only=True),
+        ParamSpec('controller', 'controller', 'The controller node (relative names in '
+                  'the recorder\'s namespace): every topic it subscribes to or publishes is '
+                  'recorded, remapped or not, and the bag names its odometry, reference, '
+                  'command and estimate topics; empty: none', read_only=True),
     ),
     build=_build,
 )
@@ -183,17 +213,6 @@ class _RecordedTopic:
         self.requested: RequestedQos | None = None
         self.loss = TopicLoss()
         self.registered = False
-        self.single_publisher = False
-        self.lost_event: Any = None
-
-
-def _serve(srv) -> None:
-    """Answer one pending request of ``srv`` as rclpy's executors do (the parameter
-    services' callbacks are plain functions)."""
-    with srv.handle:
-        request, header = srv.handle.service_take_request(srv.srv_type.Request)
-    if header is not None:
-        srv.send_response(srv.callback(request, srv.srv_type.Response()), header)
 
 
 class RecorderNode(Node):
@@ -204,15 +223,21 @@ class RecorderNode(Node):
         self._params = declare(self, RECORDER_PARAMETERS)
         cfg = self._params.core
         self._selection = TopicSelection.build(cfg.topics, self._resolve, self.get_namespace())
+        self._controller = self._node_name(cfg.controller) if cfg.controller else None
         self._topics: dict[str, _RecordedTopic] = {}
         self._refused: set[str] = set()       # selected topics whose type cannot be recorded
         self._closed = False
         self._clock_seen = False
         self._written_clock_mode = ''
-        self._wait_set: Any = None
-        self._wait_set_subs: tuple[Any, ...] = ()
-        # stop requests (signals, from another thread) wake the wait through this
-        self._wake_gc = self.create_guard_condition(lambda: None)
+        self._roles: dict[str, str] = {}
+        self._sim_time = bool(self.get_parameter('use_sim_time').value)
+        self._now = self.get_clock().now
+        self.taken = 0                        # messages taken off DDS so far
+        self.failure: str | None = None       # why the bag cannot be written
+        self._last_received_ns = 0
+        self._status_pub = self.create_publisher(
+            DiagnosticArray, topics.DIAGNOSTICS, 10,
+            event_callbacks=PublisherEventCallbacks(use_default_callbacks=False))
         self._bag = ThreadedBagWriter(BagWriter(cfg.bag_dir), cfg.queue_limit_mb * 2**20)
         self._base_parameters = dict(cfg.run_metadata.get(PARAMETERS_RECORD, {}))
         self.read_parameters = cfg.read_parameters
@@ -221,8 +246,8 @@ class RecorderNode(Node):
                 if name != RUN_RECORD:
                     self._bag.add_metadata(name, record)
             # the loop topics have known types and QoS: subscribed before any publisher
-            # exists, transient local as the project publishes them, so what was sent
-            # before a publisher was matched still arrives; odometry volatile, as a
+            # exists, transient local where the project publishes them so, so what was
+            # sent before a publisher was matched still arrives; odometry volatile, as a
             # vehicle driver offers it (a simulated plant waits for this subscription)
             for rel, type_name in topics.TYPES.items():
                 name = self.resolve_topic_name(rel)
@@ -232,16 +257,21 @@ class RecorderNode(Node):
             self._rescan()              # writes auv_run if /clock is published already
             if not self._written_clock_mode:
                 self._written_clock_mode = self._write_run_record()
-            self._next_rescan = time.monotonic() + cfg.rescan_period
         except BaseException:
             self._bag.close()           # leave a valid (empty) bag, not a bare header
             raise
+        steady = Clock(clock_type=ClockType.STEADY_TIME)     # sim time may stand still
+        self.create_timer(cfg.rescan_period, self._rescan, clock=steady)
+        self.create_timer(STATUS_PERIOD_S, self.publish_status, clock=steady)
+        # the loop waits without a timeout (a timeout costs a timer per wait): this one
+        # ends a wait at least every WAIT_S, so a stop request is seen
+        self.create_timer(WAIT_S, lambda: None, clock=steady)
         patterns = ', '.join(self._selection.patterns) or 'none'
         self.get_logger().info(
             f'recorder ready: recording {len(self._topics)} topics '
             f'({", ".join(self._topics)}) to {self._bag.writer.bag_dir}; '
-            f'watching the graph for {", ".join(sorted(self._selection.names))} and the '
-            f'patterns {patterns}')
+            f'watching the graph for {", ".join(sorted(self._selection.names))}, the '
+            f'patterns {patterns} and the topics of {self._controller or "no controller"}')
 
     # --- set-up ---------------------------------------------------------------------------
     def _resolve(self, name: str) -> str:
@@ -250,15 +280,29 @@ class RecorderNode(Node):
         except Exception as exc:        # rclpy raises RuntimeError for an invalid name
             raise ValueError(f'topics: invalid topic name {name!r}: {exc}') from None
 
-    def _write_run_record(self) -> str:
-        """``auv_run``: what the caller passed, plus what the recorder knows itself (sim
-        clock mode once /clock has a publisher); the clock mode written."""
+    def _node_name(self, name: str) -> tuple[str, str]:
+        """(name, namespace) of a node given relative to the recorder's namespace."""
+        full = name if name.startswith('/') else \
+            f"{self.get_namespace().rstrip('/')}/{name}"
+        namespace, _, short = full.rpartition('/')
+        if not short:
+            raise ValueError(f'controller: {name!r} is not a node name')
+        return short, namespace or '/'
+
+    def _run_record(self) -> dict[str, str]:
+        """``auv_run``: what the caller passed, plus what the recorder knows itself: the
+        clock mode (sim once /clock has a publisher) and what the log times are."""
         record = dict(self._params.core.run_metadata.get(RUN_RECORD, {}))
-        mode = 'sim' if self._clock_seen else 'wall'
         record.update(package_version=__version__, host=socket.gethostname(),
-                      clock_mode=mode)
+                      clock_mode='sim' if self._clock_seen else 'wall',
+                      log_time='sim' if self._sim_time else 'receive')
+        return record
+
+    def _write_run_record(self) -> str:
+        """Queue ``auv_run``; the clock mode written."""
+        record = self._run_record()
         self._bag.add_metadata(RUN_RECORD, record)
-        return mode
+        return record['clock_mode']
 
     def _offered(self, name: str) -> list[Any]:
         try:
@@ -284,7 +328,6 @@ class RecorderNode(Node):
         offered = [_qos_names(i.qos_profile) for i in infos if i.topic_type == topic.type_name]
         wanted = requested_qos(offered, self._params.core.loop_reliability == 'best_effort',
                                topic.expected)
-        topic.single_publisher = len(infos) == 1
         current = topic.requested
         if current is not None and topic.loss.received:
             # once messages flow, only give up what a publisher cannot match: asking for
@@ -294,40 +337,27 @@ class RecorderNode(Node):
         if wanted == current:
             return
         first = topic.subscription is None
-        if not first:
-            self._take_all(topic)       # what the old subscription holds is not lost
-            self._release(topic)
+        if not first:       # what the old one still held shows as a sequence gap
+            self.destroy_subscription(topic.subscription)
         profile = QoSProfile(
             history=HistoryPolicy.KEEP_LAST, depth=self._params.core.history_depth,
             reliability=(ReliabilityPolicy.RELIABLE if wanted.reliable
                          else ReliabilityPolicy.BEST_EFFORT),
             durability=(DurabilityPolicy.TRANSIENT_LOCAL if wanted.transient_local
                         else DurabilityPolicy.VOLATILE))
+        # no default handlers (incompatible QoS and type): the rescan adapts the QoS, and
+        # every handler is one more entity in each wait of the executor
+        events = SubscriptionEventCallbacks(
+            message_lost=lambda status: self._on_message_lost(topic, status),
+            use_default_callbacks=False)
         topic.subscription = self.create_subscription(
-            message_class(topic.type_name), topic.name, lambda _m: None, profile, raw=True)
+            message_class(topic.type_name), topic.name, self._on_message_callback(topic),
+            profile, raw=True, event_callbacks=events)
         topic.requested = wanted
-        topic.lost_event = self._message_lost_event(topic.subscription)
         how = (f'{"reliable" if wanted.reliable else "best effort"}, '
                f'{"transient local" if wanted.transient_local else "volatile"}')
         self.get_logger().info(f'{"recording" if first else "resubscribed"} {topic.name} '
                                f'[{topic.type_name}] ({how})')
-
-    def _release(self, topic: _RecordedTopic) -> None:
-        """Destroy the topic's subscription (and its message-lost event first)."""
-        if topic.lost_event is not None:
-            topic.lost_event.destroy_when_not_in_use()
-            topic.lost_event = None
-        self.destroy_subscription(topic.subscription)
-        topic.subscription = None
-
-    @staticmethod
-    def _message_lost_event(subscription: Any) -> Any:
-        try:
-            with subscription.handle:
-                return _rclpy.EventHandle(subscription.handle,
-                                          QoSSubscriptionEventType.RCL_SUBSCRIPTION_MESSAGE_LOST)
-        except Exception:               # the middleware does not report lost messages
-            return None
 
     def _register(self, topic: _RecordedTopic) -> None:
         """The topic's channel, with the QoS and type hash its publishers offer."""
@@ -341,9 +371,82 @@ class RecorderNode(Node):
                             hashes[0] if hashes else None)
         topic.registered = True
 
+    # --- messages -------------------------------------------------------------------------
+    def _on_message_callback(self, topic: _RecordedTopic) -> Callable[[bytes, Any], None]:
+        """The raw callback of ``topic``: account, stamp, queue; nothing else."""
+        loss, put, key, now, sim = topic.loss, self._bag.put, topic.name, self._now, \
+            self._sim_time
+
+        def on_message(data: bytes, info: Any) -> None:
+            sub = topic.subscription
+            missed = loss.observe_sequence(info['publication_sequence_number'],
+                                           sub is None or sub.get_publisher_count() <= 1)
+            received = now().nanoseconds if sim else \
+                (info['received_timestamp'] or time.time_ns())
+            loss.received += 1
+            self.taken += 1
+            self._last_received_ns = received
+            if missed:
+                self._say_missed(topic, missed)
+            if not topic.registered:    # first message: publishers are known by now
+                self._register(topic)
+            if not put(key, data, received, info['source_timestamp'] or received):
+                self._refused_message(topic)
+
+        return on_message
+
+    def _say_missed(self, topic: _RecordedTopic, missed: int) -> None:
+        loss = topic.loss
+        self.get_logger().warning(
+            f'{topic.name}: {missed} messages never reached the recorder (so far '
+            f'{loss.lost_before_match} sent before it matched the publisher, '
+            f'{loss.lost_sequence} in gaps)', throttle_duration_sec=1.0)
+
+    def _refused_message(self, topic: _RecordedTopic) -> None:
+        if self._bag.error is not None:
+            return              # not written: counted at the close, said by the status
+        topic.loss.lost_queue_full += 1
+        self.get_logger().warning(
+            f'bag writer queue full ({self._params.core.queue_limit_mb} MiB): messages '
+            f'are being lost, the disk is slower than the topics',
+            throttle_duration_sec=1.0)
+
+    def _on_message_lost(self, topic: _RecordedTopic, status: Any) -> None:
+        if status.total_count_change:
+            topic.loss.lost_dds += status.total_count_change
+            self.get_logger().warning(
+                f'{topic.name}: the middleware lost {status.total_count_change} messages '
+                f'({topic.loss.lost_dds} so far)', throttle_duration_sec=1.0)
+
     # --- the graph ------------------------------------------------------------------------
+    def _controller_topics(self) -> dict[str, str]:
+        """Topic -> type of every topic the controller subscribes to or publishes (empty
+        while it is not in the graph); the roles they play are written when they change."""
+        if self._controller is None:
+            return {}
+        name, namespace = self._controller
+        try:
+            subscribed = self.get_subscriber_names_and_types_by_node(name, namespace)
+            published = self.get_publisher_names_and_types_by_node(name, namespace)
+        except Exception:               # NodeNameNonExistentError: not (yet) there
+            return {}
+        roles, notes = roles_of(subscribed, published)
+        if roles and roles != self._roles:
+            self._roles = roles
+            for note in notes:
+                self.get_logger().warning(note)
+            self._bag.add_metadata(ROLES_RECORD, {
+                CONTROLLER_KEY: f"{namespace.rstrip('/')}/{name}", **roles})
+            self.get_logger().info('topic roles: ' + ', '.join(
+                f'{role} {topic}' for role, topic in roles.items()))
+        return {t: types[0] for t, types in [*subscribed, *published]
+                if types and t not in NOT_RECORDED}
+
     def _rescan(self) -> None:
-        """New topics the selection wants, changed publishers, lost-message counts."""
+        """New topics the selection or the controller wants, changed publishers."""
+        for name, type_name in self._controller_topics().items():
+            if name not in self._topics and name not in self._refused:
+                self._add_topic(name, type_name)
         for name, types in self.get_topic_names_and_types():
             if name == topics.CLOCK and self.count_publishers(name):
                 self._clock_seen = True
@@ -356,93 +459,57 @@ class RecorderNode(Node):
                         f'{name} has several types ({", ".join(types)}): recording '
                         f'{types[0]}', throttle_duration_sec=1.0)
                 self._add_topic(name, types[0])
-        for topic in self._topics.values():
-            self._take_lost_count(topic)
         if self._clock_seen and self._written_clock_mode != 'sim':
             self._written_clock_mode = self._write_run_record()
 
-    def _take_lost_count(self, topic: _RecordedTopic) -> None:
-        event = topic.lost_event
-        if event is None:
-            return
+    # --- status ---------------------------------------------------------------------------
+    def check_writer(self) -> bool:
+        """True while the bag can be written; at the first failure, the reason is kept,
+        logged and published as an ERROR status."""
+        error = self._bag.error
+        if error is None or self.failure is not None:
+            return self.failure is None
+        self.failure = str(error) if isinstance(error, BagError) else \
+            f'writing the bag failed: {error}'
+        self.get_logger().error(f'{self.failure}: recording stops')
+        self.publish_status()
+        return False
+
+    def status(self) -> DiagnosticStatus:
+        """The recorder's status: ERROR if the bag cannot be written, WARN once messages
+        were lost, else OK; the counts as values."""
+        losses = [t.loss for t in self._topics.values()]
+        lost = sum(x.lost for x in losses)
+        status = DiagnosticStatus(name=f'{self.get_fully_qualified_name()}: recording',
+                                  hardware_id='auv')
+        if self.failure is not None:
+            status.level, status.message = DiagnosticStatus.ERROR, \
+                f'cannot write the bag: {self.failure}'
+        elif lost:
+            status.level = DiagnosticStatus.WARN
+            status.message = f'recording, {lost} messages lost: ' + loss_summary(
+                {t.name: t.loss for t in self._topics.values()})
+        else:
+            status.level, status.message = DiagnosticStatus.OK, 'recording, nothing lost'
+        writer = self._bag.writer
+        values = {'bag': str(writer.bag_dir), 'topics': str(len(self._topics)),
+                  'received': str(sum(x.received for x in losses)), 'lost': str(lost),
+                  'queue_mib': f'{self._bag.queued_bytes / 2**20:.1f}',
+                  'reason': self.failure or ''}
+        status.values = [KeyValue(key=k, value=v) for k, v in values.items()]
+        return status
+
+    def publish_status(self) -> None:
+        diag = DiagnosticArray(status=[self.status()])
+        diag.header.stamp = self._now().to_msg()
+        self._status_pub.publish(diag)
+
+    def wait_status_delivered(self) -> None:
+        """Until every subscriber of /diagnostics has the last status (a bounded wait)."""
         try:
-            with event:
-                status = event.take_event()
-        except Exception:               # noqa: BLE001 - subscription being replaced
-            return
-        if status is not None and status.total_count_change:
-            topic.loss.lost_dds += status.total_count_change
-            self.get_logger().warning(
-                f'{topic.name}: the middleware lost {status.total_count_change} messages '
-                f'({topic.loss.lost_dds} so far)', throttle_duration_sec=1.0)
-
-    # --- the wait loop ---------------------------------------------------------------------
-    def wake(self) -> None:
-        """Make a running ``spin_once`` return now (safe from another thread)."""
-        self._wake_gc.trigger()
-
-    def spin_once(self, timeout_s: float = WAIT_S) -> int:
-        """Wait up to ``timeout_s`` (less if a rescan is due) for messages, take all that
-        are there, rescan when due; how many messages were taken."""
-        if self._bag.error is not None:
-            raise BagError(f'writing the bag failed: {self._bag.error}')
-        subs = tuple(t.subscription for t in self._topics.values()
-                     if t.subscription is not None)
-        # the node's own services (ros2 param get/set/list/describe) are served here too:
-        # no executor runs this node
-        services = tuple(self.services)
-        if self._wait_set is None or (subs, services) != self._wait_set_subs:
-            self._wait_set = _rclpy.WaitSet(len(subs), 1, 0, 0, len(services), 0,
-                                            self.context.handle)
-            self._wait_set_subs = (subs, services)
-        wait_s = max(0.0, min(timeout_s, self._next_rescan - time.monotonic()))
-        ws = self._wait_set
-        ws.clear_entities()
-        for sub in subs:
-            ws.add_subscription(sub.handle)
-        for srv in services:
-            ws.add_service(srv.handle)
-        ws.add_guard_condition(self._wake_gc.handle)
-        ws.wait(round(wait_s * 1e9))
-        if services:
-            ready = ws.get_ready_entities('service')
-            for srv in services:
-                if srv.handle.pointer in ready:
-                    _serve(srv)
-        taken = sum(self._take_all(t) for t in list(self._topics.values()))
-        if time.monotonic() >= self._next_rescan:
-            self._rescan()
-            self._next_rescan = time.monotonic() + self._params.core.rescan_period
-        return taken
-
-    def _take_all(self, topic: _RecordedTopic) -> int:
-        """Queue every message DDS holds for ``topic``; how many were taken."""
-        sub = topic.subscription
-        if sub is None:
-            return 0
-        loss = topic.loss
-        observe, single = loss.observe_sequence, topic.single_publisher
-        batch: list[tuple[bytes, int, int]] = []
-        with sub.handle:
-            take, cls = sub.handle.take_message, sub.msg_type
-            while (item := take(cls, True)) is not None:
-                data, info = item
-                observe(info.get('publication_sequence_number', 0), single)
-                received = info['received_timestamp'] or time.time_ns()
-                batch.append((data, received, info['source_timestamp'] or received))
-        if not batch:
-            return 0
-        if not topic.registered:        # first message: publishers are known by now
-            self._register(topic)
-        loss.received += len(batch)
-        refused = len(batch) - self._bag.put_batch(topic.name, batch)
-        if refused:
-            loss.lost_queue_full += refused
-            self.get_logger().warning(
-                f'bag writer queue full ({self._params.core.queue_limit_mb} MiB): messages '
-                f'are being lost, the disk is slower than the topics',
-                throttle_duration_sec=1.0)
-        return len(batch)
+            self._status_pub.wait_for_all_acked(Duration(seconds=ACK_TIMEOUT_S))
+        except Exception:       # noqa: BLE001 - a context being shut down
+            pass
 
     # --- metadata from the parameter reader thread ------------------------------------------
     def record_parameters(self, snapshot: Snapshot) -> None:
@@ -458,92 +525,95 @@ class RecorderNode(Node):
             fqn: json.dumps(values, sort_keys=True) for fqn, values in snapshot.items()})
 
     # --- stop -----------------------------------------------------------------------------
-    def drain(self, budget_s: float = DRAIN_BUDGET_S) -> None:
-        """Take the messages DDS already delivered before the stop, for up to ``budget_s``
-        (until three 20 ms waits in a row bring nothing)."""
-        deadline = time.monotonic() + budget_s
-        idle = 0
-        while idle < 3 and time.monotonic() < deadline:
-            idle = 0 if self.spin_once(timeout_s=0.02) else idle + 1
+    def _loss_records(self, written: Mapping[str, int]) -> dict[str, dict[str, str]]:
+        """The loss record (and the failure record, if writing failed), with what was not
+        written counted as lost."""
+        for t in self._topics.values():
+            t.loss.lost_write = max(0, t.loss.received - t.loss.lost_queue_full
+                                    - written.get(t.name, 0))
+        records = {RECORDING_RECORD: recording_record(
+            {t.name: t.loss for t in self._topics.values()}, written)}
+        if self.failure is not None:
+            records[FAILURE_RECORD] = WriteFailure(
+                self.failure, self._bag.writer.end_time_ns,
+                self._last_received_ns).as_record()
+        return records
 
     def close(self) -> None:
         """Stop taking messages, then finish the bag (loss record, MCAP summary,
-        metadata.yaml)."""
+        metadata.yaml with the loss as custom data). BagWriteError if writing failed
+        (the bag then holds what reached the disk, and says what did not)."""
         if self._closed:
             return
         self._closed = True
         for topic in self._topics.values():
-            self._take_lost_count(topic)
             if topic.subscription is not None:
                 if not topic.registered:    # list every recorded topic, even without messages
                     self._register(topic)
-                self._release(topic)
-        losses = {t.name: t.loss for t in self._topics.values()}
-        written = {t.name: t.loss.received - t.loss.lost_queue_full
-                   for t in self._topics.values()}
-        self._clock_seen = self._clock_seen or bool(written.get(topics.CLOCK))
-        if self._written_clock_mode != ('sim' if self._clock_seen else 'wall'):
-            self._write_run_record()
-        self._bag.add_metadata(RECORDING_RECORD, recording_record(losses, written))
-        self._bag.close()
-        counts = ', '.join(f'{t}: {n}' for t, n in self._bag.writer.message_counts.items())
+                self.destroy_subscription(topic.subscription)
+                topic.subscription = None
         log = self.get_logger()
-        log.info(f'bag closed: {self._bag.writer.bag_dir} ({counts}); writer queue peak '
-                 f'{self._bag.peak_bytes / 2**20:.1f} of {self._params.core.queue_limit_mb} MiB')
-        (log.warning if any(x.lost for x in losses.values()) else log.info)(
-            f'recording: {loss_summary(losses)}')
+        self._bag.stop()                    # the queue written (or dropped, after a failure)
+        self.check_writer()
+        written = self._bag.writer.message_counts
+        self._clock_seen = self._clock_seen or bool(written.get(topics.CLOCK))
+        records = self._loss_records(written)
+        if self._written_clock_mode != ('sim' if self._clock_seen else 'wall'):
+            records[RUN_RECORD] = self._run_record()
+        try:
+            self._bag.close(records, _custom_data(records))
+        except (BagWriteError, OSError) as exc:
+            durable = self._bag.writer.durable_counts   # what reached the disk
+            records = self._loss_records(durable)
+            try:
+                write_metadata_yaml(self._bag.writer.bag_dir,
+                                    self._bag.writer.bag_metadata(_custom_data(records)))
+            except OSError:
+                log.error('metadata.yaml could not be written either: the loss is only '
+                          'in this log')
+            log.error(f'bag left as far as it got ({exc}): run `auv-bag repair '
+                      f'{self._bag.writer.bag_dir}`')
+            raise BagWriteError(str(exc)) from None
+        finally:
+            losses = {t.name: t.loss for t in self._topics.values()}
+            counts = ', '.join(f'{t}: {n}' for t, n in self._bag.writer.durable_counts.items())
+            log.info(f'bag closed: {self._bag.writer.bag_dir} ({counts}); writer queue '
+                     f'peak {self._bag.peak_bytes / 2**20:.1f} of '
+                     f'{self._params.core.queue_limit_mb} MiB')
+            (log.warning if any(x.lost for x in losses.values()) else log.info)(
+                f'recording: {loss_summary(losses)}')
+
+
+def _custom_data(records: Mapping[str, Mapping[str, str]]) -> dict[str, str]:
+    """metadata.yaml's custom data: each record as one JSON string (rosbag2 keeps string
+    pairs), so what was lost is known even when the MCAP file could not be finished."""
+    return {name: json.dumps(record, sort_keys=True) for name, record in records.items()}
 
 
 class _StopSignals:
-    """SIGINT and SIGTERM request a clean stop: a flag plus a wake-up of the wait.
+    """SIGINT and SIGTERM request a clean stop (a flag the loop checks after each wait).
 
     rclpy's own handlers are not installed: they shut the context down at once, and the
-    messages DDS had already delivered could no longer be taken. A Python handler alone
-    runs only when the wait returns, so Python also writes the signal to a
-    wake-up pipe, and a helper thread turns that into a guard-condition trigger.
+    messages DDS had already delivered could no longer be taken.
     """
 
     def __init__(self) -> None:
-        self.event = threading.Event()
         self.signum: int | None = None
-        self.wake: Callable[[], None] | None = None
-        self._r, self._w = os.pipe()
-        os.set_blocking(self._w, False)
-        self._old_fd = signal.set_wakeup_fd(self._w)
         self._old = {s: signal.signal(s, self._handler) for s in (signal.SIGINT, signal.SIGTERM)}
-        threading.Thread(target=self._watch, name='recorder-signals', daemon=True).start()
+        if hasattr(signal, 'SIGXFSZ'):
+            # past the file size limit a write fails (EFBIG) instead of killing the process
+            self._old[signal.SIGXFSZ] = signal.signal(signal.SIGXFSZ, signal.SIG_IGN)
 
     def _handler(self, signum: int, frame: FrameType | None) -> None:
         self.signum = signum
-        self.event.set()
-
-    def _watch(self) -> None:
-        while True:
-            try:
-                byte = os.read(self._r, 1)
-            except OSError:
-                return
-            if not byte or byte == b'\0':
-                os.close(self._r)
-                return
-            self.event.set()
-            wake = self.wake
-            if wake is not None:
-                try:
-                    wake()
-                except Exception:       # node already gone: nothing to wake
-                    pass
 
     @property
     def name(self) -> str:
         return signal.Signals(self.signum).name if self.signum else 'shutdown'
 
     def restore(self) -> None:
-        signal.set_wakeup_fd(self._old_fd)
         for s, handler in self._old.items():
             signal.signal(s, handler)
-        os.write(self._w, b'\0')        # ends the helper thread
-        os.close(self._w)
 
 
 def _start_parameter_reader(node: RecorderNode) -> ParameterSnapshotReader | None:
@@ -553,6 +623,18 @@ def _start_parameter_reader(node: RecorderNode) -> ParameterSnapshotReader | Non
     return ParameterSnapshotReader(
         node.context, node.get_namespace(), {node.get_fully_qualified_name()},
         node.record_parameters, lambda text: log.warning(text, throttle_duration_sec=1.0))
+
+
+def drain(executor: SingleThreadedExecutor, node: RecorderNode,
+          budget_s: float = DRAIN_BUDGET_S) -> None:
+    """Take the messages DDS already delivered before the stop, for up to ``budget_s``
+    (until five 20 ms waits in a row bring no message)."""
+    deadline = time.monotonic() + budget_s
+    idle = 0
+    while idle < 5 and time.monotonic() < deadline and node.check_writer():
+        before = node.taken
+        executor.spin_once(timeout_sec=0.02)
+        idle = 0 if node.taken > before else idle + 1
 
 
 def main(args: list[str] | None = None) -> None:
@@ -566,6 +648,7 @@ def main(args: list[str] | None = None) -> None:
     stop = _StopSignals()
     node: RecorderNode | None = None
     reader: ParameterSnapshotReader | None = None
+    executor = SingleThreadedExecutor()
     status = 0
     try:
         try:
@@ -573,27 +656,28 @@ def main(args: list[str] | None = None) -> None:
         except (BagError, ValueError, ParameterException) as exc:
             rclpy.logging.get_logger('recorder').fatal(f'recorder cannot start: {exc}')
             raise SystemExit(2) from None
-        stop.wake = node.wake
+        executor.add_node(node)
         reader = _start_parameter_reader(node)
-        while not stop.event.is_set() and rclpy.ok():
-            node.spin_once()
-        node.get_logger().info(f'stopping on {stop.name}')
-        node.drain()
+        while stop.signum is None and rclpy.ok() and node.check_writer():
+            executor.spin_once()
+        if node.failure is None:
+            node.get_logger().info(f'stopping on {stop.name}')
+            drain(executor, node)
+        else:
+            status = 1
+            node.wait_status_delivered()
     except ExternalShutdownException:
         pass
-    except BagError as exc:             # the disk filled up or went away mid-run
-        rclpy.logging.get_logger('recorder').fatal(str(exc))
-        status = 1
     finally:
         if reader is not None:
             reader.close()
         if node is not None:
             try:
                 node.close()
-            except (BagError, OSError) as exc:
-                rclpy.logging.get_logger('recorder').fatal(f'closing the bag failed: {exc}')
+            except (BagError, OSError):
                 status = 1
             finally:
+                executor.shutdown(timeout_sec=0)
                 node.destroy_node()
         stop.restore()
         rclpy.try_shutdown()

@@ -8,12 +8,21 @@ readers open it. Pure: no rclpy import; QoS profiles arrive as rosbag2 maps (see
 
 Chunks are small (64 KiB) and flushed to the OS when full or on ``flush()``, so a
 SIGKILL loses at most the chunk being filled; ``repair`` recovers the rest.
+
+Before each chunk or metadata record goes out, the writer checks that the disk (and the
+process's file size limit, ``ulimit -f``) leaves room to finish the file afterwards: a
+summary, the last records, metadata.yaml. When it does not, it stops writing with a
+``BagSpaceError`` and ``close()`` still finishes a complete, readable file. A write that
+fails anyway (an I/O error, a disk filled by another process) leaves the file as far as
+it got, for ``repair``; metadata.yaml then counts only what reached the disk.
 """
 from __future__ import annotations
 
+import errno
 import json
 import os
 import re
+import resource
 import shutil
 import sys
 from functools import lru_cache
@@ -27,6 +36,8 @@ from .reader import METADATA_FILE, BagError
 
 DEFAULT_CHUNK_SIZE = 64 * 1024
 DEFAULT_MIN_FREE_BYTES = 100 * 1024 * 1024
+# room kept to finish the file after the writer stops: summary, last records, metadata.yaml
+RESERVE_BASE_BYTES = 256 * 1024
 LIBRARY = 'auv_bag'
 _DELIMITER = '=' * 80
 _MESSAGE_RECORD_OVERHEAD = 31           # opcode, length, channel, sequence, two times
@@ -45,6 +56,25 @@ _LIVELINESS = {0: 'system_default', 1: 'automatic', 3: 'manual_by_topic', 5: 'be
 
 class BagWriteError(BagError, OSError):
     """The bag cannot be written: the directory exists, is unwritable or the disk is full."""
+
+
+class BagSpaceError(BagWriteError):
+    """Writing stopped while there was still room to finish the file (disk nearly full,
+    file size limit near)."""
+
+
+def _reason(exc: OSError) -> str:
+    """What an OSError of a write means for the user, in a few words."""
+    what = {errno.ENOSPC: 'the disk is full', errno.EFBIG: 'the file size limit is reached',
+            errno.EDQUOT: 'the disk quota is exhausted', errno.EIO: 'an I/O error'}
+    text = exc.strerror or str(exc)
+    return f'{what[exc.errno]} ({text})' if exc.errno in what else text
+
+
+def file_size_limit() -> int | None:
+    """The process's file size limit in bytes (``ulimit -f``), None without one."""
+    soft, _hard = resource.getrlimit(resource.RLIMIT_FSIZE)
+    return None if soft == resource.RLIM_INFINITY else int(soft)
 
 
 # --- message definitions and type hashes ----------------------------------------------
@@ -163,12 +193,13 @@ def _dump_yaml(data: Any) -> str:
 
 # --- the writer -------------------------------------------------------------------------
 class _Topic:
-    __slots__ = ('name', 'type_name', 'qos', 'type_hash', 'count', 'sequence')
+    __slots__ = ('name', 'type_name', 'qos', 'type_hash', 'count', 'durable', 'sequence')
 
     def __init__(self, name: str, type_name: str, qos: list[dict[str, Any]],
                  type_hash_: str) -> None:
         self.name, self.type_name, self.qos, self.type_hash = name, type_name, qos, type_hash_
-        self.count = 0
+        self.count = 0              # handed to the MCAP writer
+        self.durable = 0            # of those, in chunks the OS has accepted
         self.sequence = 0
 
 
@@ -226,18 +257,66 @@ class BagWriter:
             raise BagWriteError(f'cannot create bag file {self.mcap_path}: '
                                 f'{exc.strerror or exc}') from None
         self._chunk_size = chunk_size
+        self._size_limit = file_size_limit()
         # mcap's own size trigger is set out of the way: our write() finalizes chunks
         # and also flushes the stream, which mcap's automatic finalization does not.
         self._mcap = Writer(self._stream, chunk_size=4 * chunk_size + 1024 * 1024,
                             compression=CompressionType.ZSTD, index_types=IndexType.ALL)
-        self._mcap.start(profile='ros2', library=library)
-        self._stream.flush()            # header on disk at once: a kill leaves an MCAP
         self._schemas: dict[str, int] = {}
         self._topics: dict[int, _Topic] = {}
         self._pending = 0
         self._start_ns: int | None = None
         self._end_ns = 0
+        self._durable_end_ns = 0
+        self._schema_bytes = 0
+        self._chunks = 0
+        self._records = 0
         self._closed = False
+        self.stopped: BagWriteError | None = None   # why writing stopped, if it did
+        self._broken = False            # a write failed: the file ends where it got
+        self._guarded(lambda: (self._mcap.start(profile='ros2', library=library),
+                               self._stream.flush()))   # header on disk: a kill leaves an MCAP
+
+    # --- room on the disk -----------------------------------------------------------------
+    def _reserve(self) -> int:
+        """Bytes kept to finish the file: the chunk being filled, the summary (schemas,
+        channels, an index entry per chunk and record) and the last records."""
+        return (RESERVE_BASE_BYTES + 2 * self._pending + 2 * self._schema_bytes
+                + 400 * len(self._topics) + 200 * (self._chunks + self._records))
+
+    def room(self) -> tuple[int, str]:
+        """Bytes that can still be written to the file, and what bounds them."""
+        st = os.fstatvfs(self._stream.fileno())
+        free = st.f_bavail * st.f_frsize
+        if self._size_limit is None or free <= self._size_limit - self._stream.tell():
+            return free, f'the disk of {self.bag_dir} has {free / 2**20:.1f} MiB free'
+        left = self._size_limit - self._stream.tell()
+        return left, (f'the file size limit (ulimit -f) of {self._size_limit / 2**20:.1f} '
+                      f'MiB is {max(left, 0) / 2**20:.1f} MiB away')
+
+    def _check_room(self, size: int) -> None:
+        """BagSpaceError, and writing stopped, unless ``size`` bytes fit with the reserve."""
+        if self.stopped is not None:
+            raise self.stopped
+        left, why = self.room()
+        if left < size + self._reserve():
+            self.stopped = BagSpaceError(
+                f'stopped writing {self.mcap_path.name}: {why}; the rest is kept to '
+                'finish the file')
+            raise self.stopped
+
+    def _guarded(self, write: Any, finishing: bool = False) -> Any:
+        """Run ``write``; an OSError stops writing for good (BagWriteError with the
+        reason): the file is left as far as it got, for ``repair``. Once writing has
+        stopped only ``finishing`` writes (the last records, the summary) go out."""
+        if self.stopped is not None and not (finishing and not self._broken):
+            raise self.stopped
+        try:
+            return write()
+        except OSError as exc:
+            self._broken = True
+            self.stopped = BagWriteError(f'writing {self.mcap_path} failed: {_reason(exc)}')
+            raise self.stopped from None
 
     # --- set-up ---------------------------------------------------------------------------
     def add_topic(self, topic: str, type_name: str,
@@ -255,6 +334,7 @@ class BagWriter:
             text = definition if definition is not None else message_definition(type_name)
             self._schemas[type_name] = self._mcap.register_schema(
                 type_name, 'ros2msg', text.encode())
+            self._schema_bytes += len(text)
         if isinstance(offered_qos_profiles, str):
             qos_yaml = offered_qos_profiles
             qos = yaml.safe_load(qos_yaml) or []
@@ -274,13 +354,21 @@ class BagWriter:
         if bad:
             raise ValueError(f'run metadata {name!r}: keys and values must be strings; '
                              f'bad entries: {bad}')
-        self._mcap.add_metadata(name, dict(data))
-        self._stream.flush()
+        self._check_room(len(name) + sum(len(k) + len(v) + 8 for k, v in data.items()))
+        self._write_metadata(name, data)
+
+    def _write_metadata(self, name: str, data: Mapping[str, str],
+                        finishing: bool = False) -> None:
+        self._guarded(lambda: (self._mcap.add_metadata(name, dict(data)),
+                               self._stream.flush()), finishing)
+        self._records += 1
 
     # --- hot path -------------------------------------------------------------------------
     def write(self, channel_id: int, data: bytes, log_time_ns: int, publish_time_ns: int,
               sequence: int | None = None) -> None:
         """Append one message: ``data`` are the CDR bytes exactly as received."""
+        if self.stopped is not None:
+            raise self.stopped
         t = self._topics[channel_id]
         t.count += 1
         t.sequence = t.sequence + 1 if sequence is None else sequence
@@ -296,40 +384,80 @@ class BagWriter:
     def flush(self) -> None:
         """Close the chunk being filled and hand it to the OS (survives a SIGKILL)."""
         if self._pending and not self._closed:
-            self._mcap.flush()
+            self._check_room(self._pending)
+            self._guarded(self._mcap.flush)
             self._pending = 0
+            self._chunks += 1
+            self._mark_durable()
+
+    def _mark_durable(self) -> None:
+        for t in self._topics.values():
+            t.durable = t.count
+        self._durable_end_ns = self._end_ns
 
     # --- results --------------------------------------------------------------------------
     @property
     def message_counts(self) -> dict[str, int]:
         """Messages written per topic so far."""
+        return self._per_topic(lambda t: t.count)
+
+    @property
+    def durable_counts(self) -> dict[str, int]:
+        """Messages per topic in chunks the OS has accepted (all of them once closed)."""
+        return self._per_topic(lambda t: t.durable)
+
+    @property
+    def end_time_ns(self) -> int:
+        """The latest log time handed to the writer (0: none)."""
+        return self._end_ns
+
+    def _per_topic(self, count: Any) -> dict[str, int]:
         out: dict[str, int] = {}
         for t in self._topics.values():
-            out[t.name] = out.get(t.name, 0) + t.count
+            out[t.name] = out.get(t.name, 0) + count(t)
         return out
 
     @property
     def closed(self) -> bool:
         return self._closed
 
-    def bag_metadata(self) -> dict[str, Any]:
-        """The metadata.yaml document of the bag as written so far."""
-        topics = [(t.name, t.type_name, t.qos, t.type_hash, t.count)
+    def bag_metadata(self, custom_data: Mapping[str, str] | None = None) -> dict[str, Any]:
+        """The metadata.yaml document of what is in the file (what reached the disk)."""
+        topics = [(t.name, t.type_name, t.qos, t.type_hash, t.durable)
                   for t in self._topics.values()]
-        return bag_metadata_doc(self.file_name, topics, self._start_ns or 0, self._end_ns)
+        return bag_metadata_doc(self.file_name, topics, self._start_ns or 0,
+                                self._durable_end_ns, custom_data)
 
-    def close(self) -> None:
-        """Finish the MCAP file (summary, footer), then write metadata.yaml. Idempotent."""
+    def close(self, final_records: Mapping[str, Mapping[str, str]] | None = None,
+              custom_data: Mapping[str, str] | None = None) -> None:
+        """Write ``final_records`` (metadata records, within the room kept for them),
+        finish the MCAP file (summary, footer), then write metadata.yaml with
+        ``custom_data``. Idempotent. After a failed write the file is not finished (it
+        is left for ``repair``); metadata.yaml is still written if the disk allows, and
+        BagWriteError is raised."""
         if self._closed:
             return
         self._closed = True
         try:
-            self._mcap.finish()
-            self._stream.flush()
-            os.fsync(self._stream.fileno())
+            if not self._broken:        # what the reserve was kept for
+                for name, record in (final_records or {}).items():
+                    self._write_metadata(name, record, finishing=True)
+                self._guarded(lambda: (self._mcap.finish(), self._stream.flush(),
+                                       os.fsync(self._stream.fileno())), finishing=True)
+                self._mark_durable()
         finally:
-            self._stream.close()
-        write_metadata_yaml(self.bag_dir, self.bag_metadata())
+            try:
+                self._stream.close()
+            except OSError:             # the buffer could not go out: the file is cut there
+                self._broken = True
+            try:
+                write_metadata_yaml(self.bag_dir, self.bag_metadata(custom_data))
+            except OSError as exc:
+                if not self._broken:
+                    raise BagWriteError(f'cannot write {self.bag_dir / METADATA_FILE}: '
+                                        f'{_reason(exc)}') from None
+        if self._broken:
+            raise self.stopped or BagWriteError(f'writing {self.mcap_path} failed')
 
     def __enter__(self) -> BagWriter:
         return self
@@ -340,9 +468,11 @@ class BagWriter:
 
 def bag_metadata_doc(file_name: str,
                      topics: Sequence[tuple[str, str, list[dict[str, Any]], str, int]],
-                     start_ns: int, end_ns: int) -> dict[str, Any]:
+                     start_ns: int, end_ns: int,
+                     custom_data: Mapping[str, str] | None = None) -> dict[str, Any]:
     """metadata.yaml (version 9) of a one-file bag; ``topics`` are
-    (name, type, offered QoS maps, type hash, message count)."""
+    (name, type, offered QoS maps, type hash, message count); ``custom_data`` string
+    pairs (what the recorder lost, for one)."""
     total = sum(t[4] for t in topics)
     start = start_ns if total else 0
     duration = max(end_ns - start_ns, 0) if total else 0
@@ -371,7 +501,7 @@ def bag_metadata_doc(file_name: str,
             'duration': {'nanoseconds': duration},
             'message_count': total,
         }],
-        'custom_data': {},
+        'custom_data': {str(k): str(v) for k, v in (custom_data or {}).items()},
         'ros_distro': 'jazzy',
     }}
 
@@ -385,6 +515,6 @@ def write_metadata_yaml(bag_dir: Path, doc: Mapping[str, Any]) -> Path:
     return path
 
 
-__all__ = ['BagWriteError', 'BagWriter', 'DEFAULT_CHUNK_SIZE', 'DEFAULT_MIN_FREE_BYTES',
-           'bag_metadata_doc', 'message_definition', 'qos_profile_map', 'type_hash',
-           'write_metadata_yaml']
+__all__ = ['BagSpaceError', 'BagWriteError', 'BagWriter', 'DEFAULT_CHUNK_SIZE',
+           'DEFAULT_MIN_FREE_BYTES', 'bag_metadata_doc', 'file_size_limit',
+           'message_definition', 'qos_profile_map', 'type_hash', 'write_metadata_yaml']

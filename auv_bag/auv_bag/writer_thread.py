@@ -2,8 +2,9 @@
 
 The recorder's DDS thread only appends to the queue, so a slow disk (a full chunk being
 compressed, a flush, an fsync) never keeps it from taking messages off DDS. When the
-queue holds ``limit_bytes`` of message data, ``put`` refuses the message and returns
-False: the caller counts it as lost; nothing waits. Topics and metadata records travel
+queue holds ``limit_bytes`` of message data, or writing has stopped (``error``: the
+disk is full, an I/O error), ``put`` refuses the message and returns False: the caller
+counts it as lost; nothing waits. Topics and metadata records travel
 through the same queue, so they reach the file in the order they were given.
 
 Pure: no rclpy.
@@ -18,6 +19,7 @@ from typing import Any, Mapping, Sequence
 from .writer import BagWriter
 
 FLUSH_PERIOD_S = 0.5    # a chunk is never older than this on disk: what a SIGKILL loses
+POLL_S = 0.01           # how often the writer thread looks at the queue
 _TOPIC, _MESSAGE, _METADATA = range(3)
 
 
@@ -52,36 +54,23 @@ class ThreadedBagWriter:
         self._append((_METADATA, name, dict(record)))
 
     def put(self, key: str, data: bytes, log_time_ns: int, publish_time_ns: int) -> bool:
-        """Queue one message; False (nothing queued) if the queue is at its limit."""
-        return self.put_batch(key, [(data, log_time_ns, publish_time_ns)]) == 1
-
-    def put_batch(self, key: str, messages: Sequence[tuple[bytes, int, int]]) -> int:
-        """Queue (data, log time, publish time) messages of one topic, in order, while
-        they fit; how many were queued (the rest are refused, nothing waits). One lock
-        and one wake-up per batch: the DDS thread's cost per message stays small."""
-        queued = 0
+        """Queue one message; False (nothing queued) if the queue is at its limit or the
+        writer has stopped (``error``). Nothing waits and nothing is woken: the writer
+        thread looks at the queue every POLL_S, so the DDS thread's cost per message is
+        one lock and one append."""
+        size = len(data)
         with self._cond:
-            if self.error is not None:
-                return 0
-            room = self.limit_bytes - self._queued_bytes
-            append = self._queue.append
-            for data, log_time_ns, publish_time_ns in messages:
-                size = len(data)
-                if size > room:
-                    break
-                append((_MESSAGE, key, data, log_time_ns, publish_time_ns))
-                room -= size
-                queued += 1
-            if queued:
-                self._queued_bytes = self.limit_bytes - room
-                self.peak_bytes = max(self.peak_bytes, self._queued_bytes)
-                self._cond.notify()
-        return queued
+            if self.error is not None or self._queued_bytes + size > self.limit_bytes:
+                return False
+            self._queue.append((_MESSAGE, key, data, log_time_ns, publish_time_ns))
+            self._queued_bytes += size
+            if self._queued_bytes > self.peak_bytes:
+                self.peak_bytes = self._queued_bytes
+        return True
 
     def _append(self, item: tuple[Any, ...]) -> None:
         with self._cond:
             self._queue.append(item)
-            self._cond.notify()
 
     @property
     def queued_bytes(self) -> int:
@@ -92,9 +81,8 @@ class ThreadedBagWriter:
         next_flush = time.monotonic() + self._flush_period_s
         while True:
             with self._cond:
-                while not self._queue and not self._stopping:
-                    if not self._cond.wait(max(0.0, next_flush - time.monotonic())):
-                        break
+                if not self._queue and not self._stopping:
+                    self._cond.wait(POLL_S)
                 batch = list(self._queue)
                 self._queue.clear()
                 stopping = self._stopping
@@ -130,22 +118,29 @@ class ThreadedBagWriter:
                 self._queued_bytes -= freed
 
     # --- end --------------------------------------------------------------------------------
-    def close(self, timeout_s: float = 60.0) -> None:
-        """Write what is queued, finish the bag; re-raises the writer thread's error."""
+    def stop(self, timeout_s: float = 60.0) -> None:
+        """Write what is queued and end the writer thread (the file stays open: after
+        this, ``writer.message_counts`` is what was handed to the file). Idempotent."""
         with self._cond:
             self._stopping = True
             self._cond.notify()
         self._thread.join(timeout_s)
         if self._thread.is_alive():
             raise TimeoutError(f'bag writer still busy after {timeout_s} s')
-        if self.error is None:
-            self.writer.close()
-            return
-        try:                            # finish what was written, if the disk lets us
-            self.writer.close()
-        except Exception:               # noqa: BLE001 - the first error is the one to report
-            pass
-        raise self.error
+
+    def close(self, final_records: Mapping[str, Mapping[str, str]] | None = None,
+              custom_data: Mapping[str, str] | None = None, timeout_s: float = 60.0) -> None:
+        """``stop``, then finish the bag (``BagWriter.close``: the final records and
+        metadata.yaml's custom data, with the room kept for them even after writing
+        stopped); re-raises the first error of the writer thread or the close."""
+        self.stop(timeout_s)
+        try:
+            self.writer.close(final_records, custom_data)
+        except BaseException:
+            if self.error is None:
+                raise
+        if self.error is not None:
+            raise self.error
 
 
 __all__ = ['FLUSH_PERIOD_S', 'ThreadedBagWriter']

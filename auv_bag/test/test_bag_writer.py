@@ -6,6 +6,7 @@ writes; the repair tests cut files as a SIGKILL would.
 """
 from __future__ import annotations
 
+import json
 import os
 import shutil
 import sys
@@ -191,7 +192,9 @@ def check_metadata_yaml(bag_dir: Path, counts: dict[str, int]) -> dict[str, Any]
     info = doc['rosbag2_bagfile_information']
     assert list(info) == TOP_KEYS
     assert info['version'] == 9 and info['storage_identifier'] == 'mcap'
-    assert info['ros_distro'] == 'jazzy' and info['custom_data'] == {}
+    assert info['ros_distro'] == 'jazzy'
+    # string pairs only (what a repair or a failed recording adds), as rosbag2 reads them
+    assert all(isinstance(k, str) and isinstance(v, str) for k, v in info['custom_data'].items())
     assert info['compression_format'] == '' and info['compression_mode'] == ''
     file_name = f'{bag_dir.name}_0.mcap'
     assert info['relative_file_paths'] == [file_name]
@@ -410,9 +413,15 @@ def _check_repaired(bag: Path, expected: list[tuple], metadata_cut: bool = False
     by_rosbags = read_rosbags(bag)
     assert [(m[0], m[1], m[3]) for m in by_rosbags] == [(w_[0], w_[2], w_[4]) for w_ in expected]
     with BagReader(bag) as r:
-        # records written before the messages: all there, or (a cut before any message)
-        # all gone, never a partial one
-        assert r.metadata() == RUN_META or (metadata_cut and not expected and r.metadata() == {})
+        meta = r.metadata()
+    # a rewritten bag says what the repair did, in the file and in metadata.yaml
+    if list(bag.glob('*.corrupt')):
+        repaired = json.loads(yaml.safe_load((bag / 'metadata.yaml').read_text())[
+            'rosbag2_bagfile_information']['custom_data']['auv_repair'])
+        assert meta.pop('auv_repair') == repaired
+    # records written before the messages: all there, or (a cut before any message)
+    # all gone, never a partial one
+    assert meta == RUN_META or (metadata_cut and not expected and meta == {})
 
 
 def test_repair_bytes_before_close(tmp_path: Path) -> None:
@@ -429,7 +438,7 @@ def test_repair_bytes_before_close(tmp_path: Path) -> None:
         BagReader(killed)
     report = repair(killed)
     assert report.was_truncated and report.messages_recovered == len(written)
-    assert report.metadata_records == len(RUN_META) and report.chunks_corrupt == 0
+    assert report.metadata_records == len(RUN_META) and not report.damaged
     assert report.backup_path is not None and report.backup_path.read_bytes() == snapshot
     assert report.backup_path.name == 'killed_0.mcap.corrupt'
     _check_repaired(killed, written)

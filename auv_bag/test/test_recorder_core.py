@@ -21,6 +21,7 @@ from auv_bag.recorder_core import (
     RequestedQos,
     TopicLoss,
     TopicSelection,
+    WriteFailure,
     loss_summary,
     recording_record,
     requested_qos,
@@ -82,25 +83,50 @@ def test_requested_qos_before_any_publisher_is_what_is_expected() -> None:
 
 def test_sequence_gaps_single_publisher_restart_and_many_publishers() -> None:
     loss = TopicLoss()
-    assert [loss.observe_sequence(s, True) for s in (5, 6, 9, 10)] == [0, 0, 2, 0]
-    assert loss.observe_sequence(1, True) == 0           # the publisher restarted
-    assert loss.observe_sequence(3, True) == 1
+    # the first sample is number 5: four were sent before the recorder matched
+    assert [loss.observe_sequence(s, True) for s in (5, 6, 9, 10)] == [4, 0, 2, 0]
+    assert (loss.lost_before_match, loss.lost_sequence) == (4, 2)
+    assert loss.observe_sequence(3, True) == 2           # a restarted publisher, at 3
+    assert loss.observe_sequence(5, True) == 1
     assert loss.observe_sequence(9, False) == 0          # two publishers: not attributable
-    assert loss.observe_sequence(4, True) == 0           # baseline taken again
-    assert loss.lost_sequence == 3
-    loss.lost_dds = 2                                    # the same loss, seen by DDS
+    assert loss.observe_sequence(40, True) == 0          # one left: a baseline, no count
+    assert loss.observe_sequence(42, True) == 1
+    assert loss.observe_sequence(0, True) == 0           # no sequence numbers at all
+    assert (loss.lost_before_match, loss.lost_sequence) == (6, 4)
+    assert loss.several_publishers
+    loss.lost_dds = 3                                    # part of the same loss, seen by DDS
     loss.lost_queue_full = 4
-    assert loss.lost == 3 + 4
+    loss.lost_write = 5
+    assert loss.lost == 6 + 4 + 4 + 5
+    loss.lost_dds = 20                                   # DDS saw more than the numbers
+    assert loss.lost == 20 + 4 + 5
+
+
+def test_a_topic_whose_first_sample_is_number_one_lost_nothing() -> None:
+    loss = TopicLoss()
+    assert [loss.observe_sequence(s, True) for s in (1, 2, 3)] == [0, 0, 0]
+    assert loss.lost == 0 and not loss.several_publishers
 
 
 def test_recording_record_and_summary() -> None:
     ok, lossy = TopicLoss(received=10), TopicLoss(received=7, lost_sequence=3)
-    record = recording_record({'/a': ok, '/b': lossy}, {'/a': 10, '/b': 7})
+    late = TopicLoss(received=2, lost_before_match=2)
+    record = recording_record({'/a': ok, '/b': lossy, '/c': late},
+                              {'/a': 10, '/b': 7, '/c': 2})
     assert json.loads(record['/b']) == {'received': 7, 'written': 7, 'lost': 3,
                                         'lost_dds': 0, 'lost_sequence': 3,
-                                        'lost_queue_full': 0}
+                                        'lost_before_match': 0, 'lost_queue_full': 0,
+                                        'lost_write': 0, 'several_publishers': False}
+    assert json.loads(record['/c'])['lost'] == 2
     assert loss_summary({'/a': ok}) == 'nothing lost'
-    assert loss_summary({'/a': ok, '/b': lossy}).startswith('lost /b: 3 of 10')
+    assert loss_summary({'/a': ok, '/b': lossy, '/c': late}) == (
+        'lost /b: 3 (sequence gaps 3), /c: 2 (before the recorder matched 2)')
+
+
+def test_a_write_failure_record_gives_the_span_lost() -> None:
+    record = WriteFailure('the disk is full', 2_000_000_000, 3_500_000_000).as_record()
+    assert record == {'reason': 'the disk is full', 'written_until_ns': '2000000000',
+                      'lost_until_ns': '3500000000', 'lost_span_s': '1.500'}
 
 
 def test_publishers_keep_two_seconds_at_the_highest_rate_subscriptions_stay_shallow() -> None:

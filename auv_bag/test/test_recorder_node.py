@@ -260,12 +260,19 @@ def values_by_topic_rosbags(bag: Path) -> dict[str, list[Any]]:
     return out
 
 
-def values_by_topic_own(bag: Path) -> dict[str, list[Any]]:
+def values_by_topic_own(bag: Path, sim_time: bool = False) -> dict[str, list[Any]]:
+    """Values per topic by the project's reader; the log times checked: the receive time
+    (after the send time), or with sim time the recorder's sim clock (the peer's /clock
+    stamps are 0..N s: 0 before the first one arrived)."""
     out: dict[str, list[Any]] = {}
     with BagReader(bag) as r:
         for m in r.messages():
-            assert m.log_time_ns > 0 and m.publish_time_ns > 0
-            assert m.publish_time_ns <= m.log_time_ns + 1_000_000     # sent before received
+            assert m.publish_time_ns > 0
+            if sim_time:
+                assert 0 <= m.log_time_ns <= N * 10**9
+            else:
+                assert m.log_time_ns > 0
+                assert m.publish_time_ns <= m.log_time_ns + 1_000_000     # sent, then received
             out.setdefault(m.topic, []).append(value_of(m.topic, decode(m.type_name, m.data)))
     return out
 
@@ -274,8 +281,9 @@ LOOP_TOPICS = {abs_name(t) for t in topics.TYPES}
 
 
 def loop_only(values: dict[str, list[Any]]) -> dict[str, list[Any]]:
-    """The loop topics of a bag (the peer's node also publishes /parameter_events)."""
-    assert set(values) <= LOOP_TOPICS | {'/parameter_events'}, sorted(values)
+    """The loop topics of a bag (the peer's node also publishes /parameter_events, the
+    recorder its own status on /diagnostics)."""
+    assert set(values) <= LOOP_TOPICS | {'/parameter_events', '/diagnostics'}, sorted(values)
     return {t: v for t, v in values.items() if t in LOOP_TOPICS}
 
 
@@ -297,10 +305,11 @@ def recording_counts(bag: Path) -> dict[str, dict[str, int]]:
     return {topic: json.loads(text) for topic, text in record.items()}
 
 
-def check_complete_bag(bag: Path, indices: range, clock_mode: str = 'sim') -> None:
+def check_complete_bag(bag: Path, indices: range, clock_mode: str = 'sim',
+                       sim_time: bool = False) -> None:
     """Every published message is in the bag, per topic in order, for all readers."""
     expected = {abs_name(t): expected_values(t, indices) for t in topics.TYPES}
-    own = values_by_topic_own(bag)
+    own = values_by_topic_own(bag, sim_time)
     assert loop_only(own) == expected
     assert loop_only(values_by_topic_mcap(bag / f'{bag.name}_0.mcap')) == expected
     assert loop_only(values_by_topic_rosbags(bag)) == expected
@@ -321,7 +330,9 @@ def check_complete_bag(bag: Path, indices: range, clock_mode: str = 'sim') -> No
     counts = recording_counts(bag)
     for name in LOOP_TOPICS:
         assert counts[name] == {'received': len(indices), 'written': len(indices), 'lost': 0,
-                                'lost_dds': 0, 'lost_sequence': 0, 'lost_queue_full': 0}
+                                'lost_dds': 0, 'lost_sequence': 0, 'lost_before_match': 0,
+                                'lost_queue_full': 0, 'lost_write': 0,
+                                'several_publishers': False}
     with BagReader(bag) as r:
         chan = r.channel_metadata()
     for entry in info['topics_with_message_count']:
@@ -347,7 +358,10 @@ def test_records_everything_and_stops_cleanly(session: Callable[..., tuple[Recor
     time.sleep(0.3)
     rec.signal(sig)
     assert rec.wait() == 0, rec.output()[-3000:]
-    check_complete_bag(tmp_path / 'run', range(N))
+    check_complete_bag(tmp_path / 'run', range(N), sim_time=sim_time == 'true')
+    with BagReader(tmp_path / 'run') as r:
+        assert r.metadata()['auv_run']['log_time'] == ('sim' if sim_time == 'true'
+                                                       else 'receive')
 
 
 def test_sigkill_then_repair(session: Callable[..., tuple[Recorder, Peer]],
@@ -470,7 +484,9 @@ def test_late_restarted_latched_and_best_effort_publishers(
             got.setdefault(m.topic, []).append(decode(m.type_name, m.data))
     assert '/elsewhere/chatter' not in recorded and '/auv/_hidden' not in recorded
     assert [m.data for m in got['/auv/estop']] == [True]
-    assert len(got['/diagnostics']) == 1
+    # the peer's status, beside the recorder's own every second
+    assert [len(d.status) for d in got['/diagnostics']
+            if not any(st.name.endswith(': recording') for st in d.status)] == [0]
     assert [m.data for m in got['/auv/sensor']] == (
         [f'first {i}' for i in range(20)] + [f'second {i}' for i in range(20)])
     status_values = [m.data for m in got['/auv/status']]
