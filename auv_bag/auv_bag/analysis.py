@@ -1,10 +1,12 @@
 """A RunLog rebuilt from recorded topics alone: what ``auv-bag analyze`` and the DDS run
 summarise. Needs nothing but the bag: the loop's messages (decoded a topic at a time,
-bulk.py), the parameter names from the ``alpha_hat`` layout, the law's frame from the
-controller's recorded parameters, the true parameters from the run metadata when the
-bag has them. What it cannot know is said (``BagReport.unknown``), what it could not
-use is counted (malformed messages, topics of another type, commands without an
-estimate), never an exception.
+bulk.py, on the topics the recorder named for each role: run_topics.py), the parameter
+names from the ``alpha_hat`` layout, the law's frame from the controller's recorded
+parameters, the true parameters from the run metadata when the bag has them, the
+controller's supervisor states from its /diagnostics (states.py: only ACTIVE time is
+measured). What it cannot know is said (``BagReport.unknown``), what it could not use
+is counted (malformed messages, topics of another type, commands without an estimate,
+samples outside ACTIVE time, damaged chunks), never an exception.
 """
 from __future__ import annotations
 
@@ -22,74 +24,10 @@ from auv_common.ros.messages import odometry_roll_pitch
 from . import bulk, plugins
 from .plugins import ControllerDescription
 from .reader import BagError, BagReader, TopicInfo, TopicMessages
+from .run_topics import RUN_TOPICS, BagReport, select_run_topics
+from .states import DIAGNOSTICS_TYPE, active_mask, recorded_segments
 
-RUN_TOPICS = (topics.ODOM, topics.REFERENCE, topics.CMD_WRENCH, topics.ALPHA_HAT)
 EPOCH_STAMP_NS = 10**18      # stamps beyond this (2001) are wall-clock time: a vehicle's
-
-
-@dataclass
-class BagReport:
-    """What the analysis of a bag used, left out and could not know."""
-
-    topics: dict[str, str] = field(default_factory=dict)        # leaf -> topic used
-    decoded: dict[str, int] = field(default_factory=dict)       # topic used -> messages
-    malformed: dict[str, int] = field(default_factory=dict)     # topic -> undecodable
-    foreign_type: dict[str, str] = field(default_factory=dict)  # topic -> its other type
-    other_topics: dict[str, int] = field(default_factory=dict)  # not used -> messages
-    unmatched: dict[str, int] = field(default_factory=dict)
-    unknown: list[str] = field(default_factory=list)
-    time_origin_ns: int = 0          # subtracted from the stamps (wall-clock stamps)
-
-    def as_dict(self) -> dict[str, Any]:
-        return {'topics': dict(self.topics), 'decoded': dict(self.decoded),
-                'skipped': {'malformed': dict(self.malformed),
-                            'foreign_type': dict(self.foreign_type),
-                            'other_topics': dict(self.other_topics)},
-                'unmatched': dict(self.unmatched), 'unknown': list(self.unknown),
-                'time_origin_ns': self.time_origin_ns}
-
-    def lines(self) -> list[str]:
-        """What a user should know about the bag beside the numbers (empty: nothing)."""
-        out = []
-        if self.malformed:
-            out.append('skipped malformed messages: ' + ', '.join(
-                f'{n} on {t}' for t, n in self.malformed.items()))
-        if self.foreign_type:
-            out.append('skipped topics of another type: ' + ', '.join(
-                f'{t} ({ty})' for t, ty in self.foreign_type.items()))
-        unmatched = {k: v for k, v in self.unmatched.items() if v}
-        if unmatched:
-            out.append('left out: ' + ', '.join(f'{v} {k.replace("_", " ")}'
-                                                 for k, v in unmatched.items()))
-        if self.time_origin_ns:
-            out.append(f'times from the first sample (wall-clock stamps, '
-                       f'{self.time_origin_ns} ns)')
-        out += [f'unknown: {u}' for u in self.unknown]
-        return out
-
-
-def select_run_topics(info: Mapping[str, TopicInfo], report: BagReport) -> dict[str, str]:
-    """Leaf -> recorded topic of the run: a run topic's name with another type is
-    foreign; with several namespaces, the one with most of the run's topics (then most
-    messages) is used and the others are listed as other topics."""
-    by_ns: dict[str, dict[str, str]] = {}
-    for name, ti in info.items():
-        leaf = topics.leaf(name)
-        if leaf not in RUN_TOPICS:
-            report.other_topics[name] = ti.count
-        elif ti.type != topics.TYPES[leaf]:
-            report.foreign_type[name] = ti.type
-        else:
-            by_ns.setdefault(name[:len(name) - len(leaf)], {})[leaf] = name
-    if not by_ns:
-        return {}
-    best = max(by_ns, key=lambda ns: (len(by_ns[ns]), sum(info[t].count
-                                                          for t in by_ns[ns].values())))
-    for ns, chosen in by_ns.items():
-        if ns != best:
-            report.other_topics.update({t: info[t].count for t in chosen.values()})
-    report.topics = dict(by_ns[best])
-    return by_ns[best]
 
 
 def _first_per_stamp(stamps: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -167,7 +105,7 @@ def run_log_from_topics(messages: Mapping[str, TopicMessages], info: Mapping[str
     an estimate (:func:`pair_estimates`); its desired state is that of the last-starting
     reference window covering it. ValueError if no sample is left."""
     report = BagReport()
-    chosen = select_run_topics(info, report)
+    chosen = select_run_topics(info, report, metadata)
     missing = [leaf for leaf in RUN_TOPICS if leaf not in chosen]
     if missing:
         raise ValueError(f'no {", ".join(missing)} topic of the project\'s types')
@@ -203,6 +141,10 @@ def run_log_from_topics(messages: Mapping[str, TopicMessages], info: Mapping[str
     stamps, cover = stamps[cover >= 0], cover[cover >= 0]
     if len(stamps) == 0:
         raise ValueError('no odometry sample with its command, estimate and reference')
+    origin = int(stamps[0]) if stamps[0] >= EPOCH_STAMP_NS else 0
+    report.time_origin_ns = origin
+    active = _active(messages, stamps, report)
+    stamps, cover = stamps[active], cover[active]
     eta_d, eta_d_dot, eta_d_ddot = windows.sample(stamps, cover)
     states = odom.values[state_first[np.searchsorted(state_t, stamps)]]
     tau = cmd.values[cmd_first[np.searchsorted(cmd_t, stamps)]]
@@ -216,8 +158,6 @@ def run_log_from_topics(messages: Mapping[str, TopicMessages], info: Mapping[str
         report.unknown.append('the parameter names (the estimate has no matching layout '
                               'label)')
         names = [f'theta_{i + 1}' for i in range(theta.shape[1])]
-    origin = int(stamps[0]) if stamps[0] >= EPOCH_STAMP_NS else 0
-    report.time_origin_ns = origin
     log = RunLog(t_ns=stamps - origin, eta=states[:, :4], eta_d=eta_d, tau_body=tau,
                  theta_hat=theta, names=names,
                  theta_true=_true_parameters(metadata, names, report),
@@ -226,6 +166,23 @@ def run_log_from_topics(messages: Mapping[str, TopicMessages], info: Mapping[str
                  attitude=_attitudes(messages[chosen[topics.ODOM]].data, odom.index[
                      state_first[np.searchsorted(state_t, stamps)]], metadata))
     return log, report
+
+
+def _active(messages: Mapping[str, TopicMessages], stamps: np.ndarray, report: BagReport
+            ) -> np.ndarray:
+    """Which sample stamps are in the controller's ACTIVE time (all without statuses:
+    said); ValueError if none is."""
+    report.segments = [seg for m in messages.values() if m.type == DIAGNOSTICS_TYPE
+                       for seg in recorded_segments(m)]
+    if not report.segments:         # said in the report's lines: every sample counted
+        return np.ones(len(stamps), dtype=bool)
+    active = active_mask(stamps, report.segments)
+    report.not_active = int(np.count_nonzero(~active))
+    if not active.any():
+        raise ValueError('no sample in ACTIVE time (the controller was ' + ', '.join(
+            f'{d["state"]} {d["start_s"]:.3f}-{d["end_s"]:.3f} s'
+            for d in report.segment_dicts()) + ')')
+    return active
 
 
 def _attitudes(data, rows: np.ndarray, metadata: Mapping[str, Mapping[str, str]]
@@ -272,24 +229,28 @@ class RunData:
 def run_data_from_bag(bag: Path,
                       progress: Callable[[int, int], None] | None = None) -> RunData:
     """RunData of a bag; ``progress(done, total)`` is called as messages are read.
+    Damaged chunks are skipped (and said in the report).
 
     Raises BagError for a bag that cannot be read or does not hold a run of this project
     (no odometry answered by commands, no covering reference, estimates missing).
     """
     with BagReader(Path(bag)) as reader:
         info = reader.topics()
-        chosen = select_run_topics(info, BagReport())     # to read the run's topics only
+        metadata = reader.metadata()
+        chosen = select_run_topics(info, BagReport(), metadata)    # to read those only
         missing = [leaf for leaf in RUN_TOPICS if leaf not in chosen]
         if missing:
             have = ', '.join(f'{t} ({i.type})' for t, i in info.items()) or 'no topics'
             raise BagError(f'{bag}: not a run of this project: no {", ".join(missing)} topic '
                            f'of the project\'s types (it has {have})')
-        metadata = reader.metadata()
-        messages = reader.messages_by_topic(list(chosen.values()), progress)
+        statuses = [t for t, i in info.items() if i.type == DIAGNOSTICS_TYPE]
+        messages = reader.messages_by_topic([*chosen.values(), *statuses], progress)
+        damaged = list(reader.damaged.values())
     try:
         log, report = run_log_from_topics(messages, info, metadata)
     except ValueError as exc:
         raise BagError(f'{bag}: not a complete run of this project: {exc}') from None
+    report.damaged = damaged
     return RunData(log=log, metadata={k: dict(v) for k, v in metadata.items()}, report=report)
 
 

@@ -9,7 +9,6 @@ they run, so ``info`` and ``repair`` stay light.
 from __future__ import annotations
 
 import argparse
-import datetime as _dt
 import json
 import sys
 import time
@@ -26,41 +25,18 @@ from .repair import repair
 EXIT_OK = 0
 EXIT_USAGE = 2
 PROGRESS_MIN_MESSAGES = 20_000      # smaller bags are read in a moment: no progress shown
-
-
-def _fmt_time(ns: int) -> str:
-    stamp = _dt.datetime.fromtimestamp(ns / 1e9, tz=_dt.timezone.utc)
-    return f'{stamp.isoformat(timespec="milliseconds")} ({ns} ns)'
+PROGRESS_MIN_CHUNKS = 2_000
 
 
 def _info(args: argparse.Namespace) -> int:
+    from .info import describe
+    progress = Progress('auv-bag info', args.quiet, unit='chunks', min_total=PROGRESS_MIN_CHUNKS)
     with BagReader(args.bag) as bag:
-        topics = bag.topics()
-        run_meta = bag.metadata()
-        duration_s = bag.duration_ns / 1e9
-        print(f'Bag:        {bag.bag_dir or bag.mcap_path}')
-        print(f'File:       {bag.mcap_path.name} ({bag.mcap_path.stat().st_size} bytes)')
-        print(f'Messages:   {bag.message_count}')
-        print(f'Duration:   {duration_s:.3f} s')
-        if bag.message_count:
-            print(f'Start:      {_fmt_time(bag.start_time_ns)}')
-            print(f'End:        {_fmt_time(bag.end_time_ns)}')
-        print(f'Topics:     {len(topics)}')
-        width = max((len(t) for t in topics), default=0)
-        tw = max((len(i.type) for i in topics.values()), default=0)
-        for name, info in topics.items():
-            rate = f'{(info.count - 1) / duration_s:9.1f} Hz' if duration_s > 0 and \
-                info.count > 1 else ''
-            print(f'  {name:<{width}}  {info.type:<{tw}}  {info.count:>9}  {rate}')
-        print(f'Run metadata records: {len(run_meta)}')
-        for name, record in run_meta.items():
-            print(f'  {name}:')
-            kw = max((len(k) for k in record), default=0)
-            for key, value in record.items():
-                lines = value.splitlines() or ['']
-                print(f'    {key:<{kw}} : {lines[0]}')
-                for more in lines[1:]:
-                    print(f'    {"":<{kw}}   {more}')
+        try:
+            lines = describe(bag, progress.update)
+        finally:
+            progress.close()
+    print('\n'.join(lines))
     return EXIT_OK
 
 
@@ -70,9 +46,12 @@ def _repair(args: argparse.Namespace) -> int:
 
 
 def _add_info(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser('info', help='topics, types, counts, duration and run metadata',
-                       description='Print what a bag contains.')
+    p = sub.add_parser('info', help='duration, topics and rates, losses, damage, parameters',
+                       description='Print what a bag contains, in its own time (sim time '
+                                   'for a simulated run). Every chunk is read once: a '
+                                   'damaged one is named and its messages are not counted.')
     p.add_argument('bag', help='bag directory (or a lone .mcap file)')
+    p.add_argument('--quiet', action='store_true', help='no progress on stderr')
     p.set_defaults(func=_info)
 
 
@@ -89,8 +68,8 @@ class Progress:
     """Progress of a long read on stderr: a live line on a terminal, else every 10 %."""
 
     def __init__(self, what: str, quiet: bool = False, stream: TextIO | None = None,
-                 min_total: int = PROGRESS_MIN_MESSAGES) -> None:
-        self._what, self._quiet, self._min = what, quiet, min_total
+                 min_total: int = PROGRESS_MIN_MESSAGES, unit: str = 'messages') -> None:
+        self._what, self._quiet, self._min, self._unit = what, quiet, min_total, unit
         self._stream = stream if stream is not None else sys.stderr
         self._tty = bool(getattr(self._stream, 'isatty', lambda: False)())
         self._next = 0.0
@@ -106,13 +85,13 @@ class Progress:
             if now < self._next and done < total:
                 return
             self._next = now + 0.2
-            self._stream.write(f'\r{self._what}: {pct:3d}% ({done}/{total} messages)')
+            self._stream.write(f'\r{self._what}: {pct:3d}% ({done}/{total} {self._unit})')
             self._open = done < total
             if not self._open:
                 self._stream.write('\n')
         elif pct // 10 > self._last_pct // 10 or (done == total and pct != self._last_pct):
             self._last_pct = pct
-            self._stream.write(f'{self._what}: {pct}% ({done}/{total} messages)\n')
+            self._stream.write(f'{self._what}: {pct}% ({done}/{total} {self._unit})\n')
         self._stream.flush()
 
     def close(self) -> None:
@@ -134,41 +113,11 @@ def check_outputs(args: argparse.Namespace) -> None:
             raise BagError(f'--{flag}: {problem}')
 
 
-def _fmt_num(v: Any) -> str:
-    if v is None:
-        return 'none'
-    return f'{v:.4g}' if isinstance(v, float) else str(v)
-
-
-def summary_table(summary: dict[str, Any]) -> str:
-    """The per-axis numbers of a run summary as a few readable lines."""
-    from auv_common.core.metrics import AXES
-    rows = [('settle 0.1 m / 0.01 rad (s)', summary['settle_time_s']['0.1']),
-            ('settle 1 cm / 1 mrad (s)', summary['settle_time_s']['0.01']),
-            ('RMS error after 50 s', summary['rms_error_after_50s']),
-            ('max |error| after 50 s', summary['max_abs_error_after_50s']),
-            ('final |error|', summary['final_abs_error']),
-            (f'peak |tau| ({summary["tau_frame"]} frame)', summary['peak_abs_tau']),
-            ('tau at 20 s', summary['tau_at_20s']),
-            ('tau final', summary['tau_final'])]
-    width = max(len(r[0]) for r in rows)
-    lines = [f'{summary["samples"]} samples over {summary["duration_s"]:.6g} s '
-             '(none: not settled by the end, or the run is too short)',
-             f'{"":<{width}}  ' + ''.join(f'{a:>11}' for a in AXES)]
-    for label, values in rows:
-        lines.append(f'{label:<{width}}  ' + ''.join(f'{_fmt_num(values[a]):>11}' for a in AXES))
-    names = list(summary['alpha_hat_final'])
-    lines.append(f'{"parameter":<{width}}  ' + ''.join(f'{n:>11}' for n in names))
-    for label, key in (('alpha_hat final', 'alpha_hat_final'), ('alpha true', 'alpha_true')):
-        lines.append(f'{label:<{width}}  ' + ''.join(
-            f'{_fmt_num(summary[key].get(n)):>11}' for n in names))
-    return '\n'.join(lines)
-
-
 def _analyze(args: argparse.Namespace) -> int:
     from auv_common.core.metrics import summarize
 
     from .analysis import config_of, run_data_from_bag
+    from .table import summary_table
     progress = Progress('auv-bag analyze', args.quiet)
     try:
         data = run_data_from_bag(Path(args.bag), progress.update)
@@ -179,6 +128,7 @@ def _analyze(args: argparse.Namespace) -> int:
     if config:                          # as auv-sim writes it; the bag knows its transport
         summary['config'] = {**config, 'transport': 'dds'}
     summary['run'] = {'bag': str(args.bag)}
+    summary['segments'] = data.report.segment_dicts()
     summary['bag'] = data.report.as_dict()
     if args.summary:
         write_json(args.summary, summary)
@@ -299,6 +249,12 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 1
     except OSError as exc:              # e.g. permission denied while repairing
         print(f'auv-bag {args.command}: error: {exc}', file=sys.stderr)
+        return EXIT_USAGE
+    except Exception as exc:            # noqa: BLE001 - input no check foresaw: one line
+        bag = getattr(args, 'bag', '')
+        print(f'auv-bag {args.command}: error: cannot read {bag}: {type(exc).__name__}: '
+              f'{exc} (if `auv-bag repair {bag}` does not help, please report it)',
+              file=sys.stderr)
         return EXIT_USAGE
 
 

@@ -23,20 +23,13 @@ from rclpy.qos import qos_profile_parameter_events
 
 from auv_common.ros import topics
 
+from .recorder_core import own_parameters
+
 SCAN_PERIOD_S = 0.5
 CALL_TIMEOUT_S = 2.0
 RETRY_S = 5.0           # a node that did not answer is asked again after this long
-# parameters every rclpy/rclcpp node has: they describe ROS, not the node's configuration
-ROS_PARAMETERS = ('use_sim_time', 'start_type_description_service')
-ROS_PARAMETER_PREFIXES = ('qos_overrides.',)
 
 Snapshot = dict[str, dict[str, Any]]
-
-
-def own_parameters(values: dict[str, Any]) -> dict[str, Any]:
-    """``values`` without the parameters every ROS node has."""
-    return {k: v for k, v in values.items()
-            if k not in ROS_PARAMETERS and not k.startswith(ROS_PARAMETER_PREFIXES)}
 
 
 def _plain(value: Any) -> Any:

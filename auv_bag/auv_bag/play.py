@@ -23,7 +23,7 @@ from auv_common.core.timebase import ns_to_stamp
 from auv_common.ros import qos, topics
 from auv_common.ros.ros_domain import check_domain_id
 
-from .reader import BagError, BagReader, message_class
+from .reader import BagError, BagReader, DamagedChunk, message_class
 
 # recorded: /clock as recorded; none: no /clock; log-time: /clock from the bag's log times
 # (for a vehicle log without /clock: nodes with use_sim_time then see the log's time)
@@ -62,6 +62,7 @@ class PlayReport:
     loops: int = 0
     wall_time_s: float = 0.0
     stopped: str | None = None            # the signal that ended it, if any
+    damaged: list[DamagedChunk] = field(default_factory=list)   # chunks skipped
 
 
 def is_project_topic(name: str) -> bool:
@@ -167,7 +168,11 @@ def play(bag: str | Path, options: PlayOptions,
         channel_meta = reader.channel_metadata()
         counts = reader.topics()
         total = sum(counts[t].count for t in chosen)
-        return _play(reader, chosen, channel_meta, total, options, progress, log)
+        report = _play(reader, chosen, channel_meta, total, options, progress, log)
+        report.damaged = list(reader.damaged.values())
+        for chunk in report.damaged:
+            log(f'skipped a damaged {chunk.describe(reader.start_time_ns)}')
+        return report
     finally:
         reader.close()
 
@@ -283,6 +288,8 @@ def describe(report: PlayReport) -> str:
                                              else ''))
     if report.stopped:
         head += f', stopped by {report.stopped}'
+    if report.damaged:
+        head += f'; skipped {len(report.damaged)} damaged chunks (run `auv-bag repair`)'
     width = max((len(t) for t in report.published), default=0)
     return '\n'.join([head] + [f'  {t:<{width}}  {c:>9}' for t, c in report.published.items()])
 

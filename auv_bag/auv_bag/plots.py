@@ -14,7 +14,7 @@ from typing import Any, Mapping, Sequence
 
 import numpy as np
 
-from auv_common.core.metrics import AXES, RMS_AFTER_S
+from auv_common.core.metrics import AXES, RMS_AFTER_S, SETTLE_THRESHOLDS, summarize
 
 from .analysis import RunData, config_of
 
@@ -27,6 +27,8 @@ CASE = {'paper-circle': 'Case 1, circle', 'paper-spiral': 'Case 2, spiral'}
 EPOCH_STAMP_NS = 10**18      # stamps beyond this (2001) are wall-clock time
 # the steady-state panels start where the summary's "after 50 s" figures start
 STEADY_AFTER_S = RMS_AFTER_S
+# the settle panel: the paper's settle claims are about the first 50 s
+EARLY_S = RMS_AFTER_S
 # desired under actual: a wide translucent dashed line stays visible where they coincide
 DESIRED_STYLE = {'color': 'tab:red', 'linestyle': '--', 'linewidth': 2.4, 'alpha': 0.55}
 ACTUAL_STYLE = {'color': 'tab:blue', 'linestyle': '-', 'linewidth': 1.0}
@@ -159,48 +161,95 @@ def _steady_start(t: np.ndarray) -> float | None:
     return start if np.count_nonzero(t >= start) >= 2 else None
 
 
-def _time_series(plt: Any, t: np.ndarray, series: Sequence[Series], axes: Sequence[Axis],
-                 title: str, subtitle: str, steady: bool = False, ncols: int = 1) -> Any:
-    """One subplot per axis (the columns of each series' values); with ``steady``, a
-    second column with the same quantities after STEADY_AFTER_S at their own scale."""
+@dataclass(frozen=True)
+class SettleBounds:
+    """The 0-50 s panel of the position errors: each axis's settle bounds (in the
+    steady-state unit) and the times the error last left them."""
+
+    bounds: Sequence[tuple[float, float]]          # per axis (wide, narrow)
+    settled: Sequence[tuple[float | None, float | None]]
+
+
+def _settle_bounds(data: RunData) -> SettleBounds:
+    summary = summarize(data.log)
+    labels = list(SETTLE_THRESHOLDS)
+    bounds = [tuple(SETTLE_THRESHOLDS[label][i] * 1e3 for label in labels)
+              for i in range(len(AXES))]
+    settled = [tuple(summary['settle_time_s'][label][a] for label in labels) for a in AXES]
+    return SettleBounds(bounds, settled)
+
+
+def _columns(t: np.ndarray, steady: bool, early: SettleBounds | None
+             ) -> list[tuple[str, np.ndarray | None]]:
+    """(title, samples shown or None for all) of each column: the whole run, the first
+    EARLY_S with the settle bounds, after the steady-state start at its own scale."""
+    cols: list[tuple[str, np.ndarray | None]] = [('whole run', None)]
+    if early is not None and len(t) >= 2:
+        end = min(EARLY_S, float(t[-1]))
+        cols.append((f'first {end:g} s: settle bounds dashed (0.1 m, 0.01 rad) and dotted '
+                     '(1 cm, 1 mrad)', t <= end))
     start = _steady_start(t) if steady else None
-    cols = 2 if start is not None else ncols
+    if start is not None:
+        cols.append((f'after {start:g} s (shaded on the left), at its own scale', t >= start))
+    return cols
+
+
+def _draw_bounds(ax: Any, bounds: tuple[float, float],
+                 settled: tuple[float | None, float | None]) -> None:
+    for bound, style, when in zip(bounds, ('--', ':'), settled):
+        for sign in (1, -1):
+            ax.axhline(sign * bound, color='tab:green', linestyle=style, linewidth=1.0)
+        if when:
+            ax.axvline(when, color='tab:green', linestyle=style, linewidth=0.8)
+    ax.set_ylim(-2 * bounds[0], 2 * bounds[0])
+
+
+def _time_series(plt: Any, t: np.ndarray, series: Sequence[Series], axes: Sequence[Axis],
+                 title: str, subtitle: str, steady: bool = False, ncols: int = 1,
+                 early: SettleBounds | None = None) -> Any:
+    """One subplot per axis (the columns of each series' values); with ``steady``, a
+    column with the same quantities after STEADY_AFTER_S at their own scale; with
+    ``early``, one of the first EARLY_S with the settle bounds, in between."""
+    columns = _columns(t, steady, early)
     n = len(axes)
-    nrows = -(-n // ncols) if start is None else n
-    fig, grid = plt.subplots(nrows, cols, figsize=(8 if cols == 1 else 11.5,
+    cols = len(columns) if len(columns) > 1 else ncols
+    nrows = n if len(columns) > 1 else -(-n // ncols)
+    fig, grid = plt.subplots(nrows, cols, figsize=({1: 8, 2: 11.5}.get(cols, 15.5),
                                                    1.9 * nrows + 1.3),
                              squeeze=False, sharex='col')
-    # (matplotlib axes, index of the quantity, steady-state panel?)
-    if start is None:
-        panels = [(grid.ravel()[i], i, False) for i in range(n)]
+    # (matplotlib axes, index of the quantity, samples shown or None: the whole run)
+    if len(columns) == 1:
+        panels = [(grid.ravel()[i], i, None, 0) for i in range(n)]
         for ax in grid.ravel()[n:]:
             ax.set_visible(False)
     else:
-        panels = [(grid[i, 0], i, False) for i in range(n)]
-        panels += [(grid[i, 1], i, True) for i in range(n)]
-    late = t >= start if start is not None else None
-    for ax, i, is_steady in panels:
+        panels = [(grid[i, c], i, shown, c) for c, (_title, shown) in enumerate(columns)
+                  for i in range(n)]
+    steady_at = _steady_start(t) if steady else None
+    for ax, i, shown, c in panels:
         spec = axes[i]
+        scaled = shown is not None
         for s in series:
-            if is_steady:
-                ax.plot(t[late], s.values[late, i] * spec.steady_scale, label=s.legend,
+            if scaled:
+                ax.plot(t[shown], s.values[shown, i] * spec.steady_scale, label=s.legend,
                         **s.style)
             else:
                 ax.plot(t, s.values[:, i], label=s.legend, **s.style)
-        if is_steady:
+        if scaled and early is not None and c == 1:
+            _draw_bounds(ax, early.bounds[i], early.settled[i])
+        elif scaled:
             ax.set_ylim(*spec.steady_limits(np.concatenate(
-                [s.values[late, i] * spec.steady_scale for s in series])))
+                [s.values[shown, i] * spec.steady_scale for s in series])))
             ax.ticklabel_format(axis='y', useOffset=False)
-        elif start is not None:
-            ax.axvspan(start, t[-1], color='0.92', zorder=0)   # what the right panel shows
-        ax.set_ylabel(spec.text(is_steady))
+        elif steady_at is not None:
+            ax.axvspan(steady_at, t[-1], color='0.92', zorder=0)   # what the right panel shows
+        ax.set_ylabel(spec.text(scaled))
         ax.grid(True, alpha=0.3)
     for ax in grid[-1]:
         ax.set_xlabel('t (s)')
-    if start is not None:
-        grid[0, 0].set_title('whole run', fontsize='medium')
-        grid[0, 1].set_title(f'after {start:g} s (shaded on the left), at its own scale',
-                             fontsize='medium')
+    if len(columns) > 1:
+        for c, (text, _shown) in enumerate(columns):
+            grid[0, c].set_title(text, fontsize='medium')
     if len(series) > 1:
         grid[0, 0].legend(loc='best', fontsize='small')
     fig.suptitle(f'{title}\n{subtitle}')
@@ -268,7 +317,7 @@ def run_figures(data: RunData, out_dir: Path) -> list[Path]:
         'position_errors': _time_series(
             plt, t, [Series(log.errors(), 'error', ACTUAL_STYLE)], POSE_ERRORS,
             _title(scenario, 'position_errors', 'position and heading errors'), label,
-            steady=True),
+            steady=True, early=_settle_bounds(data)),
         'velocity_errors': _time_series(
             plt, t, [Series(data.eta_dot - data.eta_d_dot, 'error', ACTUAL_STYLE)], RATE_ERRORS,
             _title(scenario, 'velocity_errors', 'velocity errors (world frame)'), label,

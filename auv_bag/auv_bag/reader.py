@@ -101,7 +101,8 @@ def find_mcap(path: str | os.PathLike[str]) -> tuple[Path, Path | None, dict[str
         raise BagError(f'{p}: not a bag directory, it has no {METADATA_FILE}{hint}')
     meta = load_metadata_yaml(meta_path)
     files = meta.get('relative_file_paths') or []
-    if meta.get('storage_identifier') != 'mcap' or len(files) != 1:
+    if meta.get('storage_identifier') != 'mcap' or not isinstance(files, list) or \
+            len(files) != 1 or not isinstance(files[0], str):
         raise BagError(f'{meta_path}: expected storage_identifier mcap and exactly one file, '
                        f'got {meta.get("storage_identifier")!r} and {files!r}')
     mcap_path = p / Path(files[0]).name

@@ -16,6 +16,17 @@ RECORDING_RECORD = 'auv_recording'                   # topic -> JSON counts of l
 FAILURE_RECORD = 'auv_recording_failure'             # why writing stopped, and when
 
 
+# parameters every rclpy/rclcpp node has: they describe ROS, not the node's configuration
+ROS_PARAMETERS = ('use_sim_time', 'start_type_description_service')
+ROS_PARAMETER_PREFIXES = ('qos_overrides.',)
+
+
+def own_parameters(values: Mapping[str, object]) -> dict[str, object]:
+    """``values`` without the parameters every ROS node has."""
+    return {k: v for k, v in values.items()
+            if k not in ROS_PARAMETERS and not k.startswith(ROS_PARAMETER_PREFIXES)}
+
+
 def is_pattern(name: str) -> bool:
     return any(c in GLOB_CHARACTERS for c in name)
 
@@ -185,4 +196,4 @@ def loss_summary(losses: Mapping[str, TopicLoss]) -> str:
 
 __all__ = ['FAILURE_RECORD', 'RECORDING_RECORD', 'RELIABLE_VOLATILE', 'RequestedQos',
            'TopicLoss', 'TopicSelection', 'WriteFailure', 'is_pattern', 'loss_summary',
-           'recording_record', 'requested_qos']
+           'own_parameters', 'recording_record', 'requested_qos']

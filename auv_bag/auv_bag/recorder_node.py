@@ -326,6 +326,8 @@ class RecorderNode(Node):
     def _update_subscription(self, topic: _RecordedTopic, infos: list[Any]) -> None:
         """(Re)subscribe ``topic`` if what its publishers offer asks for another QoS."""
         offered = [_qos_names(i.qos_profile) for i in infos if i.topic_type == topic.type_name]
+        if not offered and topic.subscription is not None:
+            return      # publishers gone (or not yet back): what is in flight is still taken
         wanted = requested_qos(offered, self._params.core.loop_reliability == 'best_effort',
                                topic.expected)
         current = topic.requested

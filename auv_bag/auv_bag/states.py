@@ -6,6 +6,13 @@ reason (keys ``state``, ``reason``) and is stamped with the controller's clock, 
 of the odometry stamps it answers (sim time in a simulation), so the segments select
 samples by their stamps. A state holds from its first status to the first status of the
 next state; the last segment ends at the last status.
+
+Statuses come every second and soon after a change, so a change happened somewhere
+between the last status of one state and the first of the next. The law's samples (an
+odometry stamp answered by a command and an estimate) exist only while the controller
+commands, so a sample in such a gap next to an ACTIVE segment is ACTIVE time; so are
+samples before the first status if it says ACTIVE, and after the last if it does. A
+sample in a non-ACTIVE segment (an e-stop, the controller inactive) is not.
 """
 from __future__ import annotations
 
@@ -26,9 +33,14 @@ ACTIVE = 'ACTIVE'
 @dataclass(frozen=True)
 class Segment:
     state: str
-    start_ns: int
-    end_ns: int
+    start_ns: int                   # its first status
+    end_ns: int                     # the next state's first status (the last: its last)
     reason: str
+    last_status_ns: int | None = None   # its last status (None: its end)
+
+    @property
+    def last_ns(self) -> int:
+        return self.end_ns if self.last_status_ns is None else self.last_status_ns
 
     def as_dict(self, origin_ns: int = 0) -> dict[str, object]:
         return {'state': self.state, 'start_s': (self.start_ns - origin_ns) / 1e9,
@@ -54,29 +66,28 @@ def controller_statuses(diagnostics: Iterable[object]) -> list[tuple[int, str, s
 
 def segments(statuses: Sequence[tuple[int, str, str]]) -> list[Segment]:
     """Consecutive statuses of one state as one segment, its reason the first one's."""
-    found: list[Segment] = []
+    runs: list[list] = []           # [state, first stamp, last stamp, reason]
     for t, state, reason in statuses:
-        if found and found[-1].state == state:
-            continue
-        if found:
-            last = found[-1]
-            found[-1] = Segment(last.state, last.start_ns, t, last.reason)
-        found.append(Segment(state, t, t, reason))
-    if found and statuses:
-        last = found[-1]
-        found[-1] = Segment(last.state, last.start_ns, statuses[-1][0], last.reason)
-    return found
+        if runs and runs[-1][0] == state:
+            runs[-1][2] = t
+        else:
+            runs.append([state, t, t, reason])
+    return [Segment(state, first, runs[k + 1][1] if k + 1 < len(runs) else last, reason,
+                    last)
+            for k, (state, first, last, reason) in enumerate(runs)]
 
 
 def active_mask(stamps_ns: np.ndarray, found: Sequence[Segment]) -> np.ndarray:
-    """Which ``stamps_ns`` fall in an ACTIVE segment (start included, end excluded, the
-    last segment's end included)."""
+    """Which ``stamps_ns`` are ACTIVE time: an ACTIVE segment from the last status of
+    the state before it (or from the start) to the first status of the next (or to the
+    end); see the module docstring."""
     mask = np.zeros(len(stamps_ns), dtype=bool)
     for k, seg in enumerate(found):
         if seg.state != ACTIVE:
             continue
-        upper = stamps_ns <= seg.end_ns if k == len(found) - 1 else stamps_ns < seg.end_ns
-        mask |= (stamps_ns >= seg.start_ns) & upper
+        after = stamps_ns > found[k - 1].last_ns if k > 0 else True
+        before = stamps_ns < found[k + 1].start_ns if k + 1 < len(found) else True
+        mask |= after & before
     return mask
 
 

@@ -306,7 +306,7 @@ def test_cli_info(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     write_bag(bag, 20)
     assert cli_main(['info', str(bag)]) == 0
     out = capsys.readouterr().out
-    assert 'Messages:   120' in out and '/auv/odom' in out and 'nav_msgs/msg/Odometry' in out
+    assert 'Messages:  120' in out and '/auv/odom' in out and 'nav_msgs/msg/Odometry' in out
     assert 'controller:' in out and 'law' in out and 'line two' in out
 
 

@@ -99,10 +99,9 @@ def test_desired_and_actual_are_drawn_differently_and_named(saved: dict[str, Fig
 def test_steady_state_panels_show_millimetres_and_forces_that_do_not_vanish(
         saved: dict[str, Figure]) -> None:
     errors = saved['fig12_position_errors.png']
-    assert len(errors.axes) == 8                      # whole run and after 50 s, per axis
-    right = [ax for ax in errors.axes if ax.get_ylabel() == 'e_x (mm)']
-    assert len(right) == 1
-    t, e = right[0].get_lines()[0].get_data()
+    assert len(errors.axes) == 12       # whole run, the first 50 s, after 50 s, per axis
+    right = [ax for ax in errors.axes if ax.get_ylabel() == 'e_x (mm)'][-1]
+    t, e = right.get_lines()[0].get_data()
     assert t.min() >= 50.0 and e[-1] == pytest.approx(2.0, abs=0.01)   # 0.002 m in mm
     forces = saved['fig14_forces.png']
     heave = [ax for ax in forces.axes if ax.get_ylabel() == 'Z, world frame (N)']
@@ -112,6 +111,28 @@ def test_steady_state_panels_show_millimetres_and_forces_that_do_not_vanish(
     moment = [ax for ax in forces.axes if ax.get_ylabel() == 'N, world frame (N m)'][1]
     low, high = moment.get_ylim()
     assert high - low >= 1.0                           # noise on zero is not magnified
+
+
+def test_the_first_50_s_panel_draws_the_settle_bounds_and_when_they_were_met(
+        saved: dict[str, Figure]) -> None:
+    errors = saved['fig12_position_errors.png']
+    x_early, psi_early = errors.axes[1], errors.axes[10]     # the middle column, by rows
+    assert x_early.get_ylabel() == 'e_x (mm)' and psi_early.get_ylabel() == 'e_psi (mrad)'
+    assert x_early.get_title().startswith('first 50 s: settle bounds')
+    t, e = x_early.get_lines()[0].get_data()
+    assert t.min() == 0.0 and t.max() == pytest.approx(50.0)
+    flat = [line.get_ydata()[0] for line in x_early.get_lines()[1:]
+            if len(set(line.get_ydata())) == 1 and len(line.get_xdata()) == 2
+            and line.get_xdata()[0] == 0]
+    assert sorted(flat) == [-100.0, -10.0, 10.0, 100.0]       # 0.1 m and 1 cm
+    assert x_early.get_ylim() == (-200.0, 200.0)
+    # the error exp(-t/5) m + 2 mm is last above 0.1 m at 11.6 s, above 1 cm at 24.1 s
+    vertical = sorted(line.get_xdata()[0] for line in x_early.get_lines()[1:]
+                      if line.get_xdata()[0] == line.get_xdata()[1])
+    assert vertical == [pytest.approx(11.6), pytest.approx(24.1)]
+    psi_flat = sorted(line.get_ydata()[0] for line in psi_early.get_lines()[1:]
+                      if line.get_ydata()[0] == line.get_ydata()[1])
+    assert psi_flat == [-10.0, -1.0, 1.0, 10.0]               # 0.01 rad and 1 mrad
 
 
 def test_the_force_names_the_law_frame() -> None:

@@ -35,9 +35,23 @@ def test_a_run_with_an_estop_gives_its_segments_in_order() -> None:
         ('INACTIVE', 0.0, 1.0), ('WAITING', 1.0, 2.0), ('ACTIVE', 2.0, 5.0),
         ('ESTOP', 5.0, 6.0), ('INACTIVE', 6.0, 7.0), ('ACTIVE', 7.0, 9.0)]
     assert found[3].reason == 'e-stop latched by a true on estop'
-    stamps = np.array([1.5, 2.0, 4.9, 5.0, 6.5, 7.0, 9.0, 9.5]) * 1e9
+    assert [s.last_ns / 1e9 for s in found] == [0.0, 1.0, 3.0, 5.0, 6.0, 9.0]
+    # in the e-stop (5 s) and the inactive time after it (6 s) no sample is ACTIVE; a
+    # sample between a status of another state and the next ACTIVE one (1.5 s, 6.5 s)
+    # was answered by the law, so the change came before it; after the last status
+    # (9.5 s) the controller still commands
+    stamps = np.array([0.5, 1.5, 2.0, 4.9, 5.0, 5.5, 6.0, 6.5, 7.0, 9.0, 9.5]) * 1e9
     assert active_mask(stamps.astype(np.int64), found).tolist() == [
-        False, True, True, False, False, True, True, False]
+        False, True, True, True, False, False, False, True, True, True, True]
+
+
+def test_samples_before_a_first_status_that_says_active_are_active() -> None:
+    """A recorder that heard the controller's first status late (lockstep runs many
+    steps per second of wall time): the samples before it were commanded too."""
+    found = recorded_segments(_messages((2.0, 'ACTIVE', 'commanding'),
+                                        (4.0, 'ESTOP', 'e-stop latched')))
+    stamps = (np.array([0.0, 1.0, 3.9, 4.0, 5.0]) * 1e9).astype(np.int64)
+    assert active_mask(stamps, found).tolist() == [True, True, True, False, False]
 
 
 def test_no_controller_status_gives_no_segment() -> None:
@@ -47,6 +61,6 @@ def test_no_controller_status_gives_no_segment() -> None:
 
 
 def test_a_segment_as_a_dict_is_in_seconds_from_an_origin() -> None:
-    seg = Segment('ACTIVE', 2_000_000_000, 5_000_000_000, 'commanding')
+    seg = Segment('ACTIVE', 2_000_000_000, 5_000_000_000, 'commanding', 4_000_000_000)
     assert seg.as_dict(1_000_000_000) == {'state': 'ACTIVE', 'start_s': 1.0, 'end_s': 4.0,
                                           'reason': 'commanding'}

@@ -41,7 +41,7 @@ def _analyze(bag: Path, capsys: pytest.CaptureFixture[str], *extra: str) -> dict
 
 
 def _comparable(summary: dict[str, Any]) -> dict[str, Any]:
-    return {k: v for k, v in summary.items() if k not in ('run', 'config', 'bag')}
+    return {k: v for k, v in summary.items() if k not in ('run', 'config', 'bag', 'segments')}
 
 
 @pytest.fixture(scope='module')
@@ -235,17 +235,32 @@ def test_play_leaves_out_a_type_it_does_not_know_and_says_so(offline_runs: dict,
             select(reader, PlayOptions(topics=('/dvl/raw',)))
 
 
-def test_a_corrupt_chunk_is_one_line_not_a_traceback(offline_runs: dict, tmp_path: Path,
-                                                     capsys: pytest.CaptureFixture[str]) -> None:
+def test_analyze_reads_past_a_damaged_chunk_and_says_what_it_skipped(
+        offline_runs: dict, tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     config, log = offline_runs['paper']
     bag = write_offline_bag(config, log, tmp_path / 'bag')
     mcap = next(bag.glob('*.mcap'))
     from mcap.reader import make_reader
     with mcap.open('rb') as f:
-        first = min(c.chunk_start_offset for c in make_reader(f).get_summary().chunk_indexes)
+        index = sorted(make_reader(f).get_summary().chunk_indexes,
+                       key=lambda c: c.chunk_start_offset)
+    hit = index[len(index) // 2]
     data = bytearray(mcap.read_bytes())
-    data[first + 80:first + 200] = bytes(120)          # inside the compressed records
+    middle = hit.chunk_start_offset + hit.chunk_length // 2
+    data[middle:middle + 64] = bytes(64)                # inside the compressed records
     mcap.write_bytes(bytes(data))
-    assert bag_main(['analyze', str(bag), '--quiet']) == 2
-    err = capsys.readouterr().err
-    assert 'corrupt' in err and 'Traceback' not in err and len(err.splitlines()) == 1
+    out_json = tmp_path / 'summary.json'
+    assert bag_main(['analyze', str(bag), '--quiet', '--summary', str(out_json)]) == 0
+    out, err = capsys.readouterr()
+    assert 'skipped 1 damaged chunks' in out and 'Traceback' not in out + err
+    summary = json.loads(out_json.read_text())
+    skipped = summary['bag']['skipped']['damaged_chunks']
+    assert len(skipped) == 1 and skipped[0]['offset'] == hit.chunk_start_offset
+    lost = skipped[0]['lost']['/auv/odom']
+    assert lost > 0 and summary['samples'] <= len(log.t_ns) - lost
+    assert bag_main(['repair', str(bag)]) == 0
+    assert 'lost in 1 damaged chunks' in capsys.readouterr().out
+    assert bag_main(['analyze', str(bag), '--quiet', '--json']) == 0
+    repaired = json.loads(capsys.readouterr().out)
+    assert repaired['samples'] == summary['samples']
+    assert repaired['bag']['skipped']['damaged_chunks'] == []
