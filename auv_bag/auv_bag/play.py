@@ -24,6 +24,7 @@ from auv_common.ros import qos, topics
 from auv_common.ros.ros_domain import check_domain_id
 
 from .reader import BagError, BagReader, DamagedChunk, message_class
+from .roles import ROLES, recorded_roles
 
 # recorded: /clock as recorded; none: no /clock; log-time: /clock from the bag's log times
 # (for a vehicle log without /clock: nodes with use_sim_time then see the log's time)
@@ -65,8 +66,13 @@ class PlayReport:
     damaged: list[DamagedChunk] = field(default_factory=list)   # chunks skipped
 
 
-def is_project_topic(name: str) -> bool:
-    return topics.leaf(name) in topics.TYPES
+def project_topics(reader: BagReader) -> dict[str, str]:
+    """Recorded topic -> the project's name of the part it plays (odom, cmd_wrench, ...):
+    by the roles the bag names, else by the name's leaf."""
+    found = {t: topics.leaf(t) for t in reader.topics() if topics.leaf(t) in topics.TYPES}
+    found.update({topic: ROLES[role].default
+                  for role, topic in recorded_roles(reader.metadata()).items()})
+    return found
 
 
 def select(reader: BagReader, options: PlayOptions,
@@ -75,6 +81,7 @@ def select(reader: BagReader, options: PlayOptions,
     Of every recorded topic (no --topics), one whose type this installation does not
     know is left out and said; one named with --topics is an error."""
     recorded = reader.topics()
+    project = project_topics(reader)
     if options.topics:
         missing = [t for t in options.topics if t not in recorded]
         if missing:
@@ -82,7 +89,7 @@ def select(reader: BagReader, options: PlayOptions,
                            f'{", ".join(recorded) or "no topics"})')
         chosen = {t: recorded[t].type for t in options.topics}
     else:
-        if not any(is_project_topic(t) for t in recorded):
+        if not any(t in project for t in recorded):
             raise BagError(f'{reader.bag_dir or reader.mcap_path}: no topic of this project '
                            f'(it has {", ".join(recorded) or "no topics"}); name the topics '
                            'to play with --topics')
@@ -122,10 +129,11 @@ def _recorded_qos(metadata: dict[str, str]) -> Any:
                       durability=durability)
 
 
-def qos_for(topic: str, channel_metadata: dict[str, str]) -> Any:
-    """Project topics: the project's profile; others: what was offered when recorded."""
-    leaf = topics.leaf(topic)
-    return qos.TOPIC_QOS[leaf] if leaf in qos.TOPIC_QOS else _recorded_qos(channel_metadata)
+def qos_for(topic: str, channel_metadata: dict[str, str], part: str | None = None) -> Any:
+    """Project topics (``part``: the project's name of what the topic plays, by default
+    its leaf): the project's profile; others: what was offered when recorded."""
+    part = part or topics.leaf(topic)
+    return qos.TOPIC_QOS[part] if part in qos.TOPIC_QOS else _recorded_qos(channel_metadata)
 
 
 class _Stop:
@@ -166,9 +174,11 @@ def play(bag: str | Path, options: PlayOptions,
     try:
         chosen = select(reader, options, log)
         channel_meta = reader.channel_metadata()
+        parts = project_topics(reader)
+        profiles = {t: qos_for(t, channel_meta.get(t, {}), parts.get(t)) for t in chosen}
         counts = reader.topics()
         total = sum(counts[t].count for t in chosen)
-        report = _play(reader, chosen, channel_meta, total, options, progress, log)
+        report = _play(reader, chosen, profiles, total, options, progress, log)
         report.damaged = list(reader.damaged.values())
         for chunk in report.damaged:
             log(f'skipped a damaged {chunk.describe(reader.start_time_ns)}')
@@ -177,7 +187,7 @@ def play(bag: str | Path, options: PlayOptions,
         reader.close()
 
 
-def _play(reader: BagReader, chosen: dict[str, str], channel_meta: dict[str, dict[str, str]],
+def _play(reader: BagReader, chosen: dict[str, str], profiles: dict[str, Any],
           total: int, options: PlayOptions, progress: Callable[[int, int], None] | None,
           log: Callable[[str], None]) -> PlayReport:
     import rclpy
@@ -195,8 +205,7 @@ def _play(reader: BagReader, chosen: dict[str, str], channel_meta: dict[str, dic
     try:
         node = rclpy.create_node('auv_bag_player', context=context,
                                  start_parameter_services=False)
-        pubs = {t: node.create_publisher(message_class(ty), t,
-                                         qos_for(t, channel_meta.get(t, {})))
+        pubs = {t: node.create_publisher(message_class(ty), t, profiles[t])
                 for t, ty in chosen.items()}
         clock_pub = None
         if options.clock == 'log-time':
@@ -294,6 +303,6 @@ def describe(report: PlayReport) -> str:
     return '\n'.join([head] + [f'  {t:<{width}}  {c:>9}' for t, c in report.published.items()])
 
 
-__all__ = ['CLOCK_CHOICES', 'PlayOptions', 'PlayReport', 'describe', 'play', 'qos_for',
-           'select']
+__all__ = ['CLOCK_CHOICES', 'PlayOptions', 'PlayReport', 'describe', 'play',
+           'project_topics', 'qos_for', 'select']
 

@@ -27,11 +27,11 @@ def held_command_log(bag: Path, names: list[str], theta_true: list[float],
                      law_frame: str) -> RunLog:
     """RunLog of ``bag`` pairing each odometry sample with the command in force."""
     with BagReader(Path(bag)) as reader:
-        chosen = select_run_topics(reader.topics(), BagReport())
+        metadata = reader.metadata()
+        chosen = select_run_topics(reader.topics(), BagReport(), metadata)
         missing = [leaf for leaf in RUN_TOPICS if leaf not in chosen]
         if missing:
             raise BagError(f'{bag}: no {", ".join(missing)} topic')
-        metadata = reader.metadata()
         messages = reader.messages_by_topic(list(chosen.values()))
     odom = bulk.odometry_states(messages[chosen[topics.ODOM]].data)
     cmd = bulk.wrench_commands(messages[chosen[topics.CMD_WRENCH]].data)

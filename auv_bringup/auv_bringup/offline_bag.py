@@ -14,6 +14,7 @@ from pathlib import Path
 import numpy as np
 
 from auv_bag import BagWriter, qos_profile_map
+from auv_bag.roles import CONTROLLER_KEY, ROLES, ROLES_RECORD
 from auv_common.core.frames import ARRAY_MATH, BODY_FRAME, WORLD_FRAME, rotate_to_body
 from auv_common.core.metrics import RunLog
 from auv_common.core.reference import ReferenceSample
@@ -49,6 +50,10 @@ def write_offline_bag(config: SimConfig, log: RunLog, bag_dir: Path,
         clock = w.add_topic(topics.CLOCK, topics.TYPES[topics.CLOCK], profile)
         for name, record in run_metadata(config, config.node_parameters()).items():
             w.add_run_metadata(name, record)
+        # which topic plays which part, as the recorder writes it from the graph
+        w.add_run_metadata(ROLES_RECORD, {
+            CONTROLLER_KEY: topics.resolve('controller', namespace),
+            **{role: topics.resolve(spec.default, namespace) for role, spec in ROLES.items()}})
         for k, t in enumerate(log.t_ns.tolist()):
             if k % step == 0:
                 w.write(cid[topics.REFERENCE], reference_bytes(

@@ -20,6 +20,7 @@ from auv_adaptive_control.controller_config import CONTROLLER_PARAMETERS, Contro
 from auv_adaptive_control.controller_core import ControllerCore
 from auv_bag import bulk
 from auv_bag.reader import BagError, BagReader, TopicInfo
+from auv_bag.roles import ROLES, recorded_roles
 from auv_common.core.metrics import AXES
 from auv_common.core.reference import ReferenceSample
 from auv_common.ros import topics
@@ -96,15 +97,20 @@ def build_config(recorded: Mapping[str, Any], overrides: Mapping[str, Any]
     return CONTROLLER_PARAMETERS.build(values), values, ignored
 
 
-def select_topics(recorded: Mapping[str, TopicInfo], namespace: str | None) -> dict[str, str]:
-    """Leaf (odom, reference, cmd_wrench) -> recorded topic of the project's type;
-    BagError if missing or ambiguous (a topic of another type is not a candidate)."""
+def select_topics(recorded: Mapping[str, TopicInfo], namespace: str | None,
+                  metadata: Mapping[str, Mapping[str, str]] | None = None) -> dict[str, str]:
+    """Leaf (odom, reference, cmd_wrench) -> recorded topic of the project's type: the
+    topic the bag names for that role (remapped or not), else by name; BagError if
+    missing or ambiguous (a topic of another type is not a candidate)."""
+    roles = {ROLES[role].default: topic for role, topic in recorded_roles(metadata or {}).items()}
     out: dict[str, str] = {}
     available = list(recorded)
     for leaf in INPUTS:
         if namespace is not None:
             wanted = topics.resolve(leaf, namespace)
             found = [t for t in available if t == wanted]
+        elif leaf in roles:
+            found = [t for t in available if t == roles[leaf]]
         else:
             found = [t for t in available if topics.leaf(t) == leaf]
         found = [t for t in found if recorded[t].type == topics.TYPES[leaf]]
@@ -145,8 +151,9 @@ def rerun_controller(bag: str | Path, overrides: Mapping[str, Any], *,
     Raises BagError for an unreadable or foreign bag, ValueError for invalid parameters.
     """
     with BagReader(Path(bag)) as reader:
-        names = select_topics(reader.topics(), namespace)
-        recorded = recorded_parameters(reader.metadata())
+        metadata = reader.metadata()
+        names = select_topics(reader.topics(), namespace, metadata)
+        recorded = recorded_parameters(metadata)
         config, values, ignored = build_config(recorded or {}, overrides)
         odom, windows, cmd = _read(reader, names, progress)
     if not len(odom.stamp_ns):
