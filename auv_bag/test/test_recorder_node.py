@@ -1,8 +1,10 @@
 """The recorder as a real process over DDS: no start gate, late and restarted publishers,
-QoS matching, loss accounting, metadata, SIGINT/SIGTERM, SIGKILL + repair.
+QoS matching, loss accounting (what a late recorder missed, lifecycle events included),
+metadata, its status on /diagnostics, a file size limit reached mid-run, the
+controller's remapped topics and their roles, SIGINT/SIGTERM, SIGKILL + repair.
 
-Each test has its own ROS_DOMAIN_ID (51..59, this module's range) and localhost-only
-discovery; every recorder process is ended by pid in a finally block.
+Each test has its own ROS_DOMAIN_ID and localhost-only discovery; every recorder
+process is ended by pid in a finally block.
 """
 from __future__ import annotations
 
@@ -22,7 +24,7 @@ import pytest
 import rclpy
 import yaml
 from builtin_interfaces.msg import Time
-from diagnostic_msgs.msg import DiagnosticArray
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import PoseStamped, Transform, WrenchStamped
 from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
@@ -40,6 +42,7 @@ from trajectory_msgs.msg import MultiDOFJointTrajectory, MultiDOFJointTrajectory
 from auv_bag import BagError, BagReader, __version__, decode, qos_profile_map, repair, type_hash
 from auv_bag.cli import main as cli_main
 from auv_common.ros import qos, topics
+from auv_common.testing import SpunNode, checked_domain
 
 pytestmark = pytest.mark.dds      # every test here starts a recorder process
 
@@ -126,10 +129,17 @@ def run_metadata_param(meta: dict[str, dict[str, str]]) -> str:
     return "run_metadata:='" + json.dumps(meta).replace("'", "''") + "'"
 
 
+# runs the command after it with a file size limit (ulimit -f) of argv[1] bytes
+WITH_FILE_SIZE_LIMIT = ('import os, resource, sys; n = int(sys.argv[1]); '
+                        'resource.setrlimit(resource.RLIMIT_FSIZE, (n, n)); '
+                        'os.execv(sys.argv[2], sys.argv[2:])')
+
+
 class Recorder:
     """The recorder subprocess; its output goes to a file (no pipe to fill up)."""
 
-    def __init__(self, bag_dir: Path, domain: int, log: Path, *params: str) -> None:
+    def __init__(self, bag_dir: Path, domain: int, log: Path, *params: str,
+                 file_size_limit: int | None = None) -> None:
         env = dict(os.environ)
         env.update(ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST',
                    PYTHONUNBUFFERED='1',
@@ -140,6 +150,8 @@ class Recorder:
                '-p', f'bag_dir:={bag_dir}', '-r', f'__ns:={NS}']
         for p in params:
             cmd += ['-p', p]
+        if file_size_limit is not None:
+            cmd = [sys.executable, '-c', WITH_FILE_SIZE_LIMIT, str(file_size_limit), *cmd]
         self.log = log
         self._log_file = log.open('wb')
         self.proc = subprocess.Popen(cmd, env=env, stdout=self._log_file,
@@ -209,12 +221,15 @@ def session(tmp_path: Path, localhost: None) -> Iterator[Callable[..., tuple[Rec
     """Starts a recorder and a peer on a domain; always ends both."""
     started: list[Any] = []
 
-    def start(domain: int, *params: str, bag: str = 'run') -> tuple[Recorder, Peer]:
-        assert 51 <= domain <= 59
-        rec = Recorder(tmp_path / bag, domain, tmp_path / f'{bag}.log', *params)
+    def start(domain: int, *params: str, bag: str = 'run', peer: Peer | None = None,
+              file_size_limit: int | None = None) -> tuple[Recorder, Peer]:
+        """A recorder, and a peer (``peer``: one started before it)."""
+        if peer is None:
+            peer = Peer(checked_domain(domain))
+            started.append(peer)
+        rec = Recorder(tmp_path / bag, domain, tmp_path / f'{bag}.log', *params,
+                       file_size_limit=file_size_limit)
         started.append(rec)
-        peer = Peer(domain)
-        started.append(peer)
         return rec, peer
 
     try:
@@ -572,3 +587,139 @@ def test_parameter_services_answer_while_recording(
     rec.signal(signal.SIGINT)
     assert rec.wait() == 0, rec.output()[-3000:]
     check_complete_bag(tmp_path / 'run', range(N))
+
+
+# --- what a late recorder missed --------------------------------------------------------
+def test_a_late_recorder_counts_what_was_sent_before_it_matched(
+        session: Callable[..., tuple[Recorder, Peer]], tmp_path: Path, domain_id: int) -> None:
+    """A volatile publisher and a lifecycle node's transition events, sent before the
+    recorder matched them, are counted lost from the first sample's sequence number."""
+    from rclpy.lifecycle import LifecycleNode
+    peer = Peer(domain_id)
+    worker = LifecycleNode('worker', namespace=NS, context=peer.context)
+    try:
+        late = peer.node.create_publisher(String, 'late', 10)
+        for i in range(30):
+            late.publish(String(data=f'before {i}'))        # nobody listens yet
+        worker.trigger_configure()                           # two transition events
+        rec, _ = session(domain_id, peer=peer)
+        events = f'{NS}/worker/transition_event'
+        wait_until(lambda: peer.node.count_subscribers(f'{NS}/late') >= 1 and
+                   peer.node.count_subscribers(events) >= 1 and
+                   late.get_subscription_count() >= 1, 30,
+                   'the recorder subscribing the late topics', rec)
+        for i in range(20):
+            late.publish(String(data=f'after {i}'))
+        worker.trigger_activate()                            # two more
+        assert late.wait_for_all_acked(RclDuration(seconds=10))
+        wait_until(lambda: 'never reached the recorder' in rec.output(), 30,
+                   'the recorder saying what it missed', rec)
+        rec.signal(signal.SIGINT)
+        assert rec.wait() == 0, rec.output()[-3000:]
+    finally:
+        worker.destroy_node()
+        peer.close()
+    counts = recording_counts(tmp_path / 'run')
+    assert counts[f'{NS}/late']['received'] == 20
+    assert counts[f'{NS}/late']['lost_before_match'] == 30 == counts[f'{NS}/late']['lost']
+    assert counts[events]['received'] == 2
+    assert counts[events]['lost_before_match'] == 2 == counts[events]['lost']
+    with BagReader(tmp_path / 'run') as r:
+        assert [decode(m.type_name, m.data).data for m in r.messages([f'{NS}/late'])] == [
+            f'after {i}' for i in range(20)]
+    assert cli_main(['info', str(tmp_path / 'run')]) == 0
+
+
+# --- a file that cannot grow ------------------------------------------------------------
+LIMIT = 2 * 2**20
+
+
+def test_a_file_size_limit_stops_the_recorder_with_an_error_on_diagnostics(
+        session: Callable[..., tuple[Recorder, Peer]], tmp_path: Path, domain_id: int,
+        capsys: pytest.CaptureFixture[str]) -> None:
+    """ulimit -f reached mid-run: ERROR with the reason on /diagnostics before the
+    recorder exits 1; the bag is complete and readable and says what was not written,
+    and over which span of log time."""
+    from std_msgs.msg import UInt8MultiArray
+    watcher = SpunNode('watcher', domain_id)
+    statuses = watcher.capture(DiagnosticArray, topics.DIAGNOSTICS, 10)
+    watcher.start()
+    try:
+        rec, peer = session(domain_id, 'topics:=[payload]', file_size_limit=LIMIT)
+        payload = peer.node.create_publisher(UInt8MultiArray, 'payload', 100)
+        wait_until(lambda: payload.get_subscription_count() >= 1, 30, 'the recorder', rec)
+
+        def recorder_statuses() -> list[Any]:
+            return [st for d in statuses.messages for st in d.status
+                    if st.name == f'{NS}/recorder: recording']
+        wait_until(lambda: recorder_statuses(), 30, 'an OK status', rec)
+        assert recorder_statuses()[0].level == DiagnosticStatus.OK
+        sent = 0
+        data = os.urandom(8000)                               # does not compress
+        while rec.proc.poll() is None and sent < 2000:
+            payload.publish(UInt8MultiArray(data=data[sent % 7:] + data[:sent % 7]))
+            sent += 1
+            time.sleep(0.002)
+        assert rec.wait() == 1, rec.output()[-3000:]
+        errors = [st for st in recorder_statuses() if st.level == DiagnosticStatus.ERROR]
+    finally:
+        watcher.close()
+    assert errors, [st.message for st in recorder_statuses()]
+    values = {kv.key: kv.value for kv in errors[0].values}
+    assert 'file size limit' in errors[0].message and 'file size limit' in values['reason']
+    assert 'queue full' not in rec.output()
+    bag = tmp_path / 'run'
+    assert (bag / 'run_0.mcap').stat().st_size <= LIMIT
+    with BagReader(bag) as r:
+        assert r.verify() == []                  # complete, every chunk reads
+        recorded = r.topics()[f'{NS}/payload'].count
+        meta = r.metadata()
+    counts = {t: json.loads(v) for t, v in meta['auv_recording'].items()}[f'{NS}/payload']
+    assert counts['written'] == recorded > 0
+    assert counts['lost_write'] == counts['received'] - recorded > 0
+    failure = meta['auv_recording_failure']
+    assert 'file size limit' in failure['reason'] and float(failure['lost_span_s']) > 0
+    info = yaml.safe_load((bag / 'metadata.yaml').read_text())['rosbag2_bagfile_information']
+    assert json.loads(info['custom_data']['auv_recording'])[f'{NS}/payload'] == \
+        meta['auv_recording'][f'{NS}/payload']
+    assert cli_main(['info', str(bag)]) == 0
+    assert 'writing stopped: stopped writing run_0.mcap: the file size limit' in \
+        capsys.readouterr().out
+
+
+# --- the controller's topics, remapped ------------------------------------------------------
+def test_the_controllers_remapped_topics_are_recorded_with_their_roles(
+        session: Callable[..., tuple[Recorder, Peer]], tmp_path: Path, domain_id: int) -> None:
+    """A controller whose odometry and command are remapped outside the namespace (a
+    MAVROS-style driver): the recorder asks the graph, records them, names their roles."""
+    rec, peer = session(domain_id)
+    controller = rclpy.create_node('controller', namespace=NS, context=peer.context)
+    driver = rclpy.create_node('driver', context=peer.context)
+    try:
+        controller.create_subscription(Odometry, '/mavros/local_position/odom',
+                                       lambda _m: None, 10)
+        controller.create_subscription(MultiDOFJointTrajectory, 'reference', lambda _m: None,
+                                       10)
+        command = controller.create_publisher(WrenchStamped, '/bluerov/wrench', 10)
+        controller.create_publisher(Float64MultiArray, 'alpha_hat', 10)
+        odom = driver.create_publisher(Odometry, '/mavros/local_position/odom', 10)
+        wait_until(lambda: odom.get_subscription_count() >= 2 and
+                   command.get_subscription_count() >= 1, 30,
+                   'the recorder subscribing the remapped topics', rec)
+        for i in range(10):
+            odom.publish(make_message(topics.ODOM, i))
+            command.publish(make_message(topics.CMD_WRENCH, i))
+        for pub in (odom, command):
+            assert pub.wait_for_all_acked(RclDuration(seconds=10))
+        rec.signal(signal.SIGINT)
+        assert rec.wait() == 0, rec.output()[-3000:]
+    finally:
+        controller.destroy_node()
+        driver.destroy_node()
+    with BagReader(tmp_path / 'run') as r:
+        recorded = {t: i.count for t, i in r.topics().items()}
+        roles = r.metadata()['auv_topic_roles']
+    assert recorded['/mavros/local_position/odom'] == 10 == recorded['/bluerov/wrench']
+    assert roles == {'controller': f'{NS}/controller', 'odometry': '/mavros/local_position/odom',
+                     'reference': f'{NS}/reference', 'command': '/bluerov/wrench',
+                     'estimate': f'{NS}/alpha_hat'}
