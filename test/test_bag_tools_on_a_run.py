@@ -58,10 +58,14 @@ def test_analyze_equals_the_offline_summary(lockstep: tuple[Any, Path],
     out = tmp_path / 'summary.json'
     assert cli_main(['analyze', str(bag), '--summary', str(out), '--quiet']) == 0
     printed = capsys.readouterr().out
-    assert 'settle 0.1 m' in printed and 'pip install' in printed   # no --plots: the hint
+    assert 'settle time (s)' in printed and 'pip install' in printed   # no --plots: the hint
+    assert 'x (mm)' in printed and 'X (N)' in printed and 'ACTIVE' in printed
     summary = json.loads(out.read_text())
     assert summary.pop('config') == {**json.loads(json.dumps(cfg.as_dict())), 'transport': 'dds'}
     assert summary.pop('run') == {'bag': str(bag)}
+    # the controller commanded throughout: one ACTIVE segment, every sample measured
+    segments = summary.pop('segments')
+    assert [s['state'] for s in segments] == ['ACTIVE'] and segments[0]['start_s'] <= 0.5
     report = summary.pop('bag')          # what the analysis used and left out: nothing
     assert report['skipped']['malformed'] == {} and report['unknown'] == []
     assert not any(report['unmatched'].values())
@@ -70,8 +74,30 @@ def test_analyze_equals_the_offline_summary(lockstep: tuple[Any, Path],
 
     assert cli_main(['analyze', str(bag), '--json', '--quiet']) == 0
     as_json = json.loads(capsys.readouterr().out)
-    as_json.pop('config'), as_json.pop('run'), as_json.pop('bag')
+    as_json.pop('config'), as_json.pop('run'), as_json.pop('bag'), as_json.pop('segments')
     assert max_abs_difference(as_json, offline_summary) == 0.0
+
+
+@pytest.mark.dds
+def test_info_gives_the_simulated_duration_and_rates_in_sim_time(
+        lockstep: tuple[Any, Path], capsys: pytest.CaptureFixture[str]) -> None:
+    """The recorder ran with use_sim_time: a 5 s run lasts 5 s in its bag, however long
+    it took on the wall clock, and odometry comes at the plant's 100 Hz of sim time."""
+    cfg, bag = lockstep
+    assert cli_main(['info', str(bag), '--quiet']) == 0
+    out = capsys.readouterr().out
+    duration = next(line for line in out.splitlines() if line.startswith('Duration:'))
+    assert float(duration.split()[1]) == pytest.approx(cfg.duration, abs=0.05), duration
+    assert 'sim time' in duration
+    odom = next(line for line in out.splitlines() if line.strip().startswith('/auv/odom'))
+    assert float(odom.split()[-1]) == pytest.approx(1.0 / cfg.dt, rel=0.02), odom
+    assert 'Recording: nothing lost' in out
+    assert 'Roles:     the topics of /auv/controller\n  odometry   /auv/odom\n' \
+        '  reference  /auv/reference\n  command    /auv/cmd_wrench\n' \
+        '  estimate   /auv/alpha_hat\n' in out
+    params = out[out.index('Parameters:'):]
+    assert params.count('/auv/controller (') == 1       # each node once, one per line
+    assert max(len(line) for line in params.splitlines()) < 200
 
 
 @pytest.mark.dds

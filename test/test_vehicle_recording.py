@@ -1,14 +1,19 @@
-"""Recording beside a vehicle: no simulation, no /clock, a stalled recorder, an e-stop.
+"""Recording beside a vehicle: no simulation, no /clock, a driver's own topic names, a
+stalled recorder, an e-stop.
 
 Trajectory and controller run as processes on the wall clock (``use_sim_time:=false``);
 test/vehicle_emulator.py, a driver written as a third party would write it, publishes
-odometry at 50 Hz with depth-10 reliable QoS; the recorder is started as ``ros2 run``
-starts it (the installed executable with ``--ros-args``, namespace /auv). Midway the
-recorder is stopped with SIGSTOP for 1 s, then an e-stop is pressed from a default-QoS
-publisher. An observer subscribed alongside sees what was sent. The bag must hold every
-command, every odometry sample outside the stall (what was lost in it is counted), the
-e-stop, /diagnostics and the nodes' parameters; analysis and two independent readers
-open it. ROS_DOMAIN_ID 35; every process is ended by its pid.
+odometry at 50 Hz with depth-10 reliable QoS on its own topics (namespace
+/mavros/local_position: odometry and commands outside the controller's namespace, the
+controller remapped to them as a launch file remaps it); the recorder is started as
+``ros2 run`` starts it (the installed executable with ``--ros-args``, namespace /auv,
+told nothing of the remapping). Midway the recorder is stopped with SIGSTOP for 1 s,
+then an e-stop is pressed from a default-QoS publisher. An observer subscribed alongside
+sees what was sent. The bag must hold every command, every odometry sample outside the
+stall (what was lost in it is counted), the remapped topics and their roles, the e-stop,
+/diagnostics and the nodes' parameters; analysis measures the ACTIVE time only and
+lists the e-stop; two independent readers open it. ROS_DOMAIN_ID 35; every process is
+ended by its pid.
 """
 from __future__ import annotations
 
@@ -48,6 +53,10 @@ SOURCES = [REPO / 'auv_common', REPO / 'auv_adaptive_control', REPO / 'auv_sim_p
            REPO / 'auv_trajectory']
 RECORDER = Path(sys.prefix) / 'lib' / 'auv_bag' / 'recorder_node'
 STALL_S = 1.0
+DRIVER_NS = '/mavros/local_position'            # the driver's topics: not the controller's
+ODOM = f'{DRIVER_NS}/odom'
+CMD = f'{DRIVER_NS}/cmd_wrench'
+REMAP = ('-r', f'odom:={ODOM}', '-r', f'cmd_wrench:={CMD}')
 # odometry received by the observer this close to the stall may be lost with it
 STALL_MARGIN_S = 0.2
 
@@ -62,9 +71,8 @@ class Observer(SpunNode):
         self._lock = threading.Lock()
         self.commands: list[bytes] = []
         self.odometry: list[tuple[float, bytes]] = []
-        self.node.create_subscription(WrenchStamped, 'cmd_wrench', self._on_cmd, deep,
-                                      raw=True)
-        self.node.create_subscription(Odometry, 'odom', self._on_odom, deep, raw=True)
+        self.node.create_subscription(WrenchStamped, CMD, self._on_cmd, deep, raw=True)
+        self.node.create_subscription(Odometry, ODOM, self._on_odom, deep, raw=True)
         self.references = 0
         self.node.create_subscription(MultiDOFJointTrajectory, 'reference',
                                       self._on_reference, deep, raw=True)
@@ -153,13 +161,14 @@ def vehicle_run(tmp_path: Path) -> Iterator[dict]:
         wall = ('-p', 'use_sim_time:=false')
         procs['trajectory'] = start_node('trajectory', params_file, node_env, logs, 'auv', wall)
         procs['controller'] = start_node('controller', params_file, node_env, logs, 'auv',
-                                         (*wall, '-p', 'autostart:=true'))
+                                         (*wall, '-p', 'autostart:=true', *REMAP))
         # the vehicle once the reference has flowed for a second (4 windows), so the
         # recorder has it too: every odometry sample has a reference to track
         wait_until(lambda: observer.references >= 4, 60, 'the trajectory publishing', procs)
         procs['vehicle'] = Process('vehicle', [
             sys.executable, str(REPO / 'test' / 'vehicle_emulator.py'), '--domain-id',
-            str(DOMAIN), '--rate', '50', '--reliability', 'reliable', '--depth', '10'],
+            str(DOMAIN), '--namespace', DRIVER_NS, '--rate', '50', '--reliability',
+            'reliable', '--depth', '10'],
             env, logs)
         yield {'procs': procs, 'observer': observer, 'bag': bag, 'params': params}
     finally:
@@ -210,12 +219,13 @@ def test_vehicle_run_stalled_recorder_and_estop_are_all_in_the_bag(vehicle_run: 
     # every command the controller published, in order (the recorder, started first, may
     # have matched the controller a moment before the observer did)
     assert len(commands) >= 250
-    assert got['/auv/cmd_wrench'][-len(commands):] == commands
+    assert '/auv/odom' not in got and '/auv/cmd_wrench' not in got
+    assert got[CMD][-len(commands):] == commands
     # every odometry sample outside the stall, from the first one both got (the driver's
     # publisher is volatile: what it sent before discovery matched it with the recorder
     # or the observer, one a moment after the other, was never meant for that reader);
     # what is missing was lost in the stall, and said
-    recorded = set(got['/auv/odom'])
+    recorded = set(got[ODOM])
     first = next(i for i, (_t, data) in enumerate(odometry) if data in recorded)
     assert odometry[first][0] < t_stop - 1.0
     missing = [t for t, data in odometry[first:] if data not in recorded]
@@ -224,11 +234,15 @@ def test_vehicle_run_stalled_recorder_and_estop_are_all_in_the_bag(vehicle_run: 
     with BagReader(bag) as r:
         meta = r.metadata()
     loss = {t: json.loads(v) for t, v in meta['auv_recording'].items()}
-    assert loss['/auv/cmd_wrench']['lost'] == 0
-    assert loss['/auv/odom']['lost'] >= len(missing)
-    assert loss['/auv/odom']['written'] == len(got['/auv/odom'])
+    assert loss[CMD]['lost'] == 0
+    assert loss[ODOM]['lost'] >= len(missing)
+    assert loss[ODOM]['written'] == len(got[ODOM])
     if missing:
-        assert 'lost /auv/odom' in recorder.log_path.read_text()
+        assert f'lost {ODOM}' in recorder.log_path.read_text()
+    # which recorded topic is what, found by the recorder in the graph
+    assert meta['auv_topic_roles'] == {'controller': '/auv/controller', 'odometry': ODOM,
+                                       'reference': '/auv/reference', 'command': CMD,
+                                       'estimate': '/auv/alpha_hat'}
     # the e-stop, and the controller saying so
     assert [decode('std_msgs/msg/Bool', m).data for m in got['/auv/estop']] == [True]
     diagnostics = [decode('diagnostic_msgs/msg/DiagnosticArray', m)
@@ -250,4 +264,14 @@ def test_vehicle_run_stalled_recorder_and_estop_are_all_in_the_bag(vehicle_run: 
     assert counts_mcap(bag / f'{bag.name}_0.mcap') == own
     assert counts_rosbags(bag) == own
     assert bag_cli(['info', str(bag)]) == 0
-    assert bag_cli(['analyze', str(bag), '--summary', str(bag.parent / 'summary.json')]) == 0
+    summary_path = bag.parent / 'summary.json'
+    assert bag_cli(['analyze', str(bag), '--summary', str(summary_path)]) == 0
+    # measured over ACTIVE time: the e-stop is a segment of its own, after every sample
+    summary = json.loads(summary_path.read_text())
+    assert summary['bag']['topics'] == {'odom': ODOM, 'reference': '/auv/reference',
+                                        'cmd_wrench': CMD, 'alpha_hat': '/auv/alpha_hat'}
+    states = [s['state'] for s in summary['segments']]
+    assert 'ACTIVE' in states and states[-1] == 'ESTOP', summary['segments']
+    estop = summary['segments'][-1]
+    assert 'e-stop' in estop['reason'] or 'estop' in estop['reason'], estop
+    assert summary['samples'] >= 250 and summary['duration_s'] <= estop['start_s']

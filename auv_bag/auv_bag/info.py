@@ -101,16 +101,17 @@ def _roles(meta: Mapping[str, Mapping[str, str]]) -> list[str]:
     record = meta.get(ROLES_RECORD)
     if not record:
         return ['Roles:     not recorded (the tools take the default topic names)']
-    found = ', '.join(f'{role} {record[role]}' for role in ROLES if record.get(role))
-    return [f'Roles:     {found} (topics of {record.get(CONTROLLER_KEY, "the controller")})']
+    width = max(len(role) for role in ROLES)
+    return [f'Roles:     the topics of {record.get(CONTROLLER_KEY, "the controller")}',
+            *(f'  {role:<{width}}  {record[role]}' for role in ROLES if record.get(role))]
 
 
 def _recording(meta: Mapping[str, Mapping[str, str]]) -> list[str]:
     record = meta.get(RECORDING_RECORD)
     lines = []
     if record is None:
-        lines.append('Recording: no loss record (not closed by the recorder, or not '
-                     'written by it)')
+        if 'host' in meta.get(RUN_RECORD, {}):      # the recorder's bag, never closed by it
+            lines.append('Recording: no loss record (the recorder did not close this bag)')
     else:
         lossy = {}
         for topic, text in record.items():

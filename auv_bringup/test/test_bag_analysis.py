@@ -5,6 +5,7 @@ cut by a kill and repaired. No DDS: the bags are written with BagWriter."""
 from __future__ import annotations
 
 import json
+import re
 from pathlib import Path
 from typing import Any
 
@@ -19,11 +20,12 @@ from auv_adaptive_control.controller_core import ControllerCore
 from auv_adaptive_control.laws import law_names
 from auv_bag import BagReader, BagWriter, qos_profile_map
 from auv_bag.cli import main as bag_main
+from auv_bag.roles import ROLES, ROLES_RECORD
 from auv_bringup.offline import run_offline
 from auv_bringup.offline_bag import WINDOW_POINTS, write_offline_bag
 from auv_bringup.scenario import SimConfig
 from auv_common.core.frames import ARRAY_MATH, WORLD_FRAME, rotate_to_body
-from auv_common.core.metrics import max_abs_difference, summarize
+from auv_common.core.metrics import RunLog, max_abs_difference, summarize
 from auv_common.core.reference import ReferenceSample
 from auv_common.ros import messages, qos, topics
 
@@ -66,19 +68,36 @@ def test_analysis_of_every_law_equals_its_offline_summary(
     assert analysed['bag']['unknown'] == [] and not any(analysed['bag']['unmatched'].values())
 
 
-def _vehicle_bag(bag: Path, config: SimConfig, log: Any, *, extras: bool) -> None:
+def _vehicle_bag(bag: Path, config: SimConfig, log: Any, *, extras: bool,
+                 names: dict[str, str] | None = None,
+                 states: list[tuple[float, str]] | None = None) -> None:
     """The run as a vehicle would record it: odometry from another driver (REP-103
     odom/base_link frames, covariances filled, serialised by rclpy), wall-clock stamps,
     no /clock, the controller's parameters as the only metadata. ``extras``: one
     malformed odometry message, a topic named like a run topic but of another type, and
-    a foreign topic."""
+    a foreign topic. ``names``: leaf -> the topic it was remapped to, and the roles
+    record the recorder writes for them; ``states``: (time s, state) of controller
+    statuses on /diagnostics."""
     profile = [qos_profile_map(qos.LOOP)]
+    names = names or {}
     nu = np.stack(rotate_to_body(log.eta[:, 3], log.eta_dot.T, ARRAY_MATH), axis=1)
     samples = [ReferenceSample(*v) for v in zip(log.eta_d, log.eta_d_dot, log.eta_d_ddot)]
     label = ','.join(log.names)
     with BagWriter(bag) as w:
-        ids = {leaf: w.add_topic(topics.resolve(leaf), topics.TYPES[leaf], profile)
+        ids = {leaf: w.add_topic(names.get(leaf, topics.resolve(leaf)), topics.TYPES[leaf],
+                                 profile)
                for leaf in (topics.ODOM, topics.CMD_WRENCH, topics.ALPHA_HAT, topics.REFERENCE)}
+        if names:
+            w.add_run_metadata(ROLES_RECORD, {
+                'controller': '/auv/controller',
+                **{role: names.get(spec.default, topics.resolve(spec.default))
+                   for role, spec in ROLES.items()}})
+        if states:
+            status_id = w.add_topic('/diagnostics', 'diagnostic_msgs/msg/DiagnosticArray',
+                                    profile)
+            for t_s, state in states:
+                t = WALL_T0_NS + round(t_s * 1e9)
+                w.write(status_id, _status(t, state), t, t)
         if extras:
             other = w.add_topic('/sonar/cmd_wrench', 'std_msgs/msg/String', profile)
             chatter = w.add_topic('/chatter', 'std_msgs/msg/String', profile)
@@ -107,6 +126,49 @@ def _vehicle_bag(bag: Path, config: SimConfig, log: Any, *, extras: bool) -> Non
             w.write(ids[topics.CMD_WRENCH], serialize_message(cmd), t + 900_000, t + 800_000)
             w.write(ids[topics.ALPHA_HAT], messages.alpha_hat_bytes(label, log.theta_hat[k]),
                     t + 950_000, t + 850_000)
+
+
+def _status(t_ns: int, state: str) -> bytes:
+    from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+    msg = DiagnosticArray(status=[DiagnosticStatus(
+        name='/auv/controller: adaptive control', level=DiagnosticStatus.OK,
+        values=[KeyValue(key='state', value=state),
+                KeyValue(key='reason', value=f'{state.lower()} for the test')])])
+    msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(t_ns, 1_000_000_000)
+    return serialize_message(msg)
+
+
+def test_a_vehicle_bag_with_remapped_topics_is_measured_over_active_time_only(
+        offline_runs: dict, tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """A driver's own topic names, found through the roles the bag names; an e-stop from
+    1 s and the controller inactive until 2 s: those samples are not in the numbers, and
+    the segments are listed in the JSON and the table."""
+    config, log = offline_runs['paper']
+    names = {topics.ODOM: '/mavros/local_position/odom', topics.CMD_WRENCH: '/bluerov/wrench'}
+    states = [(t / 4, 'ACTIVE') for t in range(4)] + [(t / 4, 'ESTOP') for t in range(4, 8)] \
+        + [(2.0, 'INACTIVE')] + [(t / 4, 'ACTIVE') for t in range(9, 13)]
+    _vehicle_bag(tmp_path / 'bag', config, log, extras=False, names=names, states=states)
+    analysed = _analyze(tmp_path / 'bag', capsys)
+    report = analysed['bag']
+    assert report['roles_recorded'] and report['topics'][topics.ODOM] == names[topics.ODOM]
+    assert report['topics'][topics.CMD_WRENCH] == names[topics.CMD_WRENCH]
+    t = log.t_ns / 1e9
+    keep = (t < 1.0 - 1e-9) | (t > 2.0 + 1e-9)     # the e-stop's and the inactive statuses
+    assert report['skipped']['not_active'] == int(np.count_nonzero(~keep)) == 101
+    subset = RunLog(**{f: (getattr(log, f)[keep] if isinstance(getattr(log, f), np.ndarray)
+                           else getattr(log, f)) for f in RunLog.__dataclass_fields__})
+    assert max_abs_difference({k: v for k, v in _comparable(analysed).items()
+                               if k != 'alpha_true'},
+                              {k: v for k, v in _comparable(summarize(subset)).items()
+                               if k not in ('alpha_true', 'run')}) <= 1e-9
+    assert [(s['state'], s['start_s'], s['end_s']) for s in analysed['segments']] == [
+        ('ACTIVE', 0.0, 1.0), ('ESTOP', 1.0, 2.0), ('INACTIVE', 2.0, 2.25),
+        ('ACTIVE', 2.25, 3.0)]
+    assert analysed['segments'][1]['reason'] == 'estop for the test'
+    assert bag_main(['analyze', str(tmp_path / 'bag'), '--quiet']) == 0
+    table = capsys.readouterr().out
+    assert 'of ACTIVE time' in table and 'left out 101 samples outside ACTIVE time' in table
+    assert re.search(r'\n  ESTOP +1\.000 +2\.000  estop for the test\n', table), table
 
 
 @pytest.mark.parametrize('law', ['paper', 'slotine-li'])
