@@ -10,9 +10,11 @@ next state; the last segment ends at the last status.
 Statuses come every second and soon after a change, so a change happened somewhere
 between the last status of one state and the first of the next. The law's samples (an
 odometry stamp answered by a command and an estimate) exist only while the controller
-commands, so a sample in such a gap next to an ACTIVE segment is ACTIVE time; so are
+commands, so a sample in such a gap next to an ACTIVE segment is ACTIVE time, and so is
+one stamped like the status at its ends (a status published in the same instant as the
+first or last command: the stamps of a simulation's first step are all 0); so are
 samples before the first status if it says ACTIVE, and after the last if it does. A
-sample in a non-ACTIVE segment (an e-stop, the controller inactive) is not.
+sample inside a non-ACTIVE segment (an e-stop, the controller inactive) is not.
 """
 from __future__ import annotations
 
@@ -80,13 +82,13 @@ def segments(statuses: Sequence[tuple[int, str, str]]) -> list[Segment]:
 def active_mask(stamps_ns: np.ndarray, found: Sequence[Segment]) -> np.ndarray:
     """Which ``stamps_ns`` are ACTIVE time: an ACTIVE segment from the last status of
     the state before it (or from the start) to the first status of the next (or to the
-    end); see the module docstring."""
+    end), both included; see the module docstring."""
     mask = np.zeros(len(stamps_ns), dtype=bool)
     for k, seg in enumerate(found):
         if seg.state != ACTIVE:
             continue
-        after = stamps_ns > found[k - 1].last_ns if k > 0 else True
-        before = stamps_ns < found[k + 1].start_ns if k + 1 < len(found) else True
+        after = stamps_ns >= found[k - 1].last_ns if k > 0 else True
+        before = stamps_ns <= found[k + 1].start_ns if k + 1 < len(found) else True
         mask |= after & before
     return mask
 

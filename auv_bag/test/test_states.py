@@ -38,11 +38,22 @@ def test_a_run_with_an_estop_gives_its_segments_in_order() -> None:
     assert [s.last_ns / 1e9 for s in found] == [0.0, 1.0, 3.0, 5.0, 6.0, 9.0]
     # in the e-stop (5 s) and the inactive time after it (6 s) no sample is ACTIVE; a
     # sample between a status of another state and the next ACTIVE one (1.5 s, 6.5 s)
-    # was answered by the law, so the change came before it; after the last status
+    # was answered by the law, so the change came before it, as for one stamped like
+    # the status next to an ACTIVE segment (1.0 s, 6.0 s); after the last status
     # (9.5 s) the controller still commands
-    stamps = np.array([0.5, 1.5, 2.0, 4.9, 5.0, 5.5, 6.0, 6.5, 7.0, 9.0, 9.5]) * 1e9
+    stamps = np.array([0.5, 1.0, 1.5, 2.0, 4.9, 5.5, 5.9, 6.0, 6.5, 7.0, 9.0, 9.5]) * 1e9
     assert active_mask(stamps.astype(np.int64), found).tolist() == [
-        False, True, True, True, False, False, False, True, True, True, True]
+        False, True, True, True, True, False, False, True, True, True, True, True]
+
+
+def test_the_first_sample_of_a_simulation_is_active_beside_its_waiting_status() -> None:
+    """Sim time stands at 0 until the first step: the controller's WAITING status and
+    its first command are both stamped 0."""
+    found = recorded_segments(_messages((0.0, 'WAITING', 'no command yet'),
+                                        (0.0, 'ACTIVE', 'commanding'),
+                                        (1.0, 'ACTIVE', 'commanding')))
+    stamps = (np.array([0.0, 0.01, 1.5]) * 1e9).astype(np.int64)
+    assert active_mask(stamps, found).tolist() == [True, True, True]
 
 
 def test_samples_before_a_first_status_that_says_active_are_active() -> None:
@@ -50,7 +61,7 @@ def test_samples_before_a_first_status_that_says_active_are_active() -> None:
     steps per second of wall time): the samples before it were commanded too."""
     found = recorded_segments(_messages((2.0, 'ACTIVE', 'commanding'),
                                         (4.0, 'ESTOP', 'e-stop latched')))
-    stamps = (np.array([0.0, 1.0, 3.9, 4.0, 5.0]) * 1e9).astype(np.int64)
+    stamps = (np.array([0.0, 1.0, 3.9, 4.1, 5.0]) * 1e9).astype(np.int64)
     assert active_mask(stamps, found).tolist() == [True, True, True, False, False]
 
 

@@ -153,8 +153,8 @@ def test_a_vehicle_bag_with_remapped_topics_is_measured_over_active_time_only(
     assert report['roles_recorded'] and report['topics'][topics.ODOM] == names[topics.ODOM]
     assert report['topics'][topics.CMD_WRENCH] == names[topics.CMD_WRENCH]
     t = log.t_ns / 1e9
-    keep = (t < 1.0 - 1e-9) | (t > 2.0 + 1e-9)     # the e-stop's and the inactive statuses
-    assert report['skipped']['not_active'] == int(np.count_nonzero(~keep)) == 101
+    keep = (t < 1.0 + 1e-9) | (t > 2.0 - 1e-9)     # strictly inside the e-stop and inactive
+    assert report['skipped']['not_active'] == int(np.count_nonzero(~keep)) == 99
     subset = RunLog(**{f: (getattr(log, f)[keep] if isinstance(getattr(log, f), np.ndarray)
                            else getattr(log, f)) for f in RunLog.__dataclass_fields__})
     assert max_abs_difference({k: v for k, v in _comparable(analysed).items()
@@ -167,7 +167,7 @@ def test_a_vehicle_bag_with_remapped_topics_is_measured_over_active_time_only(
     assert analysed['segments'][1]['reason'] == 'estop for the test'
     assert bag_main(['analyze', str(tmp_path / 'bag'), '--quiet']) == 0
     table = capsys.readouterr().out
-    assert 'of ACTIVE time' in table and 'left out 101 samples outside ACTIVE time' in table
+    assert 'of ACTIVE time' in table and 'left out 99 samples outside ACTIVE time' in table
     assert re.search(r'\n  ESTOP +1\.000 +2\.000  estop for the test\n', table), table
 
 
