@@ -162,7 +162,7 @@ def _odometry_walk(raw: bytes):
     return stamp, (frame_id, child), (*pose, *(0.0,) * 36, *twist, *(0.0,) * 36)
 
 
-def _odometry_rclpy(raw: bytes):
+def _odometry_deserialized(raw: bytes):
     from nav_msgs.msg import Odometry
     from rclpy.serialization import deserialize_message
 
@@ -194,7 +194,7 @@ def _odometry_states(doubles: np.ndarray, strings: tuple[str, ...]) -> np.ndarra
 
 def odometry_states(data: Sequence[bytes]) -> Decoded:
     """Odometry messages as rows [eta (4), eta' (4)] in the NED world frame."""
-    return _decode_topic(data, _odometry_walk, _odometry_rclpy, _odometry_states)
+    return _decode_topic(data, _odometry_walk, _odometry_deserialized, _odometry_states)
 
 
 # --- wrench: (t, FRD body [X, Y, Z, N]) as messages.wrench_vector --------------------------
@@ -203,7 +203,7 @@ def _wrench_walk(raw: bytes):
     return stamp, (frame_id,), (*force, *torque)
 
 
-def _wrench_rclpy(raw: bytes):
+def _wrench_deserialized(raw: bytes):
     from geometry_msgs.msg import WrenchStamped
     from rclpy.serialization import deserialize_message
     msg = deserialize_message(raw, WrenchStamped)
@@ -220,7 +220,7 @@ def _wrench_body(doubles: np.ndarray, strings: tuple[str, ...]) -> np.ndarray:
 
 def wrench_commands(data: Sequence[bytes]) -> Decoded:
     """WrenchStamped messages as rows of FRD body [X, Y, Z, N]."""
-    return _decode_topic(data, _wrench_walk, _wrench_rclpy, _wrench_body)
+    return _decode_topic(data, _wrench_walk, _wrench_deserialized, _wrench_body)
 
 
 # --- alpha_hat: Float64MultiArray data, its layout label ------------------------------------
@@ -239,7 +239,7 @@ def _array_walk(raw: bytes):
     return 0, tuple(labels[:1]), values
 
 
-def _array_rclpy(raw: bytes):
+def _array_deserialized(raw: bytes):
     from rclpy.serialization import deserialize_message
     from std_msgs.msg import Float64MultiArray
     msg = deserialize_message(raw, Float64MultiArray)
@@ -249,7 +249,7 @@ def _array_rclpy(raw: bytes):
 def estimates(data: Sequence[bytes]) -> Decoded:
     """Float64MultiArray messages as rows (stamps 0: the message has none); one of
     another length than the first decoded one is malformed."""
-    return _decode_topic(data, _array_walk, _array_rclpy, lambda d, s: d, stamped=False)
+    return _decode_topic(data, _array_walk, _array_deserialized, lambda d, s: d, stamped=False)
 
 
 # --- reference windows ------------------------------------------------------------------
