@@ -7,7 +7,7 @@ message index records that follow it) instead of failing on the whole file. A sc
 without an index (a file cut off by a kill) finds the next chunk after damage by its
 header (``find_chunk``).
 
-Pure: struct, zlib and the compressors the ``mcap`` library uses.
+Pure: struct, zlib and the ``mcap`` library's decompression.
 """
 from __future__ import annotations
 
@@ -15,6 +15,9 @@ import struct
 import zlib
 from dataclasses import dataclass
 from typing import BinaryIO, Iterator, Mapping
+
+from mcap.records import Chunk
+from mcap.stream_reader import get_chunk_data_stream
 
 OP_HEADER, OP_FOOTER, OP_SCHEMA, OP_CHANNEL, OP_MESSAGE, OP_CHUNK = 0x01, 0x02, 0x03, 0x04, \
     0x05, 0x06
@@ -77,18 +80,12 @@ def chunk_records(raw: bytes) -> bytes:
     data = raw[at + 8:at + 8 + data_len]
     if len(data) != data_len:
         raise ChunkError('chunk data cut short')
+    chunk = Chunk(compression=header.compression, data=data, message_end_time=header.end_ns,
+                  message_start_time=header.start_ns, uncompressed_crc=header.crc,
+                  uncompressed_size=header.uncompressed_size)
     try:
-        if header.compression == 'zstd':
-            import zstandard
-            records = zstandard.ZstdDecompressor().decompress(
-                data, max_output_size=header.uncompressed_size)
-        elif header.compression == 'lz4':
-            import lz4.frame
-            records = lz4.frame.decompress(data)
-        else:
-            records = data
-    except ImportError as exc:
-        raise ChunkError(f'{header.compression} chunks need {exc.name}') from None
+        stream, length = get_chunk_data_stream(chunk)      # the mcap library's decompression
+        records = stream.read(length)
     except Exception as exc:    # noqa: BLE001 - whatever the decompressor raises
         raise ChunkError(f'{header.compression} data corrupt ({exc})') from None
     if len(records) != header.uncompressed_size:
