@@ -186,6 +186,18 @@ def _causes(x: TopicLoss) -> str:
     return ', '.join(f'{what} {n}' for what, n in parts.items() if n)
 
 
+def recording_status(losses: Mapping[str, TopicLoss], failure: str | None
+                     ) -> tuple[str, str]:
+    """Level ('OK', 'WARN', 'ERROR') and message of the recorder's status: ERROR once the
+    bag cannot be written (the reason), WARN once something was lost, else OK."""
+    if failure is not None:
+        return 'ERROR', f'cannot write the bag: {failure}'
+    lost = sum(x.lost for x in losses.values())
+    if lost:
+        return 'WARN', f'recording, {lost} messages lost: {loss_summary(losses)}'
+    return 'OK', 'recording, nothing lost'
+
+
 def loss_summary(losses: Mapping[str, TopicLoss]) -> str:
     """One line for the log: 'nothing lost' or the topics that lost messages."""
     lossy = {t: loss for t, loss in losses.items() if loss.lost}
@@ -196,4 +208,4 @@ def loss_summary(losses: Mapping[str, TopicLoss]) -> str:
 
 __all__ = ['FAILURE_RECORD', 'RECORDING_RECORD', 'RELIABLE_VOLATILE', 'RequestedQos',
            'TopicLoss', 'TopicSelection', 'WriteFailure', 'is_pattern', 'loss_summary',
-           'own_parameters', 'recording_record', 'requested_qos']
+           'own_parameters', 'recording_record', 'recording_status', 'requested_qos']

@@ -24,6 +24,7 @@ from auv_bag.recorder_core import (
     WriteFailure,
     loss_summary,
     recording_record,
+    recording_status,
     requested_qos,
 )
 from auv_bag.writer_thread import ThreadedBagWriter
@@ -121,6 +122,15 @@ def test_recording_record_and_summary() -> None:
     assert loss_summary({'/a': ok}) == 'nothing lost'
     assert loss_summary({'/a': ok, '/b': lossy, '/c': late}) == (
         'lost /b: 3 (sequence gaps 3), /c: 2 (before the recorder matched 2)')
+
+
+def test_the_status_is_an_error_with_the_reason_a_warning_on_loss_else_ok() -> None:
+    ok, late = TopicLoss(received=3), TopicLoss(received=2, lost_before_match=1)
+    assert recording_status({'/a': ok}, None) == ('OK', 'recording, nothing lost')
+    assert recording_status({'/a': ok, '/c': late}, None) == (
+        'WARN', 'recording, 1 messages lost: lost /c: 1 (before the recorder matched 1)')
+    assert recording_status({'/a': ok}, 'the disk is full') == (
+        'ERROR', 'cannot write the bag: the disk is full')
 
 
 def test_a_write_failure_record_gives_the_span_lost() -> None:
