@@ -89,6 +89,7 @@ WAIT_S = 0.1            # longest wait of the loop: how soon a stop request is s
 DRAIN_BUDGET_S = 0.5    # at stop, time allowed to take messages DDS already delivered
 STATUS_PERIOD_S = 1.0   # the recorder's status on /diagnostics
 ACK_TIMEOUT_S = 2.0     # the last status's delivery before the recorder goes
+LOG_PERIOD_S = 1.0      # a warning that can fire per message: at most this often per kind
 RUN_RECORD = 'auv_run'
 PARAMETERS_RECORD = 'auv_node_parameters'            # node short name -> JSON values
 PARAMETERS_FQN_RECORD = 'auv_node_parameters_fqn'    # fully qualified name -> JSON values
@@ -136,6 +137,7 @@ class RecorderNode(Node):
         self.taken = 0                        # messages taken off DDS so far
         self.failure: str | None = None       # why the bag cannot be written
         self._last_received_ns = 0
+        self._next_warning: dict[str, float] = {}
         self._status_pub = self.create_publisher(
             DiagnosticArray, topics.DIAGNOSTICS, 10,
             event_callbacks=PublisherEventCallbacks(use_default_callbacks=False))
@@ -298,28 +300,36 @@ class RecorderNode(Node):
 
         return on_message
 
+    def _warn(self, kind: str, text: Callable[[], str]) -> None:
+        """Log ``text()`` at most once per LOG_PERIOD_S per ``kind``. Checked here, not by
+        the logger's throttle: a logger call inspects the caller's frame first, too slow
+        for every message of a burst of losses."""
+        now = time.monotonic()
+        if now >= self._next_warning.get(kind, 0.0):
+            self._next_warning[kind] = now + LOG_PERIOD_S
+            self.get_logger().warning(text())
+
     def _say_missed(self, topic: _RecordedTopic, missed: int) -> None:
         loss = topic.loss
-        self.get_logger().warning(
+        self._warn(f'missed {topic.name}', lambda: (
             f'{topic.name}: {missed} messages never reached the recorder (so far '
             f'{loss.lost_before_match} sent before it matched the publisher, '
-            f'{loss.lost_sequence} in gaps)', throttle_duration_sec=1.0)
+            f'{loss.lost_sequence} in gaps)'))
 
     def _refused_message(self, topic: _RecordedTopic) -> None:
         if self._bag.error is not None:
             return              # not written: counted at the close, said by the status
         topic.loss.lost_queue_full += 1
-        self.get_logger().warning(
+        self._warn('queue full', lambda: (
             f'bag writer queue full ({self._params.core.queue_limit_mb} MiB): messages '
-            f'are being lost, the disk is slower than the topics',
-            throttle_duration_sec=1.0)
+            'are being lost, the disk is slower than the topics'))
 
     def _on_message_lost(self, topic: _RecordedTopic, status: Any) -> None:
         if status.total_count_change:
             topic.loss.lost_dds += status.total_count_change
-            self.get_logger().warning(
+            self._warn(f'lost {topic.name}', lambda: (
                 f'{topic.name}: the middleware lost {status.total_count_change} messages '
-                f'({topic.loss.lost_dds} so far)', throttle_duration_sec=1.0)
+                f'({topic.loss.lost_dds} so far)'))
 
     # --- the graph ------------------------------------------------------------------------
     def _controller_topics(self) -> dict[str, str]:
@@ -435,8 +445,10 @@ class RecorderNode(Node):
 
     def close(self) -> None:
         """Stop taking messages, then finish the bag (loss record, MCAP summary,
-        metadata.yaml with the loss as custom data). BagWriteError if writing failed
-        (the bag then holds what reached the disk, and says what did not)."""
+        metadata.yaml with the loss as custom data), also after writing stopped for want
+        of room. BagWriteError if the file could not be finished (a write failed: it then
+        holds what reached the disk, for ``auv-bag repair``, and metadata.yaml says what
+        did not)."""
         if self._closed:
             return
         self._closed = True
@@ -448,15 +460,16 @@ class RecorderNode(Node):
                 topic.subscription = None
         log = self.get_logger()
         self._bag.stop()                    # the queue written (or dropped, after a failure)
-        self.check_writer()
+        if not self.check_writer():         # said before the recorder goes
+            self.wait_status_delivered()
         written = self._bag.writer.message_counts
         self._clock_seen = self._clock_seen or bool(written.get(topics.CLOCK))
         records = self._loss_records(written)
         if self._written_clock_mode != ('sim' if self._clock_seen else 'wall'):
             records[RUN_RECORD] = self._run_record()
-        try:
-            self._bag.close(records, _custom_data(records))
-        except (BagWriteError, OSError) as exc:
+        try:        # finished even after writing stopped: room was kept for this
+            self._bag.writer.close(records, _custom_data(records))
+        except (BagWriteError, OSError) as exc:         # a write failed: not finished
             durable = self._bag.writer.durable_counts   # what reached the disk
             records = self._loss_records(durable)
             try:
@@ -557,9 +570,6 @@ def main(args: list[str] | None = None) -> None:
         if node.failure is None:
             node.get_logger().info(f'stopping on {stop.name}')
             drain(executor, node)
-        else:
-            status = 1
-            node.wait_status_delivered()
     except ExternalShutdownException:
         pass
     finally:
@@ -571,6 +581,7 @@ def main(args: list[str] | None = None) -> None:
             except (BagError, OSError):
                 status = 1
             finally:
+                status = 1 if node.failure is not None else status
                 executor.shutdown(timeout_sec=0)
                 node.destroy_node()
         stop.restore()

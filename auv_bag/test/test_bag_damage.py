@@ -10,12 +10,13 @@ import shutil
 from pathlib import Path
 
 import pytest
+import yaml
 from geometry_msgs.msg import WrenchStamped
 from mcap.reader import make_reader
 from nav_msgs.msg import Odometry
 from rclpy.serialization import serialize_message
 
-from auv_bag import BagReader, BagWriter, repair
+from auv_bag import BagError, BagReader, BagWriter, repair
 from auv_bag.cli import main as cli_main
 from auv_bag.repair import REPAIR_RECORD
 
@@ -197,3 +198,57 @@ def test_no_tool_ends_in_a_traceback_on_bytes_damaged_anywhere(
         assert ('info', 0, True) in outcomes and ('repair', 0, True) in outcomes, outcomes
     else:                           # a damaged summary or metadata.yaml: refused, repaired
         assert ('info', 2, False) in outcomes and ('repair', 0, False) in outcomes, outcomes
+
+
+# a writer whose file cannot grow past 300 kB, learnt only when a write fails (EFBIG): the
+# limit is set after it started, so the room it checks does not see it
+HARD_FAILURE = '''
+import json, os, resource, signal, sys
+from rclpy.serialization import serialize_message
+from std_msgs.msg import UInt8MultiArray
+from auv_bag import BagWriter
+from auv_bag.writer import BagWriteError
+signal.signal(signal.SIGXFSZ, signal.SIG_IGN)
+w = BagWriter(sys.argv[1], chunk_size=4096, min_free_bytes=0)
+cid = w.add_topic('/auv/payload', 'std_msgs/msg/UInt8MultiArray')
+resource.setrlimit(resource.RLIMIT_FSIZE, (300_000, 300_000))
+data = serialize_message(UInt8MultiArray(data=os.urandom(3000)))
+sent = 0
+try:
+    for i in range(1000):
+        w.write(cid, data, 10**9 + i * 10**7, 10**9 + i * 10**7)
+        sent += 1
+except BagWriteError as exc:
+    print('stopped:', exc)
+loss = {'/auv/payload': json.dumps({'received': 1000, 'written': sent})}
+try:
+    w.close({'auv_recording': loss}, {'auv_recording': json.dumps(loss)})
+except BagWriteError as exc:
+    print('not finished:', exc)
+print('durable', w.durable_counts['/auv/payload'])
+'''
+
+
+def test_a_write_that_fails_leaves_a_bag_for_repair_that_keeps_what_was_lost(
+        tmp_path: Path) -> None:
+    """A write that fails (EFBIG here, as an I/O error would): the file is left as far as
+    it got, metadata.yaml counts what reached the disk and keeps the loss; repair makes
+    the bag readable and puts the loss record back into it."""
+    import subprocess
+    import sys
+    bag = tmp_path / 'bag'
+    out = subprocess.run([sys.executable, '-c', HARD_FAILURE, str(bag)], capture_output=True,
+                         text=True, timeout=60, check=True).stdout
+    assert 'stopped: writing' in out and 'the file size limit is reached' in out, out
+    assert 'not finished' in out
+    durable = int(out.split('durable ')[1])
+    meta = yaml.safe_load((bag / 'metadata.yaml').read_text())['rosbag2_bagfile_information']
+    assert meta['message_count'] == durable > 0
+    loss = json.loads(meta['custom_data']['auv_recording'])
+    with pytest.raises(BagError, match='truncated'):
+        BagReader(bag)
+    report = repair(bag)
+    assert report.was_truncated and report.messages_recovered == durable
+    with BagReader(bag) as r:
+        assert r.verify() == [] and r.topics()['/auv/payload'].count == durable
+        assert r.metadata()['auv_recording'] == loss
