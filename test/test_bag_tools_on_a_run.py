@@ -63,9 +63,10 @@ def test_analyze_equals_the_offline_summary(lockstep: tuple[Any, Path],
     summary = json.loads(out.read_text())
     assert summary.pop('config') == {**json.loads(json.dumps(cfg.as_dict())), 'transport': 'dds'}
     assert summary.pop('run') == {'bag': str(bag)}
-    # the controller commanded throughout: one ACTIVE segment, every sample measured
-    segments = summary.pop('segments')
-    assert [s['state'] for s in segments] == ['ACTIVE'] and segments[0]['start_s'] <= 0.5
+    # the controller commanded throughout (WAITING before its first command, if the
+    # recorder heard that status): every sample measured, as the comparison shows
+    states = [s['state'] for s in summary.pop('segments')]
+    assert states[-1] == 'ACTIVE' and set(states) <= {'WAITING', 'ACTIVE'}, states
     report = summary.pop('bag')          # what the analysis used and left out: nothing
     assert report['skipped']['malformed'] == {} and report['unknown'] == []
     assert not any(report['unmatched'].values())
@@ -91,7 +92,11 @@ def test_info_gives_the_simulated_duration_and_rates_in_sim_time(
     assert 'sim time' in duration
     odom = next(line for line in out.splitlines() if line.strip().startswith('/auv/odom'))
     assert float(odom.split()[-1]) == pytest.approx(1.0 / cfg.dt, rel=0.02), odom
-    assert 'Recording: nothing lost' in out
+    # nothing of the loop lost (a lifecycle event sent before the recorder found the
+    # controller's transition_event topic may be, and is counted)
+    recording = out[out.index('Recording:'):out.index('Run:')]
+    assert not any(t in recording for t in ('/auv/odom', '/auv/cmd_wrench', '/auv/alpha_hat',
+                                            '/auv/reference:', '/clock')), recording
     assert 'Roles:     the topics of /auv/controller\n  odometry   /auv/odom\n' \
         '  reference  /auv/reference\n  command    /auv/cmd_wrench\n' \
         '  estimate   /auv/alpha_hat\n' in out

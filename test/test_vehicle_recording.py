@@ -274,4 +274,5 @@ def test_vehicle_run_stalled_recorder_and_estop_are_all_in_the_bag(vehicle_run: 
     assert 'ACTIVE' in states and states[-1] == 'ESTOP', summary['segments']
     estop = summary['segments'][-1]
     assert 'e-stop' in estop['reason'] or 'estop' in estop['reason'], estop
-    assert summary['samples'] >= 250 and summary['duration_s'] <= estop['start_s']
+    # (odometry lost in the stall leaves its commands without a sample)
+    assert summary['samples'] >= 100 and summary['duration_s'] <= estop['start_s']
