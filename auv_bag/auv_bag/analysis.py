@@ -23,11 +23,9 @@ from auv_common.ros.messages import odometry_roll_pitch
 
 from . import bulk, plugins
 from .plugins import ControllerDescription
-from .reader import BagError, BagReader, TopicInfo, TopicMessages
+from .reader import EPOCH_STAMP_NS, BagError, BagReader, TopicInfo, TopicMessages
 from .run_topics import RUN_TOPICS, BagReport, select_run_topics
 from .states import DIAGNOSTICS_TYPE, active_mask, recorded_segments
-
-EPOCH_STAMP_NS = 10**18      # stamps beyond this (2001) are wall-clock time: a vehicle's
 
 
 def _first_per_stamp(stamps: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -13,15 +13,18 @@ import datetime as _dt
 import json
 from typing import Any, Callable, Mapping
 
-from .reader import BagReader
-from .recorder_core import FAILURE_RECORD, RECORDING_RECORD, own_parameters
+from .reader import EPOCH_STAMP_NS, BagReader
+from .recorder_core import (
+    FAILURE_RECORD,
+    PARAMETERS_FQN_RECORD,
+    PARAMETERS_RECORD,
+    RECORDING_RECORD,
+    RUN_RECORD,
+    own_parameters,
+)
 from .repair import REPAIR_RECORD
 from .roles import CONTROLLER_KEY, ROLES, ROLES_RECORD
 
-EPOCH_STAMP_NS = 10**18          # log times beyond this (2001) are wall-clock time
-RUN_RECORD = 'auv_run'
-PARAMETERS_RECORD = 'auv_node_parameters'
-PARAMETERS_FQN_RECORD = 'auv_node_parameters_fqn'
 SHOWN = {RUN_RECORD, PARAMETERS_RECORD, PARAMETERS_FQN_RECORD, RECORDING_RECORD,
          FAILURE_RECORD, ROLES_RECORD, REPAIR_RECORD}
 

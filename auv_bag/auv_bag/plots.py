@@ -17,6 +17,7 @@ import numpy as np
 from auv_common.core.metrics import AXES, RMS_AFTER_S, SETTLE_THRESHOLDS, summarize
 
 from .analysis import RunData, config_of
+from .reader import EPOCH_STAMP_NS
 
 INSTALL_HINT = ("figures need matplotlib: pip install 'auv_bag[plots]' "
                 "(or pip install matplotlib)")
@@ -24,7 +25,6 @@ INSTALL_HINT = ("figures need matplotlib: pip install 'auv_bag[plots]' "
 FIRST_FIGURE = {'paper-circle': 3, 'paper-spiral': 9}
 GROUPS = ('path', 'positions', 'velocities', 'position_errors', 'velocity_errors', 'forces')
 CASE = {'paper-circle': 'Case 1, circle', 'paper-spiral': 'Case 2, spiral'}
-EPOCH_STAMP_NS = 10**18      # stamps beyond this (2001) are wall-clock time
 # the steady-state panels start where the summary's "after 50 s" figures start
 STEADY_AFTER_S = RMS_AFTER_S
 # the settle panel: the paper's settle claims are about the first 50 s

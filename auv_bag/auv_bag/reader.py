@@ -37,6 +37,7 @@ from .chunks import (
 MAGIC = b'\x89MCAP0\r\n'
 FOOTER_RECORD_SIZE = 1 + 8 + 8 + 8 + 4      # opcode, length, summary_start, offset, crc
 METADATA_FILE = 'metadata.yaml'
+EPOCH_STAMP_NS = 10**18          # times beyond this (2001) are wall-clock time, not sim time
 
 
 class BagError(Exception):
@@ -270,14 +271,16 @@ class BagReader:
             self._file.seek(index.chunk_start_offset)
             return chunk_records(self._file.read(index.chunk_length))
         except (ChunkError, OSError, struct.error) as exc:
-            self.damaged[index.chunk_start_offset] = DamagedChunk(
-                index.chunk_start_offset, index.chunk_length, index.message_start_time,
-                index.message_end_time, str(exc), self._indexed_counts(index))
+            self._damaged(index, exc)
             return None
 
-    def _indexed_counts(self, index: Any) -> dict[str, int | None]:
-        """Messages per topic in a chunk, from the message index records after it."""
-        return indexed_counts(self._file, index.message_index_offsets, self._topic)
+    def _damaged(self, index: Any, why: Exception) -> None:
+        """Put the chunk of ``index`` in ``damaged``, with what its message index says it
+        held."""
+        self.damaged[index.chunk_start_offset] = DamagedChunk(
+            index.chunk_start_offset, index.chunk_length, index.message_start_time,
+            index.message_end_time, str(why),
+            indexed_counts(self._file, index.message_index_offsets, self._topic))
 
     def _chunk_indexes(self) -> list[Any]:
         return sorted(self._summary.chunk_indexes, key=lambda c: c.chunk_start_offset)
@@ -391,9 +394,7 @@ class BagReader:
                     out.append((log_time, order, cid, publish_time, records[start + 22:end]))
                     order += 1
         except ChunkError as exc:
-            self.damaged[index.chunk_start_offset] = DamagedChunk(
-                index.chunk_start_offset, index.chunk_length, index.message_start_time,
-                index.message_end_time, str(exc), self._indexed_counts(index))
+            self._damaged(index, exc)
             return []
         return out
 
@@ -440,10 +441,7 @@ class BagReader:
                 try:
                     split_messages(records, channels, data, times)
                 except ChunkError as exc:
-                    self.damaged[index.chunk_start_offset] = DamagedChunk(
-                        index.chunk_start_offset, index.chunk_length,
-                        index.message_start_time, index.message_end_time, str(exc),
-                        self._indexed_counts(index))
+                    self._damaged(index, exc)
             if progress is not None:
                 progress(min(total, sum(len(v) for v in data.values())), total)
         out: dict[str, TopicMessages] = {}
@@ -511,6 +509,6 @@ def decode(type_name: str, raw: bytes) -> Any:
     return deserialize_message(raw, message_class(type_name))
 
 
-__all__ = ['BagError', 'BagMessage', 'BagReader', 'DamagedChunk', 'TopicInfo',
+__all__ = ['EPOCH_STAMP_NS', 'BagError', 'BagMessage', 'BagReader', 'DamagedChunk', 'TopicInfo',
            'TopicMessages', 'decode', 'lost_per_topic',
            'find_mcap', 'load_metadata_yaml', 'mcap_is_complete', 'message_class']

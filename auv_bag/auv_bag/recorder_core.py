@@ -12,6 +12,10 @@ from dataclasses import dataclass, field
 from typing import Callable, Iterable, Mapping, Sequence
 
 GLOB_CHARACTERS = frozenset('*?[')
+# the recorder's MCAP metadata records
+RUN_RECORD = 'auv_run'                               # the run and the recorder's facts
+PARAMETERS_RECORD = 'auv_node_parameters'            # node short name -> JSON values
+PARAMETERS_FQN_RECORD = 'auv_node_parameters_fqn'    # fully qualified name -> JSON values
 RECORDING_RECORD = 'auv_recording'                   # topic -> JSON counts of loss
 FAILURE_RECORD = 'auv_recording_failure'             # why writing stopped, and when
 
@@ -206,6 +210,7 @@ def loss_summary(losses: Mapping[str, TopicLoss]) -> str:
     return 'lost ' + ', '.join(f'{t}: {x.lost} ({_causes(x)})' for t, x in sorted(lossy.items()))
 
 
-__all__ = ['FAILURE_RECORD', 'RECORDING_RECORD', 'RELIABLE_VOLATILE', 'RequestedQos',
+__all__ = ['FAILURE_RECORD', 'PARAMETERS_FQN_RECORD', 'PARAMETERS_RECORD', 'RECORDING_RECORD',
+           'RUN_RECORD', 'RELIABLE_VOLATILE', 'RequestedQos',
            'TopicLoss', 'TopicSelection', 'WriteFailure', 'is_pattern', 'loss_summary',
            'own_parameters', 'recording_record', 'recording_status', 'requested_qos']

@@ -63,8 +63,11 @@ from .reader import BagError, message_class
 from .recorder_config import RECORDER_PARAMETERS
 from .recorder_core import (
     FAILURE_RECORD,
+    PARAMETERS_FQN_RECORD,
+    PARAMETERS_RECORD,
     RECORDING_RECORD,
     RELIABLE_VOLATILE,
+    RUN_RECORD,
     RequestedQos,
     TopicLoss,
     TopicSelection,
@@ -90,9 +93,6 @@ DRAIN_BUDGET_S = 0.5    # at stop, time allowed to take messages DDS already del
 STATUS_PERIOD_S = 1.0   # the recorder's status on /diagnostics
 ACK_TIMEOUT_S = 2.0     # the last status's delivery before the recorder goes
 LOG_PERIOD_S = 1.0      # a warning that can fire per message: at most this often per kind
-RUN_RECORD = 'auv_run'
-PARAMETERS_RECORD = 'auv_node_parameters'            # node short name -> JSON values
-PARAMETERS_FQN_RECORD = 'auv_node_parameters_fqn'    # fully qualified name -> JSON values
 # topics of the controller that are not recorded for it: its log
 NOT_RECORDED = frozenset({'/rosout'})
 STATUS_LEVELS = {'OK': DiagnosticStatus.OK, 'WARN': DiagnosticStatus.WARN,
