@@ -30,6 +30,7 @@
   <test_depend>python3-matplotlib</test_depend>
   <test_depend>geometry_msgs</test_depend>
   <test_depend>nav_msgs</test_depend>
+  <test_depend>diagnostic_msgs</test_depend>
   <test_depend>python3-pytest</test_depend>
   <test_depend>python3-hypothesis</test_depend>
   <!-- the figures of auv-sweep's report (optional at run time: the plots extra) -->
