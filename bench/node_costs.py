@@ -190,19 +190,19 @@ def measure(calls: int, repeats: int, domain_id: int) -> tuple[dict[str, float],
             'wrench_bytes_cdr_py_us':
                 _per_call_us(lambda i: wrench_bytes(i, np.ones(4), frames.BODY_FRAME),
                              calls, repeats),
-            'wrench_fill_and_serialize_rclpy_us':
+            'rclpy_wrench_fill_and_serialize_us':
                 _per_call_us(lambda i: serialize_message(fill_wrench(msg, i, np.ones(4))),
                              calls, repeats),
-            'wrench_deserialize_rclpy_us':
+            'rclpy_wrench_deserialize_us':
                 _per_call_us(lambda i: deserialize_message(commands[i], WrenchStamped),
                              calls, repeats),
             'odometry_bytes_cdr_py_us':
                 _per_call_us(lambda i: odometry_bytes(i, eta, nu, frames.WORLD_FRAME,
                                                       frames.BODY_FRAME), calls, repeats),
-            'odometry_fill_and_serialize_rclpy_us':
+            'rclpy_odometry_fill_and_serialize_us':
                 _per_call_us(lambda i: serialize_message(fill_odometry(odom, i, eta, nu)),
                              calls, repeats),
-            'odometry_deserialize_rclpy_us':
+            'rclpy_odometry_deserialize_us':
                 _per_call_us(lambda i: deserialize_message(odoms[i], Odometry), calls, repeats),
         })
         return out, checks

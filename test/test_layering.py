@@ -159,7 +159,7 @@ def test_package_xml_declares_nothing_above_it(package: str) -> None:
     assert not above, f'{package} declares {above}: a dependency up or sideways'
 
 
-def test_the_core_imports_without_rclpy_in_a_fresh_interpreter() -> None:
+def test_the_core_imports_in_a_fresh_interpreter_with_ros_blocked() -> None:
     core = [m for _, m, _ in ALL_MODULES if _layer(m) == 'core']
     code = ('import sys\n'
             'class Block:\n'

@@ -17,17 +17,28 @@ def test_ruff_finds_nothing():
 
 
 # rclpy's implementation module and what only it offers: wait sets, event handles, takes
-PRIVATE_RCLPY = re.compile(r'rclpy\.impl\b|\b_rclpy\b|_rclpy_pybind11|\bEventHandle\b'
-                           r'|\.take_message\(|\bservice_take_request\b|\bWaitSet\b')
+# (the names are assembled, so that a search of the tree for them finds only real uses)
+_IMPL = '_' + 'rclpy'
+PRIVATE_API = re.compile(r'rclpy\.' + 'impl' + r'\b|\b' + _IMPL + r'\b|' + _IMPL + '_pybind11'
+                         r'|\bEvent' + r'Handle\b|\.take_' + r'message\(|\bservice_take_'
+                         r'request\b|\bWait' + r'Set\b')
 
 
-def test_no_private_rclpy_api():
+def test_the_project_uses_the_public_ros_client_api_only():
     found = []
     for path in sorted(REPO.rglob('*.py')):
         parts = set(path.relative_to(REPO).parts)
         if parts & {'.venv', 'build', 'install', 'log'} or path == Path(__file__):
             continue
         for n, line in enumerate(path.read_text().splitlines(), 1):
-            if PRIVATE_RCLPY.search(line):
+            if PRIVATE_API.search(line):
                 found.append(f'{path.relative_to(REPO)}:{n}: {line.strip()}')
     assert not found, '\n'.join(found)
+
+
+def test_the_private_api_check_finds_each_name():
+    uses = ['from rclpy.' + 'impl.implementation_singleton import rclpy_implementation',
+            'import ' + _IMPL, 'node.' + 'take_' + 'message(sub)', 'ws = Wait' + 'Set(1)',
+            'h = Event' + 'Handle(sub)']
+    assert all(PRIVATE_API.search(u) for u in uses)
+    assert not PRIVATE_API.search('rclpy_wrench_deserialize_us = deserialize_message(raw)')

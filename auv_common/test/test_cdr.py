@@ -155,7 +155,7 @@ vectors = st.lists(st.floats(-1e6, 1e6), min_size=4, max_size=4).map(np.array)
 @settings(max_examples=100)
 @given(t0=st.integers(0, 2**31 * 10**9 - 1), dt=st.integers(1, 10**7), frame=texts,
        samples=st.lists(st.tuples(vectors, vectors, vectors), max_size=60))
-def test_written_window_bytes_are_what_rclpy_serialises(t0, dt, frame, samples):
+def test_written_window_bytes_equal_the_ros_serialisation(t0, dt, frame, samples):
     samples = [ReferenceSample(*s) for s in samples]
     ours = reference_bytes(t0, dt, samples, frame)
     theirs = serialize_message(reference_message(t0, dt, samples, frame))
@@ -301,7 +301,7 @@ def test_known_strings_shortcut_reads_and_refuses_what_the_walk_does(kind):
 @given(names=st.lists(st.text(alphabet='abcdefghij_0123456789', min_size=1, max_size=8),
                       max_size=12),
        data=st.data())
-def test_written_estimate_is_what_rclpy_serialises(names, data):
+def test_written_estimate_equals_the_ros_serialisation(names, data):
     values = np.array(data.draw(st.lists(st.one_of(finite, specials), min_size=len(names),
                                          max_size=len(names))), dtype=float)
     ours = alpha_hat_bytes(','.join(names), values)
