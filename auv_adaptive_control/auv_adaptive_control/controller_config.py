@@ -54,7 +54,14 @@ class ControllerNodeConfig:
     max_future_ns: int = 500_000_000
     max_stamp_regression_ns: int = 100_000_000
     autostart: bool = False
-    estop_listen: float = 1.0
+    estop_listen: float = -1.0       # s; -1: from the DDS discovery settings in force
+    hold_timeout: float = 0.5        # s: watchdog_action hold repeats a command this long
+    require_recorder: bool = False
+    # what the gains in force are: given, or the gain rule's for which rate (diagnostics);
+    # gain_preset auto without expected_odom_rate follows the measured odometry
+    gains_source: str = 'given'
+    gains_follow_odometry: bool = False
+    gains_await_rate: bool = False   # following the odometry, not measured yet: no command
     # what the gain rule needs to check the odometry rate against the gains: the
     # vehicle the controller is told about (nominal mass, linear damping)
     nominal_mass: tuple[float, ...] = (1.0,) * 4
@@ -116,7 +123,16 @@ def _scalar(v: Mapping[str, Any], name: str, low: float, high: float,
     return finite_scalar(name, v[name], low=low, high=high, low_open=low_open)
 
 
-def _build(v: Mapping[str, Any]) -> ControllerNodeConfig:
+def build_for_measured_rate(v: Mapping[str, Any], period: float,
+                            delay: float) -> ControllerNodeConfig:
+    """The config of ``v`` with gain_preset auto's gains for odometry measured every
+    ``period`` s, ``delay`` s late (what the node does while it follows the odometry);
+    ValueError if no gains converge there."""
+    return _build(v, (period, delay))
+
+
+def _build(v: Mapping[str, Any], measured: tuple[float, float] | None = None
+           ) -> ControllerNodeConfig:
     law_name = choice('law', v['law'], law_names())
     fraction = finite_scalar('alpha0_fraction', v['alpha0_fraction'], low=0.0)
     nominal = nominal_theta(law_name, v)
@@ -130,9 +146,9 @@ def _build(v: Mapping[str, Any]) -> ControllerNodeConfig:
     output_timeout = _scalar(v, 'output_timeout', 0.05, 5.0)
     control_rate = _control_rate(v, output_timeout)
     max_prediction = _scalar(v, 'max_prediction', 0.0, MAX_PREDICTION, low_open=True)
-    if choice('gain_preset', v['gain_preset'], GAIN_PRESETS) == 'auto':
-        k_d, lam = _auto_gains(law_name, v, k_d, lam, mass, damping, control_rate,
-                               max_prediction)
+    gains = _gains(law_name, v, k_d, lam, mass, damping, control_rate, max_prediction,
+                   measured)
+    k_d, lam = gains.k_d, gains.lam
     law = get_law(law_name).build(LawGains(k_d=k_d, lam=lam, gamma=_gamma(law_name, v),
                                            theta0=theta0))
     low, high = projection_bounds(nominal, v['projection_bounds'])
@@ -155,7 +171,11 @@ def _build(v: Mapping[str, Any]) -> ControllerNodeConfig:
         max_stamp_regression_ns=to_ns(_scalar(v, 'max_stamp_regression', 0.0, 60.0,
                                               low_open=True)),
         autostart=bool(v['autostart']),
-        estop_listen=_scalar(v, 'estop_listen', 0.0, 10.0),
+        estop_listen=_estop_listen(v),
+        hold_timeout=_scalar(v, 'hold_timeout', 0.0, MAX_HOLD_TIMEOUT, low_open=True),
+        require_recorder=bool(v['require_recorder']),
+        gains_source=gains.source, gains_follow_odometry=gains.follow_odometry,
+        gains_await_rate=gains.await_rate,
         nominal_mass=mass, nominal_damping_linear=damping,
         nominal_damping_quadratic=quadratic, control_rate=control_rate,
         odom_delay_compensation=bool(v['odom_delay_compensation']),
@@ -171,29 +191,62 @@ def _control_rate(v: Mapping[str, Any], output_timeout: float) -> float:
     return rate
 
 
-def _auto_gains(law_name: str, v: Mapping[str, Any], k_d, lam, mass, damping,
-                control_rate: float, max_prediction: float):
-    """gain_preset auto: K_D and Lambda of the gain rule for the controller's rate (the
-    control rate, or the expected odometry's) and the delay left after prediction."""
+def _estop_listen(v: Mapping[str, Any]) -> float:
+    value = finite_scalar('estop_listen', v['estop_listen'], low=-1.0, high=10.0)
+    if value < 0.0 and value != -1.0:
+        raise ValueError(f'estop_listen must be -1 (from the DDS discovery settings) or '
+                         f'between 0 and 10 s, got {value}')
+    return value
+
+
+@dataclass(frozen=True)
+class _Gains:
+    k_d: tuple[float, ...]
+    lam: tuple[float, ...]
+    source: str = 'given'
+    follow_odometry: bool = False
+    await_rate: bool = False
+
+
+def _gains(law_name: str, v: Mapping[str, Any], k_d, lam, mass, damping,
+           control_rate: float, max_prediction: float,
+           measured: tuple[float, float] | None) -> _Gains:
+    """K_D and Lambda in force. gain_preset auto: the gain rule's, from the default gains,
+    for the controller's rate (its control rate, the expected odometry's, or else the
+    measured odometry's: ``measured``) and the delay left after prediction; k_d or lambda
+    given other than the defaults win over it."""
+    if choice('gain_preset', v['gain_preset'], GAIN_PRESETS) != 'auto':
+        return _Gains(k_d, lam)
+    if (k_d, lam) != (tuple(PAPER_K_D), tuple(PAPER_LAMBDA)):
+        return _Gains(k_d, lam, 'given (k_d and lambda given win over gain_preset auto)')
     rate = _scalar(v, 'expected_odom_rate', 0.0, MAX_EXPECTED_RATE)
     delay = _scalar(v, 'expected_odom_delay', 0.0, MAX_PERIOD)
     compensation = bool(v['odom_delay_compensation'])
-    if rate == 0.0 and (control_rate == 0.0 or not compensation):
-        raise ValueError('gain_preset auto needs expected_odom_rate (Hz): the rate the '
-                         'gains are chosen for' + ('' if control_rate == 0.0 else
-                                                   ' (without odom_delay_compensation the '
-                                                   'feedback is only as new as the '
-                                                   'odometry)'))
-    period, left = rule_period_and_delay(
-        1.0 / rate if rate else None, delay, 1.0 / control_rate if control_rate else None,
-        compensation, max_prediction)
-    return gains_for_rate(law_name, period, left, mass, k_d, lam, damping)
+    follow = rate == 0.0
+    if follow and measured is not None:
+        period, delay = measured
+        what = f'measured odometry at {1.0 / period:.3g} Hz, {delay:.3g} s late'
+    elif follow:
+        period = None
+        what = 'the control rate (odometry not measured yet)'
+    else:
+        period = 1.0 / rate
+        what = f'expected odometry at {rate:g} Hz, {delay:g} s late'
+    control_period = 1.0 / control_rate if control_rate else None
+    if period is None and (control_period is None or not compensation):
+        return _Gains(k_d, lam, 'gain rule: waiting for the odometry rate to be measured',
+                      follow_odometry=True, await_rate=True)
+    rule_period, left = rule_period_and_delay(period, delay, control_period, compensation,
+                                              max_prediction)
+    k_d, lam = gains_for_rate(law_name, rule_period, left, mass, k_d, lam, damping)
+    return _Gains(k_d, lam, f'gain rule for {what}', follow_odometry=follow)
 
 
 GAIN_PRESETS = ('default', 'auto')
 MAX_EXPECTED_RATE = 1e4         # Hz
 MAX_CONTROL_RATE = 1e3          # Hz: a Python timer is not steadier than about 1 ms
 MAX_PREDICTION = 2.0            # s: beyond this a model of a vehicle predicts nothing useful
+MAX_HOLD_TIMEOUT = 0.9          # s: a held command ends within a second of the last one
 
 
 # upper bounds of the input plausibility parameters (each must be > 0)
@@ -210,21 +263,23 @@ CONTROLLER_PARAMETERS: NodeParameters[ControllerNodeConfig] = NodeParameters(
                   'recommended (positive definite) or custom (the gamma parameter)',
                   choices=GAMMA_CHOICES),
         ParamSpec('gamma', list(GAMMA_PRESETS['recommended']),
-                  'diagonal of Gamma for gamma_preset custom, one per estimated parameter, '
-                  f'>= 0, <= {MAX_GAMMA:g}'),
+                  'diagonal of Gamma in force, one per estimated parameter, >= 0, <= '
+                  f'{MAX_GAMMA:g}; given alone it makes gamma_preset custom'),
         ParamSpec('k_d', list(PAPER_K_D),
-                  f'diagonal of K_D (x, y, z, psi), > 0, <= {MAX_K_D:g}'),
+                  f'diagonal of K_D in force (x, y, z, psi), > 0, <= {MAX_K_D:g}; given alone '
+                  'it makes gain_preset default'),
         ParamSpec('lambda', list(PAPER_LAMBDA),
-                  f'diagonal of Lambda (x, y, z, psi), > 0, <= {MAX_LAMBDA:g}'),
-        ParamSpec('gain_preset', 'default', 'default: k_d and lambda as given; auto: lowered '
-                  'by the gain rule (docs/sensor-rates.md) until the loop keeps its margins '
-                  'with odometry at expected_odom_rate, expected_odom_delay late',
-                  choices=GAIN_PRESETS),
+                  f'diagonal of Lambda in force (x, y, z, psi), > 0, <= {MAX_LAMBDA:g}; given '
+                  'alone it makes gain_preset default'),
+        ParamSpec('gain_preset', 'default', 'default: k_d and lambda as given; auto: the gain '
+                  'rule\'s (docs/sensor-rates.md) from the default gains, for the control rate, '
+                  'expected_odom_rate, or else the odometry rate and delay measured while it '
+                  'arrives (changed only while not commanding); k_d or lambda given win. '
+                  'k_d and lambda show the gains in force', choices=GAIN_PRESETS),
         ParamSpec('expected_odom_rate', 0.0, 'odometry rate (Hz) gain_preset auto chooses the '
-                  'gains for; 0: not given (auto then refuses)', low=0.0,
-                  high=MAX_EXPECTED_RATE),
+                  'gains for; 0: the measured rate', low=0.0, high=MAX_EXPECTED_RATE),
         ParamSpec('expected_odom_delay', 0.0, 'odometry delay (s) gain_preset auto chooses '
-                  'the gains for', low=0.0, high=MAX_PERIOD),
+                  'the gains for with expected_odom_rate', low=0.0, high=MAX_PERIOD),
         ParamSpec('control_rate', 0.0, 'commands per second (Hz, node clock) computed from '
                   'the newest odometry state, stamped with their own time; 0: each odometry '
                   'sample is answered when it arrives, stamped with its time. gain_preset '
@@ -258,9 +313,11 @@ CONTROLLER_PARAMETERS: NodeParameters[ControllerNodeConfig] = NodeParameters(
                   f'({list(SATURATION_PRESETS["vehicle"])}), paper (large enough to reproduce '
                   f'the paper\'s figures unclipped: {list(SATURATION_PRESETS["paper"])}) or '
                   'custom (the saturation parameter)', choices=SATURATION_CHOICES),
-        ParamSpec('saturation', list(SATURATION_PRESETS['vehicle']), 'saturation_preset '
-                  'custom: body-frame wrench limits |X|, |Y|, |Z| (N), |N| (N m), each > 0 '
-                  f'and <= {MAX_SATURATION:g}. Adaptation stops on a saturated axis'),
+        ParamSpec('saturation', list(SATURATION_PRESETS['vehicle']), 'body-frame wrench '
+                  'limits in force |X|, |Y|, |Z| (N), |N| (N m), each > 0 and <= '
+                  f'{MAX_SATURATION:g}; given alone it makes saturation_preset custom. '
+                  'Adaptation stops on a saturated axis. Raising it (or a gain) while the '
+                  'lifecycle is active is refused'),
         ParamSpec('stale_timeout', 0.5, 'odometry or reference older than this (s, node '
                   'clock) is not used: no command is published from it', low=1e-4,
                   high=60.0),
@@ -269,9 +326,11 @@ CONTROLLER_PARAMETERS: NodeParameters[ControllerNodeConfig] = NodeParameters(
                   'state is STALE: adaptation frozen, the safe output published',
                   low=1e-3, high=60.0),
         ParamSpec('watchdog_action', 'zero', 'safe output while STALE: zero (a zero wrench) '
-                  'or hold (the last command again, restamped); every other state that is '
-                  'not ACTIVE, ESTOP included, publishes zero',
-                  choices=WATCHDOG_ACTIONS),
+                  'or hold (the last command again, with its own stamp, for hold_timeout, '
+                  'then zero); every other state that is not ACTIVE, ESTOP included, '
+                  'publishes zero', choices=WATCHDOG_ACTIONS),
+        ParamSpec('hold_timeout', 0.5, 'watchdog_action hold: how long (s, timeout clock) '
+                  'after the last command it is repeated', low=0.01, high=MAX_HOLD_TIMEOUT),
         ParamSpec('max_speed', 10.0, 'odometry or reference faster than this (m/s, '
                   '|linear velocity|) is rejected; also the jump check\'s speed',
                   low=1e-3, high=INPUT_LIMIT_MAXIMA['max_speed']),
@@ -299,10 +358,16 @@ CONTROLLER_PARAMETERS: NodeParameters[ControllerNodeConfig] = NodeParameters(
         ParamSpec('autostart', False, 'configure and activate the lifecycle node at start '
                   '(simulation); on a vehicle leave false and activate with ros2 lifecycle',
                   read_only=True),
-        ParamSpec('estop_listen', 1.0, 'no law command during this long (s, steady clock) '
-                  'after the node starts, so that an e-stop latched before it started '
-                  '(transient local) is heard before it first drives', read_only=True,
-                  low=0.0, high=10.0),
+        ParamSpec('estop_listen', -1.0, 'no law command during this long (s, steady clock) '
+                  'after the node starts, then not before the e-stop subscription has matched '
+                  'every latched publisher listed and heard it, so that an e-stop latched '
+                  'before it started (transient local) wins over the first command; -1: the '
+                  'DDS participants\' announcement period plus a margin (1 s with the '
+                  'project\'s Fast DDS profile, 3.5 s without)', read_only=True, low=-1.0,
+                  high=10.0),
+        ParamSpec('require_recorder', False, 'no law command before a recorder (a node named '
+                  'recorder or rosbag2_recorder) has matched cmd_wrench: set when recording, '
+                  'so the bag holds every command (commands are volatile)'),
         ParamSpec('odom_frame_ids', ('odom_ned', 'odom'), 'accepted world frame ids of '
                   'odometry; *_ned is NED, any other ENU (REP-103), converted on input; the '
                   'child frame *_frd is FRD, any other FLU, and the wrench is published in '
@@ -314,4 +379,41 @@ CONTROLLER_PARAMETERS: NodeParameters[ControllerNodeConfig] = NodeParameters(
                   'body-frame, the paper taken literally)'),
     ),
     build=_build,
+    shown=lambda config: shown_values(config),
+    implied=lambda given, shown, changes: implied_values(given, shown, changes),
 )
+
+
+# --- values in force, and what a change implies ------------------------------------------
+# each value parameter a preset decides: (its preset, the preset's choice "as given")
+PRESET_OF = {'gamma': ('gamma_preset', 'custom'),
+             'saturation': ('saturation_preset', 'custom'),
+             'k_d': ('gain_preset', 'default'), 'lambda': ('gain_preset', 'default')}
+
+
+def shown_values(config: ControllerNodeConfig) -> dict[str, list[float]]:
+    """The value parameters as ``config`` has them in force (after its presets)."""
+    return {'gamma': list(config.law.gamma), 'saturation': list(config.saturation),
+            'k_d': list(config.law.k_d), 'lambda': list(config.law.lam)}
+
+
+def implied_values(given: Mapping[str, Any], shown: Mapping[str, Any],
+                   changes: Mapping[str, Any]) -> dict[str, Any]:
+    """What a change of the controller's parameters implies: a value given alone, other
+    than the one in force, makes its preset "as given" (explicit values win); a preset
+    made "as given" keeps the values in force that the change does not give; gain_preset
+    auto given alone starts from the default gains."""
+    out: dict[str, Any] = {}
+    for name, (preset, as_given) in PRESET_OF.items():
+        if (name in changes and preset not in changes and given[preset] != as_given
+                and changes[name] != shown.get(name)):
+            out[preset] = as_given
+    merged = {**changes, **out}
+    for name, (preset, as_given) in PRESET_OF.items():
+        if merged.get(preset) == as_given and given[preset] != as_given and name not in changes:
+            out[name] = shown[name]
+    if changes.get('gain_preset') == 'auto' and given['gain_preset'] != 'auto':
+        for name, default in (('k_d', PAPER_K_D), ('lambda', PAPER_LAMBDA)):
+            if name not in changes:
+                out[name] = list(default)
+    return out

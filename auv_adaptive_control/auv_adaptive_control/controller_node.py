@@ -1,11 +1,22 @@
 """controller_node: the control law between ``odom`` + ``reference`` and ``cmd_wrench``,
 under one safety supervisor (supervisor.py) that decides what goes out.
 
-A lifecycle node: it starts unconfigured and commands only once activated
-(``autostart`` does both at start, for simulation); activation is refused while the
-e-stop is latched, deactivation sends a zero wrench at once. In every state but ACTIVE
-a zero wrench goes out at SAFE_OUTPUT_HZ, stamped with the node clock's now, so a driver
-that keeps its last command never keeps a stale one.
+A lifecycle node (the standard services and ``~/transition_event``, served on public
+rclpy API by auv_common.ros.lifecycle, so every request is answered): it starts
+unconfigured and commands only once activated (``autostart`` does both at start, for
+simulation); activation is refused while the e-stop is latched, deactivation sends a
+zero wrench at once. A latched e-stop deactivates it, so after ``~/release_estop`` only a
+new activation commands again. In every state but ACTIVE a zero wrench goes out at
+SAFE_OUTPUT_HZ, stamped with the node clock's now, so a driver that keeps its last
+command never keeps a stale one (``watchdog_action`` hold: in STALE the last command as
+it was, with its own stamp, for ``hold_timeout``, then zero).
+
+The first command after a start waits for what must be known before driving: the
+latched e-stop publishers (estop.StartupHold), a recorder if ``require_recorder``, and
+the measured odometry rate if the gains follow it (gain_preset auto without an expected
+rate: the gains are derived again whenever the measurement moves, while not
+commanding). While active, a parameter change that raises the saturation or a gain above
+its value at activation is refused (envelope.py).
 
 The rule for a command (the same in lockstep and realtime): each odometry sample is
 answered at most once, with a wrench stamped with that sample's time, if and only if
@@ -40,14 +51,15 @@ stands still nothing fires; before /clock starts nothing is published). The supe
 is also checked on a steady timer, and /diagnostics goes out at 1 Hz (steady) and on
 every state change; it reports the measured odometry rate and delay (medians of the
 last samples) and WARNs, with the reason in ``rate_warning``, when the gain rule says
-they are too slow for K_D and Lambda. Services ``~/reset_estimates`` (Trigger),
-``~/freeze_adaptation`` (SetBool), ``~/release_estop`` (Trigger). Frames: odometry in
+they are too slow for K_D and Lambda (diagnostics.py). Services ``~/reset_estimates``
+(Trigger), ``~/freeze_adaptation`` (SetBool), ``~/release_estop`` (Trigger). Frames: odometry in
 NED/FRD or REP-103 ENU/FLU, converted at the boundary (frames.py); the wrench goes out in
 the body frame convention of the odometry's child frame.
 """
 from __future__ import annotations
 
 import math
+import os
 import time
 from typing import Any, Callable
 
@@ -56,12 +68,14 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import WrenchStamped
 from nav_msgs.msg import Odometry
 from rclpy.event_handler import PublisherEventCallbacks, SubscriptionEventCallbacks
-from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackReturn
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, ReliabilityPolicy
 from std_msgs.msg import Bool, Float64MultiArray
 from std_srvs.srv import SetBool, Trigger
 from trajectory_msgs.msg import MultiDOFJointTrajectory
 
-from auv_common.core import frames
+from auv_common.core import frames, lifecycle
 from auv_common.core.input_checks import (
     OutOfBounds,
     acceleration_problem,
@@ -71,6 +85,8 @@ from auv_common.core.input_checks import (
 )
 from auv_common.core.reference import ReferenceWindow
 from auv_common.ros import qos, topics
+from auv_common.ros.dds_profile import announcement_period
+from auv_common.ros.lifecycle import LifecycleInterface
 from auv_common.ros.messages import (
     alpha_hat_bytes,
     odometry_fields,
@@ -82,10 +98,17 @@ from auv_common.ros.messages import (
 from auv_common.ros.node_main import run_node, wait_for_acks
 from auv_common.ros.ros_parameters import declare
 
-from .controller_config import CONTROLLER_PARAMETERS, ControllerNodeConfig
+from . import diagnostics
+from .controller_config import (
+    CONTROLLER_PARAMETERS,
+    ControllerNodeConfig,
+    build_for_measured_rate,
+)
 from .controller_core import ControllerCore
+from .envelope import Envelope, raise_problem
+from .estop import StartupHold
 from .prediction import NominalModel, StatePredictor
-from .rate_monitor import OdometryRate, timeout_problem
+from .rate_monitor import MIN_SAMPLES, OdometryRate, moved, rate_warning
 from .supervisor import ACTIVE, MAY_COMMAND, STALE, WAITING, Supervisor
 
 SAFE_OUTPUT_HZ = 20.0
@@ -98,13 +121,26 @@ REJECTIONS = ('odom_invalid', 'odom_frame', 'odom_bounds', 'odom_jump', 'odom_st
 ZERO = (0.0, 0.0, 0.0, 0.0)
 ESTOP_SOURCES = {'estop (best effort)': (qos.ESTOP_ANY, False),
                  'estop (transient local)': (qos.ESTOP_LATCHED, True)}
+LISTEN_MARGIN_S = 0.5         # estop_listen -1: the announcement period and this margin
+ESTOP_READ_S = 2.0            # the release check's bound on matching the latched publishers
+ESTOP_READ_SAMPLES_S = 0.5    # ... and, once matched, on their kept samples arriving
+RECORDERS = ('recorder', 'rosbag2_recorder')     # node names require_recorder waits for
+LEVELS = {diagnostics.OK: DiagnosticStatus.OK, diagnostics.WARN: DiagnosticStatus.WARN,
+          diagnostics.ERROR: DiagnosticStatus.ERROR}
 
 
-class ControllerNode(LifecycleNode):
+class ControllerNode(Node):
     def __init__(self, **kwargs) -> None:
         super().__init__('controller', **kwargs)
-        self._params = declare(self, CONTROLLER_PARAMETERS, self._on_config)
+        self._lifecycle = LifecycleInterface(self, lifecycle.LifecycleMachine({
+            'configure': self._on_configure, 'activate': self._on_activate,
+            'deactivate': self._on_deactivate, 'cleanup': self._on_cleanup,
+            'shutdown': self._on_shutdown, 'error': self._on_error}), self._on_lifecycle_step)
+        self._gains_for: tuple[float, float] | None = None   # measurement the gains follow
+        self._params = declare(self, CONTROLLER_PARAMETERS, self._on_config,
+                               check=self._envelope_problem, build=self._build_config)
         cfg = self.config
+        self._envelope = Envelope.of(cfg)                  # in force at the last activation
         self._ctrl = ControllerCore(cfg)
         self._alpha_label = ','.join(self._ctrl.names)     # alpha_hat's layout label
         self._windows: list[tuple[int, ReferenceWindow]] = []   # (receive ns, window), newest first
@@ -122,11 +158,16 @@ class ControllerNode(LifecycleNode):
         self.freeze_requested = False
         self._sim_time = bool(self.get_parameter('use_sim_time').value)
         # steady, whatever the clock: what it waits for is DDS discovery and delivery
-        self._listen_until = time.monotonic() + cfg.estop_listen
+        listen = (cfg.estop_listen if cfg.estop_listen >= 0.0 else
+                  announcement_period(os.environ) + LISTEN_MARGIN_S)
+        self._startup = StartupHold(until=time.monotonic() + listen, listen=listen)
+        self._recorder_matched = False
+        self._estop_check: tuple[Node, SingleThreadedExecutor] | None = None
         self.supervisor = Supervisor(cfg.output_timeout, cfg.watchdog_timeout)
         self.state, self.reason = self.supervisor.decide(self._timeout_now())
         self.qos_incompatible = 0
         self.odometry_rate = OdometryRate()
+        self._gains_problem: str | None = None
         self.messages_lost = 0
         self._last_diagnostics = -1.0
         self._diagnostics_due = False
@@ -168,8 +209,8 @@ class ControllerNode(LifecycleNode):
         if self._predictor is not None:     # the node clock: sim time when started with it
             self.create_timer(1.0 / cfg.control_rate, self._on_control_tick)
         if cfg.autostart:
-            self.trigger_configure()
-            self.trigger_activate()
+            self._lifecycle.request(lifecycle.CONFIGURE)
+            self._lifecycle.request(lifecycle.ACTIVATE)
 
     @property
     def config(self) -> ControllerNodeConfig:
@@ -224,6 +265,7 @@ class ControllerNode(LifecycleNode):
     def _on_supervise_tick(self) -> None:
         for what, sub in (('odometry', self._odom_sub), ('reference', self._ref_sub)):
             self._count_sources(what, self.count_publishers(sub.topic_name))
+        self._follow_odometry_rate()
         self._refresh()
         self._publish_diagnostics_if_due()
 
@@ -251,57 +293,84 @@ class ControllerNode(LifecycleNode):
             self._safe_output()
 
     def _safe_output(self) -> None:
-        """Zero wrench (or, with watchdog_action hold and STALE, the last command),
-        stamped with the node clock's now."""
-        hold = self.state == STALE and self.config.watchdog_action == 'hold'
-        now, tau = self._now_ns(), self._last_tau if hold else ZERO
-        self._cmd_pub.publish(wrench_bytes(now, tau, self._wrench_frame))
-        if self._predictor is not None:     # what the vehicle is given meanwhile
-            self._predictor.record_command(now, tau)
+        """Zero wrench stamped with the node clock's now; with watchdog_action hold, in
+        STALE and for hold_timeout after the last command, that command as it was (its
+        own stamp: a driver's stale check still sees its age)."""
+        cfg = self.config
+        if (self.state == STALE and cfg.watchdog_action == 'hold' and self._last_command
+                and self.supervisor.holds(self._timeout_now(), cfg.hold_timeout)):
+            self._cmd_pub.publish(self._last_command)
+            if self._predictor is not None:     # what the vehicle is given meanwhile
+                self._predictor.record_command(self._now_ns(), self._last_tau)
+            return
+        self._publish_zero()
+
+    def _publish_zero(self) -> None:
+        now = self._now_ns()
+        self._cmd_pub.publish(wrench_bytes(now, ZERO, self._wrench_frame))
+        if self._predictor is not None:
+            self._predictor.record_command(now, ZERO)
 
     def _reject(self, what: str, detail: str) -> None:
         n = self.supervisor.reject(what, self._timeout_now())
         self.get_logger().warning(f'{what}: {detail} ({n} so far)', throttle_duration_sec=1.0)
 
-    # --- lifecycle ----------------------------------------------------------------------
-    def _transition(self, lifecycle: str) -> TransitionCallbackReturn:
-        self.supervisor.lifecycle = lifecycle
-        self._refresh()
-        return TransitionCallbackReturn.SUCCESS
+    # --- lifecycle (each callback returns lifecycle.SUCCESS / FAILURE) -------------------
+    def _on_lifecycle_step(self, step: lifecycle.Transition) -> None:
+        if step.goal in (lifecycle.UNCONFIGURED, lifecycle.INACTIVE, lifecycle.ACTIVE,
+                         lifecycle.FINALIZED):
+            self.supervisor.lifecycle = step.goal_label
+            self._refresh()
 
-    def on_configure(self, state: LifecycleState) -> TransitionCallbackReturn:
-        return self._transition('inactive')
+    def _on_configure(self, _start: str) -> str:
+        return lifecycle.SUCCESS
 
-    def on_activate(self, state: LifecycleState) -> TransitionCallbackReturn:
+    def _on_activate(self, _start: str) -> str:
         if self.supervisor.estop.latched:
             self.get_logger().error('activation refused: the e-stop is latched; call '
                                     '~/release_estop first')
-            return TransitionCallbackReturn.FAILURE
+            return lifecycle.FAILURE
         self.supervisor.restart()           # a FAULT is left too: the estimate kept is
-        self._ctrl.fault = None             # the last good one
+        self.supervisor.lifecycle_note = ''     # the last good one
+        self._ctrl.fault = None
         self._pending = None
+        self._envelope = Envelope.of(self.config)
         if self._predictor is not None:
             self._predictor.forget()
-        return self._transition('active')
+        return lifecycle.SUCCESS
 
-    def on_deactivate(self, state: LifecycleState) -> TransitionCallbackReturn:
-        result = self._transition('inactive')
-        self._safe_output()                 # zero at once
-        return result
+    def _on_deactivate(self, _start: str) -> str:
+        self._publish_zero()                # zero at once
+        return lifecycle.SUCCESS
 
-    def on_cleanup(self, state: LifecycleState) -> TransitionCallbackReturn:
-        return self._transition('unconfigured')
+    def _on_cleanup(self, _start: str) -> str:
+        return lifecycle.SUCCESS
 
-    def on_shutdown(self, state: LifecycleState) -> TransitionCallbackReturn:
-        result = self._transition('finalized')
-        self._safe_output()
-        return result
+    def _on_shutdown(self, _start: str) -> str:
+        self._publish_zero()
+        return lifecycle.SUCCESS
 
-    def on_error(self, state: LifecycleState) -> TransitionCallbackReturn:
-        self._transition('unconfigured')
-        return TransitionCallbackReturn.SUCCESS
+    def _on_error(self, _start: str) -> str:
+        self._publish_zero()
+        return lifecycle.SUCCESS
+
+    @property
+    def lifecycle_state(self) -> str:
+        return self._lifecycle.machine.label
 
     # --- configuration and services ---------------------------------------------------
+    def _build_config(self, values: dict[str, Any]) -> ControllerNodeConfig:
+        """The config of ``values``, with the gains for the measured odometry rate when
+        gain_preset auto follows it (and one has been measured)."""
+        if self._gains_for is None:
+            return CONTROLLER_PARAMETERS.build(values)
+        return build_for_measured_rate(values, *self._gains_for)
+
+    def _envelope_problem(self, config: ControllerNodeConfig) -> str | None:
+        if self._lifecycle.machine.state != lifecycle.ACTIVE:
+            return None
+        return raise_problem(self._envelope, Envelope.of(config))
+
     def _on_config(self, config: ControllerNodeConfig) -> None:
         self._ctrl.reconfigure(config)      # new gains from the next sample; estimate kept
         self._alpha_label = ','.join(self._ctrl.names)
@@ -310,6 +379,30 @@ class ControllerNode(LifecycleNode):
         if self._predictor is not None:
             self._predictor.model = _model(config)
             self._predictor.max_prediction = config.max_prediction
+
+    def _follow_odometry_rate(self) -> None:
+        """gain_preset auto without an expected rate: the gains for the measured odometry
+        rate and delay, derived again when the measurement moves, while not commanding
+        (inactive, or active before its first command: the envelope is then theirs)."""
+        measured = self.odometry_rate.period_and_delay
+        commanding = (self._lifecycle.machine.state == lifecycle.ACTIVE
+                      and self.supervisor.last_command is not None)
+        if (not self.config.gains_follow_odometry or measured is None or commanding
+                or not moved(self._gains_for, measured)):
+            return
+        before, self._gains_for = self._gains_for, measured
+        try:
+            config = self._params.rebuild()
+        except ValueError as exc:
+            self._gains_for = before
+            self._gains_problem = f'gain_preset auto: {exc}'
+            self.get_logger().error(self._gains_problem, throttle_duration_sec=5.0)
+            return
+        self._gains_problem = None
+        self._on_config(config)
+        self._envelope = Envelope.of(config)
+        self.get_logger().info(f'{config.gains_source}: k_d {list(config.law.k_d)}, '
+                               f'lambda {[round(x, 4) for x in config.law.lam]}')
 
     def _on_reset(self, _request, response):
         self._ctrl.reset_estimates()
@@ -332,14 +425,30 @@ class ControllerNode(LifecycleNode):
         return lambda msg: self._on_estop(msg, source, transient)
 
     def _on_estop(self, msg: Bool, source: str = 'estop', transient: bool = False) -> None:
-        if self.supervisor.estop.message(source, bool(msg.data), self._timeout_now(),
-                                         transient):
-            self.get_logger().error(f'e-stop LATCHED ({source})')
-            self._refresh()
-            self._safe_output()
+        if transient:
+            self._startup.sample()
+        if not self.supervisor.estop.message(source, bool(msg.data), time.monotonic()):
+            return
+        self.get_logger().error(f'e-stop LATCHED ({source})')
+        self._publish_zero()
+        if self._lifecycle.machine.state == lifecycle.ACTIVE:
+            # a release must not restart the vehicle: a new activation has to
+            self.supervisor.lifecycle_note = ('deactivated by the e-stop; release it '
+                                              '(~/release_estop), then activate')
+            self._lifecycle.request(lifecycle.DEACTIVATE)
+        self._refresh()
 
     def _on_release_estop(self, _request, response):
-        ok, message = self.supervisor.estop.release(self._timeout_now())
+        was_latched = self.supervisor.estop.latched
+        values, unread = self._read_latched_estops()
+        ok, message = self.supervisor.estop.release(time.monotonic(), values, unread)
+        if ok and was_latched:
+            state = self._lifecycle.machine.label
+            self.supervisor.lifecycle_note = ('e-stop released: a lifecycle activation '
+                                              'starts commanding again')
+            message += (f'; the controller is {state} and commands again only after a '
+                        'lifecycle activation (ros2 lifecycle set '
+                        f'{self.get_fully_qualified_name()} activate)')
         response.success, response.message = ok, message
         if ok:
             self.get_logger().info(message)
@@ -347,6 +456,85 @@ class ControllerNode(LifecycleNode):
             self.get_logger().warning(f'e-stop release refused: {message}')
         self._refresh()
         return response
+
+    def _latched_estop_publishers(self) -> int:
+        """Reliable transient-local e-stop publishers in the graph (what the latched
+        subscription matches and a release check reads)."""
+        return sum(1 for info in self.get_publishers_info_by_topic(self._estop_topic)
+                   if info.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL
+                   and info.qos_profile.reliability == ReliabilityPolicy.RELIABLE)
+
+    @property
+    def _estop_topic(self) -> str:
+        return self._estop_subs[1].topic_name
+
+    def _read_latched_estops(self) -> tuple[list[bool], str | None]:
+        """What every latched e-stop publisher says now: a new transient-local
+        subscription (on a hidden helper node, spun here) receives from each one what it
+        keeps. (values, why not all could be read, or None); blocks up to ESTOP_READ_S."""
+        expected = self._latched_estop_publishers()
+        if expected == 0:
+            return [], None
+        if self._estop_check is None:
+            helper = rclpy.create_node('_controller_estop_check',
+                                       namespace=self.get_namespace(), context=self.context)
+            executor = SingleThreadedExecutor(context=self.context)
+            executor.add_node(helper)
+            self._estop_check = helper, executor
+        helper, executor = self._estop_check
+        values: list[bool] = []
+        sub = helper.create_subscription(Bool, self._estop_topic,
+                                         lambda m: values.append(bool(m.data)),
+                                         qos.ESTOP_PROBE)
+        try:
+            start = time.monotonic()
+            matched_at = None
+            while time.monotonic() - start < ESTOP_READ_S:
+                if matched_at is None and sub.get_publisher_count() >= expected:
+                    matched_at = time.monotonic()
+                if matched_at is not None and (
+                        len(values) >= expected
+                        or time.monotonic() - matched_at > ESTOP_READ_SAMPLES_S):
+                    break
+                executor.spin_once(timeout_sec=0.01)
+            executor.spin_once(timeout_sec=0.0)
+            matched = sub.get_publisher_count()
+        finally:
+            helper.destroy_subscription(sub)
+        if matched < expected:
+            return values, (f'{matched} of {expected} matched within {ESTOP_READ_S:g} s; '
+                            'try again')
+        return values, None
+
+    # --- what the first command waits for -----------------------------------------------
+    def _first_command_held(self) -> bool:
+        """True while the first command must wait (the reason on WAITING)."""
+        reason = self._first_command_hold()
+        if reason != self.supervisor.startup_hold:
+            self.supervisor.startup_hold = reason
+            self._refresh()
+        return reason is not None
+
+    def _first_command_hold(self) -> str | None:
+        startup, now = self._startup, time.monotonic()
+        if not startup.done:
+            startup.set_matched(self._estop_subs[1].get_publisher_count(), now)
+            startup.in_graph = self._latched_estop_publishers()
+            reason = startup.reason(now)
+            if reason:
+                return reason
+        cfg = self.config
+        if cfg.require_recorder and not self._recorder_matched:
+            subs = self.get_subscriptions_info_by_topic(self._cmd_pub.topic_name)
+            self._recorder_matched = (any(s.node_name in RECORDERS for s in subs)
+                                      and self._cmd_pub.get_subscription_count() >= len(subs))
+            if not self._recorder_matched:
+                return 'waiting for a recorder to match cmd_wrench (require_recorder)'
+        if cfg.gains_await_rate:
+            return self._gains_problem or (
+                f'gain_preset auto: measuring the odometry rate ({self.odometry_rate.samples} '
+                f'of {MIN_SAMPLES} samples)')
+        return None
 
     # --- QoS events ---------------------------------------------------------------------
     def _sub_events(self, topic: str, source: str | None,
@@ -500,18 +688,6 @@ class ControllerNode(LifecycleNode):
         self.supervisor.accepted('odometry', arrival)
         return True
 
-    def _listening_for_estop(self) -> bool:
-        """True during ``estop_listen`` after the start: a latched e-stop published before
-        this node started reaches it only after discovery, and must win over the first
-        command (a restarted controller with autostart would otherwise drive briefly)."""
-        hold = time.monotonic() < self._listen_until
-        reason = (f'listening {self.config.estop_listen:g} s after the start for a latched '
-                  'e-stop before the first command') if hold else None
-        if reason != self.supervisor.startup_hold:
-            self.supervisor.startup_hold = reason
-            self._refresh()
-        return hold
-
     def _source_went_back(self, what: str, last_ns: int, t_ns: int, arrival: float) -> bool:
         """Stamps of a live source going back by more than max_stamp_regression: a
         second source (CONFLICT); the message is rejected."""
@@ -539,7 +715,7 @@ class ControllerNode(LifecycleNode):
             return
         if self.state not in MAY_COMMAND:
             return                                     # nothing computed
-        if self._listening_for_estop():
+        if self._first_command_held():
             return
         tau = self._ctrl.step_values(t_ns, eta, eta_dot, window.values_at(t_ns))
         self._last_t_ns = t_ns
@@ -581,7 +757,7 @@ class ControllerNode(LifecycleNode):
             return                  # no command: the supervisor goes STALE by itself
         window = next((w for rx, w in self._windows
                        if now - rx <= timeout and w.covers(now)), None)
-        if window is None or self._listening_for_estop():
+        if window is None or self._first_command_held():
             return
         if cfg.odom_delay_compensation:
             eta, eta_dot = predictor.predict(now)
@@ -594,48 +770,21 @@ class ControllerNode(LifecycleNode):
             self._publish_command(now, tau, now)
 
     # --- diagnostics --------------------------------------------------------------------
-    def diagnostics_values(self) -> dict[str, str]:
-        sup, now = self.supervisor, self._timeout_now()
-        age = '' if sup.last_command is None else f'{now - sup.last_command:.3f}'
-        return {
-            'state': self.state, 'reason': self.reason, 'lifecycle': sup.lifecycle,
-            'estop': 'latched' if sup.estop.latched else 'released',
-            'law': self.config.law_name, 'output_age_s': age,
-            'saturated_axes': ','.join(a for a, s in zip('XYZN', self._ctrl.saturated) if s),
-            'actuator_limited_axes': ','.join(
-                a for a, s in zip('XYZN', self._ctrl.actuator_limited) if s),
-            'estimates_in_bounds': str(self._ctrl.estimates_in_bounds()).lower(),
-            'adaptation_frozen': str(self._ctrl.frozen).lower(),
-            'odom_publishers': str(sup.publishers['odometry']),
-            'reference_publishers': str(sup.publishers['reference']),
-            'source_conflicts': str(sup.source_conflicts),
-            'qos_incompatible': str(self.qos_incompatible),
-            'messages_lost': str(self.messages_lost),
-            **{f'rejected_{k}': str(v) for k, v in self.rejected.items()},
-            **self._rate_values()}
-
-    def rate_warning(self) -> str | None:
-        """Why the measured odometry rate and delay are too slow for the gains or the
-        supervisor's timeouts, or None."""
-        cfg, measured = self.config, self.odometry_rate.period_and_delay
-        if measured is None:
-            return None
-        problems = [timeout_problem(measured[0], cfg.output_timeout, cfg.watchdog_timeout,
-                                    cfg.control_period, measured[1],
-                                    cfg.stale_timeout_ns / 1e9),
-                    self.odometry_rate.problem(cfg.law_name, cfg.nominal_mass, cfg.law.k_d,
-                                               cfg.law.lam, cfg.nominal_damping_linear,
-                                               cfg.control_period,
-                                               cfg.odom_delay_compensation,
-                                               cfg.max_prediction)]
-        return '; '.join(p for p in problems if p) or None
-
-    def _rate_values(self) -> dict[str, str]:
-        measured = self.odometry_rate.period_and_delay
-        if measured is None:
-            return {'odom_rate_hz': '', 'odom_delay_s': '', 'rate_warning': ''}
-        return {'odom_rate_hz': f'{1.0 / measured[0]:.3g}', 'odom_delay_s': f'{measured[1]:.3g}',
-                'rate_warning': self.rate_warning() or ''}
+    def status(self) -> diagnostics.ControllerStatus:
+        """What /diagnostics reports now."""
+        sup, now, ctrl, cfg = self.supervisor, self._timeout_now(), self._ctrl, self.config
+        return diagnostics.ControllerStatus(
+            state=self.state, reason=self.reason, lifecycle=sup.lifecycle,
+            estop_latched=sup.estop.latched, law=cfg.law_name,
+            output_age_s=None if sup.last_command is None else now - sup.last_command,
+            saturated=ctrl.saturated, actuator_limited=ctrl.actuator_limited,
+            estimates_in_bounds=ctrl.estimates_in_bounds(), adaptation_frozen=ctrl.frozen,
+            publishers=sup.publishers, source_conflicts=sup.source_conflicts,
+            qos_incompatible=self.qos_incompatible, messages_lost=self.messages_lost,
+            rejected=self.rejected, odometry=self.odometry_rate.period_and_delay,
+            rate_warning=rate_warning(cfg, self.odometry_rate),
+            recent_rejections=sup.recent_rejections(now), gains_source=cfg.gains_source,
+            k_d=cfg.law.k_d, lam=cfg.law.lam)
 
     def _publish_diagnostics_if_due(self) -> None:
         if self._diagnostics_due and \
@@ -645,24 +794,22 @@ class ControllerNode(LifecycleNode):
     def _publish_diagnostics(self) -> None:
         self._diagnostics_due = False
         self._last_diagnostics = time.monotonic()
-        status = DiagnosticStatus(name=f'{self.get_fully_qualified_name()}: adaptive control',
-                                  hardware_id='auv')
-        if self.state != ACTIVE:
-            status.level = DiagnosticStatus.ERROR
-        elif (self.supervisor.recent_rejections(self._timeout_now())
-              or self.rate_warning()):
-            status.level = DiagnosticStatus.WARN
-        else:
-            status.level = DiagnosticStatus.OK
-        warning = self.rate_warning()
-        status.message = f'{self.state}: {self.reason}' + (f'; {warning}' if warning else '')
-        status.values = [KeyValue(key=k, value=v) for k, v in self.diagnostics_values().items()]
-        diag = DiagnosticArray(status=[status])
+        status = self.status()
+        msg = DiagnosticStatus(name=f'{self.get_fully_qualified_name()}: adaptive control',
+                               hardware_id='auv', level=LEVELS[diagnostics.level(status)],
+                               message=diagnostics.message(status))
+        msg.values = [KeyValue(key=k, value=v) for k, v in diagnostics.values(status).items()]
+        diag = DiagnosticArray(status=[msg])
         diag.header.stamp = self.get_clock().now().to_msg()
         self._diag_pub.publish(diag)
 
     def close(self) -> None:
         """Before the node goes: a last zero wrench, then wait for acknowledgements."""
+        if self._estop_check is not None:
+            helper, executor = self._estop_check
+            self._estop_check = None
+            executor.shutdown()
+            helper.destroy_node()
         try:
             self._cmd_pub.publish(wrench_bytes(self._now_ns(), ZERO, self._wrench_frame))
         except Exception:       # noqa: BLE001 - the context may already be shut down

@@ -14,6 +14,14 @@ RETOLERANCE = 0.1    # relative change of rate or delay that re-evaluates the ru
 DELAY_SLACK = 0.005  # s: delay jitter around zero that does not
 
 
+def moved(last: tuple[float, float] | None, measured: tuple[float, float]) -> bool:
+    """Whether a measured (period, delay) differs from ``last`` by RETOLERANCE."""
+    if last is None:
+        return True
+    (p0, d0), (p1, d1) = last, measured
+    return abs(p1 - p0) > RETOLERANCE * p0 or abs(d1 - d0) > RETOLERANCE * d0 + DELAY_SLACK
+
+
 class OdometryRate:
     def __init__(self) -> None:
         self._intervals: deque[float] = deque(maxlen=WINDOW)
@@ -26,6 +34,10 @@ class OdometryRate:
         if interval_s > 0.0:
             self._intervals.append(interval_s)
             self._ages.append(max(age_s, 0.0))
+
+    @property
+    def samples(self) -> int:
+        return len(self._intervals)
 
     @property
     def period_and_delay(self) -> tuple[float, float] | None:
@@ -49,8 +61,7 @@ class OdometryRate:
                  compensation, max_prediction)
         if self._checked is not None:
             (last_gains, last_period, last_delay), problem = self._checked
-            if (gains == last_gains and abs(period - last_period) <= RETOLERANCE * last_period
-                    and abs(delay - last_delay) <= RETOLERANCE * last_delay + DELAY_SLACK):
+            if gains == last_gains and not moved((last_period, last_delay), measured):
                 return problem
         # tens of milliseconds when the rule fails (the needed rate is bisected): on the
         # executor, so only when rate, delay or gains have changed noticeably
@@ -88,3 +99,20 @@ def timeout_problem(period: float, output_timeout: float, watchdog_timeout: floa
                         'no commands between samples (STALE); raise stale_timeout above '
                         'the period plus the delay')
     return '; '.join(problems) or None
+
+
+def rate_warning(config, rate: OdometryRate) -> str | None:
+    """Why the measured odometry rate and delay are too slow for the gains in force or
+    the supervisor's timeouts of a ControllerNodeConfig, or None (also before a
+    measurement)."""
+    measured = rate.period_and_delay
+    if measured is None:
+        return None
+    problems = [timeout_problem(measured[0], config.output_timeout, config.watchdog_timeout,
+                                config.control_period, measured[1],
+                                config.stale_timeout_ns / 1e9),
+                rate.problem(config.law_name, config.nominal_mass, config.law.k_d,
+                             config.law.lam, config.nominal_damping_linear,
+                             config.control_period, config.odom_delay_compensation,
+                             config.max_prediction)]
+    return '; '.join(p for p in problems if p) or None

@@ -4,10 +4,12 @@ node decides what goes out on cmd_wrench.
 States, highest precedence first (when several apply, the first one wins):
   ESTOP     the e-stop is latched                              -> safe output (zero)
   FAULT     the law or estimate went non-finite / overflowed   -> safe output
-  INACTIVE  the lifecycle is not active                        -> safe output
+  INACTIVE  the lifecycle is not active (the reason says why if the node
+            deactivated itself: the e-stop)                    -> safe output
   CONFLICT  more than one odometry/reference source            -> safe output
   STALE     no command went out for output_timeout (inputs stopped, stale or
-            rejected: the reason says which)                   -> safe output
+            rejected: the reason says which)                   -> safe output (or,
+            with watchdog_action hold, the last command as it was, for hold_timeout)
   WAITING   active, but no command has gone out yet            -> safe output
   ACTIVE    commands from the law
 Times are seconds on the node's timeout clock (steady, or sim time when the node runs
@@ -18,6 +20,8 @@ from __future__ import annotations
 from collections import Counter
 from dataclasses import dataclass, field
 
+from .estop import EstopLatch
+
 ESTOP, FAULT, INACTIVE, CONFLICT, STALE, WAITING, ACTIVE = (
     'ESTOP', 'FAULT', 'INACTIVE', 'CONFLICT', 'STALE', 'WAITING', 'ACTIVE')
 PRECEDENCE = (ESTOP, FAULT, INACTIVE, CONFLICT, STALE, WAITING, ACTIVE)
@@ -25,7 +29,6 @@ PRECEDENCE = (ESTOP, FAULT, INACTIVE, CONFLICT, STALE, WAITING, ACTIVE)
 # command then makes the state ACTIVE); in the others nothing is computed
 MAY_COMMAND = (STALE, WAITING, ACTIVE)
 INPUTS = ('odometry', 'reference')
-ESTOP_RECENT_S = 2.0      # a true e-stop message this recent refuses a release
 WARN_WINDOW_S = 1.0       # rejections this recent make an ACTIVE status WARN
 
 
@@ -34,6 +37,7 @@ class Supervisor:
     output_timeout: float
     input_timeout: float
     lifecycle: str = 'unconfigured'
+    lifecycle_note: str = ''            # why the lifecycle is where it is, if not asked for
     fault: str | None = None
     last_input: dict[str, float] = field(default_factory=dict)   # accepted, by input
     last_command: float | None = None
@@ -43,7 +47,7 @@ class Supervisor:
     rejected: Counter = field(default_factory=Counter)           # since the start
     rejected_since_command: Counter = field(default_factory=Counter)
     last_rejection: float | None = None
-    estop: 'EstopLatch' = field(default_factory=lambda: EstopLatch())
+    estop: EstopLatch = field(default_factory=EstopLatch)
     startup_hold: str | None = None     # why no first command yet, besides the inputs
 
     # --- events ----------------------------------------------------------------------
@@ -98,7 +102,8 @@ class Supervisor:
         if self.fault is not None:
             return FAULT, self.fault
         if self.lifecycle != 'active':
-            return INACTIVE, f'lifecycle {self.lifecycle}'
+            note = f': {self.lifecycle_note}' if self.lifecycle_note else ''
+            return INACTIVE, f'lifecycle {self.lifecycle}{note}'
         conflict = self._conflict(now)
         if conflict:
             return CONFLICT, conflict
@@ -108,6 +113,11 @@ class Supervisor:
         if age > self.output_timeout:       # whatever the cause: the reason says which
             return STALE, f'no command for {age:.2f} s: ' + self._details(now)
         return ACTIVE, 'commanding'
+
+    def holds(self, now: float, hold_timeout: float) -> bool:
+        """Whether STALE's output may still be the last command (watchdog_action hold):
+        for ``hold_timeout`` after it went out, never longer."""
+        return self.last_command is not None and now - self.last_command <= hold_timeout
 
     def recent_rejections(self, now: float) -> bool:
         return self.last_rejection is not None and now - self.last_rejection <= WARN_WINDOW_S
@@ -145,33 +155,3 @@ class Supervisor:
         parts = [*self._late_inputs(now, self.input_timeout), self._rejections()]
         return 'no command yet: ' + (', '.join(p for p in parts if p) or 'inputs arriving')
 
-
-@dataclass
-class EstopLatch:
-    """Latched by any ``true``; a ``false`` never releases it, only :meth:`release`,
-    which refuses while a source still says ``true`` (recently, or at all for a
-    transient-local source, whose last message is the present state of its publisher)."""
-
-    latched: bool = False
-    reason: str = ''
-    last: dict[str, tuple[bool, float, bool]] = field(default_factory=dict)
-
-    def message(self, source: str, value: bool, now: float, transient: bool) -> bool:
-        """A message from ``source``; True if it latched the e-stop just now."""
-        self.last[source] = (bool(value), now, transient)
-        if value and not self.latched:
-            self.latched, self.reason = True, f'e-stop latched by a true on {source}'
-            return True
-        return False
-
-    def release(self, now: float) -> tuple[bool, str]:
-        for source, (value, t, transient) in sorted(self.last.items()):
-            if value and transient:
-                return False, (f'{source} still says true (transient local: its last '
-                               'message); publish false there first')
-            if value and now - t <= ESTOP_RECENT_S:
-                return False, f'{source} said true {now - t:.1f} s ago (< {ESTOP_RECENT_S} s)'
-        if not self.latched:
-            return True, 'e-stop was not latched'
-        self.latched, self.reason = False, ''
-        return True, 'e-stop released'

@@ -6,17 +6,17 @@
     law: 'paper'
     # adaptation gain Gamma: default (paper law: as printed; slotine-li: recommended), paper (printed, only semi-definite), recommended (positive definite) or custom (the gamma parameter)
     gamma_preset: 'default'
-    # diagonal of Gamma for gamma_preset custom, one per estimated parameter, >= 0, <= 1e+06
+    # diagonal of Gamma in force, one per estimated parameter, >= 0, <= 1e+06; given alone it makes gamma_preset custom
     gamma: [200.0, 10.0, 20.0, 10.0, 20.0, 10.0, 10.0, 10.0]
-    # diagonal of K_D (x, y, z, psi), > 0, <= 100000
+    # diagonal of K_D in force (x, y, z, psi), > 0, <= 100000; given alone it makes gain_preset default
     k_d: [10.0, 20.0, 50.0, 10.0]
-    # diagonal of Lambda (x, y, z, psi), > 0, <= 1000
+    # diagonal of Lambda in force (x, y, z, psi), > 0, <= 1000; given alone it makes gain_preset default
     lambda: [50.0, 10.0, 20.0, 20.0]
-    # default: k_d and lambda as given; auto: lowered by the gain rule (docs/sensor-rates.md) until the loop keeps its margins with odometry at expected_odom_rate, expected_odom_delay late
+    # default: k_d and lambda as given; auto: the gain rule's (docs/sensor-rates.md) from the default gains, for the control rate, expected_odom_rate, or else the odometry rate and delay measured while it arrives (changed only while not commanding); k_d or lambda given win. k_d and lambda show the gains in force
     gain_preset: 'default'
-    # odometry rate (Hz) gain_preset auto chooses the gains for; 0: not given (auto then refuses)
+    # odometry rate (Hz) gain_preset auto chooses the gains for; 0: the measured rate
     expected_odom_rate: 0.0
-    # odometry delay (s) gain_preset auto chooses the gains for
+    # odometry delay (s) gain_preset auto chooses the gains for with expected_odom_rate
     expected_odom_delay: 0.0
     # commands per second (Hz, node clock) computed from the newest odometry state, stamped with their own time; 0: each odometry sample is answered when it arrives, stamped with its time. gain_preset auto then chooses the gains for this rate. Must be faster than 1 / output_timeout [read-only]
     control_rate: 0.0
@@ -42,14 +42,16 @@
     deadzone: 0.01
     # wrench limits always applied: vehicle ([250.0, 250.0, 250.0, 50.0]), paper (large enough to reproduce the paper's figures unclipped: [5000.0, 5000.0, 25000.0, 500.0]) or custom (the saturation parameter)
     saturation_preset: 'vehicle'
-    # saturation_preset custom: body-frame wrench limits |X|, |Y|, |Z| (N), |N| (N m), each > 0 and <= 1e+06. Adaptation stops on a saturated axis
+    # body-frame wrench limits in force |X|, |Y|, |Z| (N), |N| (N m), each > 0 and <= 1e+06; given alone it makes saturation_preset custom. Adaptation stops on a saturated axis. Raising it (or a gain) while the lifecycle is active is refused
     saturation: [250.0, 250.0, 250.0, 50.0]
     # odometry or reference older than this (s, node clock) is not used: no command is published from it
     stale_timeout: 0.5
     # seconds (timeout clock: steady, or sim time in simulation) without accepted odometry or reference after which the state is STALE: adaptation frozen, the safe output published
     watchdog_timeout: 0.5
-    # safe output while STALE: zero (a zero wrench) or hold (the last command again, restamped); every other state that is not ACTIVE, ESTOP included, publishes zero
+    # safe output while STALE: zero (a zero wrench) or hold (the last command again, with its own stamp, for hold_timeout, then zero); every other state that is not ACTIVE, ESTOP included, publishes zero
     watchdog_action: 'zero'
+    # watchdog_action hold: how long (s, timeout clock) after the last command it is repeated
+    hold_timeout: 0.5
     # odometry or reference faster than this (m/s, |linear velocity|) is rejected; also the jump check's speed
     max_speed: 10.0
     # odometry or reference turning faster than this (rad/s) is rejected
@@ -68,8 +70,10 @@
     output_timeout: 0.3
     # configure and activate the lifecycle node at start (simulation); on a vehicle leave false and activate with ros2 lifecycle [read-only]
     autostart: false
-    # no law command during this long (s, steady clock) after the node starts, so that an e-stop latched before it started (transient local) is heard before it first drives [read-only]
-    estop_listen: 1.0
+    # no law command during this long (s, steady clock) after the node starts, then not before the e-stop subscription has matched every latched publisher listed and heard it, so that an e-stop latched before it started (transient local) wins over the first command; -1: the DDS participants' announcement period plus a margin (1 s with the project's Fast DDS profile, 3.5 s without) [read-only]
+    estop_listen: -1.0
+    # no law command before a recorder (a node named recorder or rosbag2_recorder) has matched cmd_wrench: set when recording, so the bag holds every command (commands are volatile)
+    require_recorder: false
     # accepted world frame ids of odometry; *_ned is NED, any other ENU (REP-103), converted on input; the child frame *_frd is FRD, any other FLU, and the wrench is published in the child frame's convention
     odom_frame_ids: ['odom_ned', 'odom']
     # accepted frame ids of the reference window (the world frame it is expressed in)

@@ -57,12 +57,13 @@ def test_auto_gains_are_for_the_control_rate_and_the_delay_left_after_prediction
     assert off.law.lam == CONTROLLER_PARAMETERS.build_from(auto).law.lam
     assert off.law.lam == gains_for_rate('slotine-li', 0.2, 0.1, MASS, PAPER_K_D,
                                          PAPER_LAMBDA, DAMPING)[1]
-    # the control rate alone is enough with prediction; without it the odometry's is needed
+    # the control rate alone is enough with prediction; without it the odometry's is
+    # needed: no gains (and no command) until it has been measured
     alone = {**SLOTINE, 'gain_preset': 'auto', 'control_rate': 50.0}
     assert CONTROLLER_PARAMETERS.build_from(alone).law.lam == gains_for_rate(
         'slotine-li', 0.02, 0.0, MASS, PAPER_K_D, PAPER_LAMBDA, DAMPING)[1]
-    with pytest.raises(ValueError, match='expected_odom_rate.*delay_compensation'):
-        CONTROLLER_PARAMETERS.build_from({**alone, 'odom_delay_compensation': False})
+    waiting = CONTROLLER_PARAMETERS.build_from({**alone, 'odom_delay_compensation': False})
+    assert waiting.gains_await_rate and waiting.gains_follow_odometry
 
 
 def test_rule_period_and_delay():

@@ -88,17 +88,33 @@ def test_bad_inputs_are_refused():
 
 
 def test_gain_preset_auto_is_the_rule_applied_in_the_controller_config():
-    from auv_adaptive_control.controller_config import CONTROLLER_PARAMETERS
+    from auv_adaptive_control.controller_config import (
+        CONTROLLER_PARAMETERS,
+        build_for_measured_rate,
+    )
     base = {'law': 'slotine-li', 'nominal_mass': list(MASS),
             'nominal_damping_linear': list(DAMPING)}
-    with pytest.raises(ValueError, match='expected_odom_rate'):
-        CONTROLLER_PARAMETERS.build_from({**base, 'gain_preset': 'auto'})
+    rule = gains_for_rate('slotine-li', 0.2, 0.1, MASS, PAPER_K_D, PAPER_LAMBDA, DAMPING)
     auto = CONTROLLER_PARAMETERS.build_from({**base, 'gain_preset': 'auto',
                                              'expected_odom_rate': 5.0,
                                              'expected_odom_delay': 0.1})
-    assert (auto.law.k_d, auto.law.lam) == gains_for_rate('slotine-li', 0.2, 0.1, MASS,
-                                                           PAPER_K_D, PAPER_LAMBDA, DAMPING)
+    assert (auto.law.k_d, auto.law.lam) == rule and not auto.gains_follow_odometry
+    assert 'expected odometry at 5 Hz' in auto.gains_source
     assert CONTROLLER_PARAMETERS.build_from(base).law.lam == tuple(PAPER_LAMBDA)
+    # without a rate: no gains until the odometry is measured, then the rule's for it
+    follow = {**base, 'gain_preset': 'auto'}
+    waiting = CONTROLLER_PARAMETERS.build_from(follow)
+    assert waiting.gains_await_rate and waiting.gains_follow_odometry
+    measured = build_for_measured_rate(CONTROLLER_PARAMETERS.values(follow), 0.2, 0.1)
+    assert (measured.law.k_d, measured.law.lam) == rule and not measured.gains_await_rate
+    assert 'measured odometry at 5 Hz, 0.1 s late' in measured.gains_source
+    # an expected rate wins over the measurement, explicit gains over the rule
+    assert build_for_measured_rate(CONTROLLER_PARAMETERS.values(
+        {**follow, 'expected_odom_rate': 50.0}), 0.2, 0.1).law.lam != rule[1]
+    given = build_for_measured_rate(CONTROLLER_PARAMETERS.values(
+        {**follow, 'k_d': [1.0, 2.0, 3.0, 4.0]}), 0.2, 0.1)
+    assert given.law.k_d == (1.0, 2.0, 3.0, 4.0) and given.law.lam == tuple(PAPER_LAMBDA)
+    assert given.gains_source.startswith('given')
 
 
 def test_rate_problem_names_the_slow_axes_and_the_rate_they_need():

@@ -1,5 +1,5 @@
 """The safety supervisor (pure): every state with its reason, the precedence, the output
-watchdog, the e-stop latch and source tracking."""
+watchdog, hold, and source tracking (the e-stop latch: test_estop.py)."""
 import itertools
 
 import pytest
@@ -13,7 +13,6 @@ from auv_adaptive_control.supervisor import (
     PRECEDENCE,
     STALE,
     WAITING,
-    EstopLatch,
     Supervisor,
 )
 
@@ -128,7 +127,7 @@ def test_stamp_regression_is_a_conflict_for_input_timeout():
 
 def _apply(sup: Supervisor, condition: str) -> None:
     if condition == ESTOP:
-        sup.estop.message('estop', True, 0.0, False)
+        sup.estop.message('estop', True, 0.0)
     elif condition == FAULT:
         sup.set_fault('overflow')
     elif condition == INACTIVE:
@@ -153,32 +152,23 @@ def test_precedence_when_several_apply(conditions):
     assert sup.decide(0.0)[0] == expected
 
 
-def test_estop_false_never_releases_and_release_refuses_with_the_reason():
-    latch = EstopLatch()
-    assert latch.message('estop (best effort)', True, 0.0, False) is True
-    latch.message('estop (best effort)', False, 0.5, False)
-    assert latch.latched
-    latch.message('other', True, 1.0, False)
-    ok, why = latch.release(2.0)
-    assert not ok and 'other said true 1.0 s ago' in why and latch.latched
-    ok, why = latch.release(3.1)                           # true 2.1 s ago: old enough
-    assert ok and not latch.latched
-
-
-def test_estop_from_transient_local_refuses_release_until_it_says_false():
-    latch = EstopLatch()
-    latch.message('estop (transient local)', True, 0.0, True)
-    ok, why = latch.release(100.0)
-    assert not ok and 'transient local' in why
-    latch.message('estop (transient local)', False, 101.0, True)
-    assert latch.release(101.0) == (True, 'e-stop released')
-
-
 def test_estop_has_the_highest_precedence_and_release_goes_to_what_inputs_say():
     sup = running()
     sup.lifecycle = 'inactive'
-    sup.estop.message('estop', True, 0.0, False)
+    sup.estop.message('estop', True, 0.0)
     assert sup.decide(0.1)[0] == ESTOP
-    sup.estop.message('estop', False, 0.1, False)
+    sup.estop.message('estop', False, 0.1)
     assert sup.estop.release(2.5)[0]
     assert sup.decide(2.5)[0] == INACTIVE
+
+
+def test_inactive_says_why_the_node_deactivated_itself():
+    sup = running()
+    sup.lifecycle, sup.lifecycle_note = 'inactive', 'deactivated by the e-stop'
+    assert sup.decide(0.0) == (INACTIVE, 'lifecycle inactive: deactivated by the e-stop')
+
+
+def test_hold_lasts_hold_timeout_after_the_last_command_only():
+    sup = running(now=10.0)
+    assert sup.holds(10.4, hold_timeout=0.5) and not sup.holds(10.51, hold_timeout=0.5)
+    assert not Supervisor(0.3, 0.5).holds(0.0, hold_timeout=0.5)       # nothing to hold

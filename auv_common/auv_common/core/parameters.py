@@ -34,12 +34,20 @@ class NodeParameters(Generic[Core]):
     """The parameters of one node and the function that builds its core from them.
 
     ``build`` receives every parameter's value by name and returns the validated core
-    configuration, raising ValueError with the reason for a bad value.
+    configuration, raising ValueError with the reason for a bad value. ``shown`` (if
+    given) gives the values a core puts in force for parameters a preset may override
+    (the node writes them back, so a parameter always reads what is in force);
+    ``implied`` (if given) gives, for the values given so far, the values ``shown`` in
+    force and a change request (name -> value), the other parameters the change implies
+    (a value given alone makes its preset custom).
     """
 
     node_name: str
     specs: tuple[ParamSpec, ...]
     build: Callable[[Mapping[str, Any]], Core]
+    shown: Callable[[Core], Mapping[str, Any]] | None = None
+    implied: Callable[[Mapping[str, Any], Mapping[str, Any], Mapping[str, Any]],
+                      Mapping[str, Any]] | None = None
     _built: dict[str, Core] = field(default_factory=dict, init=False, compare=False,
                                     repr=False)
 

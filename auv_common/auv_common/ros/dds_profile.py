@@ -33,11 +33,13 @@ A profile the user set (``FASTRTPS_DEFAULT_PROFILES_FILE``) is kept: theirs wins
 """
 from __future__ import annotations
 
+import xml.etree.ElementTree as ElementTree
 from collections.abc import Mapping
 from pathlib import Path
 
 PROFILES_ENV = 'FASTRTPS_DEFAULT_PROFILES_FILE'
 PROFILES_FILE = Path(__file__).with_name('fastdds_profiles.xml')
+FASTDDS_ANNOUNCEMENT_S = 3.0      # Fast DDS's own participant announcement period
 
 
 def with_profile(env: Mapping[str, str]) -> dict[str, str]:
@@ -46,3 +48,29 @@ def with_profile(env: Mapping[str, str]) -> dict[str, str]:
     if not out.get(PROFILES_ENV) and PROFILES_FILE.is_file():
         out[PROFILES_ENV] = str(PROFILES_FILE)
     return out
+
+
+def announcement_period(env: Mapping[str, str]) -> float:
+    """Seconds between a participant's announcements under ``env``: the default
+    participant profile's leaseAnnouncement in the Fast DDS profile file it names, else
+    Fast DDS's own 3 s (also for a file that cannot be read). A participant that missed
+    the first announcements of another finds it within this long."""
+    path = env.get(PROFILES_ENV) or env.get('FASTDDS_DEFAULT_PROFILES_FILE')
+    if not path:
+        return FASTDDS_ANNOUNCEMENT_S
+    try:
+        root = ElementTree.parse(path).getroot()
+    except (OSError, ElementTree.ParseError):
+        return FASTDDS_ANNOUNCEMENT_S
+    for participant in root.iter():
+        if not participant.tag.endswith('participant') or \
+                participant.get('is_default_profile') != 'true':
+            continue
+        for element in participant.iter():
+            if element.tag.endswith('leaseAnnouncement'):
+                parts = {child.tag.rsplit('}', 1)[-1]: child.text for child in element}
+                try:
+                    return float(parts.get('sec') or 0) + float(parts.get('nanosec') or 0) / 1e9
+                except ValueError:
+                    return FASTDDS_ANNOUNCEMENT_S
+    return FASTDDS_ANNOUNCEMENT_S

@@ -5,11 +5,13 @@ arrived, so a dropped sample would stall it. /clock is published reliable, which
 best-effort time-source subscription also matches.
 
 Publishers keep ``HISTORY_S`` of samples at ``MAX_RATE_HZ``, the highest loop rate the
-project supports, and offer them transient local: a reliable reader that stalls (a
-recorder stopped by the scheduler, a disk hiccup) for up to that long gets every sample
-resent when it resumes, and one that matches late (a recorder discovering the trajectory
-after the plant has started) gets what was sent before it matched, if it asks for it.
-Subscriptions that go through ``subscription`` ask for neither: volatile, with
+project supports: a reliable reader that stalls (a recorder stopped by the scheduler, a
+disk hiccup) for up to that long gets every sample resent when it resumes. State and
+estimates are offered transient local, so one that matches late (a recorder discovering
+the trajectory after the plant has started) gets what was sent before it matched, if it
+asks for it. Commands are volatile, as ROS command topics are: nobody is ever handed a
+command sent before it matched, and none older than ``COMMAND_LIFESPAN_S`` is resent.
+Subscriptions that go through ``subscription`` ask for volatile, with
 ``SUBSCRIPTION_DEPTH``, so a loop node that joins or falls behind works on recent
 samples, not on a backlog.
 """
@@ -17,6 +19,7 @@ from __future__ import annotations
 
 import math
 
+from rclpy.duration import Duration
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from auv_common.ros import topics
@@ -25,6 +28,7 @@ from auv_common.ros.topics import LOOP_RELIABILITY
 HISTORY_S = 2.0
 MAX_RATE_HZ = 1000.0
 SUBSCRIPTION_DEPTH = 10
+COMMAND_LIFESPAN_S = 1.0    # a command older than this is never resent to anyone
 
 
 def history_depth(rate_hz: float = MAX_RATE_HZ, seconds: float = HISTORY_S) -> int:
@@ -39,11 +43,16 @@ LOOP = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=history_depth(),
                   reliability=ReliabilityPolicy.RELIABLE,
                   durability=DurabilityPolicy.TRANSIENT_LOCAL)
 STATE = LOOP          # odom
-# Commands too: a recorder that matches the controller late still records every command.
-# A driver subscribes volatile (ROS's default) and gets only new ones; one that asks for
-# transient local is handed the last commands when it (re)connects, each stamped with its
-# time: it must drop those older than its command timeout (docs/safety.md).
-COMMAND = LOOP        # cmd_wrench, thruster setpoints
+# Commands: volatile, so a subscriber that matches late (a driver restarted, `ros2 topic
+# echo`) gets only new ones, and one that asks for transient local matches nothing (the
+# controller reports the incompatible QoS); the writer drops a sample older than the
+# lifespan from its history, so no resend to a stalled reader is older than that. A
+# reader's own queue is its own: a driver sets its depth (or a lifespan) to match. The
+# recorder records every command because the controller waits for it (require_recorder).
+COMMAND = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=history_depth(),
+                     reliability=ReliabilityPolicy.RELIABLE,
+                     durability=DurabilityPolicy.VOLATILE,
+                     lifespan=Duration(seconds=COMMAND_LIFESPAN_S))   # cmd_wrench, setpoints
 REFERENCE = LOOP      # reference (MultiDOFJointTrajectory), reference/pose
 ESTIMATE = LOOP       # alpha_hat
 CLOCK = LOOP          # /clock, published by the plant
@@ -65,9 +74,18 @@ ESTOP_ANY = INPUT_NEWEST
 ESTOP_LATCHED = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
                            reliability=ReliabilityPolicy.RELIABLE,
                            durability=DurabilityPolicy.TRANSIENT_LOCAL)
+# the release check's own subscription: every latched publisher's kept samples, a few each
+ESTOP_PROBE = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100,
+                         reliability=ReliabilityPolicy.RELIABLE,
+                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
 # views (reference/path): reliable + transient local, so a viewer started later still
 # gets the planned path, published once
 LATCHED = ESTOP_LATCHED
+# a lifecycle node's ~/transition_event: reliable as rcl's, transient local so that a
+# watcher that starts later (the trajectory node, a recorder) still gets the last steps
+LIFECYCLE_EVENTS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
+                              reliability=ReliabilityPolicy.RELIABLE,
+                              durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
 # the QoS each loop topic is published with, by its name relative to the namespace: what
 # the recorder asks for and what ``auv-bag play`` offers
