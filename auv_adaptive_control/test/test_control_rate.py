@@ -4,7 +4,6 @@ import math
 
 import numpy as np
 import pytest
-from rclpy.parameter import Parameter
 
 from auv_adaptive_control.controller_config import CONTROLLER_PARAMETERS
 from auv_adaptive_control.gain_rule import gains_for_rate, rule_period_and_delay
@@ -84,178 +83,132 @@ def test_timeouts_with_a_control_rate():
     assert 'stale_timeout 0.5 s' in text and 'output_timeout' not in text
 
 
-# --- the node in-process --------------------------------------------------------------
+# --- the node in-process, through its topics ----------------------------------------------
 DT = 10_000_000
 MS = 1_000_000
+RATE = {'use_sim_time': True, 'autostart': True, 'estop_listen': 0.0,
+        'saturation_preset': 'paper', 'adaptation': 'none', 'control_rate': 20.0}
+MOVING = {'nu': (0.5, 0.0, 0.0, 0.1)}
 
 
-def _node_fixtures():
-    from capture_publisher import capture_controller_outputs
-
-    from auv_adaptive_control.controller_node import ControllerNode
-    return capture_controller_outputs, ControllerNode
+def _under_test(context, extra=None):
+    from controller_harness import ControllerUnderTest
+    return ControllerUnderTest(context, {**RATE, **(extra or {})})
 
 
-RATE = [Parameter('use_sim_time', value=True), Parameter('autostart', value=True),
-        Parameter('estop_listen', value=0.0), Parameter('saturation_preset', value='paper'),
-        Parameter('adaptation', value='none'), Parameter('control_rate', value=20.0)]
+def _window(n=300):
+    from controller_harness import samples
+    return samples(n, psi=1.0, velocity=(1.0, 0.0, 0.0, 0.0))
 
 
 @pytest.fixture
 def rate_node(ros_context):
-    capture, ControllerNode = _node_fixtures()
-    n = ControllerNode(context=ros_context, parameter_overrides=RATE)
-    capture(n)
-    yield n
-    n.destroy_node()
-
-
-def window(start_ns, n=300):
-    from auv_common.core.reference import ReferenceSample
-    from auv_common.ros.messages import reference_message
-    points = [ReferenceSample(np.array([0.01 * i, 10.0, 10.0, 1.0]), np.array([1.0, 0, 0, 0]),
-                              np.zeros(4)) for i in range(n)]
-    return reference_message(start_ns, DT, points, frames.WORLD_FRAME)
-
-
-def odometry(t_ns, eta=(0.0, 9.0, 9.0, 1.0), nu=(0.5, 0.0, 0.0, 0.1)):
-    from nav_msgs.msg import Odometry
-
-    from auv_common.ros.messages import fill_odometry
-    msg = Odometry()
-    msg.header.frame_id, msg.child_frame_id = frames.WORLD_FRAME, frames.BODY_FRAME
-    return fill_odometry(msg, t_ns, np.array(eta, float), np.array(nu, float))
-
-
-def clock(node, t_ns):
-    import rclpy
-    node.get_clock().set_ros_time_override(rclpy.time.Time(nanoseconds=t_ns))
-
-
-def commands(node):
-    from auv_common.ros.messages import wrench_vector
-    return [wrench_vector(m) for m in node._cmd_pub.messages]
+    c = _under_test(ros_context)
+    yield c
+    c.close()
 
 
 @pytest.mark.dds
 def test_commands_come_from_the_newest_state_predicted_to_their_time(rate_node):
     from auv_adaptive_control.controller_core import ControllerCore
     from auv_adaptive_control.prediction import NominalModel, StatePredictor
-    from auv_common.ros.messages import reference_window
-    node, cfg = rate_node, rate_node.config
+    from auv_common.ros.messages import reference_message, reference_window
+    c = rate_node
+    cfg = CONTROLLER_PARAMETERS.build_from({k: v for k, v in RATE.items()
+                                            if k != 'use_sim_time'})
     core = ControllerCore(cfg)
-    model = NominalModel(cfg.nominal_mass, cfg.nominal_damping_linear,
-                         cfg.nominal_damping_quadratic)
-    predictor = StatePredictor(model, cfg.max_prediction)
-    clock(node, 100 * MS)
-    node._on_reference(window(0))
-    ref = reference_window(window(0))
-    node._on_odom(odometry(0))                     # 100 ms late
-    assert node._cmd_pub.messages == []           # the sample adapts, the timer commands
+    predictor = StatePredictor(NominalModel(cfg.nominal_mass, cfg.nominal_damping_linear,
+                                            cfg.nominal_damping_quadratic), cfg.max_prediction)
+    c.set_clock(100 * MS)
+    c.reference(0, window=_window())
+    ref = reference_window(reference_message(0, DT, _window(), frames.WORLD_FRAME))
+    c.odom(0, **MOVING)                               # 100 ms late
+    c.spin_for(0.2)
+    assert not any(np.any(tau) for _, tau in c.wrenches())   # the timer commands
     eta, eta_dot = frames.state_values_from_odometry(*frames.odometry_fields(
-        np.array([0.0, 9.0, 9.0, 1.0]), np.array([0.5, 0.0, 0.0, 0.1])))
+        np.array([0.0, 9.0, 9.0, 1.0]), np.array(MOVING['nu'])))
     core.step_values(0, eta, eta_dot, ref.values_at(0))       # the estimator's step
     predictor.set_sample(0, eta, eta_dot)
-    for t in (100 * MS, 150 * MS, 200 * MS):
-        clock(node, t)
-        node._on_control_tick()
+    for t in (150 * MS, 200 * MS, 250 * MS):
+        c.set_clock(t)
+        tau = c.wait_answer(t)
         eta_p, eta_dot_p = predictor.predict(t)
         want = core.command_values(t, eta_p, eta_dot_p, ref.values_at(t))
         predictor.record_command(t, want)
-        stamp, tau = commands(node)[-1]
-        assert stamp == t
         np.testing.assert_array_equal(tau, want)
-    assert eta_p[0] > 0.05                         # it was predicted (0.2 s at 0.5 m/s)
-    np.testing.assert_array_equal(node.theta_hat, core.theta_hat)  # only samples adapt
-    # a resent sample is not a new one: no command, the estimate does not move
-    node._on_odom(odometry(0))
-    assert len(commands(node)) == 3
-    np.testing.assert_array_equal(node.theta_hat, core.theta_hat)
+    assert eta_p[0] > 0.05                            # it was predicted (0.25 s at 0.5 m/s)
+    c.spin_until(lambda: len(c.estimates) >= 3, 10.0, 'the estimates')
+    np.testing.assert_array_equal(c.estimates.messages[-1].data, core.theta_hat)
+    # a resent sample is not a new one: the estimate does not move
+    c.odom(0, **MOVING)
+    c.set_clock(300 * MS)
+    c.wait_answer(300 * MS)
+    c.spin_until(lambda: len(c.estimates) >= 4, 10.0, 'the estimate')
+    np.testing.assert_array_equal(c.estimates.messages[-1].data, core.theta_hat)
+    assert len([t for t, tau in c.wrenches() if t < 300 * MS and np.any(tau)]) == 3
 
 
 @pytest.mark.dds
 def test_a_stale_state_gives_no_command_and_the_supervisor_goes_stale(rate_node):
-    node = rate_node
-    clock(node, 0)
-    node._on_reference(window(0))
-    node._on_odom(odometry(0))
-    clock(node, 50 * MS)
-    node._on_control_tick()
-    assert len(commands(node)) == 1 and node.state == 'ACTIVE'
+    c = rate_node
+    c.set_clock(0)
+    c.reference(0, window=_window())
+    c.odom(0, **MOVING)
+    c.set_clock(50 * MS)
+    c.wait_answer(50 * MS)
     # the odometry stops: commands until the state is older than stale_timeout (0.5 s)
     for t in range(100 * MS, 1200 * MS, 50 * MS):
-        clock(node, t)
-        node._on_reference(window(t))
-        node._on_control_tick()
-        node._on_safe_output_tick()
-    stamps = [s for s, tau in commands(node) if any(tau)]
-    assert max(stamps) <= 500 * MS
-    assert node.state == 'STALE'
-    last = commands(node)[-1]
-    assert last[0] > 500 * MS and not any(last[1])           # the safe output: zero
+        c.set_clock(t)
+        c.reference(t, window=_window())
+        c.spin_for(0.01)
+    c.wait_state('STALE')
+    c.spin_until(lambda: c.wrenches()[-1][0] >= 1100 * MS, 10.0, 'the safe output')
+    law = [t for t, tau in c.wrenches() if np.any(tau)]
+    assert max(law) <= 500 * MS
+    last = c.wrenches()[-1]
+    assert last[0] > 500 * MS and not np.any(last[1])       # the safe output: zero
 
 
 @pytest.mark.dds
-def test_the_timer_commands_at_the_control_rate_on_sim_time(rate_node, ros_context):
-    from rclpy.executors import SingleThreadedExecutor
-    node = rate_node
-    ex = SingleThreadedExecutor(context=ros_context)
-    ex.add_node(node)
-    try:
-        for k in range(0, 201):                   # 2 s of sim time in 10 ms steps
-            t = k * DT
-            clock(node, t)
-            if k % 10 == 0:
-                node._on_reference(window(t))
-            if k % 20 == 10:                      # 5 Hz odometry, 100 ms late
-                node._on_odom(odometry(t - 100 * MS, eta=(0.001 * k, 9.0, 9.0, 1.0)))
-            for _ in range(3):
-                ex.spin_once(timeout_sec=0.0)
-    finally:
-        ex.remove_node(node)
-    law = [s for s, tau in commands(node) if any(tau)]
+def test_the_timer_commands_at_the_control_rate_on_sim_time(rate_node):
+    c = rate_node
+    for k in range(0, 201):                   # 2 s of sim time in 10 ms steps
+        t = k * DT
+        c.set_clock(t)
+        if k % 10 == 0:
+            c.reference(t, window=_window())
+        if k % 20 == 10:                      # 5 Hz odometry, 100 ms late
+            c.odom(t - 100 * MS, eta=(0.001 * k, 9.0, 9.0, 1.0))
+        c.spin_for(0.002)
+    c.spin_for(0.1)
+    law = [t for t, tau in c.wrenches() if np.any(tau)]
     assert len(law) == len(set(law))
     gaps = np.diff(law)
-    # 20 Hz on the node clock from the first command on (spinning 10 ms steps)
+    # 20 Hz on the node clock from the first command on
     assert len(law) >= 35 and np.all(np.abs(gaps - 50 * MS) <= 10 * MS), gaps
-    assert all(math.isfinite(v) for _, tau in commands(node) for v in tau)
-
-
-def diagnostics(node):
-    class Sink:
-        messages = []
-
-        def publish(self, msg):
-            self.messages.append(msg)
-    node._diag_pub = Sink()
-    node._publish_diagnostics()
-    status = node._diag_pub.messages[-1].status[0]
-    return {kv.key: kv.value for kv in status.values}
+    assert all(math.isfinite(v) for _, tau in c.wrenches() for v in tau)
 
 
 @pytest.mark.dds
 @pytest.mark.parametrize('extra, warning', [
-    ([], 'commands at 20 Hz with 0 s of the odometry delay left after prediction '
+    ({}, 'commands at 20 Hz with 0 s of the odometry delay left after prediction '
          '(odometry at 5 Hz, 0.1 s late) are too slow'),
-    ([Parameter('odom_delay_compensation', value=False)], 'odometry at 5 Hz, 0.1 s late, is '
-                                                          'too slow'),
-    ([Parameter('gain_preset', value='auto'), Parameter('expected_odom_rate', value=5.0),
-      Parameter('expected_odom_delay', value=0.1)], ''),
+    ({'odom_delay_compensation': False}, 'odometry at 5 Hz, 0.1 s late, is too slow'),
+    ({'gain_preset': 'auto', 'expected_odom_rate': 5.0, 'expected_odom_delay': 0.1}, ''),
 ])
 def test_the_rate_warning_is_for_the_control_rate(ros_context, extra, warning):
-    capture, ControllerNode = _node_fixtures()
-    n = ControllerNode(context=ros_context, parameter_overrides=RATE + [
-        Parameter('law', value='slotine-li')] + extra)
-    capture(n)
+    c = _under_test(ros_context, {'law': 'slotine-li', **extra})
     try:
         for k in range(12):                        # 5 Hz, 100 ms late
             t = k * 200 * MS
-            clock(n, t + 100 * MS)
-            n._on_reference(window(t))
-            n._on_odom(odometry(t, eta=(0.001 * k, 9.0, 9.0, 1.0)))
-        values = diagnostics(n)
+            c.set_clock(t + 100 * MS)
+            c.reference(t, window=_window())
+            c.odom(t, eta=(0.001 * k, 9.0, 9.0, 1.0))
+            c.spin_for(0.01)
+        values = c.wait_status(lambda v: v['odom_rate_hz'] != '', 'a measured rate',
+                               since=len(c.status_values()))
         assert float(values['odom_rate_hz']) == pytest.approx(5.0)
         assert values['rate_warning'].startswith(warning) if warning else \
             values['rate_warning'] == '', values['rate_warning']
     finally:
-        n.destroy_node()
+        c.close()

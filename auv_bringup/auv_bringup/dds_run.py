@@ -136,6 +136,8 @@ def run_dds(config: SimConfig, bag_dir: Path | None, *, domain_id: int,
     keep_bag = bag_dir is not None
     bag = Path(bag_dir) if keep_bag else work / 'bag'
     node_params['plant']['min_odom_subscribers'] = 2          # controller + recorder
+    # commands are volatile: the first one waits until the recorder has matched them
+    node_params['controller']['require_recorder'] = True
     # the recorder stays reliable whatever the loop requests: a sample the loop loses
     # is resent by the plant, one the recorder lost would be missing from the bag
     recorder_params = {'bag_dir': str(bag.resolve()),
