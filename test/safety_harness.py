@@ -37,6 +37,7 @@ from auv_bringup.processes import (
     ros_environment,
     start_node,
 )
+from auv_common.ros.dds_profile import PROFILES_ENV
 from auv_common.testing import SpunNode
 
 MAX_GAP_S = 0.6           # the longest silence allowed on cmd_wrench once the loop runs
@@ -197,10 +198,11 @@ class Observer(SpunNode):
             time.sleep(0.01)
         return future.result()
 
-    def transition(self, transition_id: int) -> bool:
-        """A lifecycle transition of the controller (lifecycle_msgs/Transition id)."""
+    def transition(self, transition_id: int, label: str = '') -> bool:
+        """A lifecycle transition of the controller (lifecycle_msgs/Transition id, or
+        its label): the answer."""
         request = ChangeState.Request()
-        request.transition.id = transition_id
+        request.transition.id, request.transition.label = transition_id, label
         return self._call(self._change_state, request).success
 
     def lifecycle_state(self) -> str:
@@ -240,9 +242,11 @@ class Nodes:
         self._starts = 0
 
     def start(self, name: str, params: dict[str, Any] | None = None,
-              autostart: bool = True) -> NodeProcess:
+              autostart: bool = True, profile: bool = True) -> NodeProcess:
         """``name`` (controller or trajectory) with ``params`` over its defaults;
-        the controller configures and activates itself if ``autostart``."""
+        the controller configures and activates itself if ``autostart``. Without
+        ``profile`` the process runs without the project's Fast DDS profile, as
+        ``ros2 run`` starts it (participants announce themselves every 3 s)."""
         self.stop(name)
         self._starts += 1
         params_file = self.tmp / f'{name}-{self._starts}.yaml'
@@ -250,7 +254,9 @@ class Nodes:
         args = WALL_CLOCK
         if name == 'controller':
             args += ('-p', f'autostart:={str(autostart).lower()}')
-        proc = start_node(name, params_file, self.env, self.tmp / f'logs-{self._starts}',
+        env = self.env if profile else {k: v for k, v in self.env.items()
+                                        if k != PROFILES_ENV}
+        proc = start_node(name, params_file, env, self.tmp / f'logs-{self._starts}',
                           'auv', args, rt_priority=self.rt_priority)
         self.procs[name] = proc
         return proc
@@ -359,14 +365,16 @@ class Loop:
 
 @contextmanager
 def loop_on(tmp: Path, domain: int, *, trajectory: bool = True, vehicle: bool = True,
-            autostart: bool = True, bounds: tuple[str, ...] = ()) -> Iterator[Loop]:
-    """The controller (configured and activated at start if ``autostart``), the
-    trajectory node if ``trajectory``, a vehicle if ``vehicle`` (started first), and the
-    parameters named in ``bounds``; everything ended when the block ends."""
+            autostart: bool = True, bounds: tuple[str, ...] = (),
+            controller: dict[str, Any] | None = None) -> Iterator[Loop]:
+    """The controller (with ``controller`` parameters; configured and activated at start
+    if ``autostart``), the trajectory node if ``trajectory``, a vehicle if ``vehicle``
+    (started first), and the parameters named in ``bounds``; everything ended when the
+    block ends."""
     with running(tmp, domain) as (nodes, observer):
         the_vehicle = RecordingVehicle(domain) if vehicle else None
         try:
-            nodes.start('controller', autostart=autostart)
+            nodes.start('controller', controller, autostart=autostart)
             if trajectory:
                 nodes.start('trajectory')
             values = observer.get_parameters(list(bounds)) if bounds else {}
@@ -503,13 +511,16 @@ class Run:
 
 
 def check_run(observer: Observer, limits: tuple[float, ...], since: float, until: float,
-              procs: dict[str, NodeProcess], vehicle: RecordingVehicle | None = None) -> Run:
+              procs: dict[str, NodeProcess], vehicle: RecordingVehicle | None = None,
+              hold_s: float | None = None) -> Run:
     """Assert the rules of every safety test over the run from ``since`` to ``until``:
     - every wrench finite and within ``limits``;
     - no gap in cmd_wrench longer than MAX_GAP_S (silence fails like a bad value);
     - /diagnostics at least every DIAG_MAX_GAP_S, each status with its state and reason
       ("STATE: reason"), OK only in ACTIVE and ERROR in every other state;
-    - between two statuses of a state other than ACTIVE only zero wrenches;
+    - between two statuses of a state other than ACTIVE only zero wrenches (with
+      ``hold_s``, watchdog_action hold: or a law command again, as it was, within
+      ``hold_s`` of its first publication);
     - no non-zero wrench answers (carries the stamp of) an odometry message the
       ``vehicle``'s fault edited."""
     observer.wait_commands_after(until, procs)
@@ -534,9 +545,16 @@ def check_run(observer: Observer, limits: tuple[float, ...], since: float, until
         else:
             assert s.level == DiagnosticStatus.ERROR, (s.level, s.message)
     statuses = observer.statuses(since - DIAG_MAX_GAP_S, until + DIAG_MAX_GAP_S)
+    first = {}                                  # (stamp, values) -> first publication
+    for c in observer.commands():
+        first.setdefault((c.stamp_ns, c.values), c.sent)
+
+    def held(c: Command) -> bool:
+        return hold_s is not None and c.sent - first[(c.stamp_ns, c.values)] <= hold_s \
+            and c.sent > first[(c.stamp_ns, c.values)]
     for a, b in zip(statuses, statuses[1:]):
         if a.state != 'ACTIVE' and b.state != 'ACTIVE':
-            moving = [c for c in run.nonzero() if a.sent < c.sent < b.sent]
+            moving = [c for c in run.nonzero() if a.sent < c.sent < b.sent and not held(c)]
             assert not moving, (f'{len(moving)} non-zero wrenches between the statuses '
                                 f'{a.message!r} and {b.message!r}: {moving[:3]}')
     if vehicle is not None:
@@ -558,8 +576,8 @@ def warnings_since(proc: NodeProcess, offset: int) -> list[str]:
 
 @contextmanager
 def safe_run(observer: Observer, limits: tuple[float, ...], procs: dict[str, NodeProcess],
-             vehicle: RecordingVehicle | None = None,
-             since: float | None = None) -> Iterator[Callable[[], Run]]:
+             vehicle: RecordingVehicle | None = None, since: float | None = None,
+             hold_s: float | None = None) -> Iterator[Callable[[], Run]]:
     """``with safe_run(...) as result:`` the block is the run (from ``since`` if given);
     when it ends (without an exception) :func:`check_run` asserts the rules over it, the
     controller's log shows its warnings throttled, and ``result()`` gives the Run for
@@ -569,7 +587,7 @@ def safe_run(observer: Observer, limits: tuple[float, ...], procs: dict[str, Nod
     since = time.time() if since is None else since
     out: list[Run] = []
     yield lambda: out[0]
-    out.append(check_run(observer, limits, since, time.time(), procs, vehicle))
+    out.append(check_run(observer, limits, since, time.time(), procs, vehicle, hold_s))
     if controller is not None:
         lines = warnings_since(controller, log_offset)
         allowed = 5 + MAX_WARNINGS_PER_S * (out[0].until - since)

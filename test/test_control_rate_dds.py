@@ -1,8 +1,10 @@
-"""The controller at its own rate on the wall clock, driving a third-party-style vehicle
-(vehicle_emulator.py) whose odometry comes at 5 Hz, 100 ms late: with gain_preset
-auto and control_rate 20 Hz it converges, commands between samples, and every wrench
-over the whole run is finite and within the limits (safety_harness.check_run: no
-silence, /diagnostics right). ROS_DOMAIN_ID 154."""
+"""A third-party-style vehicle (vehicle_emulator.py) whose odometry comes at 5 Hz, 100 ms
+late, and the controller on the wall clock with gain_preset auto and no rate given: it
+measures the odometry's rate and delay, takes the gain rule's gains for them before its
+first command (reported on /diagnostics) and converges, at its own rate (control_rate
+20 Hz, commanding between samples) or answering each sample; every wrench over the
+whole run is finite and within the limits (safety_harness.check_run: no silence,
+/diagnostics right). ROS_DOMAIN_ID 154."""
 import math
 import time
 
@@ -25,18 +27,19 @@ pytestmark = [pytest.mark.dds, pytest.mark.slow]
 DOMAIN = 154
 RUN_S = 40.0
 SETTLED_S = 25.0               # errors are measured after this long
-CONTROLLER = {'law': 'slotine-li', 'gain_preset': 'auto', 'control_rate': 20.0,
-              'expected_odom_rate': 5.0, 'expected_odom_delay': 0.1}
+CONTROLLER = {'law': 'slotine-li', 'gain_preset': 'auto'}
 
 
-def test_slow_late_odometry_is_tracked_at_the_control_rate(tmp_path):
+@pytest.mark.parametrize('control_rate', [20.0, 0.0])
+def test_slow_late_odometry_is_tracked_with_gains_for_its_measured_rate(tmp_path,
+                                                                        control_rate):
     with running(tmp_path, DOMAIN) as (nodes, observer):
         x0, y0, z0, psi0 = START_POSE
         start = VehicleState(eta=[x0 - 0.5, y0 + 0.3, z0 - 0.2, psi0 + 0.2])
         vehicle = VehicleEmulator(DOMAIN, rate_hz=5.0, physics_hz=100.0, delay_s=0.1,
                                   initial=start)
         try:
-            nodes.start('controller', CONTROLLER)
+            nodes.start('controller', {**CONTROLLER, 'control_rate': control_rate})
             source = ReferenceSource(observer)
             limits = limits_of(observer)
             wait_until(lambda: any(not c.is_zero for c in observer.commands()), WAIT_S,
@@ -61,12 +64,14 @@ def test_slow_late_odometry_is_tracked_at_the_control_rate(tmp_path):
     rms = np.sqrt(np.mean(late[:, 1:] ** 2, axis=0))
     assert np.all(rms[:3] < 0.02) and rms[3] < 0.02, rms          # from 0.5 m, 0.2 rad
     assert np.max(np.abs(late[:, 1:4])) < 0.05, np.max(np.abs(late[:, 1:4]))
-    # the law's commands carry their own time and come between the samples
     law = run.nonzero()
     assert len({c.stamp_ns for c in law}) == len(law)
-    assert len(law) > 2.5 * sent, (len(law), sent)
+    if control_rate:     # the law's commands carry their own time, between the samples
+        assert len(law) > 2.5 * sent, (len(law), sent)
     assert run.states() == {'ACTIVE'}, run.states()
     final = [s for s in run.statuses if s.state == 'ACTIVE'][-1]
     assert final.values['rate_warning'] == '', final.values['rate_warning']
     assert float(final.values['odom_rate_hz']) == pytest.approx(5.0, rel=0.2)
     assert float(final.values['odom_delay_s']) == pytest.approx(0.1, abs=0.05)
+    assert final.values['gains'].startswith('gain rule for measured odometry at'), \
+        final.values['gains']

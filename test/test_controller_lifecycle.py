@@ -155,11 +155,15 @@ def test_estop_from_default_and_best_effort_publishers_latches_and_release_refus
         pub.publish(Bool(data=False))                           # never releases
         time.sleep(1.0)
         assert client.state_after(time.monotonic() - 0.5) in (None, 'ESTOP')
-        # activation is refused while latched (deactivate first: it is active)
-        assert client.transition(Transition.TRANSITION_DEACTIVATE)
+        # the e-stop deactivated it; activation is refused while latched, and so is a
+        # deactivation now (answered, the node goes on)
+        assert client.lifecycle_state() == 'inactive'
         assert not client.transition(Transition.TRANSITION_ACTIVATE)
+        assert not client.transition(Transition.TRANSITION_DEACTIVATE)
+        time.sleep(1.2)                                         # 2 s since the true
         res = client.call(Trigger, release, Trigger.Request())
-        assert res.success, res.message
+        assert res.success and 'lifecycle activation' in res.message, res.message
+        assert client.lifecycle_state() == 'inactive'           # released: not started
         assert client.transition(Transition.TRANSITION_ACTIVATE)
     cmds = client.zeros_and_times()
     assert_never_silent_and_zero(cmds, cmds[0][0], cmds[-1][0])
@@ -182,7 +186,7 @@ def test_a_latched_transient_local_estop_stops_a_restarted_controller(controller
         wait_until(lambda: client.state_after(t) == 'ESTOP', 30, 'ESTOP after the restart',
                    {'c': again})
         res = client.call(Trigger, '/auv/controller/release_estop', Trigger.Request())
-        assert not res.success and 'transient local' in res.message
+        assert not res.success and 'transient-local' in res.message, res.message
         assert all(not np.any(tau) for w, tau in client.zeros_and_times() if w > t)
     finally:
         again.stop(grace=10.0)

@@ -1,8 +1,12 @@
 """The e-stop over DDS: latched from a default-QoS publisher and from a best-effort one
 (zero wrench at >= 10 Hz while latched), a ``false`` after it (still latched),
-``~/release_estop`` refusing while a source says true and succeeding after, and a
-controller restarted while a transient-local e-stop is latched: it does not drive and
-refuses activation until released.
+``~/release_estop`` refused while any publisher may still say true (a transient-local one
+whose kept sample says so, whatever another says; any that said true in the last 2 s),
+a release that leaves the controller inactive (ERROR saying why, no law command) until a
+lifecycle activation, a controller restarted while a transient-local e-stop is latched
+(it does not drive and refuses activation until released), and an autostart controller
+restarted without the project's DDS profile while a latched e-stop is out: no law
+command, ever.
 
 The real controller and trajectory processes on the wall clock beside the vehicle
 emulator; each test asserts, over its whole run, the rules of safety_harness.check_run.
@@ -20,6 +24,7 @@ from safety_harness import (
     ACTIVATE,
     CONFIGURE,
     WAIT_S,
+    Loop,
     Observer,
     assert_safe_output,
     loop_on,
@@ -92,15 +97,39 @@ def button(loop, request):
         b.close()
 
 
-def released_after(obs: Observer, procs, what: str) -> None:
+def released_after(obs: Observer, procs, what: str) -> str:
     """Call ``~/release_estop`` every 0.5 s (as an operator would retry) until it
-    succeeds; bounded."""
+    succeeds; bounded. Its answer."""
+    answer: list[str] = []
+
     def release() -> bool:
-        if obs.release_estop().success:
+        response = obs.release_estop()
+        if response.success:
+            answer.append(response.message)
             return True
         time.sleep(0.5)
         return False
     wait_until(release, WAIT_S, f'release_estop to succeed {what}', procs)
+    return answer[0]
+
+
+def restarted_after_release(loop: Loop, t_release: float) -> tuple[float, object]:
+    """After a release: the controller is inactive, says why, commands nothing; a
+    lifecycle activation starts it again. (activation time, the status after the
+    release)."""
+    obs = loop.observer
+    after = obs.wait_status(lambda s: s.values.get('estop') == 'released',
+                            'the release on /diagnostics', loop.procs, since=t_release)
+    time.sleep(1.0)                      # the rule must hold for a while: nothing moves
+    t_activate = time.time()
+    assert obs.transition(ACTIVATE)
+    wait_tracking(obs, loop.vehicle, loop.procs)
+    return t_activate, after
+
+
+def assert_not_commanding_between(run, t0: float, t1: float) -> None:
+    moving = [c for c in run.nonzero() if t0 <= c.sent <= t1]
+    assert not moving, f'{len(moving)} law commands after the release: {moving[:3]}'
 
 
 @pytest.mark.parametrize('button', ['default', 'best_effort'], indirect=True)
@@ -118,28 +147,75 @@ def test_estop_latches_false_does_not_release_release_refused_while_true(loop, b
         time.sleep(1.0)
         still = obs.statuses()[-1]
         t_release = time.time()
-        released = obs.release_estop()
-        wait_tracking(obs, loop.vehicle, loop.procs)
+        released = released_after(obs, loop.procs, 'once no true for 2 s')
+        t_activate, after = restarted_after_release(loop, t_release)
     run = result()
     assert estop.values.get('estop') == 'latched' and estop.reason, estop.values
+    assert estop.values.get('lifecycle') in ('active', 'inactive'), estop.values
     assert not refused.success and refused.message, refused
     assert still.state == 'ESTOP' and still.values.get('estop') == 'latched', still.values
-    assert released.success, released.message
+    assert 'lifecycle activation' in released, released
+    assert after.state == 'INACTIVE' and 'e-stop released' in after.reason, after.message
     assert_safe_output(run, estop.sent, t_release)
+    assert_not_commanding_between(run, estop.sent, t_activate)
 
 
 @pytest.mark.parametrize('button', ['default'], indirect=True)
 def test_release_refused_within_two_seconds_of_a_true(loop, button):
     obs = loop.observer
-    with safe_run(obs, loop.limits, loop.procs, loop.vehicle):
+    with safe_run(obs, loop.limits, loop.procs, loop.vehicle) as result:
         button.send(True)                         # once: the source says nothing more
         estop = obs.wait_state('ESTOP', loop.procs)
         refused = obs.release_estop()
         released_after(obs, loop.procs, 'once the true is older than 2 s')
         t_release = time.time()
-        wait_tracking(obs, loop.vehicle, loop.procs)
+        t_activate, _ = restarted_after_release(loop, t_release)
     assert not refused.success and refused.message, refused
     assert t_release - estop.sent >= 1.5          # the 2 s from the true, not from the status
+    assert_not_commanding_between(result(), estop.sent, t_activate)
+
+
+def test_release_is_refused_while_any_publisher_may_still_say_true(loop):
+    """A transient-local button latched true and another saying false after it; then
+    two default-QoS buttons, one true, one false after it: refused each time while one
+    says true, released once every one is clear."""
+    obs = loop.observer
+    latched_a = EStopButton(obs, ESTOP_QOS['transient_local'])
+    latched_b = EStopButton(obs, ESTOP_QOS['transient_local'])
+    volatile_c = EStopButton(obs, ESTOP_QOS['default'])
+    volatile_d = EStopButton(obs, ESTOP_QOS['default'])
+    buttons = (latched_a, latched_b, volatile_c, volatile_d)
+    try:
+        for b in buttons:
+            b.matched(loop.procs)
+        wait_tracking(obs, loop.vehicle, loop.procs)
+        with safe_run(obs, loop.limits, loop.procs, loop.vehicle) as result:
+            latched_a.send(True)
+            estop = obs.wait_state('ESTOP', loop.procs)
+            time.sleep(2.5)                  # no true for 2 s: only A's kept sample says so
+            latched_b.send(False)
+            time.sleep(0.3)
+            refused_latched = obs.release_estop()
+            latched_a.send(False)
+            volatile_c.send(True)
+            time.sleep(0.3)
+            volatile_d.send(False)
+            time.sleep(0.3)
+            refused_recent = obs.release_estop()
+            t_release = time.time()
+            released = released_after(obs, loop.procs, 'once every button is clear')
+            t_activate, after = restarted_after_release(loop, t_release)
+        run = result()
+    finally:
+        for b in buttons:
+            b.close()
+    assert not refused_latched.success, refused_latched.message
+    assert 'transient-local e-stop publisher still says true' in refused_latched.message
+    assert not refused_recent.success and 'said true' in refused_recent.message
+    assert 'lifecycle activation' in released
+    assert after.state == 'INACTIVE'
+    assert_safe_output(run, estop.sent, t_release)
+    assert_not_commanding_between(run, estop.sent, t_activate)
 
 
 def test_controller_restarted_while_latched_does_not_drive_and_refuses_activation(loop):
@@ -179,7 +255,45 @@ def test_controller_restarted_while_latched_does_not_drive_and_refuses_activatio
     assert restarted.poll() is None
     assert latched.state == 'ESTOP', latched.message
     assert configured and not activated
-    assert not refused.success and refused.message, refused
+    assert not refused.success and 'still says true' in refused.message, refused
     assert after_release.state == 'INACTIVE', after_release.message
     assert reactivated
     assert all(c.is_zero for c in run.commands if c.sent < t_active), 'drove while latched'
+
+
+RESTARTS = 3
+
+
+def test_autostart_controller_restarted_without_the_profile_never_drives_while_latched(loop):
+    """As ``ros2 run`` starts it (no project DDS profile: announcements every 3 s, so a
+    missed first one delays discovery that long), with autostart, while a latched e-stop
+    is out and the vehicle and reference would have it drive: restarted again and again,
+    no law command ever goes out, each restart ends up ESTOP."""
+    obs = loop.observer
+    button = EStopButton(obs, ESTOP_QOS['transient_local'])
+    try:
+        button.matched(loop.procs)
+        button.send(True)
+        obs.wait_state('ESTOP', loop.procs)
+        t0 = time.time()
+        latched_again = []
+        for _ in range(RESTARTS):
+            loop.nodes.stop('controller')
+            t_start = time.time()
+            loop.nodes.start('controller', autostart=True, profile=False)
+            latched_again.append(obs.wait_status(
+                lambda s: s.values.get('estop') == 'latched', 'the restart to latch',
+                loop.procs, since=t_start))
+            time.sleep(1.0)                  # held: nothing may move meanwhile either
+        t_end = time.time()
+        with safe_run(obs, loop.limits, loop.procs, loop.vehicle, since=t_end):
+            button.send(False)
+            released_after(obs, loop.procs, 'after the button said false')
+            assert obs.transition(ACTIVATE)
+            wait_tracking(obs, loop.vehicle, loop.procs)
+    finally:
+        button.close()
+    law = [c for c in obs.commands(t0, t_end) if not c.is_zero]
+    assert not law, f'{len(law)} law commands from a controller restarted while latched'
+    assert all(s.state == 'ESTOP' for s in latched_again)
+    assert len(obs.commands(t0, t_end)) > 10 * RESTARTS       # the safe output went on

@@ -1,8 +1,12 @@
 """The controller's lifecycle and its run-time parameters over DDS, as a vehicle
 operator drives them: started without autostart it publishes zeros and reports ERROR
-inactive; configure, activate: it tracks; deactivate: zero at once. Absurd gains and
-limits (1e300) and ``use_sim_time`` set at run time are refused with the reason, and the
-controller goes on tracking.
+inactive; configure, activate: it tracks; deactivate: zero at once. Every invalid
+lifecycle request (activate while active, configure while active, cleanup while
+unconfigured, deactivate while inactive, an activation refused during an e-stop and a
+deactivate after it, unknown ids and labels) is answered, and the controller lives on.
+Absurd gains and limits (1e300) and ``use_sim_time`` set at run time are refused with the
+reason; so is raising the saturation or a gain above its value at activation while
+active (lowering is not); the controller goes on tracking.
 
 The real controller and trajectory processes on the wall clock beside the vehicle
 emulator; each test asserts, over its whole run, the rules of safety_harness.check_run.
@@ -15,6 +19,7 @@ import time
 
 import pytest
 from diagnostic_msgs.msg import DiagnosticStatus
+from lifecycle_msgs.msg import Transition
 from safety_harness import (
     ACTIVATE,
     CONFIGURE,
@@ -26,6 +31,7 @@ from safety_harness import (
     safe_run,
     wait_tracking,
 )
+from std_msgs.msg import Bool
 
 pytestmark = pytest.mark.dds
 
@@ -128,3 +134,75 @@ def test_use_sim_time_at_run_time_is_refused_and_the_wall_clock_kept(loop):
         wait_tracking(obs, loop.vehicle, loop.procs)
     assert not refused.successful and refused.reason, refused
     assert obs.get_parameters(['use_sim_time'])['use_sim_time'] is False
+
+
+CLEANUP = Transition.TRANSITION_CLEANUP
+# from active: (id, label), answered success?, lifecycle after
+ABUSE = [((ACTIVATE, ''), False, 'active'), ((CONFIGURE, ''), False, 'active'),
+         ((CLEANUP, ''), False, 'active'), ((99, ''), False, 'active'),
+         ((0, 'transition_success'), False, 'active'), ((0, 'launch'), False, 'active'),
+         ((DEACTIVATE, ''), True, 'inactive'), ((DEACTIVATE, ''), False, 'inactive'),
+         ((CLEANUP, ''), True, 'unconfigured'), ((CLEANUP, ''), False, 'unconfigured'),
+         ((ACTIVATE, ''), False, 'unconfigured'), ((DEACTIVATE, ''), False, 'unconfigured'),
+         ((0, 'configure'), True, 'inactive'), ((0, 'activate'), True, 'active')]
+
+
+def test_every_invalid_lifecycle_request_is_answered_and_the_controller_lives_on(loop):
+    obs = loop.observer
+    activated(loop)
+    estop = obs.node.create_publisher(Bool, 'estop', 10)
+    try:
+        with safe_run(obs, loop.limits, loop.procs, loop.vehicle):
+            answers = []
+            for (transition_id, label), _, _ in ABUSE:
+                answers.append((obs.transition(transition_id, label), obs.lifecycle_state()))
+            wait_tracking(obs, loop.vehicle, loop.procs)
+            # an activation refused during an e-stop, then a deactivate: both answered
+            estop.publish(Bool(data=True))
+            obs.wait_state('ESTOP', loop.procs)
+            during = (obs.transition(ACTIVATE), obs.transition(DEACTIVATE),
+                      obs.lifecycle_state())
+            estop.publish(Bool(data=False))
+            time.sleep(2.1)                          # no true for 2 s: it may be released
+            released = obs.release_estop()
+            assert obs.transition(ACTIVATE)
+            wait_tracking(obs, loop.vehicle, loop.procs)
+    finally:
+        obs.node.destroy_publisher(estop)
+    assert answers == [(ok, state) for _, ok, state in ABUSE]
+    assert during == (False, False, 'inactive')
+    assert released.success, released.message
+    assert all(p.poll() is None for p in loop.procs.values())
+
+
+def test_raising_the_envelope_while_active_is_refused_lowering_is_not(loop):
+    obs = loop.observer
+    activated(loop)
+    limits = limits_of(obs)
+    lowered = [x / 2 for x in obs.get_parameters(['saturation'])['saturation']]
+    with safe_run(obs, loop.limits, loop.procs, loop.vehicle) as result:
+        refused = [(name, obs.set_parameter(name, value)) for name, value in (
+            ('saturation', [1e6, 1e6, 1e6, 1e5]), ('saturation_preset', 'paper'),
+            ('k_d', [1e5, 1e5, 1e5, 1e5]), ('lambda', [1e3, 1e3, 1e3, 1e3]))]
+        wait_tracking(obs, loop.vehicle, loop.procs)             # it goes on tracking
+        t_lowered = time.time()
+        lower = obs.set_parameter('saturation', lowered)
+        wait_tracking(obs, loop.vehicle, loop.procs)
+        t_restored = time.time()
+        restored = obs.set_parameter('saturation', list(limits_of_saturation(limits)))
+        wait_tracking(obs, loop.vehicle, loop.procs)
+    run = result()
+    for name, r in refused:
+        assert not r.successful and 'while active is refused' in r.reason, (name, r.reason)
+    assert lower.successful and restored.successful, (lower.reason, restored.reason)
+    low = (*lowered[:3], 0.0, 0.0, lowered[3])
+    within_lowered = [c for c in run.commands if t_lowered + 0.5 < c.sent < t_restored]
+    assert within_lowered and all(abs(v) <= lim * (1 + 1e-12) for c in within_lowered
+                                  for v, lim in zip(c.values, low))
+    assert limits_of(obs) == loop.limits
+
+
+def limits_of_saturation(limits: tuple[float, ...]) -> tuple[float, ...]:
+    """The saturation parameter of wrench-field limits (x, y, z, 0, 0, n)."""
+    x, y, z, _, _, n = limits
+    return x, y, z, n
