@@ -169,7 +169,7 @@ def test_package_xml_is_format_3_ament_python(package):
 ROS_PACKAGES = {'rclpy', 'ament_index_python', 'rosidl_runtime_py', 'rcl_interfaces',
                 'builtin_interfaces',
                 'rosgraph_msgs', 'std_msgs', 'geometry_msgs', 'nav_msgs', 'trajectory_msgs',
-                'diagnostic_msgs', 'std_srvs', 'launch', 'launch_ros'}
+                'diagnostic_msgs', 'std_srvs', 'lifecycle_msgs', 'launch', 'launch_ros'}
 ROSDEP_KEYS = {'python3-numpy', 'python3-yaml', 'python3-pytest', 'python3-hypothesis',
                'python3-matplotlib', 'python3-rosbags-pip', 'mcap-ros2-support'}
 # third-party modules the packages import -> the key that installs them

@@ -212,9 +212,10 @@ def _gains(law_name: str, v: Mapping[str, Any], k_d, lam, mass, damping,
            control_rate: float, max_prediction: float,
            measured: tuple[float, float] | None) -> _Gains:
     """K_D and Lambda in force. gain_preset auto: the gain rule's, from the default gains,
-    for the controller's rate (its control rate, the expected odometry's, or else the
-    measured odometry's: ``measured``) and the delay left after prediction; k_d or lambda
-    given other than the defaults win over it."""
+    for the controller's rate (its control rate and the odometry's: the expected one, or
+    else the one ``measured``, MEASURED_SLACK longer) and the delay left after
+    prediction; none until it is measured. k_d or lambda given other than the defaults
+    win over it."""
     if choice('gain_preset', v['gain_preset'], GAIN_PRESETS) != 'auto':
         return _Gains(k_d, lam)
     if (k_d, lam) != (tuple(PAPER_K_D), tuple(PAPER_LAMBDA)):
@@ -223,19 +224,19 @@ def _gains(law_name: str, v: Mapping[str, Any], k_d, lam, mass, damping,
     delay = _scalar(v, 'expected_odom_delay', 0.0, MAX_PERIOD)
     compensation = bool(v['odom_delay_compensation'])
     follow = rate == 0.0
-    if follow and measured is not None:
-        period, delay = measured
-        what = f'measured odometry at {1.0 / period:.3g} Hz, {delay:.3g} s late'
-    elif follow:
-        period = None
-        what = 'the control rate (odometry not measured yet)'
+    if follow and measured is None:
+        return _Gains(k_d, lam, 'gain rule: waiting for the odometry rate to be measured',
+                      follow_odometry=True, await_rate=True)
+    if follow:
+        # for a sensor a little slower and later than measured: its jitter keeps the
+        # margins (the gains are not changed while commanding)
+        period, delay = (x * (1.0 + MEASURED_SLACK) for x in measured)
+        what = (f'measured odometry at {1.0 / measured[0]:.3g} Hz, {measured[1]:.3g} s late '
+                f'(+{MEASURED_SLACK:.0%})')
     else:
         period = 1.0 / rate
         what = f'expected odometry at {rate:g} Hz, {delay:g} s late'
     control_period = 1.0 / control_rate if control_rate else None
-    if period is None and (control_period is None or not compensation):
-        return _Gains(k_d, lam, 'gain rule: waiting for the odometry rate to be measured',
-                      follow_odometry=True, await_rate=True)
     rule_period, left = rule_period_and_delay(period, delay, control_period, compensation,
                                               max_prediction)
     k_d, lam = gains_for_rate(law_name, rule_period, left, mass, k_d, lam, damping)
@@ -247,6 +248,7 @@ MAX_EXPECTED_RATE = 1e4         # Hz
 MAX_CONTROL_RATE = 1e3          # Hz: a Python timer is not steadier than about 1 ms
 MAX_PREDICTION = 2.0            # s: beyond this a model of a vehicle predicts nothing useful
 MAX_HOLD_TIMEOUT = 0.9          # s: a held command ends within a second of the last one
+MEASURED_SLACK = 0.2            # auto gains are for a period and delay this much longer
 
 
 # upper bounds of the input plausibility parameters (each must be > 0)

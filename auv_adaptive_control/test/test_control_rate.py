@@ -5,7 +5,10 @@ import math
 import numpy as np
 import pytest
 
-from auv_adaptive_control.controller_config import CONTROLLER_PARAMETERS
+from auv_adaptive_control.controller_config import (
+    CONTROLLER_PARAMETERS,
+    build_for_measured_rate,
+)
 from auv_adaptive_control.gain_rule import gains_for_rate, rule_period_and_delay
 from auv_adaptive_control.laws.base import PAPER_K_D, PAPER_LAMBDA
 from auv_adaptive_control.rate_monitor import timeout_problem
@@ -56,13 +59,14 @@ def test_auto_gains_are_for_the_control_rate_and_the_delay_left_after_prediction
     assert off.law.lam == CONTROLLER_PARAMETERS.build_from(auto).law.lam
     assert off.law.lam == gains_for_rate('slotine-li', 0.2, 0.1, MASS, PAPER_K_D,
                                          PAPER_LAMBDA, DAMPING)[1]
-    # the control rate alone is enough with prediction; without it the odometry's is
-    # needed: no gains (and no command) until it has been measured
+    # no expected rate: no gains (and no command) until the odometry is measured, then
+    # for the control rate and the delay left after prediction (none here)
     alone = {**SLOTINE, 'gain_preset': 'auto', 'control_rate': 50.0}
-    assert CONTROLLER_PARAMETERS.build_from(alone).law.lam == gains_for_rate(
-        'slotine-li', 0.02, 0.0, MASS, PAPER_K_D, PAPER_LAMBDA, DAMPING)[1]
-    waiting = CONTROLLER_PARAMETERS.build_from({**alone, 'odom_delay_compensation': False})
+    waiting = CONTROLLER_PARAMETERS.build_from(alone)
     assert waiting.gains_await_rate and waiting.gains_follow_odometry
+    measured = build_for_measured_rate(CONTROLLER_PARAMETERS.values(alone), 0.2, 0.1)
+    assert measured.law.lam == gains_for_rate('slotine-li', 0.02, 0.0, MASS, PAPER_K_D,
+                                              PAPER_LAMBDA, DAMPING)[1]
 
 
 def test_rule_period_and_delay():

@@ -124,9 +124,10 @@ def test_auto_gains_follow_the_measured_odometry_rate_before_the_first_command(r
                                since=len(c.status_values()) - 1)
     finally:
         c.close()
-    k_d, lam = gains_for_rate('slotine-li', 0.2, 0.0, MASS, PAPER_K_D, PAPER_LAMBDA, DAMPING)
+    k_d, lam = gains_for_rate('slotine-li', 0.24, 0.0, MASS, PAPER_K_D, PAPER_LAMBDA,
+                              DAMPING)                  # measured, 20 % slower
     np.testing.assert_allclose(got['k_d'], k_d)
     np.testing.assert_allclose(got['lambda'], lam)
-    assert status['gains'] == 'gain rule for measured odometry at 5 Hz, 0 s late'
+    assert status['gains'] == 'gain rule for measured odometry at 5 Hz, 0 s late (+20%)'
     assert all(np.any(tau) for tau in c.answers(t))
     assert not np.allclose(lam, PAPER_LAMBDA)           # the rule lowered them for 5 Hz

@@ -95,6 +95,8 @@ def test_gain_preset_auto_is_the_rule_applied_in_the_controller_config():
     base = {'law': 'slotine-li', 'nominal_mass': list(MASS),
             'nominal_damping_linear': list(DAMPING)}
     rule = gains_for_rate('slotine-li', 0.2, 0.1, MASS, PAPER_K_D, PAPER_LAMBDA, DAMPING)
+    # the measured rate is taken 20 % slower and later: its jitter keeps the margins
+    slack = gains_for_rate('slotine-li', 0.24, 0.12, MASS, PAPER_K_D, PAPER_LAMBDA, DAMPING)
     auto = CONTROLLER_PARAMETERS.build_from({**base, 'gain_preset': 'auto',
                                              'expected_odom_rate': 5.0,
                                              'expected_odom_delay': 0.1})
@@ -106,11 +108,11 @@ def test_gain_preset_auto_is_the_rule_applied_in_the_controller_config():
     waiting = CONTROLLER_PARAMETERS.build_from(follow)
     assert waiting.gains_await_rate and waiting.gains_follow_odometry
     measured = build_for_measured_rate(CONTROLLER_PARAMETERS.values(follow), 0.2, 0.1)
-    assert (measured.law.k_d, measured.law.lam) == rule and not measured.gains_await_rate
-    assert 'measured odometry at 5 Hz, 0.1 s late' in measured.gains_source
+    assert (measured.law.k_d, measured.law.lam) == slack and not measured.gains_await_rate
+    assert 'measured odometry at 5 Hz, 0.1 s late (+20%)' in measured.gains_source
     # an expected rate wins over the measurement, explicit gains over the rule
     assert build_for_measured_rate(CONTROLLER_PARAMETERS.values(
-        {**follow, 'expected_odom_rate': 50.0}), 0.2, 0.1).law.lam != rule[1]
+        {**follow, 'expected_odom_rate': 50.0}), 0.2, 0.1).law.lam != slack[1]
     given = build_for_measured_rate(CONTROLLER_PARAMETERS.values(
         {**follow, 'k_d': [1.0, 2.0, 3.0, 4.0]}), 0.2, 0.1)
     assert given.law.k_d == (1.0, 2.0, 3.0, 4.0) and given.law.lam == tuple(PAPER_LAMBDA)

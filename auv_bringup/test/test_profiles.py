@@ -36,9 +36,9 @@ def test_the_installed_profiles_are_there() -> None:
 def test_an_installed_profile_gives_parameters_the_nodes_accept(name: str) -> None:
     profile = load_profile(name)
     nodes = profile.node_parameters()
-    # (with gains auto, for an odometry rate the controller is told)
-    CONTROLLER_PARAMETERS.build(CONTROLLER_PARAMETERS.values({**nodes['controller'],
-                                                              'expected_odom_rate': 10.0}))
+    # gains auto: the controller measures the odometry rate and takes the gains for it
+    controller = CONTROLLER_PARAMETERS.build(CONTROLLER_PARAMETERS.values(nodes['controller']))
+    assert controller.gains_follow_odometry == (profile.gains == 'auto')
     if 'allocator' in nodes:
         ALLOCATOR_PARAMETERS.build(ALLOCATOR_PARAMETERS.values(nodes['allocator']))
     assert set(nodes['trajectory']) == {'max_speed', 'max_acceleration', 'max_yaw_rate',
