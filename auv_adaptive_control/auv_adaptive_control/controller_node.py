@@ -59,18 +59,15 @@ the body frame convention of the odometry's child frame.
 from __future__ import annotations
 
 import math
-import os
 import time
-from typing import Any, Callable
+from typing import Any
 
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import WrenchStamped
 from nav_msgs.msg import Odometry
 from rclpy.event_handler import PublisherEventCallbacks, SubscriptionEventCallbacks
-from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, ReliabilityPolicy
 from std_msgs.msg import Bool, Float64MultiArray
 from std_srvs.srv import SetBool, Trigger
 from trajectory_msgs.msg import MultiDOFJointTrajectory
@@ -85,7 +82,6 @@ from auv_common.core.input_checks import (
 )
 from auv_common.core.reference import ReferenceWindow
 from auv_common.ros import qos, topics
-from auv_common.ros.dds_profile import announcement_period
 from auv_common.ros.lifecycle import LifecycleInterface
 from auv_common.ros.messages import (
     alpha_hat_bytes,
@@ -106,7 +102,7 @@ from .controller_config import (
 )
 from .controller_core import ControllerCore
 from .envelope import Envelope, raise_problem
-from .estop import StartupHold
+from .estop_watch import EstopWatch
 from .prediction import NominalModel, StatePredictor
 from .rate_monitor import MIN_SAMPLES, OdometryRate, moved, rate_warning
 from .supervisor import ACTIVE, MAY_COMMAND, STALE, WAITING, Supervisor
@@ -119,11 +115,6 @@ REJECTIONS = ('odom_invalid', 'odom_frame', 'odom_bounds', 'odom_jump', 'odom_st
               'reference_bounds', 'reference_stale', 'reference_future',
               'reference_out_of_order', 'command_nonfinite')
 ZERO = (0.0, 0.0, 0.0, 0.0)
-ESTOP_SOURCES = {'estop (best effort)': (qos.ESTOP_ANY, False),
-                 'estop (transient local)': (qos.ESTOP_LATCHED, True)}
-LISTEN_MARGIN_S = 0.5         # estop_listen -1: the announcement period and this margin
-ESTOP_READ_S = 2.0            # the release check's bound on matching the latched publishers
-ESTOP_READ_SAMPLES_S = 0.5    # ... and, once matched, on their kept samples arriving
 RECORDERS = ('recorder', 'rosbag2_recorder')     # node names require_recorder waits for
 LEVELS = {diagnostics.OK: DiagnosticStatus.OK, diagnostics.WARN: DiagnosticStatus.WARN,
           diagnostics.ERROR: DiagnosticStatus.ERROR}
@@ -157,12 +148,7 @@ class ControllerNode(Node):
         self._last_tau: list[float] = list(ZERO)
         self.freeze_requested = False
         self._sim_time = bool(self.get_parameter('use_sim_time').value)
-        # steady, whatever the clock: what it waits for is DDS discovery and delivery
-        listen = (cfg.estop_listen if cfg.estop_listen >= 0.0 else
-                  announcement_period(os.environ) + LISTEN_MARGIN_S)
-        self._startup = StartupHold(until=time.monotonic() + listen, listen=listen)
         self._recorder_matched = False
-        self._estop_check: tuple[Node, SingleThreadedExecutor] | None = None
         self.supervisor = Supervisor(cfg.output_timeout, cfg.watchdog_timeout)
         self.state, self.reason = self.supervisor.decide(self._timeout_now())
         self.qos_incompatible = 0
@@ -192,11 +178,10 @@ class ControllerNode(Node):
             Odometry, topics.ODOM, self._on_odom,
             qos.INPUT_NEWEST, raw=True,
             event_callbacks=self._sub_events('odom', 'odometry'))
-        self._estop_subs = [
-            self.create_subscription(Bool, 'estop', self._estop_callback(name, transient),
-                                     profile, event_callbacks=self._sub_events(
-                                         name, None, count_incompatible=not transient))
-            for name, (profile, transient) in ESTOP_SOURCES.items()]
+        # steady clock, whatever the node's: what it waits for is DDS discovery and delivery
+        self._estop = EstopWatch(self, cfg.estop_listen, self._on_estop, lambda name, latched:
+                                 self._sub_events(name, None, count_incompatible=not latched))
+        self._estop_subs = self._estop.subscriptions
         self.create_service(Trigger, '~/reset_estimates', self._on_reset)
         self.create_service(SetBool, '~/freeze_adaptation', self._on_freeze)
         self.create_service(Trigger, '~/release_estop', self._on_release_estop)
@@ -421,12 +406,7 @@ class ControllerNode(Node):
         self.get_logger().info(response.message)
         return response
 
-    def _estop_callback(self, source: str, transient: bool) -> Callable[[Bool], None]:
-        return lambda msg: self._on_estop(msg, source, transient)
-
     def _on_estop(self, msg: Bool, source: str = 'estop', transient: bool = False) -> None:
-        if transient:
-            self._startup.sample()
         if not self.supervisor.estop.message(source, bool(msg.data), time.monotonic()):
             return
         self.get_logger().error(f'e-stop LATCHED ({source})')
@@ -440,7 +420,7 @@ class ControllerNode(Node):
 
     def _on_release_estop(self, _request, response):
         was_latched = self.supervisor.estop.latched
-        values, unread = self._read_latched_estops()
+        values, unread = self._estop.read_latched()
         ok, message = self.supervisor.estop.release(time.monotonic(), values, unread)
         if ok and was_latched:
             state = self._lifecycle.machine.label
@@ -457,55 +437,6 @@ class ControllerNode(Node):
         self._refresh()
         return response
 
-    def _latched_estop_publishers(self) -> int:
-        """Reliable transient-local e-stop publishers in the graph (what the latched
-        subscription matches and a release check reads)."""
-        return sum(1 for info in self.get_publishers_info_by_topic(self._estop_topic)
-                   if info.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL
-                   and info.qos_profile.reliability == ReliabilityPolicy.RELIABLE)
-
-    @property
-    def _estop_topic(self) -> str:
-        return self._estop_subs[1].topic_name
-
-    def _read_latched_estops(self) -> tuple[list[bool], str | None]:
-        """What every latched e-stop publisher says now: a new transient-local
-        subscription (on a hidden helper node, spun here) receives from each one what it
-        keeps. (values, why not all could be read, or None); blocks up to ESTOP_READ_S."""
-        expected = self._latched_estop_publishers()
-        if expected == 0:
-            return [], None
-        if self._estop_check is None:
-            helper = rclpy.create_node('_controller_estop_check',
-                                       namespace=self.get_namespace(), context=self.context)
-            executor = SingleThreadedExecutor(context=self.context)
-            executor.add_node(helper)
-            self._estop_check = helper, executor
-        helper, executor = self._estop_check
-        values: list[bool] = []
-        sub = helper.create_subscription(Bool, self._estop_topic,
-                                         lambda m: values.append(bool(m.data)),
-                                         qos.ESTOP_PROBE)
-        try:
-            start = time.monotonic()
-            matched_at = None
-            while time.monotonic() - start < ESTOP_READ_S:
-                if matched_at is None and sub.get_publisher_count() >= expected:
-                    matched_at = time.monotonic()
-                if matched_at is not None and (
-                        len(values) >= expected
-                        or time.monotonic() - matched_at > ESTOP_READ_SAMPLES_S):
-                    break
-                executor.spin_once(timeout_sec=0.01)
-            executor.spin_once(timeout_sec=0.0)
-            matched = sub.get_publisher_count()
-        finally:
-            helper.destroy_subscription(sub)
-        if matched < expected:
-            return values, (f'{matched} of {expected} matched within {ESTOP_READ_S:g} s; '
-                            'try again')
-        return values, None
-
     # --- what the first command waits for -----------------------------------------------
     def _first_command_held(self) -> bool:
         """True while the first command must wait (the reason on WAITING)."""
@@ -516,13 +447,9 @@ class ControllerNode(Node):
         return reason is not None
 
     def _first_command_hold(self) -> str | None:
-        startup, now = self._startup, time.monotonic()
-        if not startup.done:
-            startup.set_matched(self._estop_subs[1].get_publisher_count(), now)
-            startup.in_graph = self._latched_estop_publishers()
-            reason = startup.reason(now)
-            if reason:
-                return reason
+        reason = self._estop.startup_hold()
+        if reason:
+            return reason
         cfg = self.config
         if cfg.require_recorder and not self._recorder_matched:
             subs = self.get_subscriptions_info_by_topic(self._cmd_pub.topic_name)
@@ -803,13 +730,12 @@ class ControllerNode(Node):
         diag.header.stamp = self.get_clock().now().to_msg()
         self._diag_pub.publish(diag)
 
+    def destroy_node(self) -> None:
+        self._estop.close()
+        super().destroy_node()
+
     def close(self) -> None:
         """Before the node goes: a last zero wrench, then wait for acknowledgements."""
-        if self._estop_check is not None:
-            helper, executor = self._estop_check
-            self._estop_check = None
-            executor.shutdown()
-            helper.destroy_node()
         try:
             self._cmd_pub.publish(wrench_bytes(self._now_ns(), ZERO, self._wrench_frame))
         except Exception:       # noqa: BLE001 - the context may already be shut down
