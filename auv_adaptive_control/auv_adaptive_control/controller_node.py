@@ -316,8 +316,8 @@ class ControllerNode(Node):
                                     '~/release_estop first')
             return lifecycle.FAILURE
         self.supervisor.restart()           # a FAULT is left too: the estimate kept is
-        self.supervisor.lifecycle_note = ''     # the last good one
-        self._ctrl.fault = None
+        self._ctrl.fault = None             # the last good one
+        self.supervisor.lifecycle_note = ''
         self._pending = None
         self._envelope = Envelope.of(self.config)
         if self._predictor is not None:
@@ -338,10 +338,6 @@ class ControllerNode(Node):
     def _on_error(self, _start: str) -> str:
         self._publish_zero()
         return lifecycle.SUCCESS
-
-    @property
-    def lifecycle_state(self) -> str:
-        return self._lifecycle.machine.label
 
     # --- configuration and services ---------------------------------------------------
     def _build_config(self, values: dict[str, Any]) -> ControllerNodeConfig:
