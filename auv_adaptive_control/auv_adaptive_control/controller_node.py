@@ -416,7 +416,8 @@ class ControllerNode(Node):
 
     def _on_release_estop(self, _request, response):
         was_latched = self.supervisor.estop.latched
-        values, unread = self._estop.read_latched()
+        values, unread = (self._estop.read_latched(self._publish_zero, 1.0 / SAFE_OUTPUT_HZ)
+                          if was_latched else ([], None))     # latched: zero meanwhile
         ok, message = self.supervisor.estop.release(time.monotonic(), values, unread)
         if ok and was_latched:
             state = self._lifecycle.machine.label

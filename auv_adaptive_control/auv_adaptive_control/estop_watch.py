@@ -85,9 +85,11 @@ class EstopWatch:
         startup.in_graph = self.latched_publishers()
         return startup.reason(now)
 
-    def read_latched(self) -> tuple[list[bool], str | None]:
+    def read_latched(self, meanwhile: Callable[[], None], every_s: float
+                     ) -> tuple[list[bool], str | None]:
         """What every latched publisher keeps now, and why not all of them could be
-        read (or None); blocks up to READ_S."""
+        read (or None); blocks up to READ_S, calling ``meanwhile()`` every ``every_s``
+        (the safe output goes on)."""
         expected = self.latched_publishers()
         if expected == 0:
             return [], None
@@ -105,13 +107,17 @@ class EstopWatch:
                                          qos.ESTOP_PROBE)
         try:
             start, matched_at = time.monotonic(), None
+            last_tick = start
             while time.monotonic() - start < READ_S:
+                now = time.monotonic()
                 if matched_at is None and sub.get_publisher_count() >= expected:
-                    matched_at = time.monotonic()
+                    matched_at = now
                 if matched_at is not None and (
-                        len(values) >= expected
-                        or time.monotonic() - matched_at > READ_SAMPLES_S):
+                        len(values) >= expected or now - matched_at > READ_SAMPLES_S):
                     break
+                if now - last_tick >= every_s:
+                    meanwhile()
+                    last_tick = now
                 executor.spin_once(timeout_sec=0.01)
             executor.spin_once(timeout_sec=0.0)
             matched = sub.get_publisher_count()
