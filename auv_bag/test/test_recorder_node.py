@@ -316,7 +316,7 @@ def check_complete_bag(bag: Path, indices: range, clock_mode: str = 'sim') -> No
         assert len(profiles) == 1                       # the one publisher of the test
         offered = qos_profile_map(PROFILES[rel_name(tm['name'])])
         assert profiles[0]['reliability'] == offered['reliability'] == 'reliable'
-        assert profiles[0]['durability'] == offered['durability'] == 'transient_local'
+        assert profiles[0]['durability'] == offered['durability']   # commands: volatile
     check_run_metadata(bag, clock_mode)
     counts = recording_counts(bag)
     for name in LOOP_TOPICS:
