@@ -126,7 +126,7 @@ class DeclaredParameters(Generic[Core]):
         out = {}
         for k, v in self._spec.shown(core).items():
             v = list(v) if isinstance(self._specs[k].default, list) else v
-            if v != setting.get(k, self._node.get_parameter(k).value):
+            if v != (setting[k] if k in setting else self._read(self._specs[k])):
                 out[k] = v
         return out
 
