@@ -141,7 +141,8 @@ def _build(v: Mapping[str, Any]) -> ControllerNodeConfig:
                                   deadzone=v['deadzone'])
     timeout = finite_scalar('stale_timeout', v['stale_timeout'], low=0.0, low_open=True)
     limits = InputLimits(**{name: _scalar(v, name, 0.0, high, low_open=True)
-                            for name, high in INPUT_LIMIT_MAXIMA.items()})
+                            for name, high in {**INPUT_LIMIT_MAXIMA,
+                                               **ADMISSION_LIMIT_MAXIMA}.items()})
     return ControllerNodeConfig(
         law_name=law_name, law=law, adaptation=adaptation, saturation=_saturation(v),
         stale_timeout_ns=to_ns(timeout), inertial_to_body=bool(v['inertial_to_body']),
@@ -199,6 +200,40 @@ MAX_PREDICTION = 2.0            # s: beyond this a model of a vehicle predicts n
 # upper bounds of the input plausibility parameters (each must be > 0)
 INPUT_LIMIT_MAXIMA = {'max_speed': 1000.0, 'max_yaw_rate': 100.0, 'max_acceleration': 1e4,
                       'max_position_jump': 1e4, 'max_distance': 1e7}
+# the navigation and reference checks of admission.py, each > 0 and at most this (a
+# roll or pitch bound beyond 1.2 rad would let a ZYX heading near its singularity through)
+ADMISSION_LIMIT_MAXIMA = {'max_roll_pitch': 1.2, 'max_yaw_acceleration': 1e4,
+                          'max_heading_jump': 3.2, 'max_velocity_mismatch': 100.0,
+                          'max_chatter_step': 100.0, 'max_chatter_turn': 3.2,
+                          'max_reference_step': 1e4}
+ADMISSION_PARAMETERS = (
+    ParamSpec('max_roll_pitch', 0.5, 'odometry (and a reference) with roll or pitch beyond '
+              'this (rad) is not followed: the 4-DOF laws take the vehicle as level; zero '
+              'wrench (NAVIGATION) until it is within it again', low=1e-3,
+              high=ADMISSION_LIMIT_MAXIMA['max_roll_pitch']),
+    ParamSpec('max_heading_jump', 0.3, 'odometry whose heading is further than this (rad) '
+              'from where its own yaw rate puts it is a jump, and so is a reference heading '
+              'that far from its rate or from the window before: not followed',
+              low=1e-3, high=ADMISSION_LIMIT_MAXIMA['max_heading_jump']),
+    ParamSpec('max_velocity_mismatch', 1.0, 'odometry position drifting from its own '
+              'velocity faster than this (m/s) reaches max_position_jump from its track and '
+              'is a jump (the track follows the odometry with time constant '
+              'max_position_jump / this)', low=1e-3,
+              high=ADMISSION_LIMIT_MAXIMA['max_velocity_mismatch']),
+    ParamSpec('max_chatter_step', 0.4, 'three successive odometry steps back and forth, '
+              'each larger than this (m) beyond what the velocity explains, within 1 s are '
+              'chatter: not followed', low=1e-3,
+              high=ADMISSION_LIMIT_MAXIMA['max_chatter_step']),
+    ParamSpec('max_chatter_turn', 0.1, 'as max_chatter_step, for heading steps (rad)',
+              low=1e-3, high=ADMISSION_LIMIT_MAXIMA['max_chatter_turn']),
+    ParamSpec('max_yaw_acceleration', 10.0, 'a reference yaw acceleration beyond this '
+              '(rad/s^2) is rejected', low=1e-3,
+              high=ADMISSION_LIMIT_MAXIMA['max_yaw_acceleration']),
+    ParamSpec('max_reference_step', 0.25, 'a reference window whose points move further '
+              'than their velocities say by more than this (m), or that is further than '
+              'this from the window in use at the same time, is rejected', low=1e-3,
+              high=ADMISSION_LIMIT_MAXIMA['max_reference_step']),
+)
 CONTROLLER_PARAMETERS: NodeParameters[ControllerNodeConfig] = NodeParameters(
     node_name='controller',
     specs=(
@@ -276,12 +311,14 @@ CONTROLLER_PARAMETERS: NodeParameters[ControllerNodeConfig] = NodeParameters(
                   '|linear velocity|) is rejected; also the jump check\'s speed',
                   low=1e-3, high=INPUT_LIMIT_MAXIMA['max_speed']),
         ParamSpec('max_yaw_rate', 5.0, 'odometry or reference turning faster than this '
-                  '(rad/s) is rejected', low=1e-3, high=INPUT_LIMIT_MAXIMA['max_yaw_rate']),
+                  '(rad/s, |angular velocity|) is rejected', low=1e-3,
+                  high=INPUT_LIMIT_MAXIMA['max_yaw_rate']),
         ParamSpec('max_acceleration', 100.0, 'reference acceleration, or odometry velocity '
                   'change between samples / dt, beyond this (m/s^2) is rejected',
                   low=1e-3, high=INPUT_LIMIT_MAXIMA['max_acceleration']),
-        ParamSpec('max_position_jump', 1.0, 'odometry whose position moves more than '
-                  'max_speed * dt plus this (m) between samples is rejected as a jump',
+        ParamSpec('max_position_jump', 1.0, 'odometry whose position is further than this '
+                  '(m) from where its own velocity puts it is a jump: not followed (zero '
+                  'wrench, NAVIGATION) until it agrees again or ~/accept_navigation',
                   low=1e-3, high=INPUT_LIMIT_MAXIMA['max_position_jump']),
         ParamSpec('max_distance', 10_000.0, 'odometry or reference position farther than '
                   'this (m) from the origin is rejected', low=1e-3,
@@ -308,10 +345,12 @@ CONTROLLER_PARAMETERS: NodeParameters[ControllerNodeConfig] = NodeParameters(
                   'child frame *_frd is FRD, any other FLU, and the wrench is published in '
                   'the child frame\'s convention'),
         ParamSpec('reference_frame_ids', ('odom_ned', 'odom'), 'accepted frame ids of the '
-                  'reference window (the world frame it is expressed in)'),
+                  'reference window (the world frame it is expressed in): *_ned is NED, any '
+                  'other ENU (REP-103), converted on input'),
         ParamSpec('inertial_to_body', True, 'rotate a world-frame law\'s force (paper, pd) '
                   'into the body frame before publishing (false: publish it as if it were '
                   'body-frame, the paper taken literally)'),
+        *ADMISSION_PARAMETERS,
     ),
     build=_build,
 )

@@ -9,19 +9,15 @@ that keeps its last command never keeps a stale one.
 
 The rule for a command (the same in lockstep and realtime): each odometry sample is
 answered at most once, with a wrench stamped with that sample's time, if and only if
-  - it passes the input checks (finite, unit quaternion, accepted frame id, within the
-    plausibility bounds, no jump or impossible acceleration since the last sample),
-  - its stamp is no further than ``max_future`` ahead of the node clock and no older
-    than ``stale_timeout``, and newer than the last accepted one (a repeat of the last
-    answered one gets the same command again; a slightly older one is dropped; one
-    more than ``max_stamp_regression`` older while the source is live is a second
-    source: CONFLICT; after ``watchdog_timeout`` without odometry it is a restarted
-    source: a new time history begins, the estimate is kept),
-  - a reference window received within ``stale_timeout`` covers its stamp, and
-  - the supervisor's state is ACTIVE, WAITING or STALE (the command makes it ACTIVE).
-A sample that arrives before its reference waits (only the newest waits). Every wrench
-is finite and within the saturation limits; an update that overflows is reverted and
-the state is FAULT.
+admission.py accepts it (its checks are listed there: frame ids, bounds, clock, order,
+attitude, agreement with its own velocities; a resent sample gets its command again),
+a reference window it accepted covers its stamp (a sample that arrives before its
+reference waits), and the supervisor's state is ACTIVE, WAITING or STALE (the command
+makes it ACTIVE). Odometry that jumps, chatters or reports roll or pitch beyond the
+bound is held as NAVIGATION (zero wrench) until it agrees with itself again,
+``~/accept_navigation`` is called or the node is activated again. Every wrench is
+finite and within the saturation limits; an update that overflows is reverted and the
+state is FAULT.
 
 With ``control_rate`` > 0 the samples that pass these checks update the estimate (each
 once, at its stamp, with the reference at its stamp: what the estimator sees is the
@@ -41,9 +37,10 @@ is also checked on a steady timer, and /diagnostics goes out at 1 Hz (steady) an
 every state change; it reports the measured odometry rate and delay (medians of the
 last samples) and WARNs, with the reason in ``rate_warning``, when the gain rule says
 they are too slow for K_D and Lambda. Services ``~/reset_estimates`` (Trigger),
-``~/freeze_adaptation`` (SetBool), ``~/release_estop`` (Trigger). Frames: odometry in
-NED/FRD or REP-103 ENU/FLU, converted at the boundary (frames.py); the wrench goes out in
-the body frame convention of the odometry's child frame.
+``~/freeze_adaptation`` (SetBool), ``~/release_estop`` (Trigger), ``~/accept_navigation``
+(Trigger). Frames: odometry and references in NED/FRD or REP-103 ENU/FLU, converted at
+the boundary (frames.py); the wrench goes out in the body frame convention of the
+odometry's child frame.
 """
 from __future__ import annotations
 
@@ -62,19 +59,10 @@ from std_srvs.srv import SetBool, Trigger
 from trajectory_msgs.msg import MultiDOFJointTrajectory
 
 from auv_common.core import frames
-from auv_common.core.input_checks import (
-    OutOfBounds,
-    acceleration_problem,
-    jump_problem,
-    odometry_bounds_problem,
-    odometry_problem,
-)
-from auv_common.core.reference import ReferenceWindow
 from auv_common.ros import qos, topics
 from auv_common.ros.messages import (
     alpha_hat_bytes,
     odometry_fields,
-    odometry_fields_ned,
     reference_window,
     wrench_bytes,
     wrench_fields,
@@ -82,6 +70,8 @@ from auv_common.ros.messages import (
 from auv_common.ros.node_main import run_node, wait_for_acks
 from auv_common.ros.ros_parameters import declare
 
+from . import admission
+from .admission import AdmissionState, Answer, Verdict, admit_odometry, admit_reference
 from .controller_config import CONTROLLER_PARAMETERS, ControllerNodeConfig
 from .controller_core import ControllerCore
 from .prediction import NominalModel, StatePredictor
@@ -91,10 +81,7 @@ from .supervisor import ACTIVE, MAY_COMMAND, STALE, WAITING, Supervisor
 SAFE_OUTPUT_HZ = 20.0
 SUPERVISE_HZ = 10.0
 DIAGNOSTICS_MIN_INTERVAL_S = 0.1    # state changes faster than this are batched
-REJECTIONS = ('odom_invalid', 'odom_frame', 'odom_bounds', 'odom_jump', 'odom_stale',
-              'odom_future', 'odom_out_of_order', 'reference_invalid', 'reference_frame',
-              'reference_bounds', 'reference_stale', 'reference_future',
-              'reference_out_of_order', 'command_nonfinite')
+REJECTIONS = (*admission.REJECTIONS, 'command_nonfinite')
 ZERO = (0.0, 0.0, 0.0, 0.0)
 ESTOP_SOURCES = {'estop (best effort)': (qos.ESTOP_ANY, False),
                  'estop (transient local)': (qos.ESTOP_LATCHED, True)}
@@ -107,15 +94,12 @@ class ControllerNode(LifecycleNode):
         cfg = self.config
         self._ctrl = ControllerCore(cfg)
         self._alpha_label = ','.join(self._ctrl.names)     # alpha_hat's layout label
-        self._windows: list[tuple[int, ReferenceWindow]] = []   # (receive ns, window), newest first
-        self._pending: tuple[int, list[float], tuple[float, ...]] | None = None
+        self.admission = AdmissionState()               # what the inputs' checks remember
         self._last_t_ns: int | None = None              # stamp of the last answered sample
         self._last_command_ns: int | None = None        # stamp of the last law command
         # control_rate: the newest state and the commands since, predicted per command
         self._predictor = (StatePredictor(_model(cfg), cfg.max_prediction)
                            if cfg.control_rate > 0.0 else None)
-        # the last accepted odometry: (stamp ns, NED position, world velocity, arrival s)
-        self._prev: tuple[int, tuple, tuple, float] | None = None
         self._wrench_frame = frames.BODY_FRAME
         self._last_command: bytes | None = None         # CDR bytes (cdr.py)
         self._last_tau: list[float] = list(ZERO)
@@ -159,6 +143,7 @@ class ControllerNode(LifecycleNode):
         self.create_service(Trigger, '~/reset_estimates', self._on_reset)
         self.create_service(SetBool, '~/freeze_adaptation', self._on_freeze)
         self.create_service(Trigger, '~/release_estop', self._on_release_estop)
+        self.create_service(Trigger, '~/accept_navigation', self._on_accept_navigation)
         steady = rclpy.clock.Clock(clock_type=rclpy.clock.ClockType.STEADY_TIME)
         # the safe output runs on the timeout clock: sim time stands still -> nothing
         self.create_timer(1.0 / SAFE_OUTPUT_HZ, self._on_safe_output_tick,
@@ -279,7 +264,8 @@ class ControllerNode(LifecycleNode):
             return TransitionCallbackReturn.FAILURE
         self.supervisor.restart()           # a FAULT is left too: the estimate kept is
         self._ctrl.fault = None             # the last good one
-        self._pending = None
+        admission.restart(self.admission)   # the navigation taken as it is now
+        self.supervisor.navigation = None
         if self._predictor is not None:
             self._predictor.forget()
         return self._transition('active')
@@ -382,38 +368,15 @@ class ControllerNode(LifecycleNode):
     # --- inputs -------------------------------------------------------------------------
     def _on_reference(self, msg: MultiDOFJointTrajectory | bytes) -> None:
         """A reference window: CDR bytes from the raw subscription (or a message)."""
-        cfg = self.config
-        try:
-            window = reference_window(msg, cfg.limits)
-        except OutOfBounds as exc:
-            self._reject('reference_bounds', str(exc))
-            return
-        except ValueError as exc:
-            self._reject('reference_invalid', str(exc))
-            return
-        if window.frame_id not in cfg.reference_frame_ids:
-            self._reject('reference_frame', f'frame_id {window.frame_id!r} not in '
-                         f'{list(cfg.reference_frame_ids)}')
-            return
         now = self._now_ns()
-        if window.start_ns - now > cfg.max_future_ns:
-            self._reject('reference_future', f'window starts {(window.start_ns - now) / 1e9:.3f}'
-                         ' s ahead of the node clock')
-            return
-        if now - window.end_ns > cfg.stale_timeout_ns:
-            self._reject('reference_stale', f'window ends {(now - window.end_ns) / 1e9:.3f} s '
-                         'ago')
-            return
-        self._sample_sources('reference', self._ref_sub)
-        arrival = self._timeout_at(now)
-        if self._windows and self._source_went_back('reference', self._windows[0][1].start_ns,
-                                                    window.start_ns, arrival):
-            return
-        self.supervisor.accepted('reference', arrival)
-        self._windows = [(now, window)] + self._windows[:1]
-        if self._pending is not None and window.covers(self._pending[0]):
-            pending, self._pending = self._pending, None
-            self._answer(*pending, now)
+        try:
+            window = reference_window(msg)
+        except ValueError as exc:
+            window = exc
+        else:
+            self._sample_sources('reference', self._ref_sub)
+        self._act('reference', admit_reference(self.admission, window, self.config, now,
+                                               self._timeout_at(now)), now)
 
     def _on_achievable(self, msg: WrenchStamped) -> None:
         """The wrench the thrusters give for a command: compared with the command of
@@ -425,80 +388,59 @@ class ControllerNode(LifecycleNode):
 
     def _on_odom(self, msg: Odometry | bytes) -> None:
         """Odometry: CDR bytes from the raw subscription (or a message)."""
-        cfg = self.config
+        now = self._now_ns()
         try:
             odom = odometry_fields(msg)
         except ValueError as exc:
-            self._reject('odom_invalid', str(exc))
-            return
-        if odom.frame_id not in cfg.odom_frame_ids:
-            self._reject('odom_frame', f'frame_id {odom.frame_id!r} not in '
-                         f'{list(cfg.odom_frame_ids)}')
-            return
-        problem = odometry_problem(odom.position, odom.orientation, odom.linear, odom.angular)
-        if problem:                     # checked as sent, before any frame conversion
-            self._reject('odom_invalid', problem)
-            return
-        problem = odometry_bounds_problem(odom.position, odom.linear, odom.angular, cfg.limits)
-        if problem:
-            self._reject('odom_bounds', problem)
-            return
-        self._sample_sources('odometry', self._odom_sub)
-        t_ns, now = odom.stamp_ns, self._now_ns()
-        if t_ns - now > cfg.max_future_ns:
-            self._reject('odom_future', f'stamp {(t_ns - now) / 1e9:.3f} s ahead of the node '
-                         'clock')
-            return
-        if now - t_ns > cfg.stale_timeout_ns:
-            self._reject('odom_stale', f'stamp {(now - t_ns) / 1e9:.3f} s old')
-            return
-        position, orientation, linear, angular = odometry_fields_ned(odom)
-        eta, eta_dot = frames.state_values_from_odometry(position, orientation, linear, angular)
-        prev_ns = None if self._prev is None else self._prev[0]
-        if not self._in_sequence(t_ns, position, eta_dot[:3], now):
-            return
-        if prev_ns is not None:
-            self.odometry_rate.add((t_ns - prev_ns) / 1e9, (now - t_ns) / 1e9)
-        self._wrench_frame = odom.child_frame_id or frames.BODY_FRAME
-        self._pending = None
-        self._answer(t_ns, eta, eta_dot, now)
+            odom = exc
+        else:
+            self._sample_sources('odometry', self._odom_sub)
+        self._act('odometry', admit_odometry(self.admission, odom, self.config, now,
+                                             self._timeout_at(now)), now)
 
-    def _in_sequence(self, t_ns: int, position: tuple, velocity: tuple, now_ns: int) -> bool:
-        """Order, jump and acceleration against the last accepted sample; records this
-        one as accepted if it passes. A resent, answered sample gets its command again."""
-        cfg, arrival, prev = self.config, self._timeout_at(now_ns), self._prev
-        # (a timeout clock that went back is sim time restarting with its source)
-        live = prev is not None and 0.0 <= arrival - prev[3] <= cfg.watchdog_timeout
-        if prev is not None and t_ns <= prev[0]:
-            back = prev[0] - t_ns
-            if back == 0 and t_ns == self._last_t_ns:
-                if self.state == ACTIVE and self._last_command and self._predictor is None:
-                    self._cmd_pub.publish(self._last_command)   # a resent sample
-                return False
-            if live and self._source_went_back('odometry', prev[0], t_ns, arrival):
-                return False
-            if live and back > 0:
-                self._reject('odom_out_of_order', f'stamp {t_ns} ns after {prev[0]} ns')
-                return False
-            if back > 0:        # after an outage: the source restarted, a new history
-                self.get_logger().warning('odometry time went back after an outage: '
-                                          'starting a new time history',
-                                          throttle_duration_sec=1.0)
-                self._last_t_ns, prev, live = None, None, False
-                self._ctrl.restart_time()
-        if live:
-            dt = (t_ns - prev[0]) / 1e9
-            problem = jump_problem(prev[1], position, dt, cfg.limits)
-            if problem:
-                self._reject('odom_jump', problem)
-                return False
-            problem = acceleration_problem(prev[2], velocity, dt, cfg.limits)
-            if problem:
-                self._reject('odom_bounds', problem)
-                return False
-        self._prev = (t_ns, position, velocity, arrival)
-        self.supervisor.accepted('odometry', arrival)
-        return True
+    def _act(self, what: str, verdict: Verdict, now: int) -> None:
+        """What admission said of a message of ``what`` (odometry, reference)."""
+        arrival = self._timeout_at(now)
+        if verdict.restarted:
+            self.get_logger().warning(f'{what} time went back after an outage: starting a '
+                                      'new time history', throttle_duration_sec=1.0)
+            self._last_t_ns = None
+            self._ctrl.restart_time()
+        if verdict.conflict is not None:
+            self.supervisor.stamp_regression(what, verdict.conflict, arrival)
+        if verdict.rejected is not None:
+            self._reject(verdict.rejected, verdict.detail)
+        if verdict.conflict is not None:
+            self._refresh()
+        if verdict.navigation_changed:
+            self._navigation_changed()
+        if verdict.accepted:
+            self.supervisor.accepted(what, arrival)
+            if verdict.wrench_frame is not None:
+                self._wrench_frame = verdict.wrench_frame
+            if verdict.interval is not None:
+                self.odometry_rate.add(*verdict.interval)
+        answer = verdict.answer
+        if verdict.repeat and answer is not None and answer.t_ns == self._last_t_ns:
+            if self.state == ACTIVE and self._last_command and self._predictor is None:
+                self._cmd_pub.publish(self._last_command)       # a resent sample
+        elif answer is not None:
+            self._answer(answer, now)
+
+    def _navigation_changed(self) -> None:
+        reason = self.admission.navigation
+        self.supervisor.navigation = reason
+        if reason is not None:
+            self.get_logger().error(f'NAVIGATION: {reason}', throttle_duration_sec=1.0)
+        self._refresh()
+        if reason is not None and self.state != ACTIVE:
+            self._safe_output()             # zero at once
+
+    def _on_accept_navigation(self, _request, response):
+        response.success, response.message = True, admission.accept_navigation(self.admission)
+        self.get_logger().info(f'navigation {response.message}')
+        self._navigation_changed()
+        return response
 
     def _listening_for_estop(self) -> bool:
         """True during ``estop_listen`` after the start: a latched e-stop published before
@@ -512,41 +454,18 @@ class ControllerNode(LifecycleNode):
             self._refresh()
         return hold
 
-    def _source_went_back(self, what: str, last_ns: int, t_ns: int, arrival: float) -> bool:
-        """Stamps of a live source going back by more than max_stamp_regression: a
-        second source (CONFLICT); the message is rejected."""
-        last = self.supervisor.last_input.get(what)
-        live = last is not None and 0.0 <= arrival - last <= self.config.watchdog_timeout
-        back = last_ns - t_ns
-        if not live or back <= self.config.max_stamp_regression_ns:
-            return False
-        self.supervisor.stamp_regression(what, f'{back / 1e9:.3f} s', arrival)
-        reason = 'odom_out_of_order' if what == 'odometry' else 'reference_out_of_order'
-        self._reject(reason, f'stamp {back / 1e9:.3f} s before the last one: a second source?')
-        self._refresh()
-        return True
-
-    def _answer(self, t_ns: int, eta: list[float], eta_dot: tuple[float, ...],
-                now: int) -> None:
-        timeout = self.config.stale_timeout_ns
-        if now - t_ns > timeout:
-            self._reject('odom_stale', f'stamp {(now - t_ns) / 1e9:.3f} s old')
-            return
-        window = next((w for rx, w in self._windows
-                       if now - rx <= timeout and w.covers(t_ns)), None)
-        if window is None:
-            self._pending = (t_ns, eta, eta_dot)      # answered when its reference comes
-            return
+    def _answer(self, answer: Answer, now: int) -> None:
         if self.state not in MAY_COMMAND:
             return                                     # nothing computed
         if self._listening_for_estop():
             return
-        tau = self._ctrl.step_values(t_ns, eta, eta_dot, window.values_at(t_ns))
+        t_ns = answer.t_ns
+        tau = self._ctrl.step_values(t_ns, answer.eta, answer.eta_dot, answer.reference)
         self._last_t_ns = t_ns
         if tau is None:
             self._fault()
         elif self._predictor is not None:
-            self._predictor.set_sample(t_ns, eta, eta_dot)   # commanded by the timer
+            self._predictor.set_sample(t_ns, answer.eta, answer.eta_dot)   # commanded by the timer
         else:
             self._publish_command(t_ns, tau, now)
 
@@ -579,15 +498,14 @@ class ControllerNode(LifecycleNode):
         timeout = cfg.stale_timeout_ns
         if now - predictor.sample[0] > timeout:
             return                  # no command: the supervisor goes STALE by itself
-        window = next((w for rx, w in self._windows
-                       if now - rx <= timeout and w.covers(now)), None)
-        if window is None or self._listening_for_estop():
+        reference = admission.reference_at(self.admission, now, now, cfg)
+        if reference is None or self._listening_for_estop():
             return
         if cfg.odom_delay_compensation:
             eta, eta_dot = predictor.predict(now)
         else:
             _, eta, eta_dot = predictor.sample
-        tau = self._ctrl.command_values(now, eta, eta_dot, window.values_at(now))
+        tau = self._ctrl.command_values(now, eta, eta_dot, reference)
         if tau is None:
             self._fault()
         else:

@@ -6,6 +6,8 @@ States, highest precedence first (when several apply, the first one wins):
   FAULT     the law or estimate went non-finite / overflowed   -> safe output
   INACTIVE  the lifecycle is not active                        -> safe output
   CONFLICT  more than one odometry/reference source            -> safe output
+  NAVIGATION the odometry is not followed: it jumped, chattered or
+            reports roll or pitch beyond the bound (admission.py) -> safe output
   STALE     no command went out for output_timeout (inputs stopped, stale or
             rejected: the reason says which)                   -> safe output
   WAITING   active, but no command has gone out yet            -> safe output
@@ -18,9 +20,9 @@ from __future__ import annotations
 from collections import Counter
 from dataclasses import dataclass, field
 
-ESTOP, FAULT, INACTIVE, CONFLICT, STALE, WAITING, ACTIVE = (
-    'ESTOP', 'FAULT', 'INACTIVE', 'CONFLICT', 'STALE', 'WAITING', 'ACTIVE')
-PRECEDENCE = (ESTOP, FAULT, INACTIVE, CONFLICT, STALE, WAITING, ACTIVE)
+ESTOP, FAULT, INACTIVE, CONFLICT, NAVIGATION, STALE, WAITING, ACTIVE = (
+    'ESTOP', 'FAULT', 'INACTIVE', 'CONFLICT', 'NAVIGATION', 'STALE', 'WAITING', 'ACTIVE')
+PRECEDENCE = (ESTOP, FAULT, INACTIVE, CONFLICT, NAVIGATION, STALE, WAITING, ACTIVE)
 # states in which the law may still compute a command for a fresh, valid sample (the
 # command then makes the state ACTIVE); in the others nothing is computed
 MAY_COMMAND = (STALE, WAITING, ACTIVE)
@@ -45,6 +47,7 @@ class Supervisor:
     last_rejection: float | None = None
     estop: 'EstopLatch' = field(default_factory=lambda: EstopLatch())
     startup_hold: str | None = None     # why no first command yet, besides the inputs
+    navigation: str | None = None       # why the odometry is not followed (admission)
 
     # --- events ----------------------------------------------------------------------
     def accepted(self, what: str, now: float) -> None:
@@ -102,6 +105,8 @@ class Supervisor:
         conflict = self._conflict(now)
         if conflict:
             return CONFLICT, conflict
+        if self.navigation is not None:
+            return NAVIGATION, self.navigation
         if self.last_command is None:
             return WAITING, self.startup_hold or self._waiting_reason(now)
         age = now - self.last_command

@@ -10,6 +10,7 @@ from auv_adaptive_control.supervisor import (
     ESTOP,
     FAULT,
     INACTIVE,
+    NAVIGATION,
     PRECEDENCE,
     STALE,
     WAITING,
@@ -126,6 +127,16 @@ def test_stamp_regression_is_a_conflict_for_input_timeout():
     assert sup.decide(0.61)[0] == ACTIVE and sup.source_conflicts == 1
 
 
+def test_navigation_holds_with_its_reason_until_cleared():
+    sup = running()
+    sup.navigation = 'odometry not followed: roll 3.14 rad beyond max_roll_pitch 0.5'
+    assert sup.decide(0.1) == (NAVIGATION, sup.navigation)
+    sup.commanded(0.2)                      # nothing the node commands ends it: only admission
+    assert sup.decide(0.2)[0] == NAVIGATION
+    sup.navigation = None
+    assert sup.decide(0.2) == (ACTIVE, 'commanding')
+
+
 def _apply(sup: Supervisor, condition: str) -> None:
     if condition == ESTOP:
         sup.estop.message('estop', True, 0.0, False)
@@ -135,6 +146,8 @@ def _apply(sup: Supervisor, condition: str) -> None:
         sup.lifecycle = 'inactive'
     elif condition == CONFLICT:
         sup.set_publishers('reference', 2)
+    elif condition == NAVIGATION:
+        sup.navigation = 'odometry not followed: position 20 m from where its velocity puts it'
     elif condition == STALE:
         sup.last_command = -1.0
     elif condition == WAITING:

@@ -2,15 +2,17 @@
 
 Conventions (marine, as in the paper and Fossen): world frame ``odom_ned`` (x north,
 y east, z down), body frame ``base_link_frd`` (x forward, y right, z down). The
-vehicle is 4-DOF: roll and pitch are zero, so the orientation is a rotation by psi
-about the (down) z axis. Odometry carries the pose in the world frame and the twist
-in the body frame (REP-105). Nothing else in the project converts frames.
+laws are 4-DOF: they use the heading psi (the ZYX yaw, a rotation about the down z
+axis) and take roll and pitch as zero; the controller refuses odometry and references
+whose roll or pitch is beyond its bound (input_checks). Odometry carries the pose in
+the world frame and the twist in the body frame (REP-105). Nothing else in the project
+converts frames.
 """
 from __future__ import annotations
 
 import math
 from types import SimpleNamespace
-from typing import Iterable
+from typing import Iterable, NamedTuple
 
 import numpy as np
 
@@ -26,7 +28,7 @@ def wrap_angle(angle: float) -> float:
 # The functions that take ``xp`` evaluate elementwise on numpy arrays with
 # xp=ARRAY_MATH (one entry per run of a batch); the default, math, is for floats.
 # (np.arctan2: numpy 1.x, Jazzy's own, has no np.atan2.)
-ARRAY_MATH = SimpleNamespace(sin=np.sin, cos=np.cos, atan2=np.arctan2)
+ARRAY_MATH = SimpleNamespace(sin=np.sin, cos=np.cos, atan2=np.arctan2, asin=np.arcsin)
 
 
 def yaw_to_quaternion(psi: float, xp=math) -> tuple[float, float, float, float]:
@@ -170,7 +172,10 @@ def reference_from_fields(translation, rotation, lin_vel, ang_vel, lin_acc,
 # --- ROS (REP-103) ENU/FLU at the boundary ------------------------------------------
 # A frame id ending in _ned (world) or _frd (body) is in the marine convention this
 # project computes in; any other is taken as REP-103 (ENU world, FLU body) and
-# converted here, on the way in and on the way out.
+# converted here, on the way in and on the way out, for odometry and references alike.
+# An attitude is the body's in the world frame's own convention (FRD in NED, FLU in
+# ENU); a twist is in its child frame's. Each map is its own inverse, and works entry
+# by entry on floats or on numpy columns (a whole reference window at once).
 
 def is_ned(world_frame_id: str) -> bool:
     return world_frame_id.endswith('_ned')
@@ -180,22 +185,75 @@ def is_frd(body_frame_id: str) -> bool:
     return body_frame_id.endswith('_frd')
 
 
-def enu_to_ned_pose(position, orientation) -> tuple[tuple[float, ...], tuple[float, ...]]:
-    """ENU position and a yaw-only ENU/FLU quaternion -> NED position and NED/FRD
-    quaternion: x_n = y_e, y_n = x_e, z_n = -z_e, psi_ned = pi/2 - psi_enu."""
-    x, y, z = position
-    psi = math.pi / 2.0 - quaternion_to_yaw(*orientation)
-    return (y, x, -z), yaw_to_quaternion(psi)
-
-
-def ned_to_enu_pose(position, orientation) -> tuple[tuple[float, ...], tuple[float, ...]]:
-    """Inverse of :func:`enu_to_ned_pose` (the map is its own inverse)."""
-    return enu_to_ned_pose(position, orientation)
+def enu_to_ned(vec) -> tuple:
+    """A world-frame vector ENU <-> NED: x_n = y_e, y_n = x_e, z_n = -z_e."""
+    return (vec[1], vec[0], -vec[2])
 
 
 def flu_to_frd(linear, angular) -> tuple[tuple[float, ...], tuple[float, ...]]:
     """Body vectors FLU <-> FRD (a rotation by pi about x: y and z change sign)."""
     return ((linear[0], -linear[1], -linear[2]), (angular[0], -angular[1], -angular[2]))
+
+
+def _quaternion_product(a, b) -> tuple:
+    ax, ay, az, aw = a
+    bx, by, bz, bw = b
+    return (aw * bx + ax * bw + ay * bz - az * by, aw * by - ax * bz + ay * bw + az * bx,
+            aw * bz + ax * by - ay * bx + az * bw, aw * bw - ax * bx - ay * by - az * bz)
+
+
+_NED_TO_ENU = (math.sqrt(0.5), math.sqrt(0.5), 0.0, 0.0)     # pi about (1, 1, 0)
+_FRD_TO_FLU = (1.0, 0.0, 0.0, 0.0)                           # pi about x
+
+
+def ned_frd_to_enu_flu_quaternion(q) -> tuple:
+    """Attitude of an FRD body in NED as the FLU body's in ENU, and back (any roll and
+    pitch; a yaw-only psi becomes pi/2 - psi)."""
+    return _quaternion_product(_quaternion_product(_NED_TO_ENU, q), _FRD_TO_FLU)
+
+
+def enu_to_ned_pose(position, orientation) -> tuple[tuple, tuple]:
+    """An ENU position and ENU/FLU attitude as NED and NED/FRD (and back)."""
+    return enu_to_ned(position), ned_frd_to_enu_flu_quaternion(orientation)
+
+
+def ned_to_enu_pose(position, orientation) -> tuple[tuple, tuple]:
+    """Inverse of :func:`enu_to_ned_pose` (the map is its own inverse)."""
+    return enu_to_ned_pose(position, orientation)
+
+
+class OdometryFields(NamedTuple):
+    """What an Odometry carries for the loop, in the convention of its frame ids."""
+
+    stamp_ns: int
+    frame_id: str
+    child_frame_id: str
+    position: tuple[float, float, float]
+    orientation: tuple[float, float, float, float]      # x, y, z, w
+    linear: tuple[float, float, float]
+    angular: tuple[float, float, float]
+
+
+def odometry_to_ned_frd(frame_id: str, child_frame_id: str, position, orientation, linear,
+                        angular) -> tuple[tuple, tuple, tuple, tuple]:
+    """(position, orientation, linear, angular) of an Odometry in NED world / FRD body,
+    from the convention its frame ids say (and back, with the same ids)."""
+    if not is_ned(frame_id):
+        position, orientation = enu_to_ned_pose(position, orientation)
+    if not is_frd(child_frame_id):
+        linear, angular = flu_to_frd(linear, angular)
+    return position, orientation, linear, angular
+
+
+def reference_to_ned(frame_id: str, translation, rotation, lin_vel, ang_vel, lin_acc,
+                     ang_acc) -> tuple[tuple, ...]:
+    """The numbers of a reference point (:func:`reference_fields`, world frame) in NED
+    from the convention ``frame_id`` says (and back, with the same id): the pose as an
+    odometry pose, every rate and acceleration as a world vector."""
+    if is_ned(frame_id):
+        return translation, rotation, lin_vel, ang_vel, lin_acc, ang_acc
+    return (enu_to_ned(translation), ned_frd_to_enu_flu_quaternion(rotation),
+            *(enu_to_ned(v) for v in (lin_vel, ang_vel, lin_acc, ang_acc)))
 
 
 def euler_to_quaternion(phi: float, theta: float, psi: float) -> tuple[float, float, float, float]:
@@ -210,24 +268,12 @@ def euler_to_quaternion(phi: float, theta: float, psi: float) -> tuple[float, fl
             cr * cp * sy - sr * sp * cy, cr * cp * cy + sr * sp * sy)
 
 
-def _quaternion_product(a, b) -> tuple[float, float, float, float]:
-    ax, ay, az, aw = a
-    bx, by, bz, bw = b
-    return (aw * bx + ax * bw + ay * bz - az * by, aw * by - ax * bz + ay * bw + az * bx,
-            aw * bz + ax * by - ay * bx + az * bw, aw * bw - ax * bx - ay * by - az * bz)
-
-
-_NED_TO_ENU = (math.sqrt(0.5), math.sqrt(0.5), 0.0, 0.0)     # pi about (1, 1, 0)
-_FRD_TO_FLU = (1.0, 0.0, 0.0, 0.0)                           # pi about x
-
-
-def ned_frd_to_enu_flu_quaternion(q) -> tuple[float, float, float, float]:
-    """Attitude of an FRD body in NED as the FLU body's in ENU (any roll and pitch)."""
-    return _quaternion_product(_quaternion_product(_NED_TO_ENU, q), _FRD_TO_FLU)
-
-
-def quaternion_to_roll_pitch(x: float, y: float, z: float, w: float) -> tuple[float, float]:
-    """Roll and pitch (ZYX Euler angles) of a unit quaternion (x, y, z, w)."""
-    phi = math.atan2(2.0 * (w * x + y * z), 1.0 - 2.0 * (x * x + y * y))
-    theta = math.asin(max(-1.0, min(1.0, 2.0 * (w * y - z * x))))
-    return phi, theta
+def quaternion_to_roll_pitch(x, y, z, w, xp=math) -> tuple:
+    """Roll and pitch (ZYX Euler angles) of a unit quaternion (x, y, z, w). A pitch
+    beyond 90 degrees reads as roll pi with a pitch below 90, and its heading as turned
+    by pi: only the bound on roll and pitch makes the heading meaningful."""
+    phi = xp.atan2(2.0 * (w * x + y * z), 1.0 - 2.0 * (x * x + y * y))
+    sin_theta = 2.0 * (w * y - z * x)
+    sin_theta = (np.clip(sin_theta, -1.0, 1.0) if isinstance(sin_theta, np.ndarray)
+                 else max(-1.0, min(1.0, sin_theta)))
+    return phi, xp.asin(sin_theta)

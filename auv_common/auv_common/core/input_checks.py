@@ -3,20 +3,20 @@
 Each check returns a reason (str) for rejecting a message, or None. The node counts
 and reports rejections; nothing derived from a rejected message reaches cmd_wrench.
 Bounds apply to every sample, the first one included: a finite but absurd value is as
-dangerous as a NaN, since the law answers it with an absurd wrench.
+dangerous as a NaN, since the law answers it with an absurd wrench. Every check but
+the first reads the numbers in NED / FRD (frames.py converts them first).
 """
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Mapping
 
 import numpy as np
 
+from auv_common.core import frames
+
 QUATERNION_NORM_TOLERANCE = 1e-3
-
-
-class OutOfBounds(ValueError):
-    """A well-formed input whose values are physically implausible."""
 
 
 @dataclass(frozen=True)
@@ -24,10 +24,19 @@ class InputLimits:
     """Plausibility bounds of odometry and reference samples (SI units, world frame)."""
 
     max_speed: float = 10.0              # m/s, |linear velocity|
-    max_yaw_rate: float = 5.0            # rad/s
+    max_yaw_rate: float = 5.0            # rad/s, |angular velocity|
     max_acceleration: float = 100.0      # m/s^2
-    max_position_jump: float = 1.0       # m beyond max_speed * dt between samples
+    max_position_jump: float = 1.0       # m from where the odometry's velocity puts it
     max_distance: float = 10_000.0       # m, |position| from the origin
+    # the 4-DOF laws take roll and pitch as zero: beyond this, odometry is not followed
+    # and a reference is refused
+    max_roll_pitch: float = 0.5          # rad
+    max_yaw_acceleration: float = 10.0   # rad/s^2, of a reference
+    max_heading_jump: float = 0.3        # rad from where the odometry's yaw rate puts it
+    max_velocity_mismatch: float = 1.0   # m/s the position may drift from its velocity
+    max_chatter_step: float = 0.4        # m: back-and-forth steps larger are chatter
+    max_chatter_turn: float = 0.1        # rad: back-and-forth heading steps likewise
+    max_reference_step: float = 0.25     # m: a reference moving more than its velocity
 
 
 def odometry_problem(position, orientation, linear, angular) -> str | None:
@@ -41,26 +50,29 @@ def odometry_problem(position, orientation, linear, angular) -> str | None:
 
 
 def odometry_bounds_problem(position, linear, angular, limits: InputLimits) -> str | None:
-    """Speed, yaw rate and distance of one sample (norms: the same in any convention)."""
+    """Speed, turn rate and distance of one sample (norms: the same in any convention)."""
     speed = math.hypot(*linear)
     if speed > limits.max_speed:
         return f'speed {speed:.3g} m/s > max_speed {limits.max_speed:g}'
-    if abs(angular[2]) > limits.max_yaw_rate:
-        return f'yaw rate {angular[2]:.3g} rad/s beyond max_yaw_rate {limits.max_yaw_rate:g}'
+    turn = math.hypot(*angular)
+    if turn > limits.max_yaw_rate:
+        return f'turn rate {turn:.3g} rad/s > max_yaw_rate {limits.max_yaw_rate:g}'
     distance = math.hypot(*position)
     if distance > limits.max_distance:
         return f'position {distance:.3g} m from the origin > max_distance {limits.max_distance:g}'
     return None
 
 
-def jump_problem(previous, position, dt_s: float, limits: InputLimits) -> str | None:
-    """A position change faster than ``max_speed`` plus ``max_position_jump`` is
-    implausible for a vehicle: a glitch of the navigation filter, not motion."""
-    if previous is None:
-        return None
-    dist = math.dist(previous, position)
-    if dist > limits.max_speed * max(dt_s, 0.0) + limits.max_position_jump:
-        return f'position jumped {dist:.3g} m in {dt_s:.3g} s'
+def attitude_problem(orientation_ned_frd, limits: InputLimits) -> str | None:
+    """Roll or pitch (ZYX) of an FRD body in NED beyond ``max_roll_pitch``: the 4-DOF
+    laws would read its heave and heading wrongly (an inverted vehicle reads as level
+    with its heave reversed; a pitch beyond 90 degrees as a heading turned by pi)."""
+    roll, pitch = frames.quaternion_to_roll_pitch(*orientation_ned_frd)
+    bound = limits.max_roll_pitch
+    if abs(roll) > bound or abs(pitch) > bound:
+        what = ' (inverted)' if abs(roll) > 0.5 * math.pi else ''
+        return (f'roll {roll:.3g} rad{what}, pitch {pitch:.3g} rad beyond max_roll_pitch '
+                f'{bound:g}: the 4-DOF laws take the vehicle as level')
     return None
 
 
@@ -75,17 +87,86 @@ def acceleration_problem(previous_velocity, velocity, dt_s: float,
     return None
 
 
-def reference_bounds_problem(fields: dict[str, np.ndarray], limits: InputLimits) -> str | None:
-    """The peaks of a reference window (arrays per point, as cdr.reference_arrays gives
-    them) against the bounds."""
+# --- reference windows (arrays per point, as ReferenceWindow.arrays gives them, NED) ---
+def reference_bounds_problem(fields: Mapping[str, np.ndarray],
+                             limits: InputLimits) -> str | None:
+    """The peaks of a reference window against the bounds."""
     checks = (('speed', 'linear_velocity', 'max_speed', 'm/s'),
               ('acceleration', 'linear_acceleration', 'max_acceleration', 'm/s^2'),
-              ('distance', 'translation', 'max_distance', 'm'))
+              ('distance', 'translation', 'max_distance', 'm'),
+              ('turn rate', 'angular_velocity', 'max_yaw_rate', 'rad/s'))
     for what, name, bound, unit in checks:
         peak = float(np.max(np.linalg.norm(fields[name], axis=1), initial=0.0))
         if peak > getattr(limits, bound):
             return f'{what} {peak:.3g} {unit} > {bound} {getattr(limits, bound):g}'
-    yaw_rate = float(np.max(np.abs(fields['angular_velocity'][:, 2]), initial=0.0))
-    if yaw_rate > limits.max_yaw_rate:
-        return f'yaw rate {yaw_rate:.3g} rad/s > max_yaw_rate {limits.max_yaw_rate:g}'
+    yaw_acc = float(np.max(np.abs(fields['angular_acceleration'][:, 2]), initial=0.0))
+    if yaw_acc > limits.max_yaw_acceleration:
+        return (f'yaw acceleration {yaw_acc:.3g} rad/s^2 > max_yaw_acceleration '
+                f'{limits.max_yaw_acceleration:g}')
+    return None
+
+
+def reference_attitude_problem(fields: Mapping[str, np.ndarray],
+                               limits: InputLimits) -> str | None:
+    """Roll or pitch in a window's rotations beyond ``max_roll_pitch``: a 4-DOF law
+    tracks the heading only, and past the bound the heading itself is not meaningful."""
+    q = fields['rotation']
+    roll, pitch = frames.quaternion_to_roll_pitch(q[:, 0], q[:, 1], q[:, 2], q[:, 3],
+                                                  frames.ARRAY_MATH)
+    peak = float(np.max(np.maximum(np.abs(roll), np.abs(pitch)), initial=0.0))
+    if peak > limits.max_roll_pitch:
+        return (f'roll or pitch {peak:.3g} rad beyond max_roll_pitch {limits.max_roll_pitch:g}'
+                ': a 4-DOF law tracks x, y, z and heading only')
+    return None
+
+
+def headings(fields: Mapping[str, np.ndarray]) -> np.ndarray:
+    """The heading (ZYX yaw) of every point of a window."""
+    q = fields['rotation']
+    return frames.quaternion_to_yaw(q[:, 0], q[:, 1], q[:, 2], q[:, 3], frames.ARRAY_MATH)
+
+
+def reference_jump_problem(t_ns: np.ndarray, fields: Mapping[str, np.ndarray],
+                           limits: InputLimits) -> str | None:
+    """Successive points of one window that move further than their velocities say (by
+    more than ``max_reference_step``, or ``max_heading_jump`` in heading)."""
+    if len(t_ns) < 2:
+        return None
+    dt = np.diff(t_ns) / 1e9
+    vel = fields['linear_velocity']
+    moved = np.diff(fields['translation'], axis=0) - 0.5 * (vel[1:] + vel[:-1]) * dt[:, None]
+    step = float(np.max(np.linalg.norm(moved, axis=1)))
+    if step > limits.max_reference_step:
+        return (f'points {step:.3g} m apart beyond what their velocity says '
+                f'(max_reference_step {limits.max_reference_step:g})')
+    rate = fields['angular_velocity'][:, 2]
+    turned = np.diff(headings(fields)) - 0.5 * (rate[1:] + rate[:-1]) * dt
+    turn = float(np.max(np.abs((turned + math.pi) % (2.0 * math.pi) - math.pi)))
+    if turn > limits.max_heading_jump:
+        return (f'points {turn:.3g} rad apart in heading beyond what their yaw rate says '
+                f'(max_heading_jump {limits.max_heading_jump:g})')
+    return None
+
+
+def reference_step_problem(previous_t_ns: np.ndarray, previous: Mapping[str, np.ndarray],
+                           t_ns: np.ndarray, fields: Mapping[str, np.ndarray],
+                           limits: InputLimits) -> str | None:
+    """A window that disagrees with the previous one where their times overlap (by more
+    than ``max_reference_step``, or ``max_heading_jump`` in heading): a path that jumps
+    between windows, which the law would answer with a step of force each time."""
+    inside = (t_ns >= previous_t_ns[0]) & (t_ns <= previous_t_ns[-1])
+    if not inside.any():
+        return None
+    t, before = t_ns[inside], previous['translation']
+    at = np.column_stack([np.interp(t, previous_t_ns, before[:, i]) for i in range(3)])
+    step = float(np.max(np.linalg.norm(fields['translation'][inside] - at, axis=1)))
+    if step > limits.max_reference_step:
+        return (f'{step:.3g} m from the previous window at the same time '
+                f'(max_reference_step {limits.max_reference_step:g})')
+    heading = np.interp(t, previous_t_ns, np.unwrap(headings(previous)))
+    turned = headings(fields)[inside] - heading
+    turn = float(np.max(np.abs((turned + math.pi) % (2.0 * math.pi) - math.pi)))
+    if turn > limits.max_heading_jump:
+        return (f'{turn:.3g} rad in heading from the previous window at the same time '
+                f'(max_heading_jump {limits.max_heading_jump:g})')
     return None

@@ -8,11 +8,16 @@ interpolation between grid points otherwise (a real vehicle's odometry times).
 from __future__ import annotations
 
 import bisect
-from dataclasses import dataclass
+from dataclasses import dataclass, field
+from typing import Mapping
 
 import numpy as np
 
-from auv_common.core.frames import wrap_angle
+from auv_common.core.frames import reference_fields, wrap_angle
+
+# the numbers of a window point, per field, as a reference message carries them
+FIELD_NAMES = ('translation', 'rotation', 'linear_velocity', 'angular_velocity',
+               'linear_acceleration', 'angular_acceleration')
 
 
 @dataclass(frozen=True)
@@ -30,13 +35,24 @@ class ReferenceWindow:
 
     t_ns: tuple[int, ...]
     samples: tuple[ReferenceSample, ...]
-    frame_id: str = ''               # the world frame the samples are expressed in
+    frame_id: str = ''               # the frame of the message (the samples are NED)
+    # the samples' numbers as (n, k) arrays by FIELD_NAMES (NED), when read from a message
+    fields: Mapping[str, np.ndarray] | None = field(default=None, compare=False, repr=False)
 
     def __post_init__(self) -> None:
         if len(self.t_ns) != len(self.samples) or not self.t_ns:
             raise ValueError('reference window needs as many times as samples, at least one')
         if any(b <= a for a, b in zip(self.t_ns, self.t_ns[1:])):
             raise ValueError('reference window times must increase strictly')
+
+    def arrays(self) -> Mapping[str, np.ndarray]:
+        """The samples' numbers as (n, k) arrays by FIELD_NAMES: the checks of a whole
+        window read these."""
+        if self.fields is not None:
+            return self.fields
+        rows = [reference_fields(s.eta, s.eta_dot, s.eta_ddot) for s in self.samples]
+        return {name: np.array([row[i] for row in rows], dtype=float)
+                for i, name in enumerate(FIELD_NAMES)}
 
     @property
     def start_ns(self) -> int:

@@ -23,6 +23,8 @@ from functools import lru_cache
 
 import numpy as np
 
+from auv_common.core.reference import FIELD_NAMES as FIELDS
+
 CDR_LE = b'\x00\x01'          # encapsulation kind CDR, little-endian
 _U32 = struct.Struct('<I')
 _TIME = struct.Struct('<iI')
@@ -86,8 +88,6 @@ class CdrReader:
         return 0 <= len(self._data) - self._pos < 4
 
 
-FIELDS = ('translation', 'rotation', 'linear_velocity', 'angular_velocity',
-          'linear_acceleration', 'angular_acceleration')
 _WIDTHS = (3, 4, 3, 3, 3, 3)
 
 

@@ -3,7 +3,6 @@ frames or angles is in ``frames`` (pure), which the offline run calls the same w
 from __future__ import annotations
 
 from collections.abc import Sequence
-from typing import NamedTuple
 
 import numpy as np
 from geometry_msgs.msg import PoseStamped, Transform, Twist, WrenchStamped
@@ -12,7 +11,7 @@ from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 from trajectory_msgs.msg import MultiDOFJointTrajectory, MultiDOFJointTrajectoryPoint
 
 from auv_common.core import frames
-from auv_common.core.input_checks import InputLimits, OutOfBounds, reference_bounds_problem
+from auv_common.core.frames import OdometryFields
 from auv_common.core.reference import ReferenceSample, ReferenceWindow
 from auv_common.core.timebase import ns_to_stamp, stamp_to_ns
 from auv_common.ros import cdr
@@ -29,18 +28,6 @@ def _xyzw(q, values) -> None:
     q.x, q.y, q.z, q.w = values
 
 
-class OdometryFields(NamedTuple):
-    """What an Odometry carries for the loop, in the convention of its frame ids."""
-
-    stamp_ns: int
-    frame_id: str
-    child_frame_id: str
-    position: tuple[float, float, float]
-    orientation: tuple[float, float, float, float]      # x, y, z, w
-    linear: tuple[float, float, float]
-    angular: tuple[float, float, float]
-
-
 def _wire_odometry(eta: np.ndarray, nu: np.ndarray, frame_id: str, child_frame_id: str,
                    roll_pitch: Sequence[float] | None = None):
     """(position, orientation, linear, angular) to send for NED pose ``eta`` and FRD body
@@ -51,14 +38,7 @@ def _wire_odometry(eta: np.ndarray, nu: np.ndarray, frame_id: str, child_frame_i
     if roll_pitch is not None:
         phi, theta, p, q = roll_pitch
         quat, ang = frames.euler_to_quaternion(phi, theta, float(eta[3])), (p, q, ang[2])
-    if not frames.is_ned(frame_id):
-        if roll_pitch is None:
-            pos, quat = frames.ned_to_enu_pose(pos, quat)
-        else:
-            pos, quat = (pos[1], pos[0], -pos[2]), frames.ned_frd_to_enu_flu_quaternion(quat)
-    if not frames.is_frd(child_frame_id):
-        lin, ang = frames.flu_to_frd(lin, ang)
-    return pos, quat, lin, ang
+    return frames.odometry_to_ned_frd(frame_id, child_frame_id, pos, quat, lin, ang)
 
 
 def fill_odometry(msg: Odometry, t_ns: int, eta: np.ndarray, nu: np.ndarray) -> Odometry:
@@ -98,21 +78,14 @@ def odometry_fields_ned(msg: Odometry | bytes | OdometryFields) -> tuple[tuple[f
     """(position, orientation, linear, angular) of ``msg`` in NED world / FRD body,
     converted from REP-103 ENU/FLU if its frame ids are not *_ned / *_frd."""
     f = msg if isinstance(msg, OdometryFields) else odometry_fields(msg)
-    position, orientation, linear, angular = f.position, f.orientation, f.linear, f.angular
-    if not frames.is_ned(f.frame_id):
-        position, orientation = frames.enu_to_ned_pose(position, orientation)
-    if not frames.is_frd(f.child_frame_id):
-        linear, angular = frames.flu_to_frd(linear, angular)
-    return position, orientation, linear, angular
+    return frames.odometry_to_ned_frd(f.frame_id, f.child_frame_id, f.position, f.orientation,
+                                      f.linear, f.angular)
 
 
 def odometry_roll_pitch(msg: Odometry | bytes) -> tuple[float, float]:
     """Roll and pitch (rad) of the FRD body in NED that ``msg`` carries (zero for a
     yaw-only attitude), converted from ENU / FLU unless its world frame is *_ned."""
-    f = odometry_fields(msg)
-    q = f.orientation if frames.is_ned(f.frame_id) else (
-        frames.ned_frd_to_enu_flu_quaternion(f.orientation))     # the map is its own inverse
-    return frames.quaternion_to_roll_pitch(*q)
+    return frames.quaternion_to_roll_pitch(*odometry_fields_ned(msg)[1])
 
 
 def odometry_state(msg: Odometry | bytes) -> tuple[int, np.ndarray, np.ndarray]:
@@ -122,24 +95,32 @@ def odometry_state(msg: Odometry | bytes) -> tuple[int, np.ndarray, np.ndarray]:
     return f.stamp_ns, eta, eta_dot
 
 
+def _wire_reference(s: ReferenceSample, frame_id: str) -> tuple[tuple[float, ...], ...]:
+    """The numbers to send for the NED sample ``s``: REP-103 ENU unless ``frame_id`` is
+    an *_ned frame."""
+    return frames.reference_to_ned(frame_id, *frames.reference_fields(s.eta, s.eta_dot,
+                                                                      s.eta_ddot))
+
+
 def reference_bytes(t0_ns: int, dt_ns: int, samples: Sequence[ReferenceSample],
                     frame_id: str) -> bytes:
     """:func:`reference_message`, serialised (for a raw publish, ~10x cheaper)."""
-    return cdr.reference_bytes(t0_ns, dt_ns, [frames.reference_fields(s.eta, s.eta_dot,
-                                                                      s.eta_ddot)
-                                              for s in samples], frame_id, REFERENCE_JOINT)
+    return cdr.reference_bytes(t0_ns, dt_ns, [_wire_reference(s, frame_id) for s in samples],
+                               frame_id, REFERENCE_JOINT)
 
 
 def reference_message(t0_ns: int, dt_ns: int, samples: Sequence[ReferenceSample],
                       frame_id: str) -> MultiDOFJointTrajectory:
-    """A window of reference samples at t0 + i dt (time_from_start = i dt)."""
+    """A window of the NED reference samples at t0 + i dt (time_from_start = i dt), in
+    REP-103 ENU unless ``frame_id`` is an *_ned frame (the inverse of
+    :func:`reference_window`)."""
     msg = MultiDOFJointTrajectory()
     ns_to_stamp(t0_ns, msg.header.stamp)
     msg.header.frame_id = frame_id
     msg.joint_names = [REFERENCE_JOINT]
     points = []
     for i, s in enumerate(samples):
-        tr, rot, lv, av, la, aa = frames.reference_fields(s.eta, s.eta_dot, s.eta_ddot)
+        tr, rot, lv, av, la, aa = _wire_reference(s, frame_id)
         transform, vel, acc = Transform(), Twist(), Twist()
         _xyz(transform.translation, tr)
         _xyzw(transform.rotation, rot)
@@ -155,13 +136,13 @@ def reference_message(t0_ns: int, dt_ns: int, samples: Sequence[ReferenceSample]
     return msg
 
 
-def reference_window(msg: MultiDOFJointTrajectory | bytes,
-                     limits: InputLimits | None = None) -> ReferenceWindow:
+def reference_window(msg: MultiDOFJointTrajectory | bytes) -> ReferenceWindow:
     """The samples of a reference message, or of its CDR bytes (a raw subscription,
-    parsed by cdr.py); ValueError if it is not a valid window (a point without transform,
-    velocity or acceleration, a rotation that is not a unit quaternion, a non-finite
-    number, times not increasing), OutOfBounds (a ValueError) if a sample is beyond
-    ``limits``."""
+    parsed by cdr.py), in NED: converted from REP-103 ENU unless the frame id is an *_ned
+    frame; ValueError if it is not a valid window (a point without transform, velocity or
+    acceleration, a rotation that is not a unit quaternion, a non-finite number, times
+    not increasing). Whether its values are plausible is the controller's to check
+    (auv_common.core.input_checks, on ``window.fields``)."""
     if isinstance(msg, (bytes, bytearray, memoryview)):
         data = bytes(msg)
         t0, fields = reference_arrays(data)
@@ -177,11 +158,13 @@ def reference_window(msg: MultiDOFJointTrajectory | bytes,
         raise ValueError(f'reference rotation quaternion norm {norm[bad][0]:.6g} is not 1')
     if not all(np.isfinite(fields[name]).all() for name in FIELDS):
         raise ValueError('non-finite value in a reference point')
-    problem = None if limits is None else reference_bounds_problem(fields, limits)
-    if problem:
-        raise OutOfBounds(f'reference {problem}')
+    if not frames.is_ned(frame_id):
+        converted = frames.reference_to_ned(frame_id, *(tuple(fields[name].T)
+                                                        for name in FIELDS))
+        fields = {**fields, **{name: np.column_stack(columns)
+                               for name, columns in zip(FIELDS, converted)}}
     times = tuple(t0 + int(t) for t in fields['time_from_start'])
-    return ReferenceWindow(times, _WindowSamples(fields), frame_id)
+    return ReferenceWindow(times, _WindowSamples(fields), frame_id, fields)
 
 
 class _WindowSamples(Sequence[ReferenceSample]):
