@@ -323,3 +323,23 @@ def test_estimate_bytes_for_every_padding_case(label, n):
     assert len(ours) == len(theirs)
     assert deserialize_message(ours, Float64MultiArray) == deserialize_message(theirs,
                                                                                Float64MultiArray)
+
+
+def test_a_reference_in_an_enu_frame_reads_as_the_same_ned_reference():
+    """What a REP-103 trajectory publisher sends (frame ``odom``): written from NED
+    samples in ENU, and read back as the NED samples, from bytes and from messages."""
+    samples = [ReferenceSample(np.array([0.1 * i, 10.0, 5.0, 0.3 + 0.01 * i]),
+                               np.array([0.2, -0.1, 0.05, 0.5]),
+                               np.array([0.01, 0.02, -0.03, 0.1])) for i in range(5)]
+    msg = reference_message(0, 10_000_000, samples, 'odom')
+    tr = msg.points[0].transforms[0].translation
+    assert (tr.x, tr.y, tr.z) == (10.0, 0.0, -5.0)                 # ENU on the wire
+    assert msg.points[0].velocities[0].angular.z == -0.5
+    for thing in (msg, reference_bytes(0, 10_000_000, samples, 'odom')):
+        w = reference_window(thing)
+        assert w.frame_id == 'odom'
+        for s, got in zip(samples, w.samples):
+            np.testing.assert_allclose(got.eta, s.eta, atol=1e-12)
+            np.testing.assert_allclose(got.eta_dot, s.eta_dot, atol=1e-15)
+            np.testing.assert_allclose(got.eta_ddot, s.eta_ddot, atol=1e-15)
+        np.testing.assert_allclose(w.arrays()['translation'][0], [0.0, 10.0, 5.0])

@@ -1,0 +1,401 @@
+"""Input admission (pure, no node): every rejection with its reason, the navigation
+consistency of odometry (jumps, creep, chatter, attitude), the reference's checks, and
+what a verdict tells the node."""
+import math
+
+import numpy as np
+import pytest
+
+from auv_adaptive_control import admission
+from auv_adaptive_control.admission import (
+    REJECTIONS,
+    AdmissionState,
+    admit_odometry,
+    admit_reference,
+)
+from auv_adaptive_control.controller_config import CONTROLLER_PARAMETERS
+from auv_common.core import frames
+from auv_common.core.frames import OdometryFields
+from auv_common.core.reference import ReferenceSample, ReferenceWindow
+
+DT = 20_000_000                 # odometry at 50 Hz
+T0 = 100 * 10**9
+HOME = (0.0, 10.0, 10.0, 1.0)
+LEVEL = None
+
+
+def path(t_ns: int, offset: float = 0.0, speed: float = 0.5) -> ReferenceSample:
+    """A straight run north at ``speed``, defined by absolute time (windows agree)."""
+    x = speed * (t_ns - T0) / 1e9 + offset
+    return ReferenceSample(np.array([x, 10.0, 10.0, 1.0]), np.array([speed, 0.0, 0.0, 0.0]),
+                           np.zeros(4))
+
+
+def window(start_ns: int, n: int = 31, offset: float = 0.0, frame: str = 'odom_ned',
+           edit=None) -> ReferenceWindow:
+    times = tuple(start_ns + i * DT for i in range(n))
+    samples = [path(t, offset) for t in times]
+    if edit is not None:
+        samples = [edit(s) for s in samples]
+    return ReferenceWindow(times, tuple(samples), frame)
+
+
+class Inputs:
+    """One admission state fed as a node would feed it: the clock at each message's
+    stamp unless told, the timeout clock the same (sim time)."""
+
+    def __init__(self, **params) -> None:
+        self.config = CONTROLLER_PARAMETERS.build_from(params)
+        self.state = AdmissionState()
+
+    def odom(self, t_ns, eta=HOME, nu=(0.0, 0.0, 0.0, 0.0), now=None, orientation=None,
+             frame='odom_ned', child='base_link_frd'):
+        pos, quat, lin, ang = frames.odometry_fields(np.array(eta, float), np.array(nu, float))
+        fields = OdometryFields(t_ns, frame, child, pos, orientation or quat, lin, ang)
+        now = t_ns if now is None else now
+        return admit_odometry(self.state, fields, self.config, now, now / 1e9)
+
+    def ref(self, win, now=None):
+        now = win.start_ns + 5 * DT if now is None else now
+        return admit_reference(self.state, win, self.config, now, now / 1e9)
+
+    def run(self, eta_at, steps: int, start_k: int = 0, nu_at=None):
+        """Samples k = start_k .. start_k + steps - 1 at T0 + k DT with a window every
+        ten; the verdicts."""
+        out = []
+        for k in range(start_k, start_k + steps):
+            t = T0 + k * DT
+            if k % 10 == 0:
+                assert self.ref(window(t - 5 * DT), now=t).accepted
+            nu = (0.0, 0.0, 0.0, 0.0) if nu_at is None else nu_at(k)
+            out.append(self.odom(t, eta_at(k), nu))
+        return out
+
+
+def kinds(verdicts) -> list[str]:
+    return [v.rejected or 'accepted' for v in verdicts]
+
+
+def runs(verdicts) -> list[tuple[str, int]]:
+    """Consecutive verdicts of one kind, as (kind, count)."""
+    out: list[list] = []
+    for kind in kinds(verdicts):
+        if out and out[-1][0] == kind:
+            out[-1][1] += 1
+        else:
+            out.append([kind, 1])
+    return [tuple(r) for r in out]
+
+
+def test_a_sample_is_answered_with_its_reference_or_waits_for_it():
+    inputs = Inputs()
+    waiting = inputs.odom(T0)
+    assert waiting.accepted and waiting.answer is None
+    verdict = inputs.ref(window(T0 - 5 * DT))
+    assert verdict.accepted and verdict.answer.t_ns == T0          # the waiting sample
+    assert verdict.answer.reference == window(T0 - 5 * DT).values_at(T0)
+    verdict = inputs.odom(T0 + DT)
+    assert verdict.answer.t_ns == T0 + DT and verdict.interval == (0.02, 0.0)
+    assert verdict.wrench_frame == 'base_link_frd' and not verdict.navigation_changed
+
+
+def test_a_resent_sample_is_answered_again_a_rejected_one_is_not():
+    inputs = Inputs()
+    inputs.ref(window(T0 - 5 * DT))
+    inputs.odom(T0)
+    again = inputs.odom(T0)
+    assert again.repeat and not again.accepted and again.answer.t_ns == T0
+    assert inputs.odom(T0 + DT, eta=(30.0, 10.0, 10.0, 1.0)).rejected == 'odom_jump'
+    again = inputs.odom(T0 + DT, eta=(30.0, 10.0, 10.0, 1.0))
+    assert again.repeat and again.answer is None
+
+
+@pytest.mark.parametrize('change, rejected, words', [
+    (dict(frame='map'), 'odom_frame', "frame_id 'map' not in"),
+    (dict(orientation=(0.0, 0.0, 0.0, 2.0)), 'odom_invalid', 'quaternion norm 2'),
+    (dict(eta=(math.nan, 10.0, 10.0, 1.0)), 'odom_invalid', 'non-finite'),
+    (dict(nu=(11.0, 0.0, 0.0, 0.0)), 'odom_bounds', 'speed 11 m/s > max_speed 10'),
+    (dict(nu=(0.0, 0.0, 0.0, 6.0)), 'odom_bounds', 'turn rate 6 rad/s > max_yaw_rate 5'),
+    (dict(eta=(2e4, 10.0, 10.0, 1.0)), 'odom_bounds', 'max_distance'),
+    (dict(now=T0 - 10**9), 'odom_future', '1.000 s ahead'),
+    (dict(now=T0 + 10**9), 'odom_stale', '1.000 s old'),
+    (dict(orientation=frames.euler_to_quaternion(math.pi, 0.0, 1.0)), 'odom_attitude',
+     '(inverted)'),
+    (dict(orientation=frames.euler_to_quaternion(0.0, math.radians(100.0), 1.0)),
+     'odom_attitude', 'beyond max_roll_pitch 0.5'),
+    (dict(orientation=frames.euler_to_quaternion(0.0, 0.6, 1.0)), 'odom_attitude',
+     'pitch 0.6 rad'),
+])
+def test_each_rejection_of_odometry_says_why(change, rejected, words):
+    inputs = Inputs()
+    verdict = inputs.odom(T0, **change)
+    assert verdict.rejected == rejected and words in verdict.detail, verdict.detail
+    assert verdict.answer is None and rejected in REJECTIONS
+    assert inputs.state.received['odometry'] == 1
+
+
+def test_a_level_vehicle_within_the_bound_is_followed_and_enu_attitude_is_converted():
+    inputs = Inputs()
+    assert inputs.odom(T0, orientation=frames.euler_to_quaternion(0.3, -0.3, 1.0)).accepted
+    # an inverted vehicle in REP-103 ENU / FLU: refused too
+    q_enu = frames.ned_frd_to_enu_flu_quaternion(frames.euler_to_quaternion(math.pi, 0, 1.0))
+    verdict = inputs.odom(T0 + DT, orientation=q_enu, frame='odom', child='base_link')
+    assert verdict.rejected == 'odom_attitude' and '(inverted)' in verdict.detail
+
+
+def test_an_unparseable_message_is_invalid():
+    verdict = admit_odometry(AdmissionState(), ValueError('not an Odometry'),
+                             Inputs().config, T0, 0.0)
+    assert verdict.rejected == 'odom_invalid' and verdict.detail == 'not an Odometry'
+
+
+def test_order_second_source_and_restarted_source():
+    inputs = Inputs()
+    inputs.odom(T0)
+    inputs.odom(T0 + 2 * DT)
+    late = inputs.odom(T0 + DT, now=T0 + 2 * DT)
+    assert late.rejected == 'odom_out_of_order' and late.conflict is None
+    second = inputs.odom(T0 + 2 * DT - 200_000_000, now=T0 + 3 * DT)     # live, 0.2 s back
+    assert second.rejected == 'odom_out_of_order' and second.conflict == '0.200 s'
+    # a simulation restarted: its clock and stamps start again, far back: a new time
+    # history and a new track (the restarted vehicle starts where it starts)
+    restarted = inputs.odom(DT, eta=(50.0, 0.0, 0.0, 0.0))
+    assert restarted.restarted and restarted.accepted and restarted.interval is None
+
+
+def test_a_velocity_change_beyond_max_acceleration_is_rejected():
+    inputs = Inputs()
+    inputs.odom(T0)
+    verdict = inputs.odom(T0 + DT, nu=(5.0, 0.0, 0.0, 0.0))       # 5 m/s in 20 ms
+    assert verdict.rejected == 'odom_bounds' and 'acceleration 250' in verdict.detail
+
+
+def shifted(k0: int, k1: int, change):
+    def eta_at(k: int):
+        return change(k - k0, list(HOME)) if k0 <= k < k1 else list(HOME)
+    return eta_at
+
+
+@pytest.mark.parametrize('name, change', [
+    ('position 20 m', lambda i, e: [e[0] + 20.0, *e[1:]]),
+    ('position 3 m down', lambda i, e: [*e[:2], e[2] + 3.0, e[3]]),
+    ('heading 1 rad', lambda i, e: [*e[:3], e[3] + 1.0]),
+    ('heading pi', lambda i, e: [*e[:3], e[3] + math.pi]),
+])
+def test_a_navigation_jump_is_never_followed_however_long_it_lasts(name, change):
+    """Five seconds of a jumped solution: every sample refused (the old check adopted
+    it after 0.59 s), the state holds the reason, and control resumes by itself once
+    the solution is back where the vehicle is."""
+    inputs = Inputs()
+    verdicts = inputs.run(shifted(50, 300, change), 400)
+    assert runs(verdicts) == [('accepted', 50), ('odom_jump', 250), ('accepted', 100)]
+    assert verdicts[50].navigation_changed and verdicts[300].navigation_changed
+    assert sum(v.navigation_changed for v in verdicts) == 2
+    assert inputs.state.navigation is None
+
+
+def test_the_navigation_reason_is_kept_while_it_lasts():
+    inputs = Inputs()
+    inputs.run(shifted(50, 100, lambda i, e: [e[0] + 20.0, *e[1:]]), 60)
+    reason = inputs.state.navigation
+    assert reason.startswith('odometry not followed: position 20 m from where its velocity')
+    assert reason.endswith('zero until it agrees with itself again or ~/accept_navigation')
+
+
+def test_a_position_creeping_away_from_its_velocity_is_caught_within_a_few_samples():
+    """0.3 m per sample with a reported velocity of zero (15 m/s at 50 Hz; at 10 Hz 3 m/s,
+    no absurd speed: only the velocity says it is wrong)."""
+    for period, caught in ((DT, 4), (5 * DT, 5)):       # the n-th creeping sample
+        inputs = Inputs()
+        verdicts = []
+        for k in range(80):
+            t = T0 + k * period
+            inputs.ref(window(t - 5 * DT), now=t)
+            creep = 0.3 * (k - 19) if 20 <= k < 60 else 0.0
+            verdicts.append(inputs.odom(t, eta=(creep, 10.0, 10.0, 1.0)))
+        assert runs(verdicts)[:2] == [('accepted', 20 + caught - 1),
+                                      ('odom_jump', 40 - caught + 1)], runs(verdicts)
+        assert kinds(verdicts)[60:] == ['accepted'] * 20
+
+
+def test_a_vehicle_moving_as_its_velocity_says_is_followed_at_any_rate():
+    for period in (DT // 20, DT, 10 * DT):
+        inputs = Inputs()
+        verdicts = []
+        for k in range(200):
+            t = T0 + k * period
+            s = t / 1e9 - T0 / 1e9
+            # a circle at 2 m/s and a turn at 1 rad/s: velocity and yaw rate as sent
+            psi = 1.0 + s
+            eta = (10.0 * math.sin(0.2 * s), 10.0 * math.cos(0.2 * s), 10.0, psi)
+            world = (2.0 * math.cos(0.2 * s), -2.0 * math.sin(0.2 * s))
+            c, sn = math.cos(psi), math.sin(psi)
+            nu = (c * world[0] + sn * world[1], -sn * world[0] + c * world[1], 0.0, 1.0)
+            verdicts.append(inputs.odom(t, eta=eta, nu=nu))
+        assert kinds(verdicts) == ['accepted'] * 200, runs(verdicts)
+
+
+def test_navigation_noise_of_a_real_filter_is_never_taken_for_chatter():
+    rng = np.random.default_rng(5)
+    inputs = Inputs()
+    verdicts = inputs.run(lambda k: [HOME[0] + rng.normal(0, 0.05), HOME[1] + rng.normal(0, 0.05),
+                                     HOME[2] + rng.normal(0, 0.05),
+                                     HOME[3] + rng.normal(0, 0.005)], 2000)
+    assert kinds(verdicts) == ['accepted'] * 2000, runs(verdicts)
+
+
+def test_chatter_is_caught_by_its_third_step_and_released_a_second_after_it_stops():
+    inputs = Inputs()
+    verdicts = inputs.run(shifted(50, 150, lambda i, e: [e[0] + (0.5 if i % 2 else -0.5),
+                                                          *e[1:]]), 260)
+    got = runs(verdicts)
+    # held from the third step; released a second (50 samples) after the last reversal
+    # (at k = 150, back home)
+    assert got == [('accepted', 52), ('odom_chatter', 148), ('accepted', 60)], got
+    assert 'chattering' in verdicts[60].detail and 'max_chatter_step 0.4 m' in verdicts[60].detail
+
+
+def test_heading_chatter_is_caught_too():
+    inputs = Inputs()
+    verdicts = inputs.run(shifted(50, 100, lambda i, e: [*e[:3], e[3] + (0.2 if i % 2 else -0.2)]),
+                          100)
+    assert runs(verdicts)[:2] == [('accepted', 52), ('odom_chatter', 48)]
+
+
+def test_one_glitch_costs_one_sample_and_a_glitch_back_and_forth_is_no_chatter():
+    inputs = Inputs()
+    verdicts = inputs.run(shifted(50, 51, lambda i, e: [e[0] + 20.0, *e[1:]]), 100)
+    assert runs(verdicts) == [('accepted', 50), ('odom_jump', 1), ('accepted', 49)]
+
+
+def test_after_a_gap_the_track_allows_what_the_vehicle_may_have_drifted():
+    inputs = Inputs()
+    inputs.run(lambda k: HOME, 20)
+    t = T0 + 20 * DT + 2 * 10**9                     # 2 s without odometry
+    inputs.ref(window(t - 5 * DT), now=t)
+    assert inputs.odom(t, eta=(2.5, 10.0, 10.0, 1.0)).accepted      # < 1 m x (1 + 2 s / 1 s)
+    inputs = Inputs()
+    inputs.run(lambda k: HOME, 20)
+    inputs.ref(window(t - 5 * DT), now=t)
+    assert inputs.odom(t, eta=(20.0, 10.0, 10.0, 1.0)).rejected == 'odom_jump'
+
+
+def test_accept_navigation_and_a_restart_take_the_navigation_as_it_is():
+    inputs = Inputs()
+    verdicts = inputs.run(shifted(50, 1000, lambda i, e: [e[0] + 20.0, *e[1:]]), 60)
+    assert verdicts[-1].rejected == 'odom_jump' and inputs.state.navigation
+    message = admission.accept_navigation(inputs.state)
+    assert message.startswith('accepted: the next odometry sample starts a new track (was: '
+                              'odometry not followed: position 20 m')
+    assert inputs.state.navigation is None
+    assert kinds(inputs.run(shifted(0, 1000, lambda i, e: [e[0] + 20.0, *e[1:]]), 10, 60)) \
+        == ['accepted'] * 10
+    inputs.run(shifted(0, 1000, lambda i, e: [e[0] + 40.0, *e[1:]]), 10, 70)
+    assert inputs.state.navigation
+    admission.restart(inputs.state)                 # an activation
+    assert inputs.state.navigation is None and inputs.state.pending is None
+    assert inputs.run(shifted(0, 1000, lambda i, e: [e[0] + 40.0, *e[1:]]), 1, 80)[0].accepted
+
+
+def test_attitude_holds_until_level_and_accept_does_not_override_it():
+    inputs = Inputs()
+    inverted = frames.euler_to_quaternion(math.pi, 0.0, 1.0)
+    inputs.run(lambda k: HOME, 10)
+    first = inputs.odom(T0 + 10 * DT, orientation=inverted)
+    assert first.rejected == 'odom_attitude' and first.navigation_changed
+    assert inputs.state.navigation.endswith('zero until it is within the bound again')
+    admission.accept_navigation(inputs.state)
+    assert inputs.odom(T0 + 11 * DT, orientation=inverted).rejected == 'odom_attitude'
+    level = inputs.odom(T0 + 12 * DT)
+    assert level.accepted and level.navigation_changed and inputs.state.navigation is None
+
+
+# --- reference ----------------------------------------------------------------------
+def yaw_acceleration(value):
+    return lambda s: ReferenceSample(s.eta, s.eta_dot, np.array([0.0, 0.0, 0.0, value]))
+
+
+@pytest.mark.parametrize('win, rejected, words', [
+    (window(T0, frame='map'), 'reference_frame', "frame_id 'map'"),
+    (window(T0, edit=yaw_acceleration(1e4)), 'reference_bounds',
+     'yaw acceleration 1e+04 rad/s^2 > max_yaw_acceleration 10'),
+    (window(T0, edit=lambda s: ReferenceSample(s.eta, s.eta_dot,
+                                               s.eta_ddot + np.array([0, 0, 200.0, 0]))),
+     'reference_bounds', 'acceleration 200'),
+    (window(T0, edit=lambda s: ReferenceSample(s.eta, np.array([0.5, 0, 0, 9.0]),
+                                               s.eta_ddot)), 'reference_bounds',
+     'turn rate 9'),
+])
+def test_each_rejection_of_a_reference_says_why(win, rejected, words):
+    verdict = Inputs().ref(win)
+    assert verdict.rejected == rejected and words in verdict.detail, verdict.detail
+
+
+def tilted(phi: float, theta: float) -> ReferenceWindow:
+    """A window whose rotations carry roll and pitch (built as a message would carry
+    them: the quaternion given, not a yaw)."""
+    win = window(T0)
+    fields = dict(win.arrays())
+    fields['rotation'] = np.tile(frames.euler_to_quaternion(phi, theta, 1.0),
+                                 (len(win.t_ns), 1))
+    return ReferenceWindow(win.t_ns, win.samples, win.frame_id, fields)
+
+
+def test_a_reference_with_roll_or_pitch_beyond_the_bound_is_refused():
+    for phi, theta in ((0.6, 0.0), (0.0, -0.6), (math.pi, 0.0)):
+        verdict = Inputs().ref(tilted(phi, theta))
+        assert verdict.rejected == 'reference_attitude', (phi, theta)
+        assert 'max_roll_pitch 0.5' in verdict.detail
+    assert Inputs().ref(tilted(0.2, 0.2)).accepted
+
+
+def test_a_window_whose_points_jump_is_refused():
+    def jump(s):
+        return ReferenceSample(s.eta + (np.array([2.0, 0, 0, 0]) if s.eta[0] > 0.1 else 0),
+                               s.eta_dot, s.eta_ddot)
+    verdict = Inputs().ref(window(T0, edit=jump))
+    assert verdict.rejected == 'reference_jump' and '2 m apart' in verdict.detail
+    verdict = Inputs().ref(window(T0, edit=lambda s: ReferenceSample(
+        s.eta + np.array([0, 0, 0, 1.0 if s.eta[0] > 0.1 else 0.0]), s.eta_dot, s.eta_ddot)))
+    assert verdict.rejected == 'reference_jump' and 'in heading' in verdict.detail
+
+
+def test_windows_that_jump_between_each_other_are_refused_the_path_in_use_kept():
+    inputs = Inputs()
+    verdicts = []
+    for k in range(8):                          # every 0.1 s, the odd ones 2 m off
+        start = T0 + k * 5 * DT - 5 * DT
+        verdicts.append(inputs.ref(window(start, offset=2.0 if k % 2 else 0.0)))
+    assert kinds(verdicts) == ['accepted', 'reference_jump'] * 4
+    assert '2 m from the previous window' in verdicts[1].detail
+    heading = Inputs()
+    heading.ref(window(T0))
+    turned = heading.ref(window(T0 + 5 * DT, edit=lambda s: ReferenceSample(
+        s.eta + np.array([0, 0, 0, 0.5]), s.eta_dot, s.eta_ddot)))
+    assert turned.rejected == 'reference_jump' and 'rad in heading' in turned.detail
+
+
+def test_a_new_path_is_taken_once_the_window_in_use_has_expired():
+    inputs = Inputs()
+    assert inputs.ref(window(T0)).accepted
+    late = T0 + 10**9                           # stale_timeout 0.5 s later
+    assert inputs.ref(window(late, offset=5.0), now=late + 5 * DT).accepted
+
+
+def test_reference_clock_and_second_source():
+    inputs = Inputs()
+    assert inputs.ref(window(T0), now=T0 - 10**9).rejected == 'reference_future'
+    assert inputs.ref(window(T0), now=T0 + 2 * 10**9).rejected == 'reference_stale'
+    assert inputs.ref(window(T0)).accepted
+    back = inputs.ref(window(T0 - 10 * DT), now=T0 + 6 * DT)          # live, 0.2 s back
+    assert back.rejected == 'reference_out_of_order' and back.conflict == '0.200 s'
+
+
+def test_the_reference_at_a_time_comes_from_a_fresh_covering_window():
+    inputs = Inputs()
+    inputs.ref(window(T0))
+    assert admission.reference_at(inputs.state, T0 + DT, T0 + 5 * DT, inputs.config) == \
+        window(T0).values_at(T0 + DT)
+    assert admission.reference_at(inputs.state, T0 + 40 * DT, T0 + 5 * DT,
+                                  inputs.config) is None             # not covered
+    assert admission.reference_at(inputs.state, T0 + DT, T0 + 10**9, inputs.config) is None
