@@ -308,7 +308,7 @@ CONTROLLER_PARAMETERS: NodeParameters[ControllerNodeConfig] = NodeParameters(
                   'not ACTIVE, ESTOP included, publishes zero',
                   choices=WATCHDOG_ACTIONS),
         ParamSpec('max_speed', 10.0, 'odometry or reference faster than this (m/s, '
-                  '|linear velocity|) is rejected; also the jump check\'s speed',
+                  '|linear velocity|) is rejected',
                   low=1e-3, high=INPUT_LIMIT_MAXIMA['max_speed']),
         ParamSpec('max_yaw_rate', 5.0, 'odometry or reference turning faster than this '
                   '(rad/s, |angular velocity|) is rejected', low=1e-3,

@@ -50,13 +50,13 @@
     watchdog_timeout: 0.5
     # safe output while STALE: zero (a zero wrench) or hold (the last command again, restamped); every other state that is not ACTIVE, ESTOP included, publishes zero
     watchdog_action: 'zero'
-    # odometry or reference faster than this (m/s, |linear velocity|) is rejected; also the jump check's speed
+    # odometry or reference faster than this (m/s, |linear velocity|) is rejected
     max_speed: 10.0
-    # odometry or reference turning faster than this (rad/s) is rejected
+    # odometry or reference turning faster than this (rad/s, |angular velocity|) is rejected
     max_yaw_rate: 5.0
     # reference acceleration, or odometry velocity change between samples / dt, beyond this (m/s^2) is rejected
     max_acceleration: 100.0
-    # odometry whose position moves more than max_speed * dt plus this (m) between samples is rejected as a jump
+    # odometry whose position is further than this (m) from where its own velocity puts it is a jump: not followed (zero wrench, NAVIGATION) until it agrees again or ~/accept_navigation
     max_position_jump: 1.0
     # odometry or reference position farther than this (m) from the origin is rejected
     max_distance: 10000.0
@@ -72,7 +72,21 @@
     estop_listen: 1.0
     # accepted world frame ids of odometry; *_ned is NED, any other ENU (REP-103), converted on input; the child frame *_frd is FRD, any other FLU, and the wrench is published in the child frame's convention
     odom_frame_ids: ['odom_ned', 'odom']
-    # accepted frame ids of the reference window (the world frame it is expressed in)
+    # accepted frame ids of the reference window (the world frame it is expressed in): *_ned is NED, any other ENU (REP-103), converted on input
     reference_frame_ids: ['odom_ned', 'odom']
     # rotate a world-frame law's force (paper, pd) into the body frame before publishing (false: publish it as if it were body-frame, the paper taken literally)
     inertial_to_body: true
+    # odometry (and a reference) with roll or pitch beyond this (rad) is not followed: the 4-DOF laws take the vehicle as level; zero wrench (NAVIGATION) until it is within it again
+    max_roll_pitch: 0.5
+    # odometry whose heading is further than this (rad) from where its own yaw rate puts it is a jump, and so is a reference heading that far from its rate or from the window before: not followed
+    max_heading_jump: 0.3
+    # odometry position drifting from its own velocity faster than this (m/s) reaches max_position_jump from its track and is a jump (the track follows the odometry with time constant max_position_jump / this)
+    max_velocity_mismatch: 1.0
+    # three successive odometry steps back and forth, each larger than this (m) beyond what the velocity explains, within 1 s are chatter: not followed
+    max_chatter_step: 0.4
+    # as max_chatter_step, for heading steps (rad)
+    max_chatter_turn: 0.1
+    # a reference yaw acceleration beyond this (rad/s^2) is rejected
+    max_yaw_acceleration: 10.0
+    # a reference window whose points move further than their velocities say by more than this (m), or that is further than this from the window in use at the same time, is rejected
+    max_reference_step: 0.25
