@@ -5,22 +5,15 @@ import math
 
 import numpy as np
 import pytest
-import rclpy
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
-from geometry_msgs.msg import WrenchStamped
+from controller_under_test import WAIT_S, Loop
+from diagnostic_msgs.msg import DiagnosticStatus
 from nav_msgs.msg import Odometry
 from rclpy.parameter import Parameter
-from rclpy.serialization import serialize_message
-from std_msgs.msg import Float64MultiArray
-from std_srvs.srv import Trigger
-from trajectory_msgs.msg import MultiDOFJointTrajectory
 
-from auv_adaptive_control.controller_node import ControllerNode
 from auv_adaptive_control.laws.base import AdaptiveController
 from auv_adaptive_control.laws.paper import PAPER_PARAM_NAMES
 from auv_common.core import frames
 from auv_common.core.reference import ReferenceSample
-from auv_common.ros import qos
 from auv_common.ros.messages import (
     alpha_hat_names,
     fill_odometry,
@@ -28,20 +21,16 @@ from auv_common.ros.messages import (
     reference_window,
     wrench_vector,
 )
-from auv_common.testing import NodeUnderTest
 
 pytestmark = pytest.mark.dds            # a node on its own context, in-process
 
 DT = 10_000_000
 LAG = 1_000_000     # the node clock runs this far behind a sample's stamp: a safe-output
 #                     zero (stamped with the clock) never carries a sample's stamp
-WAIT_S = 10.0
 HOME = (0.0, 9.0, 9.0, 1.0)
 # the command rule with the paper's law as printed and its (unreached) limits, so that
 # the numbers can be compared with the bare law
 PAPER = [Parameter('saturation_preset', value='paper'), Parameter('adaptation', value='none')]
-ACTIVE = [Parameter('use_sim_time', value=True), Parameter('autostart', value=True),
-          Parameter('estop_listen', value=0.0)]
 
 
 def samples(n, psi=math.pi / 3, x0=0.0):
@@ -56,71 +45,9 @@ def odom(t_ns, eta=HOME, nu=(0.0, 0.0, 0.0, 0.0), frame=frames.WORLD_FRAME,
     return fill_odometry(msg, t_ns, np.array(eta, float), np.array(nu, float))
 
 
-class Loop:
-    """The controller under test and the probe's publishers, captures and clients."""
-
-    def __init__(self, context, overrides=()) -> None:
-        self.node = ControllerNode(context=context,
-                                   parameter_overrides=ACTIVE + PAPER + list(overrides))
-        self.nut = NodeUnderTest(self.node, context)
-        probe = self.nut.probe
-        self.commands = self.nut.capture(WrenchStamped, 'cmd_wrench', qos.COMMAND)
-        self.estimates = self.nut.capture(Float64MultiArray, 'alpha_hat', qos.ESTIMATE)
-        self.diagnostics = self.nut.capture(DiagnosticArray, '/diagnostics', 10)
-        self._odom = probe.create_publisher(Odometry, 'odom', 10)
-        self._ref = probe.create_publisher(MultiDOFJointTrajectory, 'reference', 10)
-        self._accept = probe.create_client(Trigger, 'controller/accept_navigation')
-        self.nut.spin_until(lambda: self._odom.get_subscription_count() > 0
-                            and self._ref.get_subscription_count() > 0, WAIT_S,
-                            'the controller subscribed to odom and reference')
-
-    def close(self) -> None:
-        self.nut.close()
-
-    def at(self, t_ns: int) -> None:
-        self.node.get_clock().set_ros_time_override(rclpy.time.Time(nanoseconds=t_ns))
-
-    def _send(self, pub, what: str, msg, raw: bool) -> None:
-        before = self.node.admission.received[what]
-        pub.publish(serialize_message(msg) if raw else msg)
-        self.nut.spin_until(lambda: self.node.admission.received[what] > before, WAIT_S,
-                            f'the controller to take the {what}')
-
-    def odom(self, msg, raw: bool = False) -> None:
-        """Publish one odometry message; return once the controller has taken it."""
-        self._send(self._odom, 'odometry', msg, raw)
-
-    def ref(self, msg, raw: bool = False) -> None:
-        self._send(self._ref, 'reference', msg, raw)
-
-    def answers(self, t_ns: int) -> list[WrenchStamped]:
-        return [m for m in self.commands.messages if wrench_vector(m)[0] == t_ns]
-
-    def answer(self, t_ns: int) -> np.ndarray:
-        """The wrench answering the sample stamped ``t_ns`` (waits for it)."""
-        self.nut.spin_until(lambda: self.answers(t_ns), WAIT_S, f'the answer to {t_ns} ns',
-                            lambda: f'{self.node.state}: {self.node.reason}')
-        return wrench_vector(self.answers(t_ns)[0])[1]
-
-    def zero_since(self, n: int) -> None:
-        """Until a zero wrench comes after the first ``n`` commands."""
-        self.nut.spin_until(lambda: any(not np.any(wrench_vector(m)[1])
-                                        for m in self.commands.messages[n:]), WAIT_S,
-                            'a zero wrench')
-
-    def status(self, predicate, what: str) -> DiagnosticStatus:
-        def found():
-            return [s for a in self.diagnostics.messages for s in a.status if predicate(s)]
-        self.nut.spin_until(found, WAIT_S, what)
-        return found()[0]
-
-    def accept_navigation(self) -> Trigger.Response:
-        return self.nut.call(self._accept, Trigger.Request())
-
-
 @pytest.fixture
 def loop(ros_context):
-    made = Loop(ros_context)
+    made = Loop(ros_context, PAPER)
     yield made
     made.close()
 
@@ -240,7 +167,7 @@ def test_enu_flu_odometry_gives_the_same_physical_command(ros_context):
     eta_ned, nu_frd = np.array([1.0, 9.0, 9.5, 0.7]), np.array([0.2, 0.1, -0.1, 0.05])
     wrenches = []
     for world, body in ((frames.WORLD_FRAME, frames.BODY_FRAME), ('odom', 'base_link')):
-        loop = Loop(ros_context)
+        loop = Loop(ros_context, PAPER)
         try:
             loop.at(LAG)
             loop.ref(reference_message(0, DT, samples(10), frames.WORLD_FRAME))
@@ -261,7 +188,7 @@ def test_an_enu_reference_is_followed_as_the_same_ned_one(ros_context):
     on = [ReferenceSample(np.array([3.0, 9.0, 9.0, 1.0]), np.zeros(4), np.zeros(4))] * 10
     results = {}
     for frame in ('odom_ned', 'odom'):
-        loop = Loop(ros_context)
+        loop = Loop(ros_context, PAPER)
         try:
             loop.at(DT + LAG)
             loop.ref(reference_message(0, DT, on, frame), raw=True)
