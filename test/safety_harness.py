@@ -44,7 +44,7 @@ SAFE_RATE_HZ = 10.0       # the least rate of the safe output
 DIAG_MAX_GAP_S = 2.5      # /diagnostics comes at >= 1 Hz: twice that, and a margin
 WAIT_S = 30.0             # every wait is bounded; generous, a loaded machine is slow
 CONTROLLER = '/auv/controller'
-STATES = ('INACTIVE', 'WAITING', 'ACTIVE', 'STALE', 'ESTOP', 'FAULT', 'CONFLICT')
+STATES = ('INACTIVE', 'WAITING', 'ACTIVE', 'STALE', 'ESTOP', 'FAULT', 'CONFLICT', 'NAVIGATION')
 WALL_CLOCK = ('-p', 'use_sim_time:=false')
 CONFIGURE = Transition.TRANSITION_CONFIGURE
 ACTIVATE = Transition.TRANSITION_ACTIVATE

@@ -15,7 +15,7 @@ last one (a repeat is answered again, a live source going back by more than
 ``max_stamp_regression`` is a second source, one going back after ``watchdog_timeout``
 of silence a restarted source: a new time history and a new track); its velocity change
 within ``max_acceleration``; and it agrees with its own track (navigation.py). An
-attitude, jump or chatter problem is also the state's ``navigation`` reason until a
+attitude or jump is also the state's ``navigation`` reason until a
 sample is accepted, ``accept_navigation`` is called or the node restarts.
 
 A reference window is accepted if its frame id is accepted; its values are within the
@@ -52,14 +52,13 @@ from auv_common.core.reference import ReferenceWindow
 from .navigation import NavigationTrack
 
 REJECTIONS = ('odom_invalid', 'odom_frame', 'odom_bounds', 'odom_attitude', 'odom_jump',
-              'odom_chatter', 'odom_stale', 'odom_future', 'odom_out_of_order',
+              'odom_stale', 'odom_future', 'odom_out_of_order',
               'reference_invalid', 'reference_frame', 'reference_bounds',
               'reference_attitude', 'reference_jump', 'reference_stale', 'reference_future',
               'reference_out_of_order')
 NAVIGATION_HOLD = {
     'odom_attitude': 'zero until it is within the bound again',
-    'odom_jump': 'zero until it agrees with itself again or ~/accept_navigation',
-    'odom_chatter': 'zero until it agrees with itself again or ~/accept_navigation'}
+    'odom_jump': 'zero until it agrees with itself again or ~/accept_navigation'}
 
 
 @dataclass(frozen=True)
@@ -181,11 +180,10 @@ def admit_odometry(state: AdmissionState, odom: OdometryFields | ValueError, con
                                        (t_ns - track.t_ns) / 1e9, limits)
         if problem:
             return _reject('odom_bounds', problem, restarted=restarted)
-    inconsistent = track.check(t_ns, position, eta[3], eta_dot[:3], eta_dot[3], limits)
-    if inconsistent:
-        kind, detail = inconsistent
-        return _reject(kind, detail, restarted=restarted,
-                       navigation_changed=_set_navigation(state, kind, detail))
+    problem = track.check(t_ns, position, eta[3], eta_dot[:3], eta_dot[3], limits)
+    if problem:
+        return _reject('odom_jump', problem, restarted=restarted,
+                       navigation_changed=_set_navigation(state, 'odom_jump', problem))
     interval = (None if state.accepted_ns is None else
                 ((t_ns - state.accepted_ns) / 1e9, (now_ns - t_ns) / 1e9))
     state.accepted_ns = t_ns

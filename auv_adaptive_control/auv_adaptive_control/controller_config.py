@@ -204,7 +204,7 @@ INPUT_LIMIT_MAXIMA = {'max_speed': 1000.0, 'max_yaw_rate': 100.0, 'max_accelerat
 # roll or pitch bound beyond 1.2 rad would let a ZYX heading near its singularity through)
 ADMISSION_LIMIT_MAXIMA = {'max_roll_pitch': 1.2, 'max_yaw_acceleration': 1e4,
                           'max_heading_jump': 3.2, 'max_velocity_mismatch': 100.0,
-                          'max_chatter_step': 100.0, 'max_chatter_turn': 3.2,
+                          'max_position_step': 1e4, 'max_heading_step': 3.2,
                           'max_reference_step': 1e4}
 ADMISSION_PARAMETERS = (
     ParamSpec('max_roll_pitch', 0.5, 'odometry (and a reference) with roll or pitch beyond '
@@ -212,7 +212,7 @@ ADMISSION_PARAMETERS = (
               'wrench (NAVIGATION) until it is within it again', low=1e-3,
               high=ADMISSION_LIMIT_MAXIMA['max_roll_pitch']),
     ParamSpec('max_heading_jump', 0.3, 'odometry whose heading is further than this (rad) '
-              'from where its own yaw rate puts it is a jump, and so is a reference heading '
+              'from where its own yaw rates put it is a jump, and so is a reference heading '
               'that far from its rate or from the window before: not followed',
               low=1e-3, high=ADMISSION_LIMIT_MAXIMA['max_heading_jump']),
     ParamSpec('max_velocity_mismatch', 1.0, 'odometry position drifting from its own '
@@ -220,12 +220,13 @@ ADMISSION_PARAMETERS = (
               'is a jump (the track follows the odometry with time constant '
               'max_position_jump / this)', low=1e-3,
               high=ADMISSION_LIMIT_MAXIMA['max_velocity_mismatch']),
-    ParamSpec('max_chatter_step', 0.4, 'three successive odometry steps back and forth, '
-              'each larger than this (m) beyond what the velocity explains, within 1 s are '
-              'chatter: not followed', low=1e-3,
-              high=ADMISSION_LIMIT_MAXIMA['max_chatter_step']),
-    ParamSpec('max_chatter_turn', 0.1, 'as max_chatter_step, for heading steps (rad)',
-              low=1e-3, high=ADMISSION_LIMIT_MAXIMA['max_chatter_turn']),
+    ParamSpec('max_position_step', 0.25, 'odometry that moved further than this (m) '
+              'from the sample before, beyond what their velocities say, is a jump (each '
+              'step of a solution that chatters or creeps): not followed', low=1e-3,
+              high=ADMISSION_LIMIT_MAXIMA['max_position_step']),
+    ParamSpec('max_heading_step', 0.1, 'as max_position_step, for the heading (rad, beyond '
+              'what the yaw rates say)', low=1e-3,
+              high=ADMISSION_LIMIT_MAXIMA['max_heading_step']),
     ParamSpec('max_yaw_acceleration', 10.0, 'a reference yaw acceleration beyond this '
               '(rad/s^2) is rejected', low=1e-3,
               high=ADMISSION_LIMIT_MAXIMA['max_yaw_acceleration']),

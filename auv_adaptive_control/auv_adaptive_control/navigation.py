@@ -3,31 +3,28 @@ against its own velocities and yaw rates.
 
 A track follows the odometry: dead-reckoned from sample to sample by the velocities the
 samples report, and pulled towards each accepted position with the time constant
-tau = max_position_jump / max_velocity_mismatch. A sample is inconsistent when
-  - its position is more than max_position_jump from the track (a jump; or a creep: a
-    position moving faster than its velocity says by more than max_velocity_mismatch
-    drifts that far from the track within about tau), or its heading more than
-    max_heading_jump from the track's (a heading jump or creep); both bounds grow by
-    the factor 1 + dt / tau over a gap of dt without samples;
-  - it is the third of three successive steps, each larger than max_chatter_step (or
-    max_chatter_turn) beyond what the velocity explains and each reversing the one
-    before, within CHATTER_WINDOW_S (chatter: a solution that flips between two
-    values). A jump and its return are two steps, one reversal: not chatter.
-An inconsistent sample is not followed and does not pull the track; the track is still
-dead-reckoned through it, so a jump stays a jump however long it lasts and a position
-that returns to where the vehicle is becomes consistent again.
+tau = max_position_jump / max_velocity_mismatch. A sample within max_position_step of
+the track (and max_heading_step of its heading) agrees. One further off disagrees when
+  - its step from the sample before, beyond what their mean velocity explains, is longer
+    than max_position_step (or turns further than max_heading_step): a jump, each step
+    of a solution that chatters between two values, each step of one that creeps
+    faster than its velocity says;
+  - or its position is more than max_position_jump from the track (its heading more
+    than max_heading_jump): a jump that stays, or a creep in steps too small to see
+    alone (faster than its velocity by more than max_velocity_mismatch, it drifts that
+    far from the track within about tau).
+Each bound grows by the factor 1 + dt / tau over a gap of dt between samples. A sample
+that disagrees is not followed and does not pull the track; the track is still
+dead-reckoned through it, so a jump stays a jump however long it lasts, and a solution
+that comes back to where the vehicle is agrees again.
 """
 from __future__ import annotations
 
 import math
-from collections import deque
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 from auv_common.core.frames import wrap_angle
 from auv_common.core.input_checks import InputLimits
-
-CHATTER_WINDOW_S = 1.0
-CHATTER_REVERSALS = 2         # reversals within the window that make chatter
 
 
 @dataclass
@@ -35,81 +32,61 @@ class NavigationTrack:
     """The track of one odometry source (empty until its first sample)."""
 
     t_ns: int | None = None
-    position: tuple[float, float, float] = (0.0, 0.0, 0.0)     # the track, NED
+    position: tuple[float, ...] = (0.0, 0.0, 0.0)       # the track, NED
     heading: float = 0.0
-    velocity: tuple[float, ...] = (0.0, 0.0, 0.0)               # the last sample's, world
+    velocity: tuple[float, ...] = (0.0, 0.0, 0.0)       # the last sample's, world
     yaw_rate: float = 0.0
-    last_position: tuple[float, ...] = (0.0, 0.0, 0.0)          # the last sample's
+    last_position: tuple[float, ...] = (0.0, 0.0, 0.0)  # the last sample's
     last_heading: float = 0.0
-    last_step: tuple[float, ...] | None = None      # its unexplained step, normalised
-    reversals: deque = field(default_factory=deque)             # their stamps, s
 
     def forget(self) -> None:
         """The next sample starts a new track."""
-        self.t_ns, self.last_step = None, None
-        self.reversals.clear()
+        self.t_ns = None
 
     def check(self, t_ns: int, position, heading: float, velocity, yaw_rate: float,
-              limits: InputLimits) -> tuple[str, str] | None:
-        """(rejection, why) if the sample at ``t_ns`` (NED position, heading, world
-        velocity, yaw rate) disagrees with the track: ``odom_jump`` or ``odom_chatter``;
-        None if it agrees. The track moves on to it either way."""
+              limits: InputLimits) -> str | None:
+        """Why the sample at ``t_ns`` (NED position, heading, world velocity, yaw rate)
+        disagrees with the track, or None; the track moves on to it either way."""
         if self.t_ns is None or t_ns <= self.t_ns:
             self._start(t_ns, position, heading, velocity, yaw_rate)
             return None
         dt = (t_ns - self.t_ns) / 1e9
         tau = limits.max_position_jump / limits.max_velocity_mismatch
-        v = [0.5 * (a + b) * dt for a, b in zip(self.velocity, velocity)]
-        turn = 0.5 * (self.yaw_rate + yaw_rate) * dt
-        predicted = [p + d for p, d in zip(self.position, v)]
-        predicted_heading = self.heading + turn
+        growth = 1.0 + dt / tau
+        moved = [0.5 * (a + b) * dt for a, b in zip(self.velocity, velocity)]
+        turned = 0.5 * (self.yaw_rate + yaw_rate) * dt
+        step = math.dist(position, [p + m for p, m in zip(self.last_position, moved)])
+        step_heading = wrap_angle(heading - self.last_heading - turned)
+        predicted = [p + m for p, m in zip(self.position, moved)]
+        predicted_heading = self.heading + turned
         off = [a - b for a, b in zip(position, predicted)]
         off_heading = wrap_angle(heading - predicted_heading)
-        growth = 1.0 + dt / tau
-        problem = None
         distance = math.hypot(*off)
-        if distance > limits.max_position_jump * growth:
-            problem = ('odom_jump', f'position {distance:.3g} m from where its velocity puts '
-                       f'it (max_position_jump {limits.max_position_jump:g} m)')
+        if (distance <= limits.max_position_step * growth
+                and abs(off_heading) <= limits.max_heading_step * growth):
+            problem = None                      # on the track (back on it after a jump)
+        elif step > limits.max_position_step * growth:
+            problem = (f'position stepped {step:.3g} m beyond what its velocity says '
+                       f'(max_position_step {limits.max_position_step:g} m)')
+        elif abs(step_heading) > limits.max_heading_step * growth:
+            problem = (f'heading stepped {step_heading:.3g} rad beyond what its yaw rate '
+                       f'says (max_heading_step {limits.max_heading_step:g} rad)')
+        elif distance > limits.max_position_jump * growth:
+            problem = (f'position {distance:.3g} m from where its velocity puts it '
+                       f'(max_position_jump {limits.max_position_jump:g} m)')
         elif abs(off_heading) > limits.max_heading_jump * growth:
-            problem = ('odom_jump', f'heading {off_heading:.3g} rad from where its yaw rate '
-                       f'puts it (max_heading_jump {limits.max_heading_jump:g} rad)')
-        chatter = self._chatter(t_ns, position, heading, v, turn, limits)
-        if problem is None and chatter:
-            problem = ('odom_chatter', chatter)
-        if problem is None:
-            g = min(1.0, dt / tau)
-            self.position = tuple(p + g * d for p, d in zip(predicted, off))
-            self.heading = wrap_angle(predicted_heading + g * off_heading)
-        else:       # dead reckoning only: the sample does not pull the track
-            self.position, self.heading = tuple(predicted), wrap_angle(predicted_heading)
+            problem = (f'heading {off_heading:.3g} rad from where its yaw rate puts it '
+                       f'(max_heading_jump {limits.max_heading_jump:g} rad)')
+        else:
+            problem = None
+        g = 0.0 if problem else min(1.0, dt / tau)   # dead reckoning only when it disagrees
+        self.position = tuple(p + g * d for p, d in zip(predicted, off))
+        self.heading = wrap_angle(predicted_heading + g * off_heading)
         self.t_ns, self.velocity, self.yaw_rate = t_ns, tuple(velocity), yaw_rate
+        self.last_position, self.last_heading = tuple(position), heading
         return problem
 
     def _start(self, t_ns, position, heading, velocity, yaw_rate) -> None:
-        self.forget()
         self.t_ns, self.position, self.heading = t_ns, tuple(position), heading
         self.velocity, self.yaw_rate = tuple(velocity), yaw_rate
         self.last_position, self.last_heading = tuple(position), heading
-
-    def _chatter(self, t_ns: int, position, heading: float, moved, turned: float,
-                 limits: InputLimits) -> str | None:
-        """The chatter rule of the module docstring (the step of this sample from the
-        last one, beyond what the mean velocity over the step explains)."""
-        step = [(a - b - m) / limits.max_chatter_step
-                for a, b, m in zip(position, self.last_position, moved)]
-        step.append(wrap_angle(heading - self.last_heading - turned) / limits.max_chatter_turn)
-        self.last_position, self.last_heading = tuple(position), heading
-        large = math.hypot(*step) > 1.0
-        previous, self.last_step = self.last_step, (step if large else None)
-        now = t_ns / 1e9
-        while self.reversals and now - self.reversals[0] > CHATTER_WINDOW_S:
-            self.reversals.popleft()
-        if large and previous is not None and sum(a * b for a, b in zip(step, previous)) < 0:
-            self.reversals.append(now)
-        if len(self.reversals) < CHATTER_REVERSALS:
-            return None
-        return (f'chattering: {len(self.reversals) + 1} steps back and forth in '
-                f'{now - self.reversals[0]:.2g} s, each beyond max_chatter_step '
-                f'{limits.max_chatter_step:g} m or max_chatter_turn '
-                f'{limits.max_chatter_turn:g} rad of what its velocity explains')

@@ -78,14 +78,14 @@
     inertial_to_body: true
     # odometry (and a reference) with roll or pitch beyond this (rad) is not followed: the 4-DOF laws take the vehicle as level; zero wrench (NAVIGATION) until it is within it again
     max_roll_pitch: 0.5
-    # odometry whose heading is further than this (rad) from where its own yaw rate puts it is a jump, and so is a reference heading that far from its rate or from the window before: not followed
+    # odometry whose heading is further than this (rad) from where its own yaw rates put it is a jump, and so is a reference heading that far from its rate or from the window before: not followed
     max_heading_jump: 0.3
     # odometry position drifting from its own velocity faster than this (m/s) reaches max_position_jump from its track and is a jump (the track follows the odometry with time constant max_position_jump / this)
     max_velocity_mismatch: 1.0
-    # three successive odometry steps back and forth, each larger than this (m) beyond what the velocity explains, within 1 s are chatter: not followed
-    max_chatter_step: 0.4
-    # as max_chatter_step, for heading steps (rad)
-    max_chatter_turn: 0.1
+    # odometry that moved further than this (m) from the sample before, beyond what their velocities say, is a jump (each step of a solution that chatters or creeps): not followed
+    max_position_step: 0.25
+    # as max_position_step, for the heading (rad, beyond what the yaw rates say)
+    max_heading_step: 0.1
     # a reference yaw acceleration beyond this (rad/s^2) is rejected
     max_yaw_acceleration: 10.0
     # a reference window whose points move further than their velocities say by more than this (m), or that is further than this from the window in use at the same time, is rejected

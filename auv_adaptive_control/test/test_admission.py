@@ -197,15 +197,17 @@ def test_a_navigation_jump_is_never_followed_however_long_it_lasts(name, change)
 def test_the_navigation_reason_is_kept_while_it_lasts():
     inputs = Inputs()
     inputs.run(shifted(50, 100, lambda i, e: [e[0] + 20.0, *e[1:]]), 60)
-    reason = inputs.state.navigation
-    assert reason.startswith('odometry not followed: position 20 m from where its velocity')
+    reason = inputs.state.navigation            # as it began: the step
+    assert reason.startswith('odometry not followed: position stepped 20 m beyond what its '
+                             'velocity says (max_position_step 0.25 m)')
     assert reason.endswith('zero until it agrees with itself again or ~/accept_navigation')
+    assert inputs.state.received['odometry'] == 60
 
 
-def test_a_position_creeping_away_from_its_velocity_is_caught_within_a_few_samples():
+def test_a_position_creeping_away_from_its_velocity_is_never_followed():
     """0.3 m per sample with a reported velocity of zero (15 m/s at 50 Hz; at 10 Hz 3 m/s,
-    no absurd speed: only the velocity says it is wrong)."""
-    for period, caught in ((DT, 4), (5 * DT, 5)):       # the n-th creeping sample
+    no absurd speed: only the velocity says it is wrong): refused from its first step."""
+    for period in (DT, 5 * DT):
         inputs = Inputs()
         verdicts = []
         for k in range(80):
@@ -213,9 +215,18 @@ def test_a_position_creeping_away_from_its_velocity_is_caught_within_a_few_sampl
             inputs.ref(window(t - 5 * DT), now=t)
             creep = 0.3 * (k - 19) if 20 <= k < 60 else 0.0
             verdicts.append(inputs.odom(t, eta=(creep, 10.0, 10.0, 1.0)))
-        assert runs(verdicts)[:2] == [('accepted', 20 + caught - 1),
-                                      ('odom_jump', 40 - caught + 1)], runs(verdicts)
-        assert kinds(verdicts)[60:] == ['accepted'] * 20
+        assert runs(verdicts) == [('accepted', 20), ('odom_jump', 40), ('accepted', 20)]
+
+
+def test_a_slow_creep_is_caught_by_the_track():
+    """Steps of 0.05 m (2.5 m/s at 50 Hz) with a reported velocity of zero: each too
+    small to see alone, caught once the position is max_position_jump off its track."""
+    inputs = Inputs()
+    verdicts = inputs.run(shifted(20, 120, lambda i, e: [e[0] + 0.05 * (i + 1), *e[1:]]), 120)
+    got = runs(verdicts)
+    assert got[0][0] == 'accepted' and 20 + 20 <= got[0][1] <= 20 + 30, got
+    assert got[1:] == [('odom_jump', 120 - got[0][1])], got
+    assert 'from where its velocity puts it' in verdicts[-1].detail
 
 
 def test_a_vehicle_moving_as_its_velocity_says_is_followed_at_any_rate():
@@ -235,49 +246,54 @@ def test_a_vehicle_moving_as_its_velocity_says_is_followed_at_any_rate():
         assert kinds(verdicts) == ['accepted'] * 200, runs(verdicts)
 
 
-def test_navigation_noise_of_a_real_filter_is_never_taken_for_chatter():
+@pytest.mark.parametrize('period', [DT // 2, DT, 5 * DT])
+def test_navigation_noise_of_a_real_filter_is_followed(period):
+    """5 cm and 5 mrad of white noise on a vehicle at rest, at 100, 50 and 10 Hz."""
     rng = np.random.default_rng(5)
     inputs = Inputs()
-    verdicts = inputs.run(lambda k: [HOME[0] + rng.normal(0, 0.05), HOME[1] + rng.normal(0, 0.05),
-                                     HOME[2] + rng.normal(0, 0.05),
-                                     HOME[3] + rng.normal(0, 0.005)], 2000)
-    assert kinds(verdicts) == ['accepted'] * 2000, runs(verdicts)
+    verdicts = []
+    for k in range(3000):
+        t = T0 + k * period
+        if k % 10 == 0:
+            inputs.ref(window(t - 5 * DT), now=t)
+        noise = rng.normal(0.0, 0.05, 4) * (1.0, 1.0, 1.0, 0.1)
+        verdicts.append(inputs.odom(t, eta=tuple(np.array(HOME) + noise)))
+    assert kinds(verdicts) == ['accepted'] * 3000, runs(verdicts)
 
 
-def test_chatter_is_caught_by_its_third_step_and_released_a_second_after_it_stops():
+@pytest.mark.parametrize('name, change', [
+    ('position', lambda i, e: [e[0] + (0.5 if i % 2 else -0.5), *e[1:]]),
+    ('heading', lambda i, e: [*e[:3], e[3] + (0.2 if i % 2 else -0.2)]),
+])
+def test_chatter_is_never_followed(name, change):
+    """A solution flipping between two values (0.5 m either side, or 0.2 rad): every step
+    refused, from the first; the first sample back on the track is followed."""
     inputs = Inputs()
-    verdicts = inputs.run(shifted(50, 150, lambda i, e: [e[0] + (0.5 if i % 2 else -0.5),
-                                                          *e[1:]]), 260)
-    got = runs(verdicts)
-    # held from the third step; released a second (50 samples) after the last reversal
-    # (at k = 150, back home)
-    assert got == [('accepted', 52), ('odom_chatter', 148), ('accepted', 60)], got
-    assert 'chattering' in verdicts[60].detail and 'max_chatter_step 0.4 m' in verdicts[60].detail
+    verdicts = inputs.run(shifted(50, 150, change), 200)
+    assert runs(verdicts) == [('accepted', 50), ('odom_jump', 100), ('accepted', 50)]
+    assert 'stepped' in verdicts[60].detail
 
 
-def test_heading_chatter_is_caught_too():
-    inputs = Inputs()
-    verdicts = inputs.run(shifted(50, 100, lambda i, e: [*e[:3], e[3] + (0.2 if i % 2 else -0.2)]),
-                          100)
-    assert runs(verdicts)[:2] == [('accepted', 52), ('odom_chatter', 48)]
-
-
-def test_one_glitch_costs_one_sample_and_a_glitch_back_and_forth_is_no_chatter():
+def test_one_glitch_costs_one_sample_and_so_does_a_correction():
     inputs = Inputs()
     verdicts = inputs.run(shifted(50, 51, lambda i, e: [e[0] + 20.0, *e[1:]]), 100)
     assert runs(verdicts) == [('accepted', 50), ('odom_jump', 1), ('accepted', 49)]
+    # a correction of the filter (0.6 m, and it stays): the step is refused, then the
+    # solution is followed, and the track comes to it
+    inputs = Inputs()
+    verdicts = inputs.run(shifted(50, 1000, lambda i, e: [e[0] + 0.6, *e[1:]]), 200)
+    assert runs(verdicts) == [('accepted', 50), ('odom_jump', 1), ('accepted', 149)]
+    assert abs(inputs.state.track.position[0] - 0.6) < 0.05      # 3 s: 3 tau
 
 
-def test_after_a_gap_the_track_allows_what_the_vehicle_may_have_drifted():
-    inputs = Inputs()
-    inputs.run(lambda k: HOME, 20)
-    t = T0 + 20 * DT + 2 * 10**9                     # 2 s without odometry
-    inputs.ref(window(t - 5 * DT), now=t)
-    assert inputs.odom(t, eta=(2.5, 10.0, 10.0, 1.0)).accepted      # < 1 m x (1 + 2 s / 1 s)
-    inputs = Inputs()
-    inputs.run(lambda k: HOME, 20)
-    inputs.ref(window(t - 5 * DT), now=t)
-    assert inputs.odom(t, eta=(20.0, 10.0, 10.0, 1.0)).rejected == 'odom_jump'
+def test_after_a_gap_the_bounds_grow_with_what_the_vehicle_may_have_drifted():
+    """2 s without odometry (tau = 1 s): the step bound 0.25 m grows to 0.75 m."""
+    t = T0 + 20 * DT + 2 * 10**9
+    for x, verdict in ((0.6, None), (2.5, 'odom_jump')):
+        inputs = Inputs()
+        inputs.run(lambda k: HOME, 20)
+        inputs.ref(window(t - 5 * DT), now=t)
+        assert inputs.odom(t, eta=(x, 10.0, 10.0, 1.0)).rejected == verdict, x
 
 
 def test_accept_navigation_and_a_restart_take_the_navigation_as_it_is():
@@ -286,7 +302,7 @@ def test_accept_navigation_and_a_restart_take_the_navigation_as_it_is():
     assert verdicts[-1].rejected == 'odom_jump' and inputs.state.navigation
     message = admission.accept_navigation(inputs.state)
     assert message.startswith('accepted: the next odometry sample starts a new track (was: '
-                              'odometry not followed: position 20 m')
+                              'odometry not followed: position stepped 20 m')
     assert inputs.state.navigation is None
     assert kinds(inputs.run(shifted(0, 1000, lambda i, e: [e[0] + 20.0, *e[1:]]), 10, 60)) \
         == ['accepted'] * 10

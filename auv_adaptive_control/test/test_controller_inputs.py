@@ -211,7 +211,7 @@ def test_a_navigation_jump_is_held_at_zero_with_the_reason_and_released(loop):
     n = len(loop.commands.messages)
     loop.at(3 * DT + LAG)
     loop.odom(odom(3 * DT, eta=(20.0, 9.0, 9.0, 1.0)))    # 20 m off: zero at once
-    assert loop.node.state == 'NAVIGATION' and 'position 20 m' in loop.node.reason
+    assert loop.node.state == 'NAVIGATION' and 'position stepped 20 m' in loop.node.reason
     loop.zero_since(n)
     for k in range(4, 60):                                # 0.6 s of it: never followed
         loop.at(k * DT + LAG)

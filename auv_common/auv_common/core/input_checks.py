@@ -34,8 +34,8 @@ class InputLimits:
     max_yaw_acceleration: float = 10.0   # rad/s^2, of a reference
     max_heading_jump: float = 0.3        # rad from where the odometry's yaw rate puts it
     max_velocity_mismatch: float = 1.0   # m/s the position may drift from its velocity
-    max_chatter_step: float = 0.4        # m: back-and-forth steps larger are chatter
-    max_chatter_turn: float = 0.1        # rad: back-and-forth heading steps likewise
+    max_position_step: float = 0.25      # m from the last sample beyond its velocity
+    max_heading_step: float = 0.1        # rad from the last sample beyond its yaw rate
     max_reference_step: float = 0.25     # m: a reference moving more than its velocity
 
 
