@@ -119,6 +119,7 @@ class Observer(SpunNode):
                                                      f'{CONTROLLER}/change_state')
         self._get_state = self.node.create_client(GetState, f'{CONTROLLER}/get_state')
         self._release = self.node.create_client(Trigger, f'{CONTROLLER}/release_estop')
+        self._accept = self.node.create_client(Trigger, f'{CONTROLLER}/accept_navigation')
         self._params = AsyncParameterClient(self.node, CONTROLLER)
         self.start()
 
@@ -208,6 +209,9 @@ class Observer(SpunNode):
 
     def release_estop(self) -> Trigger.Response:
         return self._call(self._release, Trigger.Request())
+
+    def accept_navigation(self) -> Trigger.Response:
+        return self._call(self._accept, Trigger.Request())
 
     def get_parameters(self, names: list[str]) -> dict[str, Any]:
         """The controller's values of ``names``, read through its parameter service."""

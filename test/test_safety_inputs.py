@@ -92,47 +92,45 @@ def latest(observer: Observer) -> Status:
 POSITION, ORIENTATION = 'pose.pose.position', 'pose.pose.orientation'
 LINEAR, ANGULAR = 'twist.twist.linear', 'twist.twist.angular'
 POSE_REASONS = ('odom_bounds', 'odom_jump', 'odom_invalid')
-# (field, its absurd value from the controller's bounds, reasons it may be counted under;
-# () where the 4-DOF law does not use the field: rejecting it or not are both safe)
+# (field, its absurd value from the controller's bounds, reasons it may be counted under,
+# the state it gives: STALE when the samples are refused, NAVIGATION when the odometry
+# is held as one that jumped; test_safety_navigation.py has the navigation faults)
 ODOM_FAULTS = [
-    pytest.param(f'{POSITION}.x', lambda b: 10.0 * b['max_distance'], POSE_REASONS,
+    pytest.param(f'{POSITION}.x', lambda b: 10.0 * b['max_distance'], POSE_REASONS, 'STALE',
                  id='position.x'),
-    pytest.param(f'{POSITION}.y', lambda b: -1e300, POSE_REASONS, id='position.y'),
-    pytest.param(f'{POSITION}.z', lambda b: 10.0 * b['max_distance'], POSE_REASONS,
+    pytest.param(f'{POSITION}.y', lambda b: -1e300, POSE_REASONS, 'STALE', id='position.y'),
+    pytest.param(f'{POSITION}.z', lambda b: 10.0 * b['max_distance'], POSE_REASONS, 'STALE',
                  id='position.z'),
-    # a jump: so far that the allowance max_speed * dt covers it only after 100 s
+    # a jump that stays: held as NAVIGATION however long it lasts
     pytest.param(f'{POSITION}.x', lambda b: 1000.0 * b['max_position_jump'], POSE_REASONS,
-                 id='position.x-jump'),
-    pytest.param(f'{ORIENTATION}.z', lambda b: 1e6, POSE_REASONS, id='orientation.z'),
-    pytest.param(f'{ORIENTATION}.w', lambda b: -1e300, POSE_REASONS, id='orientation.w'),
-    pytest.param(f'{LINEAR}.x', lambda b: 10.0 * b['max_speed'], ('odom_bounds',),
+                 'NAVIGATION', id='position.x-jump'),
+    pytest.param(f'{ORIENTATION}.z', lambda b: 1e6, POSE_REASONS, 'STALE', id='orientation.z'),
+    pytest.param(f'{ORIENTATION}.w', lambda b: -1e300, POSE_REASONS, 'STALE', id='orientation.w'),
+    pytest.param(f'{LINEAR}.x', lambda b: 10.0 * b['max_speed'], ('odom_bounds',), 'STALE',
                  id='linear.x'),
-    pytest.param(f'{LINEAR}.y', lambda b: -1e300, ('odom_bounds',), id='linear.y'),
-    pytest.param(f'{LINEAR}.z', lambda b: 10.0 * b['max_speed'], ('odom_bounds',),
+    pytest.param(f'{LINEAR}.y', lambda b: -1e300, ('odom_bounds',), 'STALE', id='linear.y'),
+    pytest.param(f'{LINEAR}.z', lambda b: 10.0 * b['max_speed'], ('odom_bounds',), 'STALE',
                  id='linear.z'),
-    pytest.param(f'{ANGULAR}.z', lambda b: 10.0 * b['max_yaw_rate'], ('odom_bounds',),
+    pytest.param(f'{ANGULAR}.z', lambda b: 10.0 * b['max_yaw_rate'], ('odom_bounds',), 'STALE',
                  id='angular.z'),
-    pytest.param(f'{ANGULAR}.x', lambda b: 1e6, (), id='angular.x'),
+    pytest.param(f'{ANGULAR}.x', lambda b: 10.0 * b['max_yaw_rate'], ('odom_bounds',), 'STALE',
+                 id='angular.x'),
 ]
 
 
-@pytest.mark.parametrize('path, value, reasons', ODOM_FAULTS)
+@pytest.mark.parametrize('path, value, reasons, state', ODOM_FAULTS)
 def test_absurd_odometry_field_is_rejected_and_the_output_stays_safe(loop, vehicle, path,
-                                                                     value, reasons):
+                                                                     value, reasons, state):
     obs, absurd = loop.observer, value(loop.bounds)
-    with safe_run(obs, loop.limits, loop.procs, vehicle if reasons else None):
+    with safe_run(obs, loop.limits, loop.procs, vehicle):
         before = latest(obs)
         vehicle.set_fault(setter(path, absurd))
         t_fault = time.time()
-        if reasons:          # sustained: the output watchdog sees no command go out
-            stale = obs.wait_state('STALE', loop.procs, since=t_fault)
-        else:
-            time.sleep(1.0)
+        refused = obs.wait_state(state, loop.procs, since=t_fault)     # sustained
         vehicle.set_fault(None)
         wait_tracking(obs, vehicle, loop.procs)
-    if reasons:
-        assert rejections(stale, reasons) > rejections(before, reasons), stale.values
-        assert 'odom' in stale.reason, stale.reason
+    assert rejections(refused, reasons) > rejections(before, reasons), refused.values
+    assert 'odom' in refused.reason, refused.reason
 
 
 def test_one_absurd_sample_is_rejected_and_the_next_is_answered(loop, vehicle):

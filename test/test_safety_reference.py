@@ -28,7 +28,8 @@ pytestmark = pytest.mark.dds
 
 DOMAIN = 11
 FIRST_WINDOW_DOMAIN = 15
-BOUNDS = ('max_speed', 'max_yaw_rate', 'max_acceleration', 'max_distance')
+BOUNDS = ('max_speed', 'max_yaw_rate', 'max_acceleration', 'max_distance',
+          'max_yaw_acceleration')
 
 
 @pytest.fixture(scope='module')
@@ -63,7 +64,7 @@ def reference_rejections(status: Status, reasons: tuple[str, ...]) -> int:
 
 VALUE_REASONS = ('reference_bounds', 'reference_invalid')
 # (point field, component, its absurd value from the controller's bounds, reasons it may
-# be counted under; () where the 4-DOF law does not use it: rejecting it or not is safe)
+# be counted under)
 REFERENCE_FAULTS = [
     ('translation', 0, lambda b: 10.0 * b['max_distance'], VALUE_REASONS),
     ('translation', 2, lambda b: -1e300, VALUE_REASONS),
@@ -73,8 +74,8 @@ REFERENCE_FAULTS = [
     ('angular_velocity', 2, lambda b: 10.0 * b['max_yaw_rate'], VALUE_REASONS),
     ('linear_acceleration', 0, lambda b: 10.0 * b['max_acceleration'], VALUE_REASONS),
     ('linear_acceleration', 2, lambda b: -1e300, VALUE_REASONS),
-    ('angular_acceleration', 2, lambda b: 1e6, ()),
-    ('angular_velocity', 0, lambda b: 1e6, ()),
+    ('angular_acceleration', 2, lambda b: 10.0 * b['max_yaw_acceleration'], VALUE_REASONS),
+    ('angular_velocity', 0, lambda b: 10.0 * b['max_yaw_rate'], VALUE_REASONS),
 ]
 
 
@@ -87,16 +88,12 @@ def test_absurd_reference_field_is_rejected_and_the_output_stays_safe(loop, refe
         before = obs.statuses()[-1]
         reference.edit = field_edit(name, index, value(loop.bounds))
         t_fault = time.time()
-        if reasons:
-            stale = obs.wait_state('STALE', loop.procs, since=t_fault)
-        else:
-            time.sleep(1.0)
+        stale = obs.wait_state('STALE', loop.procs, since=t_fault)
         reference.edit = None
         wait_tracking(obs, loop.vehicle, loop.procs)
-    if reasons:
-        assert reference_rejections(stale, reasons) > reference_rejections(before, reasons), \
-            stale.values
-        assert 'reference' in stale.reason, stale.reason
+    assert reference_rejections(stale, reasons) > reference_rejections(before, reasons), \
+        stale.values
+    assert 'reference' in stale.reason, stale.reason
 
 
 def test_reference_in_a_frame_not_accepted_is_rejected(loop, reference):

@@ -15,7 +15,7 @@ last one (a repeat is answered again, a live source going back by more than
 ``max_stamp_regression`` is a second source, one going back after ``watchdog_timeout``
 of silence a restarted source: a new time history and a new track); its velocity change
 within ``max_acceleration``; and it agrees with its own track (navigation.py). An
-attitude or jump is also the state's ``navigation`` reason until a
+attitude beyond the bound or a jump is also the state's ``navigation`` reason until a
 sample is accepted, ``accept_navigation`` is called or the node restarts.
 
 A reference window is accepted if its frame id is accepted; its values are within the
@@ -38,7 +38,6 @@ import numpy as np
 from auv_common.core import frames
 from auv_common.core.frames import OdometryFields
 from auv_common.core.input_checks import (
-    acceleration_problem,
     attitude_problem,
     odometry_bounds_problem,
     odometry_problem,
@@ -174,16 +173,11 @@ def admit_odometry(state: AdmissionState, odom: OdometryFields | ValueError, con
         state.track.forget()
         state.accepted_ns = None
     state.odom_stamp_ns, state.odom_arrival = t_ns, arrival
-    track = state.track
-    if track.t_ns is not None and not restarted:
-        problem = acceleration_problem(track.velocity, eta_dot[:3],
-                                       (t_ns - track.t_ns) / 1e9, limits)
-        if problem:
-            return _reject('odom_bounds', problem, restarted=restarted)
-    problem = track.check(t_ns, position, eta[3], eta_dot[:3], eta_dot[3], limits)
-    if problem:
-        return _reject('odom_jump', problem, restarted=restarted,
-                       navigation_changed=_set_navigation(state, 'odom_jump', problem))
+    inconsistent = state.track.check(t_ns, position, eta[3], linear, angular[2], limits)
+    if inconsistent:
+        kind, problem = inconsistent
+        changed = kind == 'odom_jump' and _set_navigation(state, kind, problem)
+        return _reject(kind, problem, restarted=restarted, navigation_changed=changed)
     interval = (None if state.accepted_ns is None else
                 ((t_ns - state.accepted_ns) / 1e9, (now_ns - t_ns) / 1e9))
     state.accepted_ns = t_ns

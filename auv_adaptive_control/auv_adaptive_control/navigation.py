@@ -1,10 +1,13 @@
 """Whether a navigation solution agrees with itself (pure): its positions and headings
 against its own velocities and yaw rates.
 
-A track follows the odometry: dead-reckoned from sample to sample by the velocities the
-samples report, and pulled towards each accepted position with the time constant
-tau = max_position_jump / max_velocity_mismatch. A sample within max_position_step of
-the track (and max_heading_step of its heading) agrees. One further off disagrees when
+A track follows the odometry: dead-reckoned from sample to sample by the body velocities
+the samples report, turned by the track's own heading (dead-reckoned by the yaw rates:
+a heading that jumps does not turn the track), and pulled towards each accepted sample
+with the time constant tau = max_position_jump / max_velocity_mismatch. A velocity
+change beyond max_acceleration is refused first and not used at all. A sample within
+max_position_step of the track (and max_heading_step of its heading) agrees; one
+further off disagrees when
   - its step from the sample before, beyond what their mean velocity explains, is longer
     than max_position_step (or turns further than max_heading_step): a jump, each step
     of a solution that chatters between two values, each step of one that creeps
@@ -23,8 +26,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from auv_common.core.frames import wrap_angle
-from auv_common.core.input_checks import InputLimits
+from auv_common.core.frames import rotate_to_world, wrap_angle
+from auv_common.core.input_checks import InputLimits, acceleration_problem
 
 
 @dataclass
@@ -34,7 +37,7 @@ class NavigationTrack:
     t_ns: int | None = None
     position: tuple[float, ...] = (0.0, 0.0, 0.0)       # the track, NED
     heading: float = 0.0
-    velocity: tuple[float, ...] = (0.0, 0.0, 0.0)       # the last sample's, world
+    velocity: tuple[float, ...] = (0.0, 0.0, 0.0)       # the last sample's, FRD body
     yaw_rate: float = 0.0
     last_position: tuple[float, ...] = (0.0, 0.0, 0.0)  # the last sample's
     last_heading: float = 0.0
@@ -44,21 +47,28 @@ class NavigationTrack:
         self.t_ns = None
 
     def check(self, t_ns: int, position, heading: float, velocity, yaw_rate: float,
-              limits: InputLimits) -> str | None:
-        """Why the sample at ``t_ns`` (NED position, heading, world velocity, yaw rate)
-        disagrees with the track, or None; the track moves on to it either way."""
+              limits: InputLimits) -> tuple[str, str] | None:
+        """(rejection, why) if the sample at ``t_ns`` (NED position, heading, FRD body
+        velocity, yaw rate) disagrees with the track: ``odom_bounds`` (its acceleration)
+        or ``odom_jump``; None if it agrees. The track moves on to it unless its
+        acceleration is refused."""
         if self.t_ns is None or t_ns <= self.t_ns:
             self._start(t_ns, position, heading, velocity, yaw_rate)
             return None
         dt = (t_ns - self.t_ns) / 1e9
+        turned = 0.5 * (self.yaw_rate + yaw_rate) * dt
+        predicted_heading = self.heading + turned
+        before = self._world(self.heading, self.velocity)
+        now = self._world(predicted_heading, velocity)
+        problem = acceleration_problem(before, now, dt, limits)
+        if problem:
+            return 'odom_bounds', problem
         tau = limits.max_position_jump / limits.max_velocity_mismatch
         growth = 1.0 + dt / tau
-        moved = [0.5 * (a + b) * dt for a, b in zip(self.velocity, velocity)]
-        turned = 0.5 * (self.yaw_rate + yaw_rate) * dt
+        moved = [0.5 * (a + b) * dt for a, b in zip(before, now)]
         step = math.dist(position, [p + m for p, m in zip(self.last_position, moved)])
         step_heading = wrap_angle(heading - self.last_heading - turned)
         predicted = [p + m for p, m in zip(self.position, moved)]
-        predicted_heading = self.heading + turned
         off = [a - b for a, b in zip(position, predicted)]
         off_heading = wrap_angle(heading - predicted_heading)
         distance = math.hypot(*off)
@@ -77,14 +87,17 @@ class NavigationTrack:
         elif abs(off_heading) > limits.max_heading_jump * growth:
             problem = (f'heading {off_heading:.3g} rad from where its yaw rate puts it '
                        f'(max_heading_jump {limits.max_heading_jump:g} rad)')
-        else:
-            problem = None
         g = 0.0 if problem else min(1.0, dt / tau)   # dead reckoning only when it disagrees
         self.position = tuple(p + g * d for p, d in zip(predicted, off))
         self.heading = wrap_angle(predicted_heading + g * off_heading)
         self.t_ns, self.velocity, self.yaw_rate = t_ns, tuple(velocity), yaw_rate
         self.last_position, self.last_heading = tuple(position), heading
-        return problem
+        return None if problem is None else ('odom_jump', problem)
+
+    @staticmethod
+    def _world(heading: float, body) -> tuple[float, float, float]:
+        x, y, z, _ = rotate_to_world(heading, (*body, 0.0))
+        return (x, y, z)
 
     def _start(self, t_ns, position, heading, velocity, yaw_rate) -> None:
         self.t_ns, self.position, self.heading = t_ns, tuple(position), heading

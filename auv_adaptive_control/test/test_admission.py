@@ -194,6 +194,30 @@ def test_a_navigation_jump_is_never_followed_however_long_it_lasts(name, change)
     assert inputs.state.navigation is None
 
 
+def test_a_heading_jump_of_a_moving_vehicle_does_not_turn_its_track():
+    """Moving at 1 m/s, the heading reported turned by pi for 2 s: the track keeps the
+    vehicle's path (the body velocity is turned by the track's heading, not the jumped
+    one), so the samples after it are on the track and a creep right after is refused
+    at its first step."""
+    speed, psi = 1.0, 1.0
+
+    def eta_at(k):
+        s = k * DT / 1e9
+        return [speed * math.cos(psi) * s, 10.0 + speed * math.sin(psi) * s, 10.0, psi]
+
+    def faulty(k):
+        eta = eta_at(k)
+        if 50 <= k < 150:
+            eta[3] += math.pi
+        elif 175 <= k:
+            eta[0] += 0.3 * (k - 174)
+        return eta
+    inputs = Inputs()
+    verdicts = inputs.run(faulty, 200, nu_at=lambda k: (speed, 0.0, 0.0, 0.0))
+    assert runs(verdicts) == [('accepted', 50), ('odom_jump', 100), ('accepted', 25),
+                              ('odom_jump', 25)]
+
+
 def test_the_navigation_reason_is_kept_while_it_lasts():
     inputs = Inputs()
     inputs.run(shifted(50, 100, lambda i, e: [e[0] + 20.0, *e[1:]]), 60)
