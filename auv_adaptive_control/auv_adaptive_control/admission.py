@@ -16,7 +16,8 @@ last one (a repeat is answered again, a live source going back by more than
 of silence a restarted source: a new time history and a new track); its velocity change
 within ``max_acceleration``; and it agrees with its own track (navigation.py). An
 attitude beyond the bound or a jump is also the state's ``navigation`` reason until a
-sample is accepted, ``accept_navigation`` is called or the node restarts.
+sample is accepted, ``accept_navigation`` is called, the node restarts or an odometry
+publisher leaves (``source_left``: the next source starts a new track).
 
 A reference window is accepted if its frame id is accepted; its values are within the
 bounds (speed, acceleration, distance, turn rate, yaw acceleration), its roll and pitch
@@ -196,6 +197,16 @@ def accept_navigation(state: AdmissionState) -> str:
     _set_navigation(state, None)
     return (f'accepted: the next odometry sample starts a new track (was: {was})' if was
             else 'the navigation was followed: the next odometry sample starts a new track')
+
+
+def source_left(state: AdmissionState) -> bool:
+    """An odometry publisher left the graph: whichever source comes next (the one that
+    stays, or a driver started again) is followed from where it is, on a new track.
+    True if there was a track to forget."""
+    had = state.track.t_ns is not None
+    state.track.forget()
+    _set_navigation(state, None)
+    return had
 
 
 def restart(state: AdmissionState) -> None:

@@ -215,6 +215,11 @@ class ControllerNode(LifecycleNode):
     def _count_sources(self, what: str, count: int) -> bool:
         """Record the publishers of an input; True (and the state re-decided) when a
         second source appeared."""
+        if what == 'odometry' and count < self.supervisor.publishers[what] and \
+                admission.source_left(self.admission):
+            self.get_logger().info('an odometry publisher left: the next sample starts a '
+                                   'new track')
+            self._navigation_changed()
         if not self.supervisor.set_publishers(what, count):
             return False
         self.get_logger().error(f'{count} {what} publishers: CONFLICT',

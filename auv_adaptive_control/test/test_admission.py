@@ -337,6 +337,19 @@ def test_accept_navigation_and_a_restart_take_the_navigation_as_it_is():
     assert inputs.run(shifted(0, 1000, lambda i, e: [e[0] + 40.0, *e[1:]]), 1, 80)[0].accepted
 
 
+def test_a_source_that_left_is_followed_anew_by_the_next():
+    """A driver stopped and started again, 1.2 m from where its last sample was (a
+    vehicle swapped, a filter started anew): its publisher left the graph, so its
+    samples start a new track."""
+    inputs = Inputs()
+    inputs.run(lambda k: HOME, 20)
+    moved = shifted(0, 1000, lambda i, e: [e[0] + 1.2, *e[1:]])
+    assert inputs.run(moved, 1, 20)[0].rejected == 'odom_jump'
+    assert admission.source_left(inputs.state) and inputs.state.navigation is None
+    assert kinds(inputs.run(moved, 10, 21)) == ['accepted'] * 10
+    assert not admission.source_left(AdmissionState())          # nothing to forget
+
+
 def test_attitude_holds_until_level_and_accept_does_not_override_it():
     inputs = Inputs()
     inverted = frames.euler_to_quaternion(math.pi, 0.0, 1.0)
