@@ -32,7 +32,7 @@ from __future__ import annotations
 
 from collections import Counter
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -40,6 +40,7 @@ from auv_common.core import frames
 from auv_common.core.frames import OdometryFields
 from auv_common.core.input_checks import (
     attitude_problem,
+    headings,
     odometry_bounds_problem,
     odometry_problem,
     reference_attitude_problem,
@@ -61,8 +62,7 @@ NAVIGATION_HOLD = {
     'odom_jump': 'zero until it agrees with itself again or ~/accept_navigation'}
 
 
-@dataclass(frozen=True)
-class Answer:
+class Answer(NamedTuple):
     """An accepted odometry sample (NED world) and its reference at its stamp."""
 
     t_ns: int
@@ -71,8 +71,9 @@ class Answer:
     reference: tuple[list[float], list[float], list[float]]     # eta_d, eta_d', eta_d''
 
 
-@dataclass(frozen=True)
-class Verdict:
+class Verdict(NamedTuple):
+    """What admission says of one message (a tuple: made for every message)."""
+
     rejected: str | None = None      # the rejection (one of REJECTIONS); None: accepted
     detail: str = ''                 # why, for the log
     answer: Answer | None = None     # a sample to answer now
@@ -92,7 +93,9 @@ class Verdict:
 class AdmissionState:
     """What admission remembers between messages."""
 
-    windows: list[tuple[int, ReferenceWindow]] = field(default_factory=list)  # newest first
+    # accepted windows, newest first: (receive ns, window, its times and headings)
+    windows: list[tuple[int, ReferenceWindow, np.ndarray, np.ndarray]] = field(
+        default_factory=list)
     pending: tuple[int, list[float], tuple[float, ...]] | None = None
     odom_stamp_ns: int | None = None      # the last sample in order (accepted or not)
     odom_arrival: float | None = None     # its arrival, timeout clock (s)
@@ -232,8 +235,8 @@ def admit_reference(state: AdmissionState, window: ReferenceWindow | ValueError,
     problem = reference_attitude_problem(fields, limits)
     if problem:
         return _reject('reference_attitude', f'reference {problem}')
-    times = np.array(window.t_ns, dtype=np.int64)
-    problem = reference_jump_problem(times, fields, limits)
+    times, heading = np.array(window.t_ns, dtype=np.int64), headings(fields)
+    problem = reference_jump_problem(times, fields, heading, limits)
     if problem:
         return _reject('reference_jump', f'reference {problem}')
     if window.start_ns - now_ns > config.max_future_ns:
@@ -243,19 +246,19 @@ def admit_reference(state: AdmissionState, window: ReferenceWindow | ValueError,
         return _reject('reference_stale', f'window ends {(now_ns - window.end_ns) / 1e9:.3f}'
                        ' s ago')
     if state.windows:
-        received, newest = state.windows[0]
+        received, newest, newest_times, newest_heading = state.windows[0]
         back = newest.start_ns - window.start_ns
         if (_live(state.reference_arrival, arrival, config.watchdog_timeout)
                 and back > config.max_stamp_regression_ns):
             return _reject('reference_out_of_order', f'stamp {back / 1e9:.3f} s before the '
                            'last one: a second source?', conflict=f'{back / 1e9:.3f} s')
         if now_ns - received <= config.stale_timeout_ns:        # the window in use
-            problem = reference_step_problem(np.array(newest.t_ns, dtype=np.int64),
-                                             newest.arrays(), times, fields, limits)
+            problem = reference_step_problem(newest_times, newest.arrays(), newest_heading,
+                                             times, fields, heading, limits)
             if problem:
                 return _reject('reference_jump', f'reference {problem}')
     state.reference_arrival = arrival
-    state.windows = [(now_ns, window)] + state.windows[:1]
+    state.windows = [(now_ns, window, times, heading)] + state.windows[:1]
     answer = None
     if state.pending is not None and window.covers(state.pending[0]):
         (t_ns, eta, eta_dot), state.pending = state.pending, None
@@ -274,8 +277,8 @@ def reference_at(state: AdmissionState, t_ns: int, now_ns: int,
 
 def _covering(state: AdmissionState, t_ns: int, now_ns: int,
               timeout_ns: int) -> ReferenceWindow | None:
-    return next((w for rx, w in state.windows if now_ns - rx <= timeout_ns and w.covers(t_ns)),
-                None)
+    return next((w for rx, w, *_ in state.windows
+                 if now_ns - rx <= timeout_ns and w.covers(t_ns)), None)
 
 
 def _answer_or_wait(state: AdmissionState, t_ns: int, eta: list[float],

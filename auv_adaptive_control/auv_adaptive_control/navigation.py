@@ -51,27 +51,29 @@ class NavigationTrack:
         """(rejection, why) if the sample at ``t_ns`` (NED position, heading, FRD body
         velocity, yaw rate) disagrees with the track: ``odom_bounds`` (its acceleration)
         or ``odom_jump``; None if it agrees. The track moves on to it unless its
-        acceleration is refused."""
+        acceleration is refused. (Scalar arithmetic: it runs for every sample.)"""
         if self.t_ns is None or t_ns <= self.t_ns:
             self._start(t_ns, position, heading, velocity, yaw_rate)
             return None
-        dt = (t_ns - self.t_ns) / 1e9
+        dt = (t_ns - self.t_ns) * 1e-9
         turned = 0.5 * (self.yaw_rate + yaw_rate) * dt
         predicted_heading = self.heading + turned
-        before = self._world(self.heading, self.velocity)
-        now = self._world(predicted_heading, velocity)
+        before = _world(self.heading, self.velocity)
+        now = _world(predicted_heading, velocity)
         problem = acceleration_problem(before, now, dt, limits)
         if problem:
             return 'odom_bounds', problem
-        tau = limits.max_position_jump / limits.max_velocity_mismatch
-        growth = 1.0 + dt / tau
-        moved = [0.5 * (a + b) * dt for a, b in zip(before, now)]
-        step = math.dist(position, [p + m for p, m in zip(self.last_position, moved)])
+        half = 0.5 * dt
+        mx, my, mz = (before[0] + now[0]) * half, (before[1] + now[1]) * half, \
+            (before[2] + now[2]) * half
+        x, y, z = position
+        (lx, ly, lz), (tx, ty, tz) = self.last_position, self.position
+        step = math.hypot(x - lx - mx, y - ly - my, z - lz - mz)
         step_heading = wrap_angle(heading - self.last_heading - turned)
-        predicted = [p + m for p, m in zip(self.position, moved)]
-        off = [a - b for a, b in zip(position, predicted)]
+        ox, oy, oz = x - tx - mx, y - ty - my, z - tz - mz
         off_heading = wrap_angle(heading - predicted_heading)
-        distance = math.hypot(*off)
+        distance = math.hypot(ox, oy, oz)
+        growth = 1.0 + dt * limits.max_velocity_mismatch / limits.max_position_jump
         if (distance <= limits.max_position_step * growth
                 and abs(off_heading) <= limits.max_heading_step * growth):
             problem = None                      # on the track (back on it after a jump)
@@ -87,19 +89,21 @@ class NavigationTrack:
         elif abs(off_heading) > limits.max_heading_jump * growth:
             problem = (f'heading {off_heading:.3g} rad from where its yaw rate puts it '
                        f'(max_heading_jump {limits.max_heading_jump:g} rad)')
-        g = 0.0 if problem else min(1.0, dt / tau)   # dead reckoning only when it disagrees
-        self.position = tuple(p + g * d for p, d in zip(predicted, off))
+        # dead reckoning, and drawn towards the sample (time constant tau) if it agrees
+        g = 0.0 if problem else min(1.0, growth - 1.0)
+        self.position = (tx + mx + g * ox, ty + my + g * oy, tz + mz + g * oz)
         self.heading = wrap_angle(predicted_heading + g * off_heading)
-        self.t_ns, self.velocity, self.yaw_rate = t_ns, tuple(velocity), yaw_rate
-        self.last_position, self.last_heading = tuple(position), heading
+        self.t_ns, self.velocity, self.yaw_rate = t_ns, velocity, yaw_rate
+        self.last_position, self.last_heading = position, heading
         return None if problem is None else ('odom_jump', problem)
-
-    @staticmethod
-    def _world(heading: float, body) -> tuple[float, float, float]:
-        x, y, z, _ = rotate_to_world(heading, (*body, 0.0))
-        return (x, y, z)
 
     def _start(self, t_ns, position, heading, velocity, yaw_rate) -> None:
         self.t_ns, self.position, self.heading = t_ns, tuple(position), heading
         self.velocity, self.yaw_rate = tuple(velocity), yaw_rate
         self.last_position, self.last_heading = tuple(position), heading
+
+
+def _world(heading: float, body) -> tuple[float, float, float]:
+    """An FRD body vector in NED, turned by ``heading`` (frames.rotate_to_world)."""
+    x, y, z, _ = rotate_to_world(heading, (body[0], body[1], body[2], 0.0))
+    return (x, y, z)

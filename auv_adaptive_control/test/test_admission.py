@@ -428,6 +428,16 @@ def test_windows_that_jump_between_each_other_are_refused_the_path_in_use_kept()
     assert turned.rejected == 'reference_jump' and 'rad in heading' in turned.detail
 
 
+def test_windows_on_another_time_grid_are_compared_between_their_points():
+    """The next window's points half a step after the ones of the window in use: the
+    path in use is interpolated there."""
+    for offset, rejected in ((0.0, None), (2.0, 'reference_jump')):
+        inputs = Inputs()
+        assert inputs.ref(window(T0)).accepted
+        verdict = inputs.ref(window(T0 + 5 * DT + DT // 2, offset=offset), now=T0 + 6 * DT)
+        assert verdict.rejected == rejected, verdict.detail
+
+
 def test_a_new_path_is_taken_once_the_window_in_use_has_expired():
     inputs = Inputs()
     assert inputs.ref(window(T0)).accepted

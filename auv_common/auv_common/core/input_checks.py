@@ -67,6 +67,8 @@ def attitude_problem(orientation_ned_frd, limits: InputLimits) -> str | None:
     """Roll or pitch (ZYX) of an FRD body in NED beyond ``max_roll_pitch``: the 4-DOF
     laws would read its heave and heading wrongly (an inverted vehicle reads as level
     with its heave reversed; a pitch beyond 90 degrees as a heading turned by pi)."""
+    if orientation_ned_frd[0] == 0.0 and orientation_ned_frd[1] == 0.0:
+        return None                             # a yaw only: level
     roll, pitch = frames.quaternion_to_roll_pitch(*orientation_ned_frd)
     bound = limits.max_roll_pitch
     if abs(roll) > bound or abs(pitch) > bound:
@@ -88,6 +90,14 @@ def acceleration_problem(previous_velocity, velocity, dt_s: float,
 
 
 # --- reference windows (arrays per point, as ReferenceWindow.arrays gives them, NED) ---
+# numpy on arrays of a few dozen rows: what each call costs is its overhead, so the peaks
+# are taken of squared norms (einsum) and the yaw-only rotations of a 4-DOF path skip
+# the roll and pitch arithmetic
+def _peak_norm(a: np.ndarray) -> float:
+    squares = np.einsum('ij,ij->i', a, a)
+    return math.sqrt(float(squares.max())) if squares.size else 0.0
+
+
 def reference_bounds_problem(fields: Mapping[str, np.ndarray],
                              limits: InputLimits) -> str | None:
     """The peaks of a reference window against the bounds."""
@@ -96,14 +106,18 @@ def reference_bounds_problem(fields: Mapping[str, np.ndarray],
               ('distance', 'translation', 'max_distance', 'm'),
               ('turn rate', 'angular_velocity', 'max_yaw_rate', 'rad/s'))
     for what, name, bound, unit in checks:
-        peak = float(np.max(np.linalg.norm(fields[name], axis=1), initial=0.0))
+        peak = _peak_norm(fields[name])
         if peak > getattr(limits, bound):
             return f'{what} {peak:.3g} {unit} > {bound} {getattr(limits, bound):g}'
-    yaw_acc = float(np.max(np.abs(fields['angular_acceleration'][:, 2]), initial=0.0))
+    yaw_acc = _peak_abs(fields['angular_acceleration'][:, 2])
     if yaw_acc > limits.max_yaw_acceleration:
         return (f'yaw acceleration {yaw_acc:.3g} rad/s^2 > max_yaw_acceleration '
                 f'{limits.max_yaw_acceleration:g}')
     return None
+
+
+def _yaw_only(q: np.ndarray) -> bool:
+    return not q[:, :2].any()
 
 
 def reference_attitude_problem(fields: Mapping[str, np.ndarray],
@@ -111,6 +125,8 @@ def reference_attitude_problem(fields: Mapping[str, np.ndarray],
     """Roll or pitch in a window's rotations beyond ``max_roll_pitch``: a 4-DOF law
     tracks the heading only, and past the bound the heading itself is not meaningful."""
     q = fields['rotation']
+    if _yaw_only(q):
+        return None
     roll, pitch = frames.quaternion_to_roll_pitch(q[:, 0], q[:, 1], q[:, 2], q[:, 3],
                                                   frames.ARRAY_MATH)
     peak = float(np.max(np.maximum(np.abs(roll), np.abs(pitch)), initial=0.0))
@@ -123,25 +139,35 @@ def reference_attitude_problem(fields: Mapping[str, np.ndarray],
 def headings(fields: Mapping[str, np.ndarray]) -> np.ndarray:
     """The heading (ZYX yaw) of every point of a window."""
     q = fields['rotation']
+    if _yaw_only(q):
+        return 2.0 * np.arctan2(q[:, 2], q[:, 3])
     return frames.quaternion_to_yaw(q[:, 0], q[:, 1], q[:, 2], q[:, 3], frames.ARRAY_MATH)
 
 
+def _peak_abs(a: np.ndarray) -> float:
+    return float(np.abs(a).max()) if a.size else 0.0
+
+
+def _peak_turn(turned: np.ndarray) -> float:
+    return _peak_abs((turned + math.pi) % (2.0 * math.pi) - math.pi)
+
+
 def reference_jump_problem(t_ns: np.ndarray, fields: Mapping[str, np.ndarray],
-                           limits: InputLimits) -> str | None:
-    """Successive points of one window that move further than their velocities say (by
-    more than ``max_reference_step``, or ``max_heading_jump`` in heading)."""
+                           heading: np.ndarray, limits: InputLimits) -> str | None:
+    """Successive points of one window (``heading``: theirs) that move further than
+    their velocities say (by more than ``max_reference_step``, or ``max_heading_jump``
+    in heading)."""
     if len(t_ns) < 2:
         return None
-    dt = np.diff(t_ns) / 1e9
-    vel = fields['linear_velocity']
-    moved = np.diff(fields['translation'], axis=0) - 0.5 * (vel[1:] + vel[:-1]) * dt[:, None]
-    step = float(np.max(np.linalg.norm(moved, axis=1)))
+    half_dt = (t_ns[1:] - t_ns[:-1]) * 0.5e-9
+    tr, vel = fields['translation'], fields['linear_velocity']
+    moved = tr[1:] - tr[:-1] - (vel[1:] + vel[:-1]) * half_dt[:, None]
+    step = _peak_norm(moved)
     if step > limits.max_reference_step:
         return (f'points {step:.3g} m apart beyond what their velocity says '
                 f'(max_reference_step {limits.max_reference_step:g})')
     rate = fields['angular_velocity'][:, 2]
-    turned = np.diff(headings(fields)) - 0.5 * (rate[1:] + rate[:-1]) * dt
-    turn = float(np.max(np.abs((turned + math.pi) % (2.0 * math.pi) - math.pi)))
+    turn = _peak_turn(heading[1:] - heading[:-1] - (rate[1:] + rate[:-1]) * half_dt)
     if turn > limits.max_heading_jump:
         return (f'points {turn:.3g} rad apart in heading beyond what their yaw rate says '
                 f'(max_heading_jump {limits.max_heading_jump:g})')
@@ -149,23 +175,28 @@ def reference_jump_problem(t_ns: np.ndarray, fields: Mapping[str, np.ndarray],
 
 
 def reference_step_problem(previous_t_ns: np.ndarray, previous: Mapping[str, np.ndarray],
-                           t_ns: np.ndarray, fields: Mapping[str, np.ndarray],
+                           previous_heading: np.ndarray, t_ns: np.ndarray,
+                           fields: Mapping[str, np.ndarray], heading: np.ndarray,
                            limits: InputLimits) -> str | None:
     """A window that disagrees with the previous one where their times overlap (by more
     than ``max_reference_step``, or ``max_heading_jump`` in heading): a path that jumps
     between windows, which the law would answer with a step of force each time."""
-    inside = (t_ns >= previous_t_ns[0]) & (t_ns <= previous_t_ns[-1])
-    if not inside.any():
+    first, last = np.searchsorted(t_ns, (previous_t_ns[0], previous_t_ns[-1] + 1))
+    if first >= last:
         return None
-    t, before = t_ns[inside], previous['translation']
-    at = np.column_stack([np.interp(t, previous_t_ns, before[:, i]) for i in range(3)])
-    step = float(np.max(np.linalg.norm(fields['translation'][inside] - at, axis=1)))
+    t = t_ns[first:last]
+    at = np.searchsorted(previous_t_ns, t)
+    if (previous_t_ns[at] == t).all():          # on the same time grid (the usual case)
+        before, before_heading = previous['translation'][at], previous_heading[at]
+    else:
+        columns = previous['translation'].T
+        before = np.column_stack([np.interp(t, previous_t_ns, c) for c in columns])
+        before_heading = np.interp(t, previous_t_ns, np.unwrap(previous_heading))
+    step = _peak_norm(fields['translation'][first:last] - before)
     if step > limits.max_reference_step:
         return (f'{step:.3g} m from the previous window at the same time '
                 f'(max_reference_step {limits.max_reference_step:g})')
-    heading = np.interp(t, previous_t_ns, np.unwrap(headings(previous)))
-    turned = headings(fields)[inside] - heading
-    turn = float(np.max(np.abs((turned + math.pi) % (2.0 * math.pi) - math.pi)))
+    turn = _peak_turn(heading[first:last] - before_heading)
     if turn > limits.max_heading_jump:
         return (f'{turn:.3g} rad in heading from the previous window at the same time '
                 f'(max_heading_jump {limits.max_heading_jump:g})')
