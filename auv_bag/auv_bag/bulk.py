@@ -351,6 +351,23 @@ def _window_rows(fields: dict[str, np.ndarray]):
     return eta, eta_dot, eta_ddot
 
 
+def _frame_id(raw: bytes) -> str:
+    reader = cdr.CdrReader(raw)
+    reader.time()
+    return reader.string()
+
+
+def _in_ned(fields: dict[str, np.ndarray], frame_id: str) -> dict[str, np.ndarray]:
+    """The fields of windows in ``frame_id`` in NED, as messages.reference_window reads
+    them (frames.reference_to_ned on whole columns)."""
+    if frames.is_ned(frame_id):
+        return fields
+    converted = frames.reference_to_ned(frame_id, *(tuple(np.moveaxis(fields[name], -1, 0))
+                                                    for name in cdr.FIELDS))
+    return {**fields, **{name: np.stack(columns, axis=-1)
+                         for name, columns in zip(cdr.FIELDS, converted)}}
+
+
 def _valid(fields: dict[str, np.ndarray], times: np.ndarray) -> np.ndarray:
     """Per window (leading axis): what messages.reference_window accepts: unit
     quaternions (within 1e-3), finite numbers, strictly increasing times."""
@@ -364,7 +381,8 @@ def _valid(fields: dict[str, np.ndarray], times: np.ndarray) -> np.ndarray:
 def reference_windows(data: Sequence[bytes]) -> Windows:
     """Reference messages decoded as windows: those of one layout (same length, frame id,
     joint names and point count, one transform, velocity and acceleration per point, as
-    the trajectory node sends) at once, any other one by one (cdr.reference_arrays)."""
+    the trajectory node sends) at once, any other one by one (cdr.reference_arrays); in
+    NED, converted from REP-103 ENU as the controller reads them."""
     pieces: list[tuple[np.ndarray, np.ndarray, tuple[np.ndarray, ...]]] = []  # index, t, rows
     malformed: list[int] = []
     for _length, members, block in _by_length(data):
@@ -376,6 +394,7 @@ def reference_windows(data: Sequence[bytes]) -> Windows:
         if layout is not None:
             same, t_abs, fields = _regular_windows(block, layout)
             ok = _valid(fields, fields['time_from_start'])
+            fields = _in_ned(fields, _frame_id(data[rest[0]]))     # one header: one frame
             kept = members[same]
             malformed += kept[~ok].tolist()
             pieces.append((kept[ok], t_abs[ok], tuple(v[ok] for v in _window_rows(fields))))
@@ -392,7 +411,7 @@ def reference_windows(data: Sequence[bytes]) -> Windows:
                 malformed.append(i)
                 continue
             pieces.append((np.array([i]), (t0 + fields['time_from_start'])[None],
-                           tuple(v for v in _window_rows(one))))
+                           tuple(v for v in _window_rows(_in_ned(one, _frame_id(data[i]))))))
     return _lay_out(pieces, sorted(malformed))
 
 
