@@ -126,8 +126,11 @@ def _set_navigation(state: AdmissionState, kind: str | None, detail: str = '') -
     return True
 
 
-def _navigation_rejected(state: AdmissionState, kind: str, detail: str) -> Verdict:
-    return _reject(kind, detail, navigation_changed=_set_navigation(state, kind, detail))
+def _navigation_rejected(state: AdmissionState, kind: str, detail: str,
+                         **kwargs: Any) -> Verdict:
+    """A sample not followed: its rejection, and the state's navigation reason."""
+    return _reject(kind, detail, navigation_changed=_set_navigation(state, kind, detail),
+                   **kwargs)
 
 
 # --- odometry -----------------------------------------------------------------------
@@ -180,8 +183,9 @@ def admit_odometry(state: AdmissionState, odom: OdometryFields | ValueError, con
     inconsistent = state.track.check(t_ns, position, eta[3], linear, angular[2], limits)
     if inconsistent:
         kind, problem = inconsistent
-        changed = kind == 'odom_jump' and _set_navigation(state, kind, problem)
-        return _reject(kind, problem, restarted=restarted, navigation_changed=changed)
+        if kind in NAVIGATION_HOLD:
+            return _navigation_rejected(state, kind, problem, restarted=restarted)
+        return _reject(kind, problem, restarted=restarted)
     interval = (None if state.accepted_ns is None else
                 ((t_ns - state.accepted_ns) / 1e9, (now_ns - t_ns) / 1e9))
     state.accepted_ns = t_ns

@@ -13,8 +13,8 @@ admission.py accepts it (its checks are listed there: frame ids, bounds, clock, 
 attitude, agreement with its own velocities; a resent sample gets its command again),
 a reference window it accepted covers its stamp (a sample that arrives before its
 reference waits), and the supervisor's state is ACTIVE, WAITING or STALE (the command
-makes it ACTIVE). Odometry that jumps, chatters or reports roll or pitch beyond the
-bound is held as NAVIGATION (zero wrench) until it agrees with itself again,
+makes it ACTIVE). Odometry that jumps, creeps or chatters, or reports roll or pitch
+beyond the bound, is held as NAVIGATION (zero wrench) until it agrees with itself again,
 ``~/accept_navigation`` is called or the node is activated again. Every wrench is
 finite and within the saturation limits; an update that overflows is reverted and the
 state is FAULT.

@@ -6,8 +6,8 @@ States, highest precedence first (when several apply, the first one wins):
   FAULT     the law or estimate went non-finite / overflowed   -> safe output
   INACTIVE  the lifecycle is not active                        -> safe output
   CONFLICT  more than one odometry/reference source            -> safe output
-  NAVIGATION the odometry is not followed: it jumped, chattered or
-            reports roll or pitch beyond the bound (admission.py) -> safe output
+  NAVIGATION the odometry is not followed: it jumped, crept or chattered,
+            or its roll or pitch is beyond the bound (admission.py) -> safe output
   STALE     no command went out for output_timeout (inputs stopped, stale or
             rejected: the reason says which)                   -> safe output
   WAITING   active, but no command has gone out yet            -> safe output
