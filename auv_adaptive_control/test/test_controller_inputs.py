@@ -280,7 +280,6 @@ def test_references_that_jump_turn_too_fast_or_tilt_are_rejected(loop):
             rejected['reference_attitude']) == (1, 1, 1)
     loop.odom(odom(0))
     tau = loop.answer(0)                                   # from the first window
-    loop.at(LAG)
     core = AdaptiveController(loop.node.config.law)
     ref = reference_window(reference_message(0, DT, samples(100), 'odom_ned')).sample_at(0)
     eta, eta_dot = frames.state_from_odometry(*frames.odometry_fields(np.array(HOME),
