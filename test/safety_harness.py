@@ -45,7 +45,7 @@ SAFE_RATE_HZ = 10.0       # the least rate of the safe output
 DIAG_MAX_GAP_S = 2.5      # /diagnostics comes at >= 1 Hz: twice that, and a margin
 WAIT_S = 30.0             # every wait is bounded; generous, a loaded machine is slow
 CONTROLLER = '/auv/controller'
-STATES = ('INACTIVE', 'WAITING', 'ACTIVE', 'STALE', 'ESTOP', 'FAULT', 'CONFLICT')
+STATES = ('INACTIVE', 'WAITING', 'ACTIVE', 'STALE', 'ESTOP', 'FAULT', 'CONFLICT', 'NAVIGATION')
 WALL_CLOCK = ('-p', 'use_sim_time:=false')
 CONFIGURE = Transition.TRANSITION_CONFIGURE
 ACTIVATE = Transition.TRANSITION_ACTIVATE
@@ -120,6 +120,7 @@ class Observer(SpunNode):
                                                      f'{CONTROLLER}/change_state')
         self._get_state = self.node.create_client(GetState, f'{CONTROLLER}/get_state')
         self._release = self.node.create_client(Trigger, f'{CONTROLLER}/release_estop')
+        self._accept = self.node.create_client(Trigger, f'{CONTROLLER}/accept_navigation')
         self._params = AsyncParameterClient(self.node, CONTROLLER)
         self.start()
 
@@ -210,6 +211,9 @@ class Observer(SpunNode):
 
     def release_estop(self) -> Trigger.Response:
         return self._call(self._release, Trigger.Request())
+
+    def accept_navigation(self) -> Trigger.Response:
+        return self._call(self._accept, Trigger.Request())
 
     def get_parameters(self, names: list[str]) -> dict[str, Any]:
         """The controller's values of ``names``, read through its parameter service."""

@@ -52,13 +52,13 @@
     watchdog_action: 'zero'
     # watchdog_action hold: how long (s, timeout clock) after the last command it is repeated
     hold_timeout: 0.5
-    # odometry or reference faster than this (m/s, |linear velocity|) is rejected; also the jump check's speed
+    # odometry or reference faster than this (m/s, |linear velocity|) is rejected
     max_speed: 10.0
-    # odometry or reference turning faster than this (rad/s) is rejected
+    # odometry or reference turning faster than this (rad/s, |angular velocity|) is rejected
     max_yaw_rate: 5.0
     # reference acceleration, or odometry velocity change between samples / dt, beyond this (m/s^2) is rejected
     max_acceleration: 100.0
-    # odometry whose position moves more than max_speed * dt plus this (m) between samples is rejected as a jump
+    # odometry whose position is further than this (m) from where its own velocity puts it is a jump: not followed (zero wrench, NAVIGATION) until it agrees again or ~/accept_navigation
     max_position_jump: 1.0
     # odometry or reference position farther than this (m) from the origin is rejected
     max_distance: 10000.0
@@ -76,7 +76,21 @@
     require_recorder: false
     # accepted world frame ids of odometry; *_ned is NED, any other ENU (REP-103), converted on input; the child frame *_frd is FRD, any other FLU, and the wrench is published in the child frame's convention
     odom_frame_ids: ['odom_ned', 'odom']
-    # accepted frame ids of the reference window (the world frame it is expressed in)
+    # accepted frame ids of the reference window (the world frame it is expressed in): *_ned is NED, any other ENU (REP-103), converted on input
     reference_frame_ids: ['odom_ned', 'odom']
     # rotate a world-frame law's force (paper, pd) into the body frame before publishing (false: publish it as if it were body-frame, the paper taken literally)
     inertial_to_body: true
+    # odometry (and a reference) with roll or pitch beyond this (rad) is not followed: the 4-DOF laws take the vehicle as level; zero wrench (NAVIGATION) until it is within it again
+    max_roll_pitch: 0.5
+    # odometry whose heading is further than this (rad) from where its own yaw rates put it is a jump, and so is a reference heading that far from its rate or from the window before: not followed
+    max_heading_jump: 0.3
+    # odometry position drifting from its own velocity faster than this (m/s) reaches max_position_jump from its track and is a jump (the track follows the odometry with time constant max_position_jump / this)
+    max_velocity_mismatch: 1.0
+    # odometry that moved further than this (m) from the sample before, beyond what their velocities say, is a jump (each step of a solution that chatters or creeps): not followed
+    max_position_step: 0.25
+    # as max_position_step, for the heading (rad, beyond what the yaw rates say)
+    max_heading_step: 0.1
+    # a reference yaw acceleration beyond this (rad/s^2) is rejected
+    max_yaw_acceleration: 10.0
+    # a reference window whose points move further than their velocities say by more than this (m), or that is further than this from the window in use at the same time, is rejected
+    max_reference_step: 0.25
