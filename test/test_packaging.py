@@ -162,14 +162,15 @@ def test_package_xml_is_format_3_ament_python(package):
 
 # Every dependency key must resolve with rosdep on Jazzy. Checked by hand against
 # ros/rosdistro (2026-12-16): jazzy/distribution.yaml at c3fd5fbf7f7f (the ROS packages'
-# release repositories: rclpy, ament_index, rcl_interfaces, common_interfaces, launch,
-# launch_ros; rosidl_runtime_py is a core package, ros-jazzy-rosidl-runtime-py) and
-# rosdep/python.yaml (the python3-* and pip keys; python3-rosbags-pip and
-# mcap-ros2-support are pip keys). There is no key for plain mcap, nor for zstandard.
+# release repositories: rclpy, ament_index, rcl_interfaces (lifecycle_msgs among them),
+# common_interfaces, launch, launch_ros; rosidl_runtime_py is a core package,
+# ros-jazzy-rosidl-runtime-py) and rosdep/python.yaml (the python3-* and pip keys;
+# python3-rosbags-pip and mcap-ros2-support are pip keys). There is no key for plain
+# mcap, nor for zstandard.
 ROS_PACKAGES = {'rclpy', 'ament_index_python', 'rosidl_runtime_py', 'rcl_interfaces',
                 'builtin_interfaces',
                 'rosgraph_msgs', 'std_msgs', 'geometry_msgs', 'nav_msgs', 'trajectory_msgs',
-                'diagnostic_msgs', 'std_srvs', 'launch', 'launch_ros'}
+                'diagnostic_msgs', 'std_srvs', 'lifecycle_msgs', 'launch', 'launch_ros'}
 ROSDEP_KEYS = {'python3-numpy', 'python3-yaml', 'python3-pytest', 'python3-hypothesis',
                'python3-matplotlib', 'python3-rosbags-pip', 'mcap-ros2-support'}
 # third-party modules the packages import -> the key that installs them

@@ -21,7 +21,8 @@ from auv_adaptive_control.controller_config import GAIN_PRESETS
 from auv_adaptive_control.laws import law_names
 from auv_common.core.allocation import controller_wrench6, largest_feasible_multiple
 from auv_common.core.thrusters import DOFS, ThrusterLayout, layout
-from auv_common.core.validation import choice, finite_scalar, finite_vector
+from auv_common.core.validation import choice, finite_vector
+from auv_trajectory.placement import LIMIT_KEYS, MotionLimits
 
 FORMAT = 1
 AXES = ('x', 'y', 'z', 'yaw')
@@ -62,23 +63,6 @@ class VehicleModel:
 
 
 @dataclass(frozen=True)
-class TrajectoryLimits:
-    """What the trajectory node may ask of the vehicle when it places a path at the
-    vehicle and blends it in: speed (m/s), acceleration (m/s^2), yaw rate (rad/s) and
-    yaw acceleration (rad/s^2)."""
-
-    max_speed: float = 0.5
-    max_acceleration: float = 0.2
-    max_yaw_rate: float = 0.5
-    max_yaw_acceleration: float = 0.5
-
-    def __post_init__(self) -> None:
-        for key in ('max_speed', 'max_acceleration', 'max_yaw_rate', 'max_yaw_acceleration'):
-            finite_scalar(f'trajectory.{key}', getattr(self, key), low=0.0, low_open=True,
-                          high=100.0)
-
-
-@dataclass(frozen=True)
 class VehicleProfile:
     name: str
     model: VehicleModel
@@ -89,7 +73,7 @@ class VehicleProfile:
     gains: str = 'auto'
     adaptation: str = 'projection'
     projection_bounds: tuple[float, float] = (0.4, 2.5)
-    trajectory: TrajectoryLimits = field(default_factory=TrajectoryLimits)
+    trajectory: MotionLimits = field(default_factory=MotionLimits)
     # raw node parameters, applied after the profile's own (node -> name -> value)
     parameters: Mapping[str, Mapping[str, Any]] = field(default_factory=dict)
 
@@ -127,8 +111,7 @@ class VehicleProfile:
                 'nominal_damping_linear': list(m.linear_damping),
                 'nominal_damping_quadratic': list(m.quadratic_damping),
                 'saturation_preset': 'custom', 'saturation': list(self.saturation)},
-            'trajectory': {k: float(getattr(self.trajectory, k)) for k in (
-                'max_speed', 'max_acceleration', 'max_yaw_rate', 'max_yaw_acceleration')},
+            'trajectory': {k: float(getattr(self.trajectory, k)) for k in LIMIT_KEYS},
         }
         if self.thrusters is not None:
             nodes['allocator'] = {'layout': self.thrusters}
@@ -146,9 +129,7 @@ class VehicleProfile:
             'thrusters': self.thrusters or 'none', 'saturation': list(self.saturation),
             'law': self.law, 'gains': self.gains, 'adaptation': self.adaptation,
             'projection_bounds': list(self.projection_bounds),
-            'trajectory': {'max_speed': t.max_speed, 'max_acceleration': t.max_acceleration,
-                           'max_yaw_rate': t.max_yaw_rate,
-                           'max_yaw_acceleration': t.max_yaw_acceleration}}
+            'trajectory': {k: getattr(t, k) for k in LIMIT_KEYS}}
         if self.parameters:
             doc['parameters'] = {k: dict(v) for k, v in self.parameters.items()}
         return doc
@@ -235,7 +216,15 @@ def _profile(doc: Any) -> VehicleProfile:
         name=str(doc['name']), description=str(doc.get('description', '')),
         model=VehicleModel(**model), saturation=doc['saturation'],
         thrusters=None if thrusters == 'none' else thrusters,
-        trajectory=TrajectoryLimits(**trajectory), parameters=parameters, **kwargs)
+        trajectory=_limits(trajectory), parameters=parameters, **kwargs)
+
+
+def _limits(values: dict) -> MotionLimits:
+    unknown = sorted(set(values) - set(LIMIT_KEYS))
+    if unknown:
+        raise ValueError(f'trajectory: unknown key {unknown[0]!r} (keys: '
+                         f'{", ".join(LIMIT_KEYS)})')
+    return MotionLimits(**values)
 
 
 def load_profile(name_or_path: str | Path) -> VehicleProfile:

@@ -6,13 +6,17 @@ from typing import Any, Mapping
 
 from auv_common.core.parameters import NodeParameters, ParamSpec
 from auv_common.core.timebase import to_ns
-from auv_common.core.validation import finite_scalar
+from auv_common.core.validation import choice, finite_scalar
 
+from .placement import LIMIT_KEYS, MotionLimits
 from .scenarios import all_scenarios, scenario_names, scenario_parameters
 from .trajectories import Trajectory, build_trajectory
 
 MAX_PATH_DURATION = 1e5     # s
 MIN_PATH_SPACING = 1e-2     # s
+# immediate: the scenario's path as its numbers say, from the node's start (simulation);
+# on_request: hold the vehicle, start the path at it on ~/start (a vehicle)
+START_MODES = ('immediate', 'on_request')
 
 
 @dataclass(frozen=True)
@@ -26,6 +30,10 @@ class TrajectoryNodeConfig:
     switch_time: float = 10.0   # s: blend from the old trajectory to a new one set at run time
     path_duration: float = 0.0  # s of the planned path on reference/path; 0: none
     path_spacing: float = 1.0   # s between its poses
+    start_mode: str = 'immediate'
+    controller: str = 'controller'      # the node whose lifecycle on_request follows
+    odom_timeout: float = 1.0           # s: an older pose of the vehicle is unknown
+    limits: MotionLimits = MotionLimits()
 
     @property
     def path_times(self) -> list[float]:
@@ -51,7 +59,22 @@ def _build(v: Mapping[str, Any]) -> TrajectoryNodeConfig:
                                 path_duration=finite_scalar('path_duration', v['path_duration'],
                                                             low=0.0, high=MAX_PATH_DURATION),
                                 path_spacing=finite_scalar('path_spacing', v['path_spacing'],
-                                                           low=MIN_PATH_SPACING, high=1e3))
+                                                           low=MIN_PATH_SPACING, high=1e3),
+                                start_mode=choice('start_mode', v['start_mode'], START_MODES),
+                                controller=_node_name('controller', v['controller']),
+                                odom_timeout=finite_scalar('odom_timeout', v['odom_timeout'],
+                                                           low=0.0, low_open=True, high=60.0),
+                                limits=MotionLimits(**{k: v[k] for k in LIMIT_KEYS}))
+
+
+def _node_name(name: str, value: str) -> str:
+    """A node name, relative to the namespace or absolute (letters, digits, _ and /)."""
+    parts = str(value).removeprefix('/').split('/')
+    if not all(p and (p[0].isalpha() or p[0] == '_') and p.replace('_', '').isalnum()
+               for p in parts):
+        raise ValueError(f'{name} must be a node name such as controller or /auv/controller, '
+                         f'got {value!r}')
+    return str(value)
 
 
 def _scenario_description() -> str:
@@ -86,6 +109,26 @@ TRAJECTORY_PARAMETERS: NodeParameters[TrajectoryNodeConfig] = NodeParameters(
                   'a change); 0: no path', low=0.0, high=MAX_PATH_DURATION),
         ParamSpec('path_spacing', 1.0, 'seconds of trajectory time between the poses of '
                   'reference/path', low=MIN_PATH_SPACING, high=1e3),
+        ParamSpec('start_mode', 'immediate', 'immediate: the scenario\'s path as its numbers '
+                  'say, from the node\'s start (simulation); on_request (a vehicle): hold the '
+                  'vehicle\'s pose (following it until the controller is active), place the '
+                  'path at the vehicle\'s pose and heading on ~/start and start it from rest '
+                  'within the max_* limits, ~/hold brings it to rest', read_only=True,
+                  choices=START_MODES),
+        ParamSpec('controller', 'controller', 'on_request: the controller node whose lifecycle '
+                  'state (its transition_event topic and get_state service) the hold '
+                  'follows; relative to the namespace or absolute', read_only=True),
+        ParamSpec('odom_timeout', 1.0, 'on_request: the vehicle\'s pose is unknown (start '
+                  'refused) when its last odometry arrived longer ago than this, s',
+                  low=1e-3, high=60.0),
+        ParamSpec('max_speed', 0.5, 'on_request: largest speed of a started path, m/s (a '
+                  'faster path is refused at start)', low=1e-3, high=100.0),
+        ParamSpec('max_acceleration', 0.2, 'on_request: largest acceleration while a path '
+                  'starts from rest or comes to rest, m/s^2', low=1e-3, high=100.0),
+        ParamSpec('max_yaw_rate', 0.5, 'on_request: largest yaw rate of a started path, '
+                  'rad/s', low=1e-3, high=100.0),
+        ParamSpec('max_yaw_acceleration', 0.5, 'on_request: largest yaw acceleration while '
+                  'a path starts or comes to rest, rad/s^2', low=1e-3, high=100.0),
     ),
     build=_build,
 )

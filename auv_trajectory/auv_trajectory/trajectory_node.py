@@ -28,6 +28,16 @@ old reference's state at t_s and ending exactly on the new path. The yaw gap is 
 shortest way at t_s; afterwards the new path's yaw is reported minus that whole number of
 turns, so psi stays continuous. An invalid value is refused with its reason and the old
 trajectory goes on.
+
+On a vehicle (``start_mode`` on_request, as vehicle_launch.py sets it) nothing moves by
+itself: the node subscribes to ``odom`` (NED or REP-103 ENU, converted like the
+controller's) and to the controller's lifecycle (``<controller>/transition_event``, and
+``<controller>/get_state`` once a second in case an event was missed). The reference
+holds the vehicle's pose, following it while the controller is not active and frozen
+where the vehicle was when it became active. ``~/start`` (std_srvs/Trigger) places the
+scenario's path at the vehicle's pose and heading and starts it from rest within the
+``max_*`` limits; ``~/hold`` brings it to rest along itself (start_on_request.py). A
+change of the path parameters while tracking applies at the next start.
 """
 from __future__ import annotations
 
@@ -36,24 +46,35 @@ from dataclasses import dataclass
 from typing import Callable
 
 from geometry_msgs.msg import PoseStamped
-from nav_msgs.msg import Path
+from lifecycle_msgs.msg import State, TransitionEvent
+from lifecycle_msgs.srv import GetState
+from nav_msgs.msg import Odometry, Path
 from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
+from std_srvs.srv import Trigger
 from trajectory_msgs.msg import MultiDOFJointTrajectory
 
 from auv_common.core.frames import wrap_angle
+from auv_common.core.input_checks import odometry_problem
 from auv_common.core.reference import ReferenceSample
 from auv_common.core.timebase import seconds, stamp_to_ns
 from auv_common.ros import qos, topics
-from auv_common.ros.messages import fill_pose, reference_bytes
+from auv_common.ros.messages import fill_pose, odometry_fields, odometry_state, reference_bytes
 from auv_common.ros.node_main import run_node
 from auv_common.ros.ros_parameters import declare
 
 from .config import TRAJECTORY_PARAMETERS, TrajectoryNodeConfig
 from .profiles import smoothstep5
+from .start_on_request import StartOnRequest
 from .trajectories import Trajectory, sample
 
 Sampler = Callable[[float], ReferenceSample]
+# the controller's lifecycle events, as rcl_lifecycle publishes them (reliable, volatile)
+LIFECYCLE_EVENTS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
+                              reliability=ReliabilityPolicy.RELIABLE,
+                              durability=DurabilityPolicy.VOLATILE)
+CONTROLLER_POLL_S = 1.0
 
 
 def path_sampler(traj: Trajectory, psi_offset: float = 0.0) -> Sampler:
@@ -130,6 +151,11 @@ class TrajectoryNode(Node):
         self._trajectory = self.config.trajectory      # the one being switched to
         self._sampler: Sampler = path_sampler(self._trajectory)
         self.switches = 0
+        self._on_request: StartOnRequest | None = None
+        if self.config.start_mode == 'on_request':
+            self._watch_vehicle_and_controller()
+        self.create_service(Trigger, '~/start', self._on_start)
+        self.create_service(Trigger, '~/hold', self._on_hold)
         if self.get_parameter('use_sim_time').value:
             # volatile: a trajectory that joins late answers the present, not a replay
             self._clock_sub = self.create_subscription(
@@ -143,10 +169,110 @@ class TrajectoryNode(Node):
     def config(self) -> TrajectoryNodeConfig:
         return self._params.core
 
+    # --- on a vehicle: the start on request -------------------------------------------
+    def _watch_vehicle_and_controller(self) -> None:
+        cfg = self.config
+        self._on_request = StartOnRequest(cfg.limits, cfg.odom_timeout)
+        # best effort + volatile: matches any odometry publisher (a driver's sensor QoS)
+        self.create_subscription(Odometry, topics.ODOM, self._on_odom, qos.INPUT_NEWEST)
+        controller = cfg.controller.rstrip('/')
+        self.create_subscription(TransitionEvent, f'{controller}/transition_event',
+                                 self._on_transition, LIFECYCLE_EVENTS)
+        self._get_state = self.create_client(GetState, f'{controller}/get_state')
+        self._state_query = None
+        self.create_timer(CONTROLLER_POLL_S, self._poll_controller)
+
+    def _on_odom(self, msg: Odometry) -> None:
+        f = odometry_fields(msg)
+        problem = odometry_problem(f.position, f.orientation, f.linear, f.angular)
+        if problem:
+            self.get_logger().warning(f'odometry ignored: {problem}', throttle_duration_sec=1.0)
+            return
+        _, eta, _ = odometry_state(msg)
+        if self._on_request.on_pose(eta.tolist(), self._trajectory_time()):
+            self._publish_now()
+
+    def _on_transition(self, msg: TransitionEvent) -> None:
+        self._controller_is(msg.goal_state.id == State.PRIMARY_STATE_ACTIVE)
+
+    def _poll_controller(self) -> None:
+        if self._state_query is not None and not self._state_query.done():
+            return
+        if self._get_state.service_is_ready():
+            self._state_query = self._get_state.call_async(GetState.Request())
+            self._state_query.add_done_callback(self._on_state_answer)
+
+    def _on_state_answer(self, future) -> None:
+        answer = future.result()
+        if answer is not None:
+            self._controller_is(answer.current_state.id == State.PRIMARY_STATE_ACTIVE)
+
+    def _controller_is(self, active: bool) -> None:
+        change = self._on_request.on_controller(active, self._trajectory_time())
+        if change:
+            self.get_logger().info(change)
+            self._publish_now()
+
+    def _on_start(self, _request, response):
+        if self._on_request is None:
+            return self._immediate(response)
+        response.success, response.message = self._on_request.start(
+            self._trajectory, self._trajectory_time_now())
+        self._log_answer(response)
+        if response.success:
+            self.publish_path(self._trajectory_time_now())
+            self._publish_now()
+        return response
+
+    def _on_hold(self, _request, response):
+        if self._on_request is None:
+            return self._immediate(response)
+        response.success, response.message = self._on_request.hold(self._trajectory_time())
+        self._log_answer(response)
+        self._publish_now()
+        return response
+
+    def _immediate(self, response):
+        response.success = False
+        response.message = ('start_mode is immediate: the path runs as its numbers say from '
+                            'the node\'s start; start and hold need start_mode on_request '
+                            '(vehicle_launch.py sets it)')
+        return response
+
+    def _log_answer(self, response) -> None:
+        # (two call sites: rclpy keeps one severity per logging call site)
+        if response.success:
+            self.get_logger().info(response.message)
+        else:
+            self.get_logger().warning(response.message)
+
+    def _publish_now(self) -> None:
+        self.publish_window(self.get_clock().now().nanoseconds, force=True)
+
+    def _trajectory_time(self) -> float:
+        """Trajectory time now (s), not rounded."""
+        return seconds(max(0, self.get_clock().now().nanoseconds - self._t_start_ns))
+
+    def _reference(self) -> Sampler | None:
+        """What the node publishes: the scenario's path (immediate), or what the start on
+        request says (None: no pose of the vehicle yet)."""
+        if self._on_request is None:
+            return self._sampler
+        self._on_request.update(self._trajectory_time())
+        return self._on_request.sampler
+
     def _republish_period(self) -> float:
         return seconds(self.config.dt_ns * (self.config.horizon_steps // 2))
 
     def _on_config(self, config: TrajectoryNodeConfig) -> None:
+        if self._on_request is not None:
+            if config.trajectory != self._trajectory:
+                self._trajectory = config.trajectory
+                self.get_logger().info(f'{config.trajectory.scenario}: applies at the next '
+                                       'start')
+            self._on_request.limits = config.limits
+            self._on_request.pose_timeout = config.odom_timeout
+            return
         if config.trajectory != self._trajectory:
             t_s = self._trajectory_time_now()
             self._sampler = switch_to(self._sampler, config.trajectory, t_s,
@@ -167,19 +293,20 @@ class TrajectoryNode(Node):
 
     def sample_at(self, t: float) -> ReferenceSample:
         """The published reference at trajectory time ``t`` (s)."""
-        return self._sampler(t)
+        return self._reference()(t)
 
     def publish_path(self, t_from: float) -> None:
         """The planned path from trajectory time ``t_from`` on ``reference/path``."""
         cfg = self.config
-        if not cfg.path_times:
+        reference = self._reference()
+        if not cfg.path_times or reference is None:
             return
         path = Path()
         path.header.frame_id = cfg.frame_id
         for dt in cfg.path_times:
             t = t_from + dt
             pose = fill_pose(PoseStamped(), self._t_start_ns + round(t * 1e9),
-                             self._sampler(t).eta)
+                             reference(t).eta)
             pose.header.frame_id = cfg.frame_id
             path.poses.append(pose)
         path.header.stamp = path.poses[0].header.stamp
@@ -198,6 +325,9 @@ class TrajectoryNode(Node):
         current one ends within half a horizon, if time went back past its start (the
         clock's source restarted), or ``force``."""
         cfg = self.config
+        reference = self._reference()
+        if reference is None:
+            return
         half = cfg.dt_ns * (cfg.horizon_steps // 2)
         window_start = (None if self._window_end_ns is None
                         else self._window_end_ns - (cfg.horizon_steps - 1) * cfg.dt_ns)
@@ -206,8 +336,7 @@ class TrajectoryNode(Node):
             return
         rel0 = (now_ns - self._t_start_ns) // cfg.dt_ns * cfg.dt_ns
         t0 = self._t_start_ns + rel0
-        samples = [self._sampler(seconds(rel0 + i * cfg.dt_ns))
-                   for i in range(cfg.horizon_steps)]
+        samples = [reference(seconds(rel0 + i * cfg.dt_ns)) for i in range(cfg.horizon_steps)]
         # serialised by cdr.py: rclpy's message objects took 1.2 ms per 50-point window
         self._ref_pub.publish(reference_bytes(t0, cfg.dt_ns, samples, cfg.frame_id))
         self._pose_msg.header.frame_id = cfg.frame_id

@@ -56,3 +56,17 @@
     path_duration: 300.0
     # seconds of trajectory time between the poses of reference/path
     path_spacing: 1.0
+    # immediate: the scenario's path as its numbers say, from the node's start (simulation); on_request (a vehicle): hold the vehicle's pose (following it until the controller is active), place the path at the vehicle's pose and heading on ~/start and start it from rest within the max_* limits, ~/hold brings it to rest [read-only]
+    start_mode: 'immediate'
+    # on_request: the controller node whose lifecycle state (its transition_event topic and get_state service) the hold follows; relative to the namespace or absolute [read-only]
+    controller: 'controller'
+    # on_request: the vehicle's pose is unknown (start refused) when its last odometry arrived longer ago than this, s
+    odom_timeout: 1.0
+    # on_request: largest speed of a started path, m/s (a faster path is refused at start)
+    max_speed: 0.5
+    # on_request: largest acceleration while a path starts from rest or comes to rest, m/s^2
+    max_acceleration: 0.2
+    # on_request: largest yaw rate of a started path, rad/s
+    max_yaw_rate: 0.5
+    # on_request: largest yaw acceleration while a path starts or comes to rest, rad/s^2
+    max_yaw_acceleration: 0.5
