@@ -224,7 +224,10 @@ def _limits(values: dict) -> MotionLimits:
     if unknown:
         raise ValueError(f'trajectory: unknown key {unknown[0]!r} (keys: '
                          f'{", ".join(LIMIT_KEYS)})')
-    return MotionLimits(**values)
+    try:
+        return MotionLimits(**values)
+    except ValueError as exc:          # the key, as the profile's reader sees it
+        raise ValueError(f'trajectory.{exc}') from None
 
 
 def load_profile(name_or_path: str | Path) -> VehicleProfile:

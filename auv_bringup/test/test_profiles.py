@@ -84,6 +84,7 @@ def test_a_saturation_beyond_the_thrusters_is_refused_with_the_axis() -> None:
     (lambda d: d.update(law='bang-bang'), 'law'),
     (lambda d: d.update(projection_bounds=[0.8, 1.2]), '50 % off its nominal'),
     (lambda d: d['trajectory'].update(max_speed=0.0), 'trajectory.max_speed'),
+    (lambda d: d['trajectory'].update(top_speed=1.0), "trajectory: unknown key 'top_speed'"),
     (lambda d: d.update(parameters={'plant': {'dt': 0.1}}), "unknown node 'plant'"),
     (lambda d: d.update(thrusters='nine-thrusters'), 'thruster layout'),
 ])
