@@ -4,7 +4,9 @@ Publishes, stamped like the command: ``thrusters/setpoints`` (Float64MultiArray,
 thruster, the thruster names in the layout's one dimension label, comma-separated),
 ``thrusters/normalized`` (the same in [-1, 1], for drivers that take those) and
 ``cmd_wrench/achievable`` (WrenchStamped, in the command's frame: what the thrusters
-actually give, so the controller can tell which axes are saturated).
+actually give, so the controller can tell which axes are saturated), and with
+``thruster_topic_pattern`` each thruster's force alone (std_msgs/Float64, N, no stamp:
+one topic per thruster, as Gazebo's thruster plugin and BlueROV2 descriptions take it).
 
 Zero thrust, with a throttled warning, for a command that is absurd (non-finite, beyond
 ``max_wrench``, no frame_id), stamped more than ``command_timeout`` before the node's
@@ -17,7 +19,7 @@ import numpy as np
 import rclpy
 from geometry_msgs.msg import WrenchStamped
 from rclpy.node import Node
-from std_msgs.msg import Float64MultiArray
+from std_msgs.msg import Float64, Float64MultiArray
 
 from auv_common.core import frames
 from auv_common.core.timebase import ns_to_stamp, stamp_to_ns
@@ -47,6 +49,9 @@ class AllocatorNode(Node):
         self._normalized_pub = self.create_publisher(Float64MultiArray, NORMALIZED,
                                                      qos.COMMAND)
         self._achievable_pub = self.create_publisher(WrenchStamped, ACHIEVABLE, qos.COMMAND)
+        self._thruster_pubs = [self.create_publisher(Float64, topic, qos.COMMAND)
+                               for topic in self.config.thruster_topics]
+        self._thrust = Float64()
         self.create_subscription(WrenchStamped, topics.CMD_WRENCH, self._on_cmd,
                                  qos.subscription(qos.COMMAND, 'reliable'))
         self._wall = rclpy.clock.Clock(clock_type=rclpy.clock.ClockType.STEADY_TIME)
@@ -100,6 +105,9 @@ class AllocatorNode(Node):
         self._zeroed = not np.any(result.forces)
         self._setpoint_pub.publish(labelled(self._names, result.forces))
         self._normalized_pub.publish(labelled(self._names, result.normalized))
+        for pub, force in zip(self._thruster_pubs, result.forces):
+            self._thrust.data = float(force)
+            pub.publish(self._thrust)
         out = WrenchStamped()
         out.header.frame_id = self._frame_id
         ns_to_stamp(t_ns, out.header.stamp)

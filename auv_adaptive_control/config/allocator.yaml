@@ -8,3 +8,5 @@
     command_timeout: 0.5
     # a command with a force (N) or moment (N m) component beyond this in magnitude is refused as absurd: zero thrust instead
     max_wrench: 100000.0
+    # also publish each thruster's force (N) as std_msgs/Float64 on its own topic, as Gazebo's thruster plugin takes it: a pattern with {name}, {index} (0-based) or {number} (1-based), e.g. /model/bluerov2_heavy/joint/thruster{number}_joint/cmd_thrust; empty: none [read-only]
+    thruster_topic_pattern: ''
