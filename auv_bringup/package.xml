@@ -4,8 +4,9 @@
   <name>auv_bringup</name>
   <version>0.1.0</version>
   <description>Bring-up of the AUV adaptive tracking system: the launch files of the whole
-    system (simulation and vehicle), the vehicle profiles, the runner auv-sim (offline,
-    batch and DDS runs) and the auv-bag subcommands that need the controller.</description>
+    system (simulation and vehicle), the vehicle profiles, the runners auv-sim (offline,
+    batch and DDS runs) and auv-vehicle, the operator CLI auv-ctl and the auv-bag
+    subcommands that need the controller.</description>
   <maintainer email="maintainers@auv-adaptive-control.invalid">AUV adaptive control maintainers</maintainer>
   <license>Apache-2.0</license>
 
@@ -19,10 +20,13 @@
   <exec_depend>ament_index_python</exec_depend>
   <exec_depend>rclpy</exec_depend>
   <exec_depend>rosgraph_msgs</exec_depend>
+  <exec_depend>std_msgs</exec_depend>
+  <exec_depend>std_srvs</exec_depend>
+  <exec_depend>lifecycle_msgs</exec_depend>
+  <exec_depend>diagnostic_msgs</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
 
-  <test_depend>std_msgs</test_depend>
   <test_depend>geometry_msgs</test_depend>
   <test_depend>nav_msgs</test_depend>
   <test_depend>python3-pytest</test_depend>

@@ -23,10 +23,13 @@ setup(
     maintainer='AUV adaptive control maintainers',
     maintainer_email='maintainers@auv-adaptive-control.invalid',
     description=('Bring-up of the AUV adaptive tracking system: launch files for simulation '
-                 'and vehicles, and the runner auv-sim (offline, batch and DDS runs)'),
+                 'and vehicles, the vehicle profiles, the runners auv-sim (offline, batch '
+                 'and DDS runs) and auv-vehicle, and the operator CLI auv-ctl'),
     license='Apache-2.0',
     entry_points={
-        'console_scripts': ['auv-sim = auv_bringup.cli:main'],
+        'console_scripts': ['auv-sim = auv_bringup.cli:main',
+                            'auv-vehicle = auv_bringup.vehicle_runner:main',
+                            'auv-ctl = auv_bringup.ctl:main'],
         # auv-bag's subcommands and controller description that need the laws
         'auv_bag.commands': ['rerun-controller = auv_bringup.bag_commands:add_rerun_controller'],
         'auv_bag.controllers': [

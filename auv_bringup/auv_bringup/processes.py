@@ -31,6 +31,19 @@ NODE_MODULES = {
 }
 
 
+DISCOVERY_ENV = 'ROS_AUTOMATIC_DISCOVERY_RANGE'
+
+
+def local_environment(env: Mapping[str, str]) -> dict[str, str]:
+    """``env`` with the project's Fast DDS profile and discovery on this host
+    (LOCALHOST), each unless ``env`` sets it already: the environment of a process a user
+    starts (the vehicle's nodes, auv-ctl), who may ask for another discovery range (a
+    driver on another computer needs SUBNET)."""
+    out = with_profile(env)
+    out.setdefault(DISCOVERY_ENV, 'LOCALHOST')
+    return out
+
+
 def ros_environment(domain_id: int, discovery_range: str = 'LOCALHOST') -> dict[str, str]:
     """This process's environment for a node: domain, discovery range, the project's
     Fast DDS profile (unless one is set: dds_profile.py), the venv's ament index."""

@@ -1,21 +1,47 @@
-"""Launch the project on a vehicle: trajectory and controller on the wall clock, no
-simulated plant (sim_launch.py with plant:=false use_sim_time:=false, which this file
-sets whatever ``--show-args`` lists for them; every other argument of sim_launch.py
-applies). The controller starts inactive:
+"""Launch the project on a vehicle: trajectory and controller on the wall clock, the
+allocator when the vehicle has thrusters, the recorder with record:=true; no simulated
+plant. The vehicle's driver supplies the odometry and takes the wrench (or each
+thruster's force).
 
-    ros2 launch auv_bringup vehicle_launch.py record:=true bag_dir:=bags/dive1
-    ros2 lifecycle set /auv/controller configure && ros2 lifecycle set /auv/controller activate
+    ros2 launch auv_bringup vehicle_launch.py vehicle:=bluerov2-heavy \
+        odom_topic:=/mavros/local_position/odom cmd_wrench_topic:=/bluerov2/cmd_wrench \
+        params_file:=my_vehicle.yaml record:=true
+    auv-ctl activate     # the controller holds the pose the vehicle has now
+    auv-ctl start        # the scenario's path, placed at the vehicle, from rest
+
+``ros2 launch auv_bringup vehicle_launch.py --show-args`` explains each argument;
+``auv-vehicle`` takes the same ones without ROS's launch tools. The nodes, their
+parameters and remappings come from auv_bringup.vehicle_plan (docs/vehicle.md).
 """
 import os
 
-from ament_index_python.packages import get_package_share_directory
 from launch import LaunchDescription
-from launch.actions import IncludeLaunchDescription
-from launch.launch_description_sources import PythonLaunchDescriptionSource
+from launch.actions import DeclareLaunchArgument, OpaqueFunction, SetEnvironmentVariable
+from launch.substitutions import LaunchConfiguration
+from launch_ros.actions import Node
+
+from auv_bringup.processes import local_environment
+from auv_bringup.vehicle_plan import VEHICLE_ARGUMENTS, vehicle_plan
+
+
+def _nodes(context, *_args, **_kwargs):
+    plan = vehicle_plan({a.name: LaunchConfiguration(a.name).perform(context)
+                         for a in VEHICLE_ARGUMENTS})
+    after = [plan.params_file] if plan.params_file else []
+    return [Node(package=n.package, executable=n.executable, name=n.name,
+                 namespace=plan.namespace, output='screen',
+                 parameters=[n.parameters, *after], remappings=list(n.remappings))
+            for n in plan.nodes]
 
 
 def generate_launch_description() -> LaunchDescription:
-    sim = os.path.join(get_package_share_directory('auv_bringup'), 'launch', 'sim_launch.py')
-    return LaunchDescription([IncludeLaunchDescription(
-        PythonLaunchDescriptionSource(sim),
-        launch_arguments={'plant': 'false', 'use_sim_time': 'false'}.items())])
+    # the project's Fast DDS profile (auv_common/ros/dds_profile.py) and discovery on
+    # this host only, unless the environment says otherwise
+    added = {k: v for k, v in local_environment(os.environ).items() if k not in os.environ}
+    return LaunchDescription([
+        *(SetEnvironmentVariable(k, v) for k, v in added.items()),
+        *(DeclareLaunchArgument(a.name, description=a.description,
+                                **({} if a.default is None else {'default_value': a.default}))
+          for a in VEHICLE_ARGUMENTS),
+        OpaqueFunction(function=_nodes),
+    ])
