@@ -13,6 +13,7 @@ import pytest
 import yaml
 from ament_index_python.packages import get_package_prefix, get_package_share_directory
 
+from auv_bringup.vehicle_plan import vehicle_plan
 from auv_bringup.write_config import FILES as CONFIG_FILES
 from auv_common.core.parameters import to_yaml
 
@@ -141,7 +142,17 @@ def test_launch_file_is_installed_and_names_real_executables():
     text = _launch_text('auv_bringup', 'sim_launch.py')
     for package, executable in EXECUTABLES:
         assert f"package='{package}', executable='{executable}'" in text
-    assert 'sim_launch.py' in _launch_text('auv_bringup', 'vehicle_launch.py')
+    assert 'vehicle_plan(' in _launch_text('auv_bringup', 'vehicle_launch.py')
+
+
+def test_the_vehicle_plan_names_real_executables(tmp_path):
+    params = tmp_path / 'rate.yaml'
+    params.write_text('/**/controller:\n  ros__parameters:\n    expected_odom_rate: 10.0\n')
+    plan = vehicle_plan({'vehicle': 'bluerov2-heavy', 'record': 'true',
+                         'params_file': str(params)})
+    assert {(n.package, n.executable) for n in plan.nodes} <= set(EXECUTABLES)
+    for node in plan.nodes:
+        ros2_run_path(node.package, node.executable)
 
 
 def test_the_controller_launch_starts_no_plant_and_no_trajectory():

@@ -167,14 +167,13 @@ def _flag(name: str, value: str) -> bool:
 
 
 def _thrusters(value: str, profile: VehicleProfile) -> str | None:
-    """The allocator's layout, or None for no allocator."""
+    """The allocator's layout, or None for no allocator (the saturation is checked
+    against it with the final parameters: _check)."""
     if value == 'profile':
         return profile.thrusters
     if value == 'none':
         return None
-    problem = saturation_problem(profile.saturation, layout(value))   # ValueError: no layout
-    if problem:
-        raise ValueError(f'thrusters {value} with vehicle {profile.name}: {problem}')
+    layout(value)                       # ValueError when it is not a layout
     return value
 
 
@@ -199,7 +198,10 @@ SPECS: dict[str, NodeParameters] = {'controller': CONTROLLER_PARAMETERS,
 
 
 def _check(plan: VehiclePlan, user: Mapping[str, Any]) -> None:
-    """Each node's parameters, the params_file's last, as its node would build them."""
+    """Each node's parameters, the params_file's last, as its node would build them, and
+    the controller's saturation against the allocator's thrusters."""
+    where = f' (params_file {plan.params_file})' if plan.params_file else ''
+    built: dict[str, Any] = {}
     for node in plan.nodes:
         spec = SPECS.get(node.name)
         if spec is None:
@@ -208,7 +210,12 @@ def _check(plan: VehiclePlan, user: Mapping[str, Any]) -> None:
                   **file_parameters(user, f'{plan.namespace}/{node.name}')}
         own = {k: v for k, v in values.items() if k not in ROS_OWN_PARAMETERS}
         try:
-            spec.build(spec.values(own))
+            built[node.name] = spec.build(spec.values(own))
         except ValueError as exc:
-            where = f' (params_file {plan.params_file})' if plan.params_file else ''
             raise ValueError(f'{node.name}{where}: {exc}') from None
+    if 'allocator' in built:
+        thrusters = built['allocator'].allocator.layout
+        problem = saturation_problem(built['controller'].saturation, thrusters)
+        if problem:
+            raise ValueError(f'vehicle {plan.profile.name} with thrusters {thrusters.name}'
+                             f'{where}: {problem}')
