@@ -9,7 +9,8 @@ newest command (zero once that is older than ``command_timeout``), publishes
 MAVROS does with ``map``), and keeps every command it received with its arrival time. The
 command is the wrench on ``cmd_topic``, or, with ``thrust_topics``, one std_msgs/Float64
 force per thruster (N, as Gazebo's thruster plugin takes them) through the driver's own
-``thrust_matrix`` (rows X, Y, Z, N in FRD per newton of each thruster).
+``thrust_matrix`` (rows X, Y, Z, N in FRD per newton of each thruster). ``disturbance``
+is a constant body force on top (a current the controller has to hold against).
 A slow, late sensor: ``physics_hz`` (the model's step and the rate at which it reads
 the newest command; default ``rate_hz``) and ``delay_s`` (each message is stamped when
 its state is measured and sent that much later).
@@ -95,7 +96,8 @@ class VehicleEmulator:
                  odom_topic: str = 'odom', cmd_topic: str = 'cmd_wrench',
                  world_frame: str = 'odom', model: str = 'paper',
                  thrust_topics: Sequence[str] = (),
-                 thrust_matrix: Sequence[Sequence[float]] = ()) -> None:
+                 thrust_matrix: Sequence[Sequence[float]] = (),
+                 disturbance: Sequence[float] = (0.0, 0.0, 0.0, 0.0)) -> None:
         self.rate_hz = rate_hz
         self.delay_s = delay_s
         self.command_timeout = command_timeout
@@ -104,6 +106,7 @@ class VehicleEmulator:
                                              else (world_frame, 'base_link'))
         self.enu = frames != 'ned'
         self.mass, self.linear_damping, self.quadratic_damping = MODELS[model]
+        self.disturbance = tuple(map(float, disturbance))    # body X, Y, Z, N (FRD), always
         self.tamper = tamper        # set here too, so that even the first message is edited
         self.stamp_offset_s = 0.0
         self.paused = False
@@ -200,7 +203,7 @@ class VehicleEmulator:
         for _ in range(n):
             for i in range(4):
                 drag = (self.linear_damping[i] + self.quadratic_damping[i] * abs(nu[i])) * nu[i]
-                nu[i] += h * (tau[i] - drag) / self.mass[i]
+                nu[i] += h * (tau[i] + self.disturbance[i] - drag) / self.mass[i]
             c, s = math.cos(eta[3]), math.sin(eta[3])
             eta[0] += h * (c * nu[0] - s * nu[1])
             eta[1] += h * (s * nu[0] + c * nu[1])
@@ -244,9 +247,10 @@ class VehicleEmulator:
 
 
 def _pose(text: str) -> tuple[float, ...]:
+    """Four comma-separated numbers (x,y,z,yaw or X,Y,Z,N)."""
     values = tuple(float(v) for v in text.split(','))
     if len(values) != 4:
-        raise argparse.ArgumentTypeError(f'expected x,y,z,yaw, got {text!r}')
+        raise argparse.ArgumentTypeError(f'expected four numbers a,b,c,d, got {text!r}')
     return values
 
 
@@ -270,6 +274,8 @@ def main() -> None:
                     help='comma-separated Float64 force topics, one per thruster')
     ap.add_argument('--thrust-matrix', type=json.loads, default=(),
                     help='JSON rows X, Y, Z, N (FRD) of the force of each thruster')
+    ap.add_argument('--disturbance', type=_pose, default=(0.0, 0.0, 0.0, 0.0),
+                    help='X,Y,Z,N: a constant body force (N, N m, FRD), a current')
     args = ap.parse_args()
     initial = None
     if args.start is not None:
@@ -283,7 +289,8 @@ def main() -> None:
                               model=args.model, initial=initial,
                               physics_hz=args.physics_rate, delay_s=args.delay,
                               thrust_topics=[t for t in args.thrust_topics.split(',') if t],
-                              thrust_matrix=args.thrust_matrix)
+                              thrust_matrix=args.thrust_matrix,
+                              disturbance=args.disturbance)
     stop = threading.Event()
     for sig in (signal.SIGINT, signal.SIGTERM):     # after rclpy.init, which installs its own
         signal.signal(sig, lambda *_: stop.set())
