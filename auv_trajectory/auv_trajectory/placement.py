@@ -155,17 +155,25 @@ class Extremes:
 
 
 def path_extremes(path: Sampler, end_time: float | None = None,
-                  horizon: float = CHECK_HORIZON_S, step: float = CHECK_STEP_S) -> Extremes:
+                  horizon: float = CHECK_HORIZON_S, step: float = CHECK_STEP_S,
+                  values: Callable | None = None) -> Extremes:
     """The extremes of ``path`` sampled every ``step`` s up to its ``end_time`` (or
-    ``horizon`` s for a path without an end)."""
+    ``horizon`` s for a path without an end). ``values``: the path's float form over
+    numpy arrays (a FloatPath's ``values``), which samples every time at once."""
     span = horizon if end_time is None else min(end_time, horizon)
-    n = max(1, int(math.ceil(span / step)))
-    peaks = np.zeros(4)
-    for i in range(n + 1):
-        p = path(i * step)
-        peaks = np.maximum(peaks, (np.linalg.norm(p.eta_dot[:3]), np.linalg.norm(p.eta_ddot[:3]),
-                                   abs(p.eta_dot[3]), abs(p.eta_ddot[3])))
-    return Extremes(*(float(v) for v in peaks))
+    times = np.arange(int(math.ceil(span / step)) + 1) * step
+    if values is not None:
+        _, rate, accel = (np.stack(np.broadcast_arrays(*(np.asarray(v, dtype=float)
+                                                         for v in row)), axis=1)
+                          for row in values(times, np))
+    else:
+        rows = [path(t) for t in times]
+        rate = np.array([r.eta_dot for r in rows])
+        accel = np.array([r.eta_ddot for r in rows])
+    return Extremes(speed=float(np.linalg.norm(rate[:, :3], axis=1).max()),
+                    acceleration=float(np.linalg.norm(accel[:, :3], axis=1).max()),
+                    yaw_rate=float(np.abs(rate[:, 3]).max()),
+                    yaw_acceleration=float(np.abs(accel[:, 3]).max()))
 
 
 def ramp_time(extremes: Extremes, limits: MotionLimits) -> float:

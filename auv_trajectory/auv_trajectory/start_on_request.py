@@ -34,6 +34,7 @@ from .placement import (
     started,
     stopped,
 )
+from .scenarios import FloatPath
 from .trajectories import Trajectory
 
 MODES = ('waiting', 'following', 'holding', 'tracking', 'stopping')
@@ -106,10 +107,8 @@ class StartOnRequest:
         if refusal:
             return False, refusal
         path = trajectory.path.sample
-        if self._checked is None or self._checked[0] is not trajectory:
-            self._checked = (trajectory, path_extremes(path, trajectory.end_time))
         try:
-            ramp = ramp_time(self._checked[1], self.limits)
+            ramp = ramp_time(self.prepare(trajectory), self.limits)
         except ValueError as exc:
             return False, f'start refused: {trajectory.scenario}: {exc}'
         self.sampler = started(path, self._pose, t, ramp,    # type: ignore[arg-type]
@@ -117,6 +116,16 @@ class StartOnRequest:
         self.mode, self.scenario = 'tracking', trajectory.scenario
         return True, (f'tracking {trajectory.scenario} from {describe_pose(self._pose)}, '
                       f'up to speed in {ramp:.1f} s')
+
+    def prepare(self, trajectory: Trajectory) -> Extremes:
+        """The extremes of ``trajectory``'s path, found once (the node asks when the path
+        is set, so that a start answers at once)."""
+        if self._checked is None or self._checked[0] is not trajectory:
+            path = trajectory.path
+            values = path.values if isinstance(path, FloatPath) else None
+            self._checked = (trajectory, path_extremes(path.sample, trajectory.end_time,
+                                                       values=values))
+        return self._checked[1]
 
     def _start_refusal(self, t: float) -> str | None:
         if not self.controller_active:

@@ -42,6 +42,7 @@ change of the path parameters while tracking applies at the next start.
 from __future__ import annotations
 
 import math
+import threading
 from dataclasses import dataclass
 from typing import Callable
 
@@ -173,6 +174,7 @@ class TrajectoryNode(Node):
     def _watch_vehicle_and_controller(self) -> None:
         cfg = self.config
         self._on_request = StartOnRequest(cfg.limits, cfg.odom_timeout)
+        self._on_request.prepare(self._trajectory)
         # best effort + volatile: matches any odometry publisher (a driver's sensor QoS)
         self.create_subscription(Odometry, topics.ODOM, self._on_odom, qos.INPUT_NEWEST)
         controller = cfg.controller.rstrip('/')
@@ -268,6 +270,10 @@ class TrajectoryNode(Node):
         if self._on_request is not None:
             if config.trajectory != self._trajectory:
                 self._trajectory = config.trajectory
+                # off the executor: a path without a float form takes a moment to check,
+                # and the windows must go on meanwhile (a start before it is done waits)
+                threading.Thread(target=self._on_request.prepare, args=(config.trajectory,),
+                                 daemon=True).start()
                 self.get_logger().info(f'{config.trajectory.scenario}: applies at the next '
                                        'start')
             self._on_request.limits = config.limits

@@ -166,3 +166,12 @@ def test_a_hold_is_at_rest_on_its_pose_and_refuses_a_non_finite_one() -> None:
     assert not r.eta_dot.any() and not r.eta_ddot.any()
     with pytest.raises(ValueError, match='hold pose'):
         Hold((0.0, math.nan, 0.0, 0.0))
+
+
+@pytest.mark.parametrize('scenario', ['paper-circle', 'paper-spiral', 'helix'])
+def test_the_extremes_of_a_float_path_at_once_are_those_sample_by_sample(scenario) -> None:
+    path = make_trajectory(scenario).path
+    one_by_one = path_extremes(path.sample, horizon=60.0)
+    at_once = path_extremes(path.sample, horizon=60.0, values=path.values)
+    np.testing.assert_allclose(list(vars(at_once).values()), list(vars(one_by_one).values()),
+                               rtol=1e-12, atol=1e-15)
