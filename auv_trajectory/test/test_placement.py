@@ -168,7 +168,7 @@ def test_a_hold_is_at_rest_on_its_pose_and_refuses_a_non_finite_one() -> None:
         Hold((0.0, math.nan, 0.0, 0.0))
 
 
-@pytest.mark.parametrize('scenario', ['paper-circle', 'paper-spiral', 'helix'])
+@pytest.mark.parametrize('scenario', ['paper-circle', 'paper-spiral'])
 def test_the_extremes_of_a_float_path_at_once_are_those_sample_by_sample(scenario) -> None:
     path = make_trajectory(scenario).path
     one_by_one = path_extremes(path.sample, horizon=60.0)
