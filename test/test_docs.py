@@ -224,7 +224,7 @@ def test_links_outside_the_repository_are_caught() -> None:
         assert link_problem(page, target), target
     for target in ('docs/index.md', 'LICENSE', '#two-commands', 'docs/safety.md',
                    '#use-with-ros-2', 'docs/architecture.md#dds-discovery',
-                   '#swapping-the-simulated-plant-for-a-vehicle'):
+                   '#on-a-vehicle'):
         assert link_problem(page, target) is None, target
     assert heading_anchors('# A b\n## `auv-sim` flags, and more\n# A b\n') == {
         'a-b', 'auv-sim-flags-and-more', 'a-b-1'}

@@ -1,7 +1,8 @@
-"""Launch the controller for a vehicle: the controller (inactive until activated), and
-optionally the thruster allocator and the recorder. The vehicle's driver supplies odometry
-and takes the wrench (or the thruster setpoints); the reference comes from
-auv_trajectory's trajectory_node or any other publisher of the reference topic.
+"""Launch the controller alone: the controller (inactive until activated), and optionally
+the thruster allocator and the recorder. The vehicle's driver supplies odometry and takes
+the wrench (or the thruster setpoints); the reference comes from any publisher of the
+reference topic. With the project's trajectory and a vehicle profile, use
+vehicle_launch.py instead (docs/vehicle.md).
 
     ros2 launch auv_bringup controller_launch.py
     ros2 launch auv_bringup controller_launch.py thrusters:=bluerov2-heavy \

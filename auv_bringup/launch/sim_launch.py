@@ -11,9 +11,9 @@
 
 Parameters come from each package's config/*.yaml; the plant is the simulation's time
 source (/clock), the other nodes run on sim time, and the controller activates itself
-(autostart). To drive a real vehicle, leave out the plant (plant:=false), set
-use_sim_time:=false and remap odom / cmd_wrench to the vehicle driver's topics; the
-controller then starts inactive (zero wrench) until activated with ros2 lifecycle.
+(autostart). The trajectory runs the scenario's path where its numbers put it, from the
+start: for a real vehicle use vehicle_launch.py (a vehicle profile, the driver's topics,
+the path placed at the vehicle on request; docs/vehicle.md).
 
 Vehicles and sensors (all off by default): ``plant_model`` (paper, body, body6) and
 ``vehicle`` (of body6), odometry at ``odom_rate`` Hz (0: every plant step) ``odom_delay``

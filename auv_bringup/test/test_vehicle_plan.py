@@ -43,6 +43,12 @@ def test_the_arguments_are_the_public_ones_each_explained() -> None:
         assert f"'{name}':" in shown
 
 
+def test_the_vehicle_page_lists_every_argument() -> None:
+    page = (REPO / 'docs' / 'vehicle.md').read_text()
+    for name in ARGUMENT_NAMES:
+        assert f'| `{name}` |' in page, name
+
+
 def test_a_profile_with_thrusters_runs_the_allocator_and_every_node_gets_the_profile(
         rate_file) -> None:
     p = plan(rate_file, vehicle='bluerov2-heavy', **MAVROS)
