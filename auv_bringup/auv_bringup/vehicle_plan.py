@@ -129,6 +129,8 @@ def vehicle_plan(values: Mapping[str, str], now: datetime.datetime | None = None
         'use_sim_time': False, 'start_mode': 'on_request', **profile_values['trajectory']},
         remap_odom))
     controller = {'use_sim_time': False, 'autostart': False, **profile_values['controller']}
+    # with a recorder, no command before it has matched them (a controller that has the
+    # parameter): the bag then holds every command
     if record and _declares(CONTROLLER_PARAMETERS, 'require_recorder'):
         controller['require_recorder'] = True
     nodes.append(NodePlan('controller', 'auv_adaptive_control', 'controller_node', controller,
@@ -138,8 +140,9 @@ def vehicle_plan(values: Mapping[str, str], now: datetime.datetime | None = None
             'use_sim_time': False, **profile_values.get('allocator', {}), 'layout': thrusters,
             'thruster_topic_pattern': args['thruster_topic_pattern']}, remap_cmd))
     elif args['thruster_topic_pattern']:
-        raise ValueError('thruster_topic_pattern needs thrusters: the profile has none; '
-                         'give thrusters:=<layout>')
+        raise ValueError(f'thruster_topic_pattern needs thrusters, and vehicle {profile.name} '
+                         f'with thrusters:={args["thrusters"]} has none: give '
+                         'thrusters:=<layout>')
     plan = VehiclePlan(namespace, profile, tuple(nodes), params_file, bag_dir)
     _check(plan, user)
     return plan

@@ -62,14 +62,14 @@ class StartOnRequest:
 
     # --- inputs --------------------------------------------------------------------------
     def on_pose(self, eta, t: float) -> bool:
-        """The vehicle's pose at trajectory time ``t``; True if the reference changed."""
+        """The vehicle's pose at trajectory time ``t``; True for the first one (there is a
+        reference from now on: send it at once)."""
         self._pose, self._pose_t = tuple(float(v) for v in eta), t
         if self.mode == 'waiting':
             self._hold_here('holding' if self.controller_active else 'following')
             return True
         if self.mode == 'following':
             self.sampler = Hold(self._pose)
-            return True
         return False
 
     def on_controller(self, active: bool, t: float) -> str | None:

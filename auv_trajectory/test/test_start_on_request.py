@@ -36,7 +36,7 @@ def test_the_hold_follows_the_vehicle_until_activation_then_stays(s) -> None:
     assert s.on_pose(POSE, 0.0)
     assert s.mode == 'following'
     np.testing.assert_array_equal(here(s, 0.0), POSE)
-    assert s.on_pose(MOVED, 0.1)
+    assert not s.on_pose(MOVED, 0.1)           # the next window has it
     np.testing.assert_array_equal(here(s, 0.1), MOVED)
     assert 'holding at (3.50, -2.20, 1.40) m' in s.on_controller(True, 0.2)
     assert s.mode == 'holding'
