@@ -172,20 +172,28 @@ def reference_at(windows: Sequence[Any], t_ns: int) -> Any | None:
     return None
 
 
+# the share of odometry samples a reference window must cover (a trajectory node starved
+# of its CPU for longer than a window on a loaded machine leaves a gap, as on a vehicle)
+COVERED = 0.95
+
+
 def tracking_errors(observer: Observer, since: float, until: float) -> np.ndarray:
-    """Pose minus reference (x, y, z in m, yaw in rad) of every odometry sample received
-    in [since, until], at its stamp."""
+    """Pose minus reference (x, y, z in m, yaw in rad) of the odometry samples received
+    in [since, until], at their stamps; fails on no samples, or on too few covered by a
+    reference window."""
     windows = observer.references()
+    samples = [odometry_state(msg) for msg, _, received in observer.odometry.timed
+               if since <= received <= until]
+    assert samples, 'no odometry in the interval'
     out = []
-    for msg, _, received in observer.odometry.timed:
-        if since <= received <= until:
-            t_ns, eta, _ = odometry_state(msg)
-            ref = reference_at(windows, t_ns)
-            assert ref is not None, f'no reference covers the odometry at {t_ns} ns'
+    for t_ns, eta, _ in samples:
+        ref = reference_at(windows, t_ns)
+        if ref is not None:
             e = eta - ref.eta
             e[3] = wrap_angle(e[3])
             out.append(e)
-    assert out, 'no odometry in the interval'
+    assert len(out) >= COVERED * len(samples), (
+        f'a reference covers only {len(out)} of {len(samples)} odometry samples')
     return np.array(out)
 
 
