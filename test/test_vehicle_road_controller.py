@@ -2,7 +2,8 @@
 follow the measured odometry rate (gain_preset auto with no rate given, so a 5 Hz driver
 converges with the profile's defaults) and volatile commands (no subscriber, whatever QoS
 it asks for, is handed a command older than a second). Same driver and road as
-test_vehicle_road.py: a MAVROS-like process, ``auv-vehicle``, ``auv-ctl``."""
+test_vehicle_road.py (a MAVROS-like process, ``auv-vehicle``, ``auv-ctl``), with no
+parameters file: only the launch arguments, as a user starts it."""
 from __future__ import annotations
 
 import time
@@ -18,19 +19,12 @@ from auv_bringup.vehicle_plan import vehicle_plan
 from auv_common.ros.messages import wrench_fields
 from auv_common.testing import Capture
 
-# the driver's world frame is MAVROS's map: the one value a MAVROS user sets
-FRAMES_ONLY = """/**/controller:
-  ros__parameters:
-    odom_frame_ids: ['map']
-"""
 STALE_S = 1.0
 
 
-def test_a_vehicle_profile_needs_no_odometry_rate(tmp_path: Path) -> None:
-    params = tmp_path / 'frames.yaml'
-    params.write_text(FRAMES_ONLY)
+def test_a_vehicle_profile_needs_no_odometry_rate() -> None:
     for vehicle in ('bluerov2-heavy', 'paper'):
-        vehicle_plan({'vehicle': vehicle, 'params_file': str(params)})
+        vehicle_plan({'vehicle': vehicle})
 
 
 @pytest.mark.dds
@@ -39,7 +33,7 @@ def test_a_5_hz_driver_converges_with_the_profiles_defaults(tmp_path: Path,
                                                             domain_id: int) -> None:
     road = start_road(domain_id, tmp_path, {
         'vehicle': 'paper', 'odom_topic': ODOM, 'cmd_wrench_topic': CMD},
-        params=FRAMES_ONLY, driver={'rate': 5.0, 'model': 'paper'})
+        driver={'rate': 5.0, 'model': 'paper'})
     try:
         road.ready()
         assert road.ctl('activate').code == 0
@@ -59,7 +53,7 @@ def test_no_stale_command_reaches_a_transient_local_subscriber(tmp_path: Path,
                                                                domain_id: int) -> None:
     road = start_road(domain_id, tmp_path, {
         'vehicle': 'bluerov2-heavy', 'odom_topic': ODOM, 'cmd_wrench_topic': CMD,
-        'thrusters': 'none'}, params=FRAMES_ONLY + '    expected_odom_rate: 10.0\n')
+        'thrusters': 'none'})
     try:
         road.ready()
         assert road.ctl('activate').code == 0

@@ -64,6 +64,9 @@ ARGUMENT_NAMES = tuple(a.name for a in VEHICLE_ARGUMENTS)
 TRUE, FALSE = ('true', '1', 'yes'), ('false', '0', 'no')
 # rclpy's own parameters, which a parameters file may set for any node
 ROS_OWN_PARAMETERS = ('use_sim_time',)
+# the odometry world frames the controller accepts on a vehicle: NED, and REP-105's two
+# (ENU): drivers name theirs odom, or map as MAVROS does
+VEHICLE_WORLD_FRAMES = ('odom_ned', 'odom', 'map')
 
 
 @dataclass(frozen=True)
@@ -128,7 +131,8 @@ def vehicle_plan(values: Mapping[str, str], now: datetime.datetime | None = None
     nodes.append(NodePlan('trajectory', 'auv_trajectory', 'trajectory_node', {
         'use_sim_time': False, 'start_mode': 'on_request', **profile_values['trajectory']},
         remap_odom))
-    controller = {'use_sim_time': False, 'autostart': False, **profile_values['controller']}
+    controller = {'use_sim_time': False, 'autostart': False,
+                  'odom_frame_ids': list(VEHICLE_WORLD_FRAMES), **profile_values['controller']}
     # with a recorder, no command before it has matched them (a controller that has the
     # parameter): the bag then holds every command
     if record and _declares(CONTROLLER_PARAMETERS, 'require_recorder'):

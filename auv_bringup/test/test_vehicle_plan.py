@@ -59,6 +59,7 @@ def test_a_profile_with_thrusters_runs_the_allocator_and_every_node_gets_the_pro
         assert profile[node.name].items() <= node.parameters.items()
     assert p.node('trajectory').parameters['start_mode'] == 'on_request'
     assert p.node('controller').parameters['autostart'] is False
+    assert p.node('controller').parameters['odom_frame_ids'] == ['odom_ned', 'odom', 'map']
     assert p.node('allocator').parameters['layout'] == 'bluerov2-heavy'
     assert dict(p.node('controller').remappings) == {
         'odom': '/mavros/local_position/odom', 'cmd_wrench': '/bluerov2/cmd_wrench'}
