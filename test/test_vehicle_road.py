@@ -111,7 +111,7 @@ def test_hold_then_a_relative_start_then_hold_and_the_bag(tmp_path: Path, domain
         assert np.all(np.abs(forces) <= np.array(PROFILE.saturation) + 1e-9)
     finally:
         road.close()
-    assert road.procs['vehicle'].popen.returncode == 0, road.procs['vehicle'].log_tail()
+    assert road.procs['vehicle'].poll() == 0, road.procs['vehicle'].log_tail()
     with BagReader(bag) as reader:
         counts = {t: 0 for t in (ODOM, CMD)}
         for m in reader.messages():
@@ -188,7 +188,7 @@ def test_every_auv_ctl_command_and_ctrl_c_ends_every_node(tmp_path: Path, domain
         assert set(pids) == {'trajectory', 'controller'}
     finally:
         road.close()
-    assert road.procs['vehicle'].popen.returncode == 0, road.procs['vehicle'].log_tail()
+    assert road.procs['vehicle'].poll() == 0, road.procs['vehicle'].log_tail()
     for name, pid in pids.items():
         with pytest.raises(ProcessLookupError):
             os.kill(pid, 0)

@@ -12,7 +12,6 @@ import json
 import math
 import os
 import re
-import signal
 import subprocess
 import sys
 from dataclasses import dataclass, field
@@ -28,6 +27,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from std_msgs.msg import Float64
 from trajectory_msgs.msg import MultiDOFJointTrajectory
 
+from auv_bringup.processes import NodeProcess, start_process
 from auv_common.core.frames import wrap_angle
 from auv_common.core.thrusters import layout
 from auv_common.ros.messages import odometry_state, reference_window, wrench_fields
@@ -55,39 +55,6 @@ def user_environment(domain: int) -> dict[str, str]:
     env.update(ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST',
                PYTHONUNBUFFERED='1', PATH=os.pathsep.join([str(BIN), env.get('PATH', '')]))
     return env
-
-
-class Process:
-    """A process the test starts (the driver, auv-vehicle), output to a log file."""
-
-    def __init__(self, name: str, cmd: Sequence[str], env: dict[str, str], logs: Path) -> None:
-        logs.mkdir(parents=True, exist_ok=True)
-        self.name = name
-        self.log_path = logs / f'{name}.log'
-        self._log = self.log_path.open('wb')
-        self.popen = subprocess.Popen(list(cmd), env=env, stdout=self._log,
-                                      stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL)
-        self.pid = self.popen.pid
-
-    def poll(self) -> int | None:
-        return self.popen.poll()
-
-    def log(self) -> str:
-        return self.log_path.read_text(errors='replace')
-
-    def log_tail(self, lines: int = 40) -> str:
-        return '\n'.join(self.log().splitlines()[-lines:])
-
-    def stop(self, grace: float = 30.0) -> int:
-        if self.popen.poll() is None:
-            os.kill(self.pid, signal.SIGINT)
-            try:
-                self.popen.wait(timeout=grace)
-            except subprocess.TimeoutExpired:
-                os.kill(self.pid, signal.SIGKILL)
-                self.popen.wait(timeout=10)
-        self._log.close()
-        return self.popen.returncode
 
 
 def driver_command(domain: int, *, rate: float = 10.0, model: str = 'bluerov2',
@@ -211,7 +178,7 @@ class Road:
     tmp: Path
     env: dict[str, str]
     observer: Observer
-    procs: dict[str, Process] = field(default_factory=dict)
+    procs: dict[str, NodeProcess] = field(default_factory=dict)
 
     def ctl(self, *args: str) -> CtlResult:
         return auv_ctl(self.env, *args)
@@ -221,8 +188,8 @@ class Road:
 
     def node_pids(self) -> dict[str, int]:
         """The node processes auv-vehicle says it started."""
-        line = next(x for x in self.procs['vehicle'].log().splitlines()
-                    if x.startswith('auv-vehicle: started'))
+        log = self.procs['vehicle'].log_path.read_text(errors='replace')
+        line = next(x for x in log.splitlines() if x.startswith('auv-vehicle: started'))
         return {name: int(pid) for name, pid in re.findall(r'(\w+) \((\d+)\)', line)}
 
     def ready(self) -> None:
@@ -236,7 +203,7 @@ class Road:
         try:
             for name in ('vehicle', 'driver'):
                 if name in self.procs:
-                    self.procs[name].stop()
+                    self.procs[name].stop(grace=30.0)
         finally:
             self.observer.close()
 
@@ -249,15 +216,15 @@ def start_road(domain: int, tmp: Path, arguments: dict[str, str], *,
     env = user_environment(domain)
     road = Road(domain, tmp, env, Observer(domain, thruster_topics))
     try:
-        road.procs['driver'] = Process('driver', driver_command(domain, **(driver or {})),
-                                       env, tmp / 'logs')
+        road.procs['driver'] = start_process('driver', driver_command(domain, **(driver or {})),
+                                             env, tmp / 'logs')
         args = dict(arguments)
         if params:
             (tmp / 'params.yaml').write_text(params)
             args['params_file'] = str(tmp / 'params.yaml')
-        road.procs['vehicle'] = Process('vehicle', [str(BIN / 'auv-vehicle'),
-                                                    *(f'{k}:={v}' for k, v in args.items())],
-                                        env, tmp / 'logs')
+        road.procs['vehicle'] = start_process(
+            'vehicle', [str(BIN / 'auv-vehicle'), *(f'{k}:={v}' for k, v in args.items())],
+            env, tmp / 'logs')
     except BaseException:
         road.close()
         raise

@@ -134,6 +134,17 @@ def node_command(module: str, ros_args: list[str]) -> list[str]:
     return [sys.executable, '-c', _PARENT_DEATH_LAUNCHER, str(os.getpid()), *cmd]
 
 
+def start_process(name: str, cmd: list[str], env: Mapping[str, str],
+                  log_dir: Path) -> NodeProcess:
+    """Start ``cmd`` with its output (stdout and stderr) in ``log_dir/<name>.log``."""
+    log_dir.mkdir(parents=True, exist_ok=True)
+    log_path = log_dir / f'{name}.log'
+    log = open(log_path, 'w')
+    popen = subprocess.Popen(cmd, env=dict(env), stdout=log, stderr=subprocess.STDOUT,
+                             stdin=subprocess.DEVNULL)
+    return NodeProcess(name=name, popen=popen, log_path=log_path, _log=log)
+
+
 def start_node(name: str, params_file: Path, env: Mapping[str, str], log_dir: Path,
                namespace: str = 'auv', extra_ros_args: tuple[str, ...] = (),
                cpus: frozenset[int] | None = None,
@@ -145,15 +156,11 @@ def start_node(name: str, params_file: Path, env: Mapping[str, str], log_dir: Pa
     caller has threads, as the benchmarks' samplers do). PermissionError (the process
     stopped) if the real-time priority is not permitted; a batch policy the platform
     refuses leaves normal scheduling (it only saves time)."""
-    log_dir.mkdir(parents=True, exist_ok=True)
-    log_path = log_dir / f'{name}.log'
-    log = open(log_path, 'w')
     cmd = node_command(NODE_MODULES[name], ['-r', f'__ns:=/{namespace.strip("/")}',
                                             '--params-file', str(params_file),
                                             *extra_ros_args])
-    popen = subprocess.Popen(cmd, env=dict(env), stdout=log, stderr=subprocess.STDOUT,
-                             stdin=subprocess.DEVNULL)
-    process = NodeProcess(name=name, popen=popen, log_path=log_path, _log=log)
+    process = start_process(name, cmd, env, log_dir)
+    popen = process.popen
     if cpus is not None:
         _each_thread(popen.pid, lambda tid: os.sched_setaffinity(tid, cpus))
     if rt_priority is not None:
