@@ -29,7 +29,7 @@ As a process (ends on SIGINT or SIGTERM)::
     python test/vehicle_emulator.py --domain-id 12 --namespace / --frames enu \
         --world-frame map --odom-topic /mavros/local_position/odom \
         --cmd-topic /bluerov2/cmd_wrench --rate 5 --physics-rate 100 --model bluerov2 \
-        --start 3,-2,-1.5,0.7 --reliability best_effort --depth 5
+        --start=3,-2,-1.5,0.7 --reliability best_effort --depth 5
 """
 from __future__ import annotations
 
