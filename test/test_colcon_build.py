@@ -20,7 +20,7 @@ EXECUTABLES = {'auv_common': (),
                'auv_sim_plant': ('plant_node',),
                'auv_trajectory': ('trajectory_node',),
                'auv_bag': ('recorder_node', 'auv-bag'),
-               'auv_bringup': ('auv-sim',)}
+               'auv_bringup': ('auv-sim', 'auv-vehicle', 'auv-ctl')}
 LAUNCH_FILES = {'auv_bringup': ('sim_launch.py', 'vehicle_launch.py', 'controller_launch.py')}
 # packages without a config/ of their own (their nodes' parameters come from the launch)
 NO_CONFIG = ('auv_bag', 'auv_bringup')
