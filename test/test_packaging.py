@@ -13,6 +13,7 @@ import pytest
 import yaml
 from ament_index_python.packages import get_package_prefix, get_package_share_directory
 
+from auv_bringup.vehicle_plan import vehicle_plan
 from auv_bringup.write_config import FILES as CONFIG_FILES
 from auv_common.core.parameters import to_yaml
 
@@ -141,7 +142,17 @@ def test_launch_file_is_installed_and_names_real_executables():
     text = _launch_text('auv_bringup', 'sim_launch.py')
     for package, executable in EXECUTABLES:
         assert f"package='{package}', executable='{executable}'" in text
-    assert 'sim_launch.py' in _launch_text('auv_bringup', 'vehicle_launch.py')
+    assert 'vehicle_plan(' in _launch_text('auv_bringup', 'vehicle_launch.py')
+
+
+def test_the_vehicle_plan_names_real_executables(tmp_path):
+    params = tmp_path / 'rate.yaml'
+    params.write_text('/**/controller:\n  ros__parameters:\n    expected_odom_rate: 10.0\n')
+    plan = vehicle_plan({'vehicle': 'bluerov2-heavy', 'record': 'true',
+                         'params_file': str(params)})
+    assert {(n.package, n.executable) for n in plan.nodes} <= set(EXECUTABLES)
+    for node in plan.nodes:
+        ros2_run_path(node.package, node.executable)
 
 
 def test_the_controller_launch_starts_no_plant_and_no_trajectory():
@@ -162,10 +173,11 @@ def test_package_xml_is_format_3_ament_python(package):
 
 # Every dependency key must resolve with rosdep on Jazzy. Checked by hand against
 # ros/rosdistro (2026-12-16): jazzy/distribution.yaml at c3fd5fbf7f7f (the ROS packages'
-# release repositories: rclpy, ament_index, rcl_interfaces, common_interfaces, launch,
-# launch_ros; rosidl_runtime_py is a core package, ros-jazzy-rosidl-runtime-py) and
-# rosdep/python.yaml (the python3-* and pip keys; python3-rosbags-pip and
-# mcap-ros2-support are pip keys). There is no key for plain mcap, nor for zstandard.
+# release repositories: rclpy, ament_index, rcl_interfaces (lifecycle_msgs among them),
+# common_interfaces, launch, launch_ros; rosidl_runtime_py is a core package,
+# ros-jazzy-rosidl-runtime-py) and rosdep/python.yaml (the python3-* and pip keys;
+# python3-rosbags-pip and mcap-ros2-support are pip keys). There is no key for plain
+# mcap, nor for zstandard.
 ROS_PACKAGES = {'rclpy', 'ament_index_python', 'rosidl_runtime_py', 'rcl_interfaces',
                 'builtin_interfaces',
                 'rosgraph_msgs', 'std_msgs', 'geometry_msgs', 'nav_msgs', 'trajectory_msgs',

@@ -42,14 +42,6 @@
     excite_frequency: 0.1
     # excite: scale the sinusoids (their shape per axis from excite_amplitude) to the largest that keeps the reference within max_speed and max_acceleration, its yaw within max_yaw_rate and max_yaw_acceleration (a vehicle profile's limits): the identification dive, docs/identification.md
     excite_within_limits: false
-    # the vehicle's speed limit for the reference, m/s
-    max_speed: 0.5
-    # the vehicle's acceleration limit for the reference, m/s^2
-    max_acceleration: 0.2
-    # the vehicle's yaw rate limit for the reference, rad/s
-    max_yaw_rate: 0.5
-    # the vehicle's yaw acceleration limit for the reference, rad/s^2
-    max_yaw_acceleration: 0.5
     # quintic blend-in from blend_from onto the path over this many seconds; 0 disables it
     blend_time: 0.0
     # start pose [x, y, z, psi] of the blend-in (m, rad), vehicle at rest
@@ -66,3 +58,17 @@
     path_duration: 300.0
     # seconds of trajectory time between the poses of reference/path
     path_spacing: 1.0
+    # immediate: the scenario's path as its numbers say, from the node's start (simulation); on_request (a vehicle): hold the vehicle's pose (following it until the controller is active), place the path at the vehicle's pose and heading on ~/start and start it from rest within the max_* limits, ~/hold brings it to rest [read-only]
+    start_mode: 'immediate'
+    # on_request: the controller node whose lifecycle state (its transition_event topic and get_state service) the hold follows; relative to the namespace or absolute [read-only]
+    controller: 'controller'
+    # on_request: the vehicle's pose is unknown (start refused) when its last odometry arrived longer ago than this, s
+    odom_timeout: 1.0
+    # the vehicle's speed limit, m/s: a path started on request faster than this is refused; excite_within_limits scales to it
+    max_speed: 0.5
+    # the vehicle's acceleration limit, m/s^2: a path started on request starts from rest and comes to rest within it; excite_within_limits scales to it
+    max_acceleration: 0.2
+    # the vehicle's yaw rate limit, rad/s (as max_speed)
+    max_yaw_rate: 0.5
+    # the vehicle's yaw acceleration limit, rad/s^2 (as max_acceleration)
+    max_yaw_acceleration: 0.5

@@ -51,6 +51,12 @@ class NodeParameters(Generic[Core]):
     _built: dict[str, Core] = field(default_factory=dict, init=False, compare=False,
                                     repr=False)
 
+    def __post_init__(self) -> None:
+        names = [s.name for s in self.specs]
+        twice = sorted({n for n in names if names.count(n) > 1})
+        if twice:       # a node cannot declare a parameter twice
+            raise ValueError(f'{self.node_name}: parameters declared twice: {", ".join(twice)}')
+
     def defaults(self) -> dict[str, Any]:
         return {s.name: s.default for s in self.specs}
 
