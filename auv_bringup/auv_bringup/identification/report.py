@@ -4,12 +4,14 @@ from a base: a profile the user names, else the recorded controller's own settin
 from __future__ import annotations
 
 import json
-from dataclasses import fields, replace
+from dataclasses import replace
 from typing import Any, Mapping
 
 import numpy as np
 
-from ..profiles import TrajectoryLimits, VehicleModel, VehicleProfile, load_profile
+from auv_trajectory.placement import LIMIT_KEYS, MotionLimits
+
+from ..profiles import VehicleModel, VehicleProfile, load_profile
 from .bag_data import RecordedDive
 from .identify import FIT_TARGET_PERCENT, Identification, summary_parameters
 from .model import VELOCITIES, BodyModel, unit_of
@@ -142,7 +144,7 @@ def recorded_profile(metadata: Mapping[str, Mapping[str, str]], name: str) -> Ve
     profile = VehicleProfile(name=name, model=model, saturation=config.saturation)
     layout = _recorded(metadata, 'allocator').get('layout')
     limits = _recorded(metadata, 'trajectory')
-    trajectory = {f.name: limits[f.name] for f in fields(TrajectoryLimits) if f.name in limits}
+    trajectory = {k: limits[k] for k in LIMIT_KEYS if k in limits}
     for key, value in (('law', values.get('law')), ('gains', values.get('gain_preset')),
                        ('adaptation', values.get('adaptation')),
                        ('projection_bounds', values.get('projection_bounds')),
@@ -153,7 +155,7 @@ def recorded_profile(metadata: Mapping[str, Mapping[str, str]], name: str) -> Ve
         except (TypeError, ValueError):
             continue
     try:
-        profile = replace(profile, trajectory=TrajectoryLimits(**trajectory))
+        profile = replace(profile, trajectory=MotionLimits(**trajectory))
     except (TypeError, ValueError):
         pass
     return profile
