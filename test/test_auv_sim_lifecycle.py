@@ -261,6 +261,6 @@ def test_every_law_over_dds_is_analysed_as_offline(tmp_path: Path, law: str,
                               capture_output=True, text=True, timeout=120)
     assert analysed.returncode == 0, analysed.stderr
     summary = json.loads(analysed.stdout)
-    for key in ('run', 'config', 'bag'):
+    for key in ('run', 'config', 'bag', 'segments'):      # what only a bag has
         summary.pop(key)
     assert max_abs_difference(summary, offline) <= 1e-9
