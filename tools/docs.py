@@ -78,6 +78,8 @@ def qos_tables() -> str:
          qos.STATE, 'viewers'),
         (topics.DIAGNOSTICS, 'diagnostic_msgs/msg/DiagnosticArray', 'controller',
          DIAGNOSTICS_QOS, 'monitors, recorder'),
+        (topics.RECORDER_PROGRESS, 'std_msgs/msg/UInt64', 'recorder', qos.PROGRESS,
+         'plant in lockstep (recorder_lag_limit > 0)'),
     ]
     rows = [(f'`{name}`', f'`{kind}`', who, describe(profile), readers)
             for name, kind, who, profile, readers in published]

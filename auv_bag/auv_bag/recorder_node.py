@@ -12,6 +12,10 @@ they offer is subscribed anew. The controller node (``controller``) is asked whi
 topics it subscribes to and publishes: those are recorded too, remapped or not, and the
 bag says which one is the odometry, reference, command and estimate (roles.py).
 
+The publication sequence number of the newest odometry sample taken goes out on
+``recorder/progress`` (std_msgs/UInt64) at least every RECORDER_PROGRESS_EVERY samples:
+a lockstep plant with ``recorder_lag_limit`` waits on it rather than outrun the recording.
+
 Log times are the node clock's, as rosbag2 records them: the receive time, or sim time
 with ``use_sim_time`` (a simulated run's bag then lasts its simulated duration).
 
@@ -53,6 +57,7 @@ from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
+from std_msgs.msg import UInt64
 
 from auv_common.ros import qos, topics
 from auv_common.ros.ros_parameters import declare
@@ -141,6 +146,12 @@ class RecorderNode(Node):
         self._status_pub = self.create_publisher(
             DiagnosticArray, topics.DIAGNOSTICS, 10,
             event_callbacks=PublisherEventCallbacks(use_default_callbacks=False))
+        # how far the odometry is taken, for a lockstep plant that waits on it
+        self._odom_name = self.resolve_topic_name(topics.ODOM)
+        self._progress_pub = self.create_publisher(
+            UInt64, topics.RECORDER_PROGRESS, qos.PROGRESS,
+            event_callbacks=PublisherEventCallbacks(use_default_callbacks=False))
+        self._reported = 0
         self._bag = ThreadedBagWriter(BagWriter(cfg.bag_dir), cfg.queue_limit_mb * 2**20)
         self._base_parameters = dict(cfg.run_metadata.get(PARAMETERS_RECORD, {}))
         self.read_parameters = cfg.read_parameters
@@ -281,6 +292,7 @@ class RecorderNode(Node):
         """The raw callback of ``topic``: account, stamp, queue; nothing else."""
         loss, put, key, now, sim = topic.loss, self._bag.put, topic.name, self._now, \
             self._sim_time
+        progress = self._report_progress if topic.name == self._odom_name else None
 
         def on_message(data: bytes, info: Any) -> None:
             sub = topic.subscription
@@ -297,8 +309,17 @@ class RecorderNode(Node):
                 self._register(topic)
             if not put(key, data, received, info['source_timestamp'] or received):
                 self._refused_message(topic)
+            if progress is not None:
+                progress(info['publication_sequence_number'])
 
         return on_message
+
+    def _report_progress(self, sequence: int) -> None:
+        """Publish the odometry sample taken, once per RECORDER_PROGRESS_EVERY."""
+        every = topics.RECORDER_PROGRESS_EVERY
+        if sequence // every != self._reported // every:
+            self._reported = sequence
+            self._progress_pub.publish(UInt64(data=sequence))
 
     def _warn(self, kind: str, text: Callable[[], str]) -> None:
         """Log ``text()`` at most once per LOG_PERIOD_S per ``kind``. Checked here, not by
@@ -366,7 +387,8 @@ class RecorderNode(Node):
             topic = self._topics.get(name)
             if topic is not None:
                 self._update_subscription(topic, self._offered(name))
-            elif name not in self._refused and self._selection.matches(name):
+            elif (name not in self._refused and name != self._progress_pub.topic_name
+                  and self._selection.matches(name)):
                 if len(types) > 1:
                     self.get_logger().warning(
                         f'{name} has several types ({", ".join(types)}): recording '

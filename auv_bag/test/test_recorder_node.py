@@ -36,7 +36,7 @@ from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rosbags.rosbag2 import Reader as RosbagsReader
 from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 from rosgraph_msgs.msg import Clock
-from std_msgs.msg import Bool, Float64MultiArray, String
+from std_msgs.msg import Bool, Float64MultiArray, String, UInt64
 from trajectory_msgs.msg import MultiDOFJointTrajectory, MultiDOFJointTrajectoryPoint
 
 from auv_bag import BagError, BagReader, __version__, decode, qos_profile_map, repair, type_hash
@@ -723,3 +723,31 @@ def test_the_controllers_remapped_topics_are_recorded_with_their_roles(
     assert roles == {'controller': f'{NS}/controller', 'odometry': '/mavros/local_position/odom',
                      'reference': f'{NS}/reference', 'command': '/bluerov/wrench',
                      'estimate': f'{NS}/alpha_hat'}
+
+
+def test_the_odometry_taken_is_reported_for_a_lockstep_plant(
+        session: Callable[..., tuple[Recorder, Peer]], tmp_path: Path, domain_id: int) -> None:
+    """recorder/progress: the sequence number of the newest odometry sample taken, at
+    least once every RECORDER_PROGRESS_EVERY samples; the report is not recorded."""
+    watcher = SpunNode('watcher', domain_id)
+    reports = watcher.capture(UInt64, abs_name(topics.RECORDER_PROGRESS), qos.PROGRESS)
+    watcher.start()
+    try:
+        rec, peer = session(domain_id)
+        _publish_loop_topics(rec, peer)
+        wait_until(lambda: watcher.node.count_publishers(
+            abs_name(topics.RECORDER_PROGRESS)) >= 1, 30, 'the progress publisher', rec)
+        every = topics.RECORDER_PROGRESS_EVERY
+        n = 4 * every + 7
+        peer.publish_rounds(range(n))
+        wait_until(lambda: any(m.data == 4 * every for m in reports.messages), 30,
+                   f'the report of sample {4 * every}', rec)
+        rec.signal(signal.SIGINT)
+        assert rec.wait() == 0, rec.output()[-3000:]
+        seen = [m.data for m in reports.messages]
+        assert seen == sorted(seen) and seen[-1] <= n
+        assert all(b - a <= every for a, b in zip([0, *seen], seen)), seen
+        assert watcher.errors == []
+        assert abs_name(topics.RECORDER_PROGRESS) not in values_by_topic_own(tmp_path / 'run')
+    finally:
+        watcher.close()

@@ -16,6 +16,7 @@ from pathlib import Path
 from typing import Callable, Mapping
 
 from auv_common.core.metrics import RunLog
+from auv_common.ros import topics
 from auv_sim_plant.config import PLANT_PARAMETERS, true_plant
 from auv_sim_plant.sampling import sampling_steps
 
@@ -136,6 +137,8 @@ def run_dds(config: SimConfig, bag_dir: Path | None, *, domain_id: int,
     keep_bag = bag_dir is not None
     bag = Path(bag_dir) if keep_bag else work / 'bag'
     node_params['plant']['min_odom_subscribers'] = 2          # controller + recorder
+    if config.clock == 'lockstep':      # a loop faster than its recording waits for it
+        node_params['plant']['recorder_lag_limit'] = topics.RECORDER_LAG_LIMIT
     # commands are volatile: the first one waits until the recorder has matched them
     node_params['controller']['require_recorder'] = True
     # the recorder stays reliable whatever the loop requests: a sample the loop loses

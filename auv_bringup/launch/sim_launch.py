@@ -36,6 +36,7 @@ from launch_ros.parameter_descriptions import ParameterValue
 
 from auv_bringup.launch_arguments import controller_arguments
 from auv_common.ros.dds_profile import PROFILES_ENV, with_profile
+from auv_common.ros.topics import RECORDER_LAG_LIMIT
 
 
 def _config(package: str, name: str) -> str:
@@ -60,7 +61,11 @@ def generate_launch_description() -> LaunchDescription:
         'odom_delay': ParameterValue(arg('odom_delay'), value_type=float),
         'trail_length': ParameterValue(arg('trail_length'), value_type=int),
         'thrusters': ParameterValue(PythonExpression(
-            ["'' if '", thrusters, "' == 'none' else '", thrusters, "'"]), value_type=str)}
+            ["'' if '", thrusters, "' == 'none' else '", thrusters, "'"]), value_type=str),
+        # recorded in lockstep: a loop faster than its recording waits for the recorder
+        'recorder_lag_limit': ParameterValue(PythonExpression(
+            [f"{RECORDER_LAG_LIMIT} if '", arg('record'), "' == 'true' else 0"]),
+            value_type=int)}
     # gains:=auto: the gain rule for the odometry the plant sends (its step: 100 Hz)
     controller_options = {
         'law': arg('law'), 'gain_preset': arg('gains'),

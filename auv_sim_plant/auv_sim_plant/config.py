@@ -10,6 +10,7 @@ from auv_common.core.parameters import NodeParameters, ParamSpec
 from auv_common.core.thrusters import ThrusterLayout, layout
 from auv_common.core.timebase import seconds, to_ns
 from auv_common.core.validation import choice, finite_scalar, finite_vector
+from auv_common.ros import topics
 from auv_common.ros.topics import LOOP_RELIABILITY
 
 from .disturbances import (
@@ -61,6 +62,8 @@ class PlantNodeConfig:
     odom_every: int = 1              # odometry with every this many steps (sampling.py)
     odom_delay_steps: int = 0        # ... reaching the subscribers this many steps late
     trail_length: int = 0            # poses kept on odom/trail; 0: no trail
+    recorder_lag_limit: int = 0      # lockstep: odometry samples the recorder may lag
+    recorder_timeout: float = 5.0    # wall s without its progress before the plant goes on
     # allocation and the thruster model between the command and the vehicle; None: the
     # wrench is applied exactly
     thrusters: tuple[ThrusterLayout, ThrusterPlantParams] | None = None
@@ -91,6 +94,11 @@ def _build(v: Mapping[str, Any]) -> PlantNodeConfig:
     if duration_ns % dt_ns:
         raise ValueError(f'duration ({v["duration"]} s) must be a whole number of steps '
                          f'dt ({v["dt"]} s)')
+    lag_limit = int(v['recorder_lag_limit'])
+    if lag_limit and lag_limit < 2 * topics.RECORDER_PROGRESS_EVERY:
+        raise ValueError(f'recorder_lag_limit must be 0 (no wait) or at least '
+                         f'{2 * topics.RECORDER_PROGRESS_EVERY} (the recorder reports every '
+                         f'{topics.RECORDER_PROGRESS_EVERY} samples), got {lag_limit}')
     if int(v['min_odom_subscribers']) < 0:
         raise ValueError(f'min_odom_subscribers must be >= 0, got {v["min_odom_subscribers"]}')
     disturbances = DisturbanceParams(
@@ -128,7 +136,9 @@ def _build(v: Mapping[str, Any]) -> PlantNodeConfig:
         disturbances=disturbances, mismatch=mismatch_factors(v['mismatch']),
         max_wrench=finite_scalar('max_wrench', v['max_wrench'], low=0.0, low_open=True),
         frame_convention=choice('frame_convention', v['frame_convention'], FRAME_CONVENTIONS),
-        clock_every=int(v['clock_every']),
+        clock_every=int(v['clock_every']), recorder_lag_limit=lag_limit,
+        recorder_timeout=finite_scalar('recorder_timeout', v['recorder_timeout'], low=0.0,
+                                       low_open=True),
         loop_reliability=choice('loop_reliability', v['loop_reliability'], LOOP_RELIABILITY))
 
 
@@ -224,6 +234,14 @@ PLANT_PARAMETERS: NodeParameters[PlantNodeConfig] = NodeParameters(
         ParamSpec('min_odom_subscribers', 1, 'subscribers on odom (controller, recorder) to '
                   'wait for before the first step, so no sample is lost to discovery',
                   read_only=True, low=0, high=100),
+        ParamSpec('recorder_lag_limit', 0, 'lockstep: odometry samples the recorder may be '
+                  'behind (by its recorder/progress reports) before the plant waits for it, '
+                  'so a run faster than its recording slows down instead of losing samples '
+                  'from the bag; 0: never wait', read_only=True, low=0, high=100000),
+        ParamSpec('recorder_timeout', 5.0, 'lockstep, recorder_lag_limit > 0: wall seconds '
+                  'without a progress report while waiting, after which the plant steps on '
+                  'without the recorder (and logs an error once)', read_only=True,
+                  low=1e-3, high=600.0),
         ParamSpec('resend_period', 0.25, 'wall seconds without the command for the current '
                   'state (lockstep) or without a first command (realtime, before the clock '
                   'starts) after which the current clock and odometry are sent again',

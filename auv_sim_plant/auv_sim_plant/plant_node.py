@@ -7,6 +7,10 @@ step is taken only when the command stamped with the current time has arrived, s
 run is deterministic and as fast as DDS allows. If the command does not come within
 ``resend_period`` the current clock and odometry are sent again (a message lost to late
 discovery cannot stall the run; the controller answers a repeat with the same command).
+With ``recorder_lag_limit`` a step also waits while the recorder is more than that many
+odometry samples behind (by its ``recorder/progress`` reports), so a loop faster than its
+recording slows down instead of losing samples from the bag; after ``recorder_timeout``
+without a report the plant steps on without it and says so.
 realtime: t = 0 is published the same way (and resent) until a first command arrives,
 whatever its stamp (a controller of another make need not stamp its commands with the
 state they answer), so the run's clock starts with the loop up rather than open loop
@@ -71,7 +75,7 @@ from numpy import ndarray
 from rclpy.node import Node
 from rclpy.task import Future
 from rosgraph_msgs.msg import Clock
-from std_msgs.msg import Float64MultiArray
+from std_msgs.msg import Float64MultiArray, UInt64
 
 from auv_common.core import frames
 from auv_common.core.allocation import controller_wrench6
@@ -105,6 +109,14 @@ class PlantNode(Node):
         self._sent: tuple[int, bytes] | None = None     # the last odometry published
         self._awaited_ns: int | None = None             # lockstep: the command awaited
         self._commanded = False                         # lockstep: a command taken
+        # lockstep with recorder_lag_limit: odometry published (as the recorder's sequence
+        # numbers count it), the newest sample the recorder reports taken, and whether the
+        # next step waits for it
+        self._odom_count = 0
+        self._recorded = 0
+        self._held_for_recorder = False
+        self._recorder_waived = False
+        self._wait_since = 0.0
         self._trail: deque[PoseStamped] = deque(maxlen=max(cfg.trail_length, 1))
         self._tau = [0.0] * 4
         self._tau_wall = -math.inf
@@ -138,6 +150,9 @@ class PlantNode(Node):
                                                  qos.subscription(qos.COMMAND,
                                                                   cfg.loop_reliability),
                                                  raw=True)
+        if cfg.recorder_lag_limit and cfg.clock_mode == 'lockstep':
+            self.create_subscription(UInt64, topics.RECORDER_PROGRESS, self._on_progress,
+                                     qos.PROGRESS)
         self._started = False
         self._last_sent_wall = 0.0
         self._start_timer = self.create_timer(0.05, self._try_start)
@@ -158,6 +173,9 @@ class PlantNode(Node):
     # --- start ---------------------------------------------------------------------
     def _try_start(self) -> None:
         cfg = self.config
+        if self._held_for_recorder:
+            self._check_recorder_wait()
+            return
         if self._started:
             waiting = cfg.clock_mode == 'lockstep' or self._step_timer is None
             if waiting and time.monotonic() - self._last_sent_wall > cfg.resend_period:
@@ -184,6 +202,7 @@ class PlantNode(Node):
             self._publish_clock()
         if self._sent is not None:
             self._odom_pub.publish(self._sent[1])
+            self._odom_count += 1
         self._last_sent_wall = time.monotonic()
 
     def _cmd_sub_publisher_count(self) -> int:
@@ -227,8 +246,38 @@ class PlantNode(Node):
         self._awaited_ns = None
         if self._thrusters is not None:
             self._allocated = (stamp_ns, frame_id or frames.BODY_FRAME)
-        if self._step():
+        if not self._step():
+            return
+        if self._recorder_behind():
+            self._held_for_recorder, self._wait_since = True, time.monotonic()
+        else:
             self._advance()
+
+    # --- waiting for the recorder (lockstep, recorder_lag_limit) -------------------------
+    def _recorder_behind(self) -> bool:
+        limit = self.config.recorder_lag_limit
+        return (bool(limit) and not self._recorder_waived
+                and self._odom_count - self._recorded > limit)
+
+    def _on_progress(self, msg: UInt64) -> None:
+        self._recorded = max(self._recorded, int(msg.data))
+        self._wait_since = time.monotonic()
+        if self._held_for_recorder and not self._recorder_behind():
+            self._held_for_recorder = False
+            self._advance()
+
+    def _check_recorder_wait(self) -> None:
+        """While held: after recorder_timeout without a report, step on without it."""
+        cfg = self.config
+        if time.monotonic() - self._wait_since <= cfg.recorder_timeout:
+            return
+        self._recorder_waived, self._held_for_recorder = True, False
+        self.get_logger().error(
+            f'the recorder reported no progress for {cfg.recorder_timeout:g} s (behind by '
+            f'{self._odom_count - self._recorded} odometry samples, recorder_lag_limit '
+            f'{cfg.recorder_lag_limit}): stepping on without waiting for it; its bag will '
+            'lack what it cannot take')
+        self._advance()
 
     def _start_clock(self) -> None:
         self._step_timer = self.create_timer(seconds(self.config.dt_ns), self._on_realtime_tick)
@@ -336,6 +385,7 @@ class PlantNode(Node):
         # serialised by cdr.py (zero covariances): cheaper than filling a message
         data = odometry_bytes(t_ns, eta, nu, *self._odom_frames, roll_pitch)
         self._odom_pub.publish(data)
+        self._odom_count += 1
         self._sent = (t_ns, data)
         self._last_sent_wall = time.monotonic()
         if self.config.trail_length:

@@ -22,6 +22,16 @@ TF = '/tf'
 TF_STATIC = '/tf_static'
 PARAMETER_EVENTS = '/parameter_events'
 DEFAULT_NAMESPACE = 'auv'
+# The recorder's report of how far it has taken the odometry (std_msgs/UInt64: the
+# publication sequence number of the newest sample it took), sent at least once every
+# RECORDER_PROGRESS_EVERY samples. A lockstep plant with recorder_lag_limit waits on it,
+# so a run faster than its recording slows down instead of losing samples from the bag.
+RECORDER_PROGRESS = 'recorder/progress'
+RECORDER_PROGRESS_EVERY = 25
+# the limit the project's lockstep runs with a recorder use (auv-sim, sim_launch.py
+# record:=true): well inside the recorder's history_depth (1000), so each of its
+# subscriptions still holds every sample it has not taken yet
+RECORDER_LAG_LIMIT = 200
 # what the loop's subscriptions may request (qos.subscription; parameter loop_reliability)
 LOOP_RELIABILITY = ('reliable', 'best_effort')
 
