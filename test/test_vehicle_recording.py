@@ -9,7 +9,8 @@ controller remapped to them as a launch file remaps it); the recorder is started
 ``ros2 run`` starts it (the installed executable with ``--ros-args``, namespace /auv,
 told nothing of the remapping). Midway the recorder is stopped with SIGSTOP for 1 s,
 then an e-stop is pressed from a default-QoS publisher. An observer subscribed alongside
-sees what was sent. The bag must hold every command, every odometry sample outside the
+sees what was sent. The bag must hold every command from the first one the recorder
+matched (those before counted as lost), every odometry sample outside the
 stall (what was lost in it is counted), the remapped topics and their roles, the e-stop,
 /diagnostics and the nodes' parameters; analysis measures the ACTIVE time only and
 lists the e-stop; two independent readers open it. ROS_DOMAIN_ID 35; every process is
@@ -216,11 +217,13 @@ def test_vehicle_run_stalled_recorder_and_estop_are_all_in_the_bag(vehicle_run: 
     assert recorder.popen.wait(timeout=60) == 0, recorder.log_tail()
 
     got = bag_messages(bag)
-    # every command the controller published, in order (the recorder, started first, may
-    # have matched the controller a moment before the observer did)
+    # every command from the first one the recorder got, in order: it learns the remapped
+    # command topic from the graph, so it may match the controller a moment after the
+    # observer or before it; what it missed before that is counted, nothing after
     assert len(commands) >= 250
     assert '/auv/odom' not in got and '/auv/cmd_wrench' not in got
-    assert got[CMD][-len(commands):] == commands
+    both = min(len(got[CMD]), len(commands))
+    assert both >= 250 and got[CMD][-both:] == commands[-both:]
     # every odometry sample outside the stall, from the first one both got (the driver's
     # publisher is volatile: what it sent before discovery matched it with the recorder
     # or the observer, one a moment after the other, was never meant for that reader);
@@ -234,7 +237,11 @@ def test_vehicle_run_stalled_recorder_and_estop_are_all_in_the_bag(vehicle_run: 
     with BagReader(bag) as r:
         meta = r.metadata()
     loss = {t: json.loads(v) for t, v in meta['auv_recording'].items()}
-    assert loss[CMD]['lost'] == 0
+    cmd_loss = loss[CMD]
+    assert cmd_loss['lost'] == cmd_loss['lost_before_match'], cmd_loss
+    assert cmd_loss['written'] == cmd_loss['received'] == len(got[CMD])
+    # the controller's one publisher: its sequence numbers count every command it sent
+    assert len(commands) <= cmd_loss['received'] + cmd_loss['lost_before_match']
     assert loss[ODOM]['lost'] >= len(missing)
     assert loss[ODOM]['written'] == len(got[ODOM])
     if missing:
