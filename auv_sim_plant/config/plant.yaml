@@ -50,6 +50,10 @@
     duration: 0.0
     # subscribers on odom (controller, recorder) to wait for before the first step, so no sample is lost to discovery [read-only]
     min_odom_subscribers: 1
+    # lockstep: odometry samples the recorder may be behind (by its recorder/progress reports) before the plant waits for it, so a run faster than its recording slows down instead of losing samples from the bag; 0: never wait [read-only]
+    recorder_lag_limit: 0
+    # lockstep, recorder_lag_limit > 0: wall seconds without a progress report while waiting, after which the plant steps on without the recorder (and logs an error once) [read-only]
+    recorder_timeout: 5.0
     # wall seconds without the command for the current state (lockstep) or without a first command (realtime, before the clock starts) after which the current clock and odometry are sent again
     resend_period: 0.25
     # realtime: a command older than this (wall s) is replaced by zero wrench

@@ -87,10 +87,11 @@ LIFECYCLE_EVENTS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
                               reliability=ReliabilityPolicy.RELIABLE,
                               durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
-# the recorder's progress (topics.RECORDER_PROGRESS): only the newest report counts
+# the recorder's progress (topics.RECORDER_PROGRESS): only the newest report counts, and
+# a plant that matches the recorder late is handed it (transient local)
 PROGRESS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
                       reliability=ReliabilityPolicy.RELIABLE,
-                      durability=DurabilityPolicy.VOLATILE)
+                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
 # the QoS each loop topic is published with, by its name relative to the namespace: what
 # the recorder asks for and what ``auv-bag play`` offers
