@@ -1,23 +1,23 @@
 """The controller node in-process, driven as other processes drive it: through its topics
 (odometry, reference, e-stop, /clock, the allocator's achievable wrench), its services
-(the lifecycle's, ``~/release_estop``, ``~/reset_estimates``, ``~/freeze_adaptation``) and
-its parameter services, with captures of what it publishes (cmd_wrench, alpha_hat,
-/diagnostics, ``~/transition_event``). Nothing private of the node is touched."""
+(the lifecycle's, ``~/release_estop``, ``~/reset_estimates``, ``~/freeze_adaptation``,
+``~/accept_navigation``) and its parameter services, with captures of what it publishes
+(cmd_wrench, alpha_hat, /diagnostics, ``~/transition_event``). Nothing private of the
+node is touched: an input is waited for until the node's public ``admission.received``
+counter says it has taken it, and what it did is read from its outputs and its public
+``state``, ``reason`` and ``rejected`` (what /diagnostics reports)."""
 from __future__ import annotations
 
 import math
-from typing import Any, Callable
+from typing import Any
 
 import numpy as np
-from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import WrenchStamped
 from lifecycle_msgs.msg import TransitionEvent
-from lifecycle_msgs.srv import ChangeState, GetState
 from nav_msgs.msg import Odometry
-from rclpy.parameter import Parameter, parameter_value_to_python
-from rclpy.parameter_client import AsyncParameterClient
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
-from rosgraph_msgs.msg import Clock
+from rclpy.parameter import Parameter
+from rclpy.qos import QoSProfile
+from rclpy.serialization import serialize_message
 from std_msgs.msg import Bool, Float64MultiArray
 from std_srvs.srv import SetBool, Trigger
 from trajectory_msgs.msg import MultiDOFJointTrajectory
@@ -27,24 +27,27 @@ from auv_common.core import frames
 from auv_common.core.reference import ReferenceSample
 from auv_common.ros import qos
 from auv_common.ros.messages import fill_odometry, reference_message, wrench_vector
-from auv_common.testing import NodeUnderTest
+from auv_common.testing import WAIT_S, NodeUnderTest, record_qos
 
 DT = 10_000_000
-WAIT_S = 10.0
-# every message of a reliable publisher, nothing replayed (as a driver subscribes)
-RECORD = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
-                    reliability=ReliabilityPolicy.RELIABLE,
-                    durability=DurabilityPolicy.VOLATILE)
+# a node clock this far behind a sample's stamp: a safe-output zero (stamped with the
+# clock) never carries the stamp of a sample, so every wrench of that stamp answers it
+LAG = 1_000_000
+HOME = (0.0, 9.0, 9.0, 1.0)
 DRIVER = QoSProfile(depth=10)                  # create_publisher(T, topic, 10)
-# the defaults of these tests: sim time, commanding at once, no e-stop listen window
+# under every test's parameters: sim time, commanding at once, no e-stop listen window
+# (the window has its own test)
 ACTIVE = {'use_sim_time': True, 'autostart': True, 'estop_listen': 0.0}
+# the paper's law as printed and its (unreached) limits, so that the numbers can be
+# compared with the bare law and nothing clips
+PAPER = {'saturation_preset': 'paper', 'adaptation': 'none'}
 
 
 def samples(n: int, psi: float = math.pi / 3, velocity=(0.1, 0.0, 0.0, 0.0),
-            acceleration=(0.0, 0.0, 0.0, 0.0)) -> list[ReferenceSample]:
-    """A window's points every DT from (0, 10, 10, psi), moving as its rates say."""
+            acceleration=(0.0, 0.0, 0.0, 0.0), x0: float = 0.0) -> list[ReferenceSample]:
+    """A window's points every DT from (x0, 10, 10, psi), moving as its rates say."""
     v, a = np.array(velocity, float), np.array(acceleration, float)
-    start = np.array([0.0, 10.0, 10.0, psi])
+    start = np.array([x0, 10.0, 10.0, psi])
     out = []
     for i in range(n):
         t = i * DT / 1e9
@@ -52,70 +55,61 @@ def samples(n: int, psi: float = math.pi / 3, velocity=(0.1, 0.0, 0.0, 0.0),
     return out
 
 
-def odometry(t_ns: int, eta=(0.0, 9.0, 9.0, 1.0), nu=(0.0, 0.0, 0.0, 0.0)) -> Odometry:
+def odometry(t_ns: int, eta=HOME, nu=(0.0, 0.0, 0.0, 0.0), frame: str = frames.WORLD_FRAME,
+             child: str = frames.BODY_FRAME) -> Odometry:
+    """Odometry stamped ``t_ns`` of the NED/FRD state ``eta``, ``nu``, written in the
+    convention of ``frame`` and ``child`` (fill_odometry converts)."""
     msg = Odometry()
-    msg.header.frame_id, msg.child_frame_id = frames.WORLD_FRAME, frames.BODY_FRAME
+    msg.header.frame_id, msg.child_frame_id = frame, child
     return fill_odometry(msg, t_ns, np.array(eta, float), np.array(nu, float))
 
 
 class ControllerUnderTest(NodeUnderTest):
-    """A ControllerNode with ``parameters`` (name -> value) and the test's peers."""
+    """A ControllerNode with ``parameters`` (name -> value, over ACTIVE) and the test's
+    peers on its context; its odometry and reference come from publishers with
+    ``driver_qos``."""
 
-    def __init__(self, context: Any, parameters: dict[str, Any] | None = None) -> None:
+    def __init__(self, context: Any, parameters: dict[str, Any] | None = None,
+                 driver_qos: QoSProfile = DRIVER) -> None:
         node = ControllerNode(context=context, parameter_overrides=[
-            Parameter(k, value=v) for k, v in (parameters or {}).items()])
+            Parameter(k, value=v) for k, v in {**ACTIVE, **(parameters or {})}.items()])
         super().__init__(node, context)
-        self.fqn = node.get_fully_qualified_name()
-        self.commands = self.capture(WrenchStamped, 'cmd_wrench', RECORD)
-        self.estimates = self.capture(Float64MultiArray, 'alpha_hat', RECORD)
-        self.statuses = self.capture(DiagnosticArray, '/diagnostics', RECORD)
+        self.commands = self.capture(WrenchStamped, 'cmd_wrench', record_qos())
+        self.estimates = self.capture(Float64MultiArray, 'alpha_hat', record_qos())
         self.events = self.capture(TransitionEvent, f'{self.fqn}/transition_event',
                                    qos.LIFECYCLE_EVENTS)
-        probe = self.probe
-        self._odom = probe.create_publisher(Odometry, 'odom', DRIVER)
-        self._reference = probe.create_publisher(MultiDOFJointTrajectory, 'reference', DRIVER)
-        self._achievable = probe.create_publisher(WrenchStamped, 'cmd_wrench/achievable',
-                                                  DRIVER)
-        self._clock = probe.create_publisher(Clock, '/clock', 10)
-        # what the node's inputs carry, heard beside it: a message heard here is ready
-        # for the node's subscription in the same wait of the executor
-        self._heard = {topic: self.capture(kind, topic, qos.INPUT)
-                       for topic, kind in (('odom', Odometry),
-                                           ('reference', MultiDOFJointTrajectory))}
+        self.watch_diagnostics('adaptive control')
+        self._odometry = self.publisher(Odometry, 'odom', driver_qos)
+        self._reference = self.publisher(MultiDOFJointTrajectory, 'reference', driver_qos)
+        self._achievable = self.publisher(WrenchStamped, 'cmd_wrench/achievable', DRIVER)
         self._estop: dict[bool, Any] = {}
-        self._clients: dict[tuple[Any, str], Any] = {}
-        self.parameters = AsyncParameterClient(probe, self.fqn)
-        self.spin_until(lambda: all(p.get_subscription_count() for p in (
-            self._odom, self._reference, self._clock)), WAIT_S, 'the controller to match')
 
     # --- inputs -------------------------------------------------------------------------
-    def set_clock(self, t_ns: int) -> None:
-        """Sim time ``t_ns`` on /clock, once the node's clock reads it."""
-        msg = Clock()
-        msg.clock.sec, msg.clock.nanosec = divmod(t_ns, 1_000_000_000)
-        self._clock.publish(msg)
-        self.spin_until(lambda: self.node.get_clock().now().nanoseconds == t_ns, WAIT_S,
-                        f'the node clock at {t_ns} ns')
+    def send_odometry(self, msg: Odometry, raw: bool = False) -> None:
+        """Publish ``msg`` (as CDR bytes if ``raw``); return once the node has taken it."""
+        self._send(self._odometry, 'odometry', msg, raw)
+
+    def send_reference(self, msg: MultiDOFJointTrajectory, raw: bool = False) -> None:
+        self._send(self._reference, 'reference', msg, raw)
+
+    def odom(self, t_ns: int, **kw: Any) -> None:
+        """Odometry stamped ``t_ns`` (:func:`odometry`'s keywords), taken by the node."""
+        self.send_odometry(odometry(t_ns, **kw))
 
     def reference(self, t_ns: int, n: int = 100, frame: str = frames.WORLD_FRAME,
                   window: list[ReferenceSample] | None = None) -> None:
-        self._send('reference', self._reference,
-                   reference_message(t_ns, DT, window or samples(n), frame))
+        """A window from ``t_ns`` (``n`` :func:`samples`, or ``window``), taken."""
+        self.send_reference(reference_message(t_ns, DT, window or samples(n), frame))
 
-    def odom(self, t_ns: int, **kw) -> None:
-        self._send('odom', self._odom, odometry(t_ns, **kw))
-
-    def _send(self, topic: str, publisher: Any, msg: Any) -> None:
-        """Publish ``msg``; return once the node has had it (heard beside it, then the
-        callbacks ready with it run)."""
-        heard = self._heard[topic]
-        n = len(heard)
-        publisher.publish(msg)
-        self.spin_until(lambda: len(heard) > n, WAIT_S, f'{topic} to be delivered')
-        for _ in range(10):
-            self.executor.spin_once(timeout_sec=0.0)
+    def _send(self, publisher: Any, what: str, msg: Any, raw: bool) -> None:
+        received = self.node.admission.received
+        before = received[what]
+        publisher.publish(serialize_message(msg) if raw else msg)
+        self.spin_until(lambda: received[what] > before, WAIT_S,
+                        f'the controller to take the {what}')
 
     def achievable(self, t_ns: int, tau) -> None:
+        """The allocator's achievable wrench for the command stamped ``t_ns``."""
         msg = WrenchStamped()
         msg.header.frame_id = frames.BODY_FRAME
         msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(t_ns, 1_000_000_000)
@@ -127,59 +121,44 @@ class ControllerUnderTest(NodeUnderTest):
         """An e-stop message from a default-QoS publisher (or a transient-local one)."""
         pub = self._estop.get(latched)
         if pub is None:
-            pub = self._estop[latched] = self.probe.create_publisher(
+            pub = self._estop[latched] = self.publisher(
                 Bool, 'estop', qos.ESTOP_LATCHED if latched else DRIVER)
-            self.spin_until(lambda: pub.get_subscription_count() >= 1, WAIT_S,
-                            'the e-stop subscription to match')
         pub.publish(Bool(data=value))
 
     # --- what it says -------------------------------------------------------------------
     def wrenches(self) -> list[tuple[int, np.ndarray]]:
+        """(stamp, [X, Y, Z, N]) of every cmd_wrench so far."""
         return [wrench_vector(m) for m in self.commands.messages]
 
     def answers(self, t_ns: int) -> list[np.ndarray]:
-        """The law's wrenches stamped ``t_ns`` (the answers to the odometry of that stamp,
-        or the commands of that time): not the safe output's zero."""
-        return [tau for t, tau in self.wrenches() if t == t_ns and np.any(tau)]
+        """Every wrench stamped ``t_ns``: with the node clock LAG behind the samples,
+        the answers to the odometry of that stamp."""
+        return [tau for t, tau in self.wrenches() if t == t_ns]
+
+    def law_commands(self, t_ns: int) -> list[np.ndarray]:
+        """The non-zero wrenches stamped ``t_ns``: the law's, where the node clock reads
+        ``t_ns`` too (a safe-output zero may carry that stamp then)."""
+        return [tau for tau in self.answers(t_ns) if np.any(tau)]
 
     def wait_answer(self, t_ns: int) -> np.ndarray:
-        self.spin_until(lambda: self.answers(t_ns), WAIT_S, f'the command answering {t_ns}')
+        """The first wrench stamped ``t_ns`` (see :meth:`answers`)."""
+        self.spin_until(lambda: self.answers(t_ns), WAIT_S, f'the answer to {t_ns} ns',
+                        lambda: f'{self.node.state}: {self.node.reason}')
         return self.answers(t_ns)[0]
 
-    def status_values(self) -> list[dict[str, str]]:
-        return [{kv.key: kv.value for kv in s.values} | {'_level': s.level,
-                                                          '_message': s.message}
-                for m in self.statuses.messages for s in m.status]
+    def wait_command(self, t_ns: int) -> np.ndarray:
+        """The first non-zero wrench stamped ``t_ns`` (see :meth:`law_commands`)."""
+        self.spin_until(lambda: self.law_commands(t_ns), WAIT_S,
+                        f'the command answering {t_ns} ns',
+                        lambda: f'{self.node.state}: {self.node.reason}')
+        return self.law_commands(t_ns)[0]
 
-    def wait_status(self, predicate: Callable[[dict[str, str]], bool], what: str,
-                    since: int = 0) -> dict[str, str]:
-        """The first /diagnostics status after the ``since``-th that satisfies it."""
-        found: list[dict[str, str]] = []
+    def wait_zero_after(self, n: int) -> None:
+        """Until a zero wrench comes after the first ``n`` commands."""
+        self.spin_until(lambda: any(not np.any(tau) for _, tau in self.wrenches()[n:]),
+                        WAIT_S, 'a zero wrench')
 
-        def seen() -> bool:
-            found[:] = [v for v in self.status_values()[since:] if predicate(v)]
-            return bool(found)
-        self.spin_until(seen, WAIT_S, what, lambda: str(self.status_values()[-3:]))
-        return found[0]
-
-    def wait_state(self, state: str, since: int = 0) -> dict[str, str]:
-        return self.wait_status(lambda v: v['state'] == state, f'state {state}', since)
-
-    # --- services and parameters --------------------------------------------------------
-    def service(self, srv_type: Any, name: str, request: Any) -> Any:
-        key = (srv_type, name)
-        if key not in self._clients:
-            self._clients[key] = self.probe.create_client(srv_type, f'{self.fqn}/{name}')
-        return self.call(self._clients[key], request)
-
-    def transition(self, transition_id: int = 0, label: str = '') -> bool:
-        request = ChangeState.Request()
-        request.transition.id, request.transition.label = transition_id, label
-        return self.service(ChangeState, 'change_state', request).success
-
-    def lifecycle(self) -> str:
-        return self.service(GetState, 'get_state', GetState.Request()).current_state.label
-
+    # --- its services ---------------------------------------------------------------------
     def release_estop(self) -> Trigger.Response:
         return self.service(Trigger, 'release_estop', Trigger.Request())
 
@@ -189,19 +168,5 @@ class ControllerUnderTest(NodeUnderTest):
     def freeze(self, frozen: bool) -> SetBool.Response:
         return self.service(SetBool, 'freeze_adaptation', SetBool.Request(data=frozen))
 
-    def set(self, **values: Any) -> Any:
-        """The SetParametersResult of setting ``values`` at once (as ``ros2 param load``)."""
-        self.spin_until(lambda: self.parameters.services_are_ready(), WAIT_S,
-                        'the parameter services')
-        future = self.parameters.set_parameters_atomically(
-            [Parameter(k, value=v) for k, v in values.items()])
-        self.spin_until(future.done, WAIT_S, 'set_parameters_atomically')
-        return future.result().result
-
-    def get(self, *names: str) -> dict[str, Any]:
-        self.spin_until(lambda: self.parameters.services_are_ready(), WAIT_S,
-                        'the parameter services')
-        future = self.parameters.get_parameters(list(names))
-        self.spin_until(future.done, WAIT_S, 'get_parameters')
-        return {n: parameter_value_to_python(v)
-                for n, v in zip(names, future.result().values)}
+    def accept_navigation(self) -> Trigger.Response:
+        return self.service(Trigger, 'accept_navigation', Trigger.Request())

@@ -4,15 +4,19 @@ import math
 
 import numpy as np
 import pytest
+from controller_harness import PAPER, ControllerUnderTest, samples
 
 from auv_adaptive_control.controller_config import (
     CONTROLLER_PARAMETERS,
     build_for_measured_rate,
 )
+from auv_adaptive_control.controller_core import ControllerCore
 from auv_adaptive_control.gain_rule import gains_for_rate, rule_period_and_delay
 from auv_adaptive_control.laws.base import PAPER_K_D, PAPER_LAMBDA
+from auv_adaptive_control.prediction import NominalModel, StatePredictor
 from auv_adaptive_control.rate_monitor import timeout_problem
 from auv_common.core import frames
+from auv_common.ros.messages import reference_message, reference_window
 
 MASS = (100.0, 109.0, 125.0, 28.8)
 DAMPING = (10.0, 0.0, 10.0, 1.8)
@@ -90,18 +94,15 @@ def test_timeouts_with_a_control_rate():
 # --- the node in-process, through its topics ----------------------------------------------
 DT = 10_000_000
 MS = 1_000_000
-RATE = {'use_sim_time': True, 'autostart': True, 'estop_listen': 0.0,
-        'saturation_preset': 'paper', 'adaptation': 'none', 'control_rate': 20.0}
+RATE = {**PAPER, 'control_rate': 20.0}
 MOVING = {'nu': (0.5, 0.0, 0.0, 0.1)}
 
 
 def _under_test(context, extra=None):
-    from controller_harness import ControllerUnderTest
     return ControllerUnderTest(context, {**RATE, **(extra or {})})
 
 
 def _window(n=300):
-    from controller_harness import samples
     return samples(n, psi=1.0, velocity=(1.0, 0.0, 0.0, 0.0))
 
 
@@ -114,12 +115,8 @@ def rate_node(ros_context):
 
 @pytest.mark.dds
 def test_commands_come_from_the_newest_state_predicted_to_their_time(rate_node):
-    from auv_adaptive_control.controller_core import ControllerCore
-    from auv_adaptive_control.prediction import NominalModel, StatePredictor
-    from auv_common.ros.messages import reference_message, reference_window
     c = rate_node
-    cfg = CONTROLLER_PARAMETERS.build_from({k: v for k, v in RATE.items()
-                                            if k != 'use_sim_time'})
+    cfg = CONTROLLER_PARAMETERS.build_from(RATE)
     core = ControllerCore(cfg)
     predictor = StatePredictor(NominalModel(cfg.nominal_mass, cfg.nominal_damping_linear,
                                             cfg.nominal_damping_quadratic), cfg.max_prediction)
@@ -127,7 +124,7 @@ def test_commands_come_from_the_newest_state_predicted_to_their_time(rate_node):
     c.reference(0, window=_window())
     ref = reference_window(reference_message(0, DT, _window(), frames.WORLD_FRAME))
     c.odom(0, **MOVING)                               # 100 ms late
-    c.spin_for(0.2)
+    c.take_ready()
     assert not any(np.any(tau) for _, tau in c.wrenches())   # the timer commands
     eta, eta_dot = frames.state_values_from_odometry(*frames.odometry_fields(
         np.array([0.0, 9.0, 9.0, 1.0]), np.array(MOVING['nu'])))
@@ -135,7 +132,7 @@ def test_commands_come_from_the_newest_state_predicted_to_their_time(rate_node):
     predictor.set_sample(0, eta, eta_dot)
     for t in (150 * MS, 200 * MS, 250 * MS):
         c.set_clock(t)
-        tau = c.wait_answer(t)
+        tau = c.wait_command(t)
         eta_p, eta_dot_p = predictor.predict(t)
         want = core.command_values(t, eta_p, eta_dot_p, ref.values_at(t))
         predictor.record_command(t, want)
@@ -146,7 +143,7 @@ def test_commands_come_from_the_newest_state_predicted_to_their_time(rate_node):
     # a resent sample is not a new one: the estimate does not move
     c.odom(0, **MOVING)
     c.set_clock(300 * MS)
-    c.wait_answer(300 * MS)
+    c.wait_command(300 * MS)
     c.spin_until(lambda: len(c.estimates) >= 4, 10.0, 'the estimate')
     np.testing.assert_array_equal(c.estimates.messages[-1].data, core.theta_hat)
     assert len([t for t, tau in c.wrenches() if t < 300 * MS and np.any(tau)]) == 3
@@ -159,12 +156,12 @@ def test_a_stale_state_gives_no_command_and_the_supervisor_goes_stale(rate_node)
     c.reference(0, window=_window())
     c.odom(0, **MOVING)
     c.set_clock(50 * MS)
-    c.wait_answer(50 * MS)
+    c.wait_command(50 * MS)
     # the odometry stops: commands until the state is older than stale_timeout (0.5 s)
     for t in range(100 * MS, 1200 * MS, 50 * MS):
         c.set_clock(t)
         c.reference(t, window=_window())
-        c.spin_for(0.01)
+        c.take_ready()                          # the control timer due now
     c.wait_state('STALE')
     c.spin_until(lambda: c.wrenches()[-1][0] >= 1100 * MS, 10.0, 'the safe output')
     law = [t for t, tau in c.wrenches() if np.any(tau)]
@@ -183,8 +180,7 @@ def test_the_timer_commands_at_the_control_rate_on_sim_time(rate_node):
             c.reference(t, window=_window())
         if k % 20 == 10:                      # 5 Hz odometry, 100 ms late
             c.odom(t - 100 * MS, eta=(0.001 * k, 9.0, 9.0, 1.0))
-        c.spin_for(0.002)
-    c.spin_for(0.1)
+        c.take_ready()                        # the control timer due now
     law = [t for t, tau in c.wrenches() if np.any(tau)]
     assert len(law) == len(set(law))
     gaps = np.diff(law)
@@ -208,9 +204,9 @@ def test_the_rate_warning_is_for_the_control_rate(ros_context, extra, warning):
             c.set_clock(t + 100 * MS)
             c.reference(t, window=_window())
             c.odom(t, eta=(0.001 * k, 9.0, 9.0, 1.0))
-            c.spin_for(0.01)
-        values = c.wait_status(lambda v: v['odom_rate_hz'] != '', 'a measured rate',
-                               since=len(c.status_values()))
+            c.take_ready()
+        values = c.wait_status(lambda s: s.values['odom_rate_hz'] != '', 'a measured rate',
+                               since=len(c.statuses())).values
         assert float(values['odom_rate_hz']) == pytest.approx(5.0)
         assert values['rate_warning'].startswith(warning) if warning else \
             values['rate_warning'] == '', values['rate_warning']

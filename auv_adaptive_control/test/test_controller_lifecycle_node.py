@@ -5,18 +5,24 @@ leaves it inactive until a new activation; the first command held until latched 
 and a required recorder are there."""
 import numpy as np
 import pytest
-from controller_harness import ACTIVE, DT, RECORD, ControllerUnderTest
+from controller_harness import DT, ControllerUnderTest
 from geometry_msgs.msg import WrenchStamped
 from rclpy.node import Node
+from std_msgs.msg import Bool
 
 from auv_common.core import lifecycle as lc
+from auv_common.ros import qos
+from auv_common.testing import record_qos
 
 pytestmark = pytest.mark.dds
+# release_estop is refused until no publisher has said true for this long (the node's
+# rule): the tests that release wait it out, the e-stop holding over it
+QUIET_S = 2.0
 
 
 @pytest.fixture
 def ctrl(ros_context):
-    c = ControllerUnderTest(ros_context, ACTIVE)
+    c = ControllerUnderTest(ros_context)
     yield c
     c.close()
 
@@ -26,7 +32,7 @@ def tracking(c: ControllerUnderTest, t_ns: int) -> np.ndarray:
     c.set_clock(t_ns)
     c.reference(t_ns)
     c.odom(t_ns)
-    return c.wait_answer(t_ns)
+    return c.wait_command(t_ns)
 
 
 # (request: id, label), expected answer, state after: from active, each in turn
@@ -73,41 +79,41 @@ def test_deactivate_sends_zero_at_once_and_nothing_is_computed_while_inactive(ct
     zeros = ctrl.wrenches()[n:]
     assert zeros and not np.any(zeros[0][1])          # before the answer: zero at once
     ctrl.odom(DT)
-    ctrl.spin_for(0.3)
+    ctrl.take_ready()
     assert ctrl.answers(DT) == []
-    status = ctrl.wait_status(lambda v: v['lifecycle'] == 'inactive', 'inactive')
-    assert status['state'] == 'INACTIVE' and status['reason'] == 'lifecycle inactive'
+    status = ctrl.wait_status(lambda s: s.values['lifecycle'] == 'inactive', 'inactive')
+    assert status.state == 'INACTIVE' and status.reason == 'lifecycle inactive'
 
 
 def test_the_estop_zeroes_deactivates_and_a_release_needs_a_new_activation(ctrl):
-    theta = None
     tracking(ctrl, 0)
     ctrl.spin_until(lambda: ctrl.estimates.messages, 10.0, 'an estimate')
     theta = list(ctrl.estimates.messages[-1].data)
     n = len(ctrl.commands)
     ctrl.estop(True)
     latched = ctrl.wait_state('ESTOP')
-    assert latched['estop'] == 'latched' and latched['lifecycle'] == 'inactive'
+    assert latched.values['estop'] == 'latched' and latched.values['lifecycle'] == 'inactive'
     assert ctrl.lifecycle() == 'inactive'
     assert not np.any(ctrl.wrenches()[n][1])
     ctrl.odom(DT)
     ctrl.estop(False)                                   # a false never releases
-    ctrl.spin_for(0.3)
+    ctrl.take_ready()
     assert ctrl.answers(DT) == [], ctrl.wrenches()
     assert list(ctrl.estimates.messages[-1].data) == theta
     assert not ctrl.transition(lc.ACTIVATE)              # refused while latched ...
     assert not ctrl.transition(lc.DEACTIVATE)            # ... and so is this, answered
     refused = ctrl.release_estop()                       # a true less than 2 s ago
     assert not refused.success and 'said true' in refused.message
-    ctrl.spin_for(2.0)                                   # the rule holds for 2 s
-    n_status = len(ctrl.status_values())
+    ctrl.spin_for(QUIET_S)                               # the release rule's span
+    assert not any(np.any(tau) for _, tau in ctrl.wrenches()[n:])    # latched: zero only
+    n_status = len(ctrl.statuses())
     released = ctrl.release_estop()
     assert released.success and 'lifecycle activation' in released.message, released.message
-    after = ctrl.wait_status(lambda v: v['estop'] == 'released', 'the release',
+    after = ctrl.wait_status(lambda s: s.values['estop'] == 'released', 'the release',
                              since=n_status)
-    assert after['state'] == 'INACTIVE' and 'e-stop released' in after['reason']
+    assert after.state == 'INACTIVE' and 'e-stop released' in after.reason
     ctrl.odom(2 * DT)
-    ctrl.spin_for(0.3)
+    ctrl.take_ready()
     assert ctrl.answers(2 * DT) == []                    # released: still not commanding
     assert ctrl.transition(lc.ACTIVATE)
     assert np.any(tracking(ctrl, 3 * DT))
@@ -115,19 +121,16 @@ def test_the_estop_zeroes_deactivates_and_a_release_needs_a_new_activation(ctrl)
 
 def test_a_latched_true_refuses_the_release_whatever_another_publisher_says(ros_context):
     """Two transient-local publishers: one latched true, the other saying false last."""
-    ctrl = ControllerUnderTest(ros_context, ACTIVE)
+    ctrl = ControllerUnderTest(ros_context)
     other = Node('other_button', context=ros_context)
     try:
         ctrl.estop(True, latched=True)
         ctrl.wait_state('ESTOP')
-        from std_msgs.msg import Bool
-
-        from auv_common.ros import qos
         pub = other.create_publisher(Bool, 'estop', qos.ESTOP_LATCHED)
         ctrl.executor.add_node(other)
         ctrl.spin_until(lambda: pub.get_subscription_count() >= 1, 10.0, 'matched')
         pub.publish(Bool(data=False))
-        ctrl.spin_for(2.1)                               # no true for 2 s on any path
+        ctrl.spin_for(QUIET_S)                           # no true for 2 s on any path
         refused = ctrl.release_estop()
         assert not refused.success and 'still says true (1 of 2' in refused.message
         ctrl.estop(False, latched=True)                  # the first one clears too
@@ -140,37 +143,38 @@ def test_a_latched_true_refuses_the_release_whatever_another_publisher_says(ros_
 
 
 def test_no_command_while_listening_for_a_latched_estop_after_the_start(ros_context):
-    ctrl = ControllerUnderTest(ros_context, {**ACTIVE, 'estop_listen': 10.0})
+    ctrl = ControllerUnderTest(ros_context, {'estop_listen': 10.0})
     try:
         ctrl.set_clock(0)
         ctrl.reference(0)
         for k in range(3):
             ctrl.odom(k * DT)
-        waiting = ctrl.wait_status(lambda v: 'latched e-stop' in v['reason'], 'the reason')
-        assert waiting['state'] == 'WAITING'
+        waiting = ctrl.wait_status(lambda s: 'latched e-stop' in s.reason, 'the reason')
+        assert waiting.state == 'WAITING'
         ctrl.estop(True, latched=True)                   # heard within the window
         ctrl.wait_state('ESTOP')
+        ctrl.take_ready()
         assert all(not np.any(tau) for _, tau in ctrl.wrenches())
     finally:
         ctrl.close()
 
 
 def test_require_recorder_holds_the_first_command_until_a_recorder_matches(ros_context):
-    ctrl = ControllerUnderTest(ros_context, {**ACTIVE, 'require_recorder': True})
+    ctrl = ControllerUnderTest(ros_context, {'require_recorder': True})
     recorder = Node('recorder', context=ros_context)
     try:
         ctrl.set_clock(0)
         ctrl.reference(0)
         ctrl.odom(0)
-        held = ctrl.wait_status(lambda v: 'recorder' in v['reason'], 'the reason')
-        assert held['state'] == 'WAITING' and 'require_recorder' in held['reason']
-        assert ctrl.answers(0) == []
+        held = ctrl.wait_status(lambda s: 'recorder' in s.reason, 'the reason')
+        assert held.state == 'WAITING' and 'require_recorder' in held.reason
+        assert ctrl.law_commands(0) == []
         got = []
-        recorder.create_subscription(WrenchStamped, 'cmd_wrench', got.append, RECORD)
+        recorder.create_subscription(WrenchStamped, 'cmd_wrench', got.append, record_qos())
         ctrl.executor.add_node(recorder)
         ctrl.set_clock(DT)
         ctrl.odom(DT)
-        assert np.any(ctrl.wait_answer(DT))
+        assert np.any(ctrl.wait_command(DT))
         ctrl.spin_until(lambda: got, 10.0, 'the recorder to get it')
     finally:
         ctrl.executor.remove_node(recorder)

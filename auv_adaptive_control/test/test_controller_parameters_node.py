@@ -4,12 +4,13 @@ through, a value given alone makes its preset custom); the envelope not raised w
 active; gain_preset auto following the measured odometry rate."""
 import numpy as np
 import pytest
-from controller_harness import ACTIVE, ControllerUnderTest
+from controller_harness import WAIT_S, ControllerUnderTest
 from rclpy.parameter import Parameter
 
 from auv_adaptive_control.controller_node import ControllerNode
 from auv_adaptive_control.gain_rule import gains_for_rate
 from auv_adaptive_control.laws.base import PAPER_K_D, PAPER_LAMBDA
+from auv_adaptive_control.rate_monitor import MIN_SAMPLES
 from auv_common.core import lifecycle as lc
 
 pytestmark = pytest.mark.dds
@@ -17,7 +18,7 @@ pytestmark = pytest.mark.dds
 
 @pytest.fixture
 def ctrl(ros_context):
-    c = ControllerUnderTest(ros_context, ACTIVE)
+    c = ControllerUnderTest(ros_context)
     yield c
     c.close()
 
@@ -32,10 +33,10 @@ def ctrl(ros_context):
     ('autostart', False, 'read-only'),
 ])
 def test_a_bad_value_is_refused_with_the_reason_and_the_old_one_kept(ctrl, name, value, words):
-    old = ctrl.get(name)[name]
-    result = ctrl.set(**{name: value})
+    old = ctrl.get_parameters(name)[name]
+    result = ctrl.set_parameters(**{name: value})
     assert not result.successful and words in result.reason, result.reason
-    assert ctrl.get(name)[name] == old
+    assert ctrl.get_parameters(name)[name] == old
 
 
 def test_an_invalid_start_parameter_refuses_to_start(ros_context):
@@ -45,10 +46,10 @@ def test_an_invalid_start_parameter_refuses_to_start(ros_context):
 
 
 def test_the_parameters_show_the_values_in_force_from_the_start(ros_context):
-    c = ControllerUnderTest(ros_context, {**ACTIVE, 'law': 'paper', 'gamma_preset': 'paper',
+    c = ControllerUnderTest(ros_context, {'law': 'paper', 'gamma_preset': 'paper',
                                           'saturation_preset': 'paper'})
     try:
-        got = c.get('gamma', 'saturation', 'k_d', 'lambda')
+        got = c.get_parameters('gamma', 'saturation', 'k_d', 'lambda')
     finally:
         c.close()
     assert got['gamma'] == [200.0, 10.0, 20.0, 0.0, 0.0, 0.0, 10.0, 10.0]
@@ -58,18 +59,18 @@ def test_the_parameters_show_the_values_in_force_from_the_start(ros_context):
 
 def test_a_preset_writes_its_values_through_and_a_value_alone_makes_it_custom(ctrl):
     assert ctrl.transition(lc.DEACTIVATE)                # raising is for inactive times
-    assert ctrl.set(saturation_preset='paper').successful
-    assert ctrl.get('saturation')['saturation'] == [5000.0, 5000.0, 25000.0, 500.0]
-    assert ctrl.set(saturation=[100.0, 100.0, 100.0, 20.0]).successful
-    assert ctrl.get('saturation_preset', 'saturation') == {
+    assert ctrl.set_parameters(saturation_preset='paper').successful
+    assert ctrl.get_parameters('saturation')['saturation'] == [5000.0, 5000.0, 25000.0, 500.0]
+    assert ctrl.set_parameters(saturation=[100.0, 100.0, 100.0, 20.0]).successful
+    assert ctrl.get_parameters('saturation_preset', 'saturation') == {
         'saturation_preset': 'custom', 'saturation': [100.0, 100.0, 100.0, 20.0]}
-    assert ctrl.set(gamma_preset='recommended').successful
-    recommended = ctrl.get('gamma')['gamma']
-    assert ctrl.set(gamma_preset='custom').successful        # keeps what was in force
-    assert ctrl.get('gamma')['gamma'] == recommended
+    assert ctrl.set_parameters(gamma_preset='recommended').successful
+    recommended = ctrl.get_parameters('gamma')['gamma']
+    assert ctrl.set_parameters(gamma_preset='custom').successful        # keeps what was in force
+    assert ctrl.get_parameters('gamma')['gamma'] == recommended
     assert ctrl.transition(lc.ACTIVATE)
-    status = ctrl.wait_state('WAITING', since=len(ctrl.status_values()))
-    assert status['lifecycle'] == 'active'
+    status = ctrl.wait_state('WAITING', since=len(ctrl.statuses()))
+    assert status.values['lifecycle'] == 'active'
 
 
 def test_raising_the_envelope_while_active_is_refused_lowering_is_not(ctrl):
@@ -78,17 +79,17 @@ def test_raising_the_envelope_while_active_is_refused_lowering_is_not(ctrl):
                           ({'saturation_preset': 'paper'}, 'saturation[0]'),
                           ({'k_d': [10.0, 20.0, 1e5, 10.0]}, 'k_d[2]'),
                           ({'gamma': [1e6] * 8}, 'gamma[0]')):
-        result = ctrl.set(**values)
+        result = ctrl.set_parameters(**values)
         assert not result.successful and words in result.reason, (values, result.reason)
         assert 'while active is refused' in result.reason
-    assert ctrl.get('saturation', 'saturation_preset') == {
+    assert ctrl.get_parameters('saturation', 'saturation_preset') == {
         'saturation': [250.0, 250.0, 250.0, 50.0], 'saturation_preset': 'vehicle'}
-    assert ctrl.set(saturation=[100.0, 100.0, 100.0, 20.0]).successful      # lowered
-    assert ctrl.set(saturation=[250.0, 250.0, 250.0, 50.0]).successful      # back up
+    assert ctrl.set_parameters(saturation=[100.0, 100.0, 100.0, 20.0]).successful      # lowered
+    assert ctrl.set_parameters(saturation=[250.0, 250.0, 250.0, 50.0]).successful      # back up
     assert ctrl.transition(lc.DEACTIVATE)
-    assert ctrl.set(saturation=[300.0, 300.0, 300.0, 60.0]).successful      # inactive
+    assert ctrl.set_parameters(saturation=[300.0, 300.0, 300.0, 60.0]).successful      # inactive
     assert ctrl.transition(lc.ACTIVATE)
-    assert not ctrl.set(saturation=[400.0, 300.0, 300.0, 60.0]).successful  # new bound
+    assert not ctrl.set_parameters(saturation=[400.0, 300.0, 300.0, 60.0]).successful  # new bound
 
 
 MASS = (100.0, 109.0, 125.0, 28.8)
@@ -99,35 +100,40 @@ def test_auto_gains_follow_the_measured_odometry_rate_before_the_first_command(r
     """Odometry at 5 Hz, no rate given: WAITING while it is measured, then the gain rule's
     gains for it, shown on /diagnostics and in k_d and lambda, and commands."""
     c = ControllerUnderTest(ros_context, {
-        **ACTIVE, 'law': 'slotine-li', 'gain_preset': 'auto', 'nominal_mass': list(MASS),
+        'law': 'slotine-li', 'gain_preset': 'auto', 'nominal_mass': list(MASS),
         'nominal_damping_linear': list(DAMPING), 'saturation_preset': 'paper'})
     period = 200_000_000
     try:
         c.set_clock(0)
         c.reference(0, n=20)
         c.odom(0)
-        waiting = c.wait_status(lambda v: 'measuring the odometry rate' in v['reason'],
+        waiting = c.wait_status(lambda s: 'measuring the odometry rate' in s.reason,
                                 'the reason')
-        assert waiting['state'] == 'WAITING'
-        t = 0
-        for k in range(1, 12):
-            t = k * period
-            c.set_clock(t)
-            c.reference(t, n=30)
-            c.odom(t)
-            if c.answers(t):
-                break
-            c.spin_for(0.15)                 # the supervisor derives the gains (10 Hz)
-        assert c.answers(t) or c.wait_answer(t) is not None
-        got = c.get('k_d', 'lambda')
-        status = c.wait_status(lambda v: v['state'] == 'ACTIVE', 'ACTIVE',
-                               since=len(c.status_values()) - 1)
+        assert waiting.state == 'WAITING'
+        before = c.get_parameters('lambda')['lambda']
+        for k in range(1, MIN_SAMPLES + 1):              # the rate measured from these
+            c.set_clock(k * period)
+            c.reference(k * period, n=30)
+            c.odom(k * period)
+        c.take_ready()
+        assert not any(c.law_commands(k * period) for k in range(MIN_SAMPLES + 1))
+        # the supervisor (10 Hz) derives the gains: the parameters show them in force
+        c.spin_until(lambda: c.get_parameters('lambda')['lambda'] != before, WAIT_S,
+                     'the gains for the measured rate')
+        t = (MIN_SAMPLES + 1) * period
+        c.set_clock(t)
+        c.reference(t, n=30)
+        c.odom(t)
+        command = c.wait_command(t)
+        got = c.get_parameters('k_d', 'lambda')
+        status = c.wait_status(lambda s: s.state == 'ACTIVE', 'ACTIVE',
+                               since=len(c.statuses()) - 1)
     finally:
         c.close()
     k_d, lam = gains_for_rate('slotine-li', 0.24, 0.0, MASS, PAPER_K_D, PAPER_LAMBDA,
                               DAMPING)                  # measured, 20 % slower
     np.testing.assert_allclose(got['k_d'], k_d)
     np.testing.assert_allclose(got['lambda'], lam)
-    assert status['gains'] == 'gain rule for measured odometry at 5 Hz, 0 s late (+20%)'
-    assert all(np.any(tau) for tau in c.answers(t))
+    assert status.values['gains'] == 'gain rule for measured odometry at 5 Hz, 0 s late (+20%)'
+    assert np.any(command)
     assert not np.allclose(lam, PAPER_LAMBDA)           # the rule lowered them for 5 Hz
