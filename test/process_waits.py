@@ -7,9 +7,9 @@ from auv_common import testing
 
 
 def wait_until(predicate: Callable[[], bool], timeout: float, what: str,
-               procs: dict[str, NodeProcess]) -> None:
-    """Poll ``predicate``; fail with every process's log tail if one of ``procs`` exits or
-    ``timeout`` s pass first."""
+               procs: dict[str, NodeProcess], poll: float = testing.POLL_S) -> None:
+    """Poll ``predicate`` every ``poll`` s; fail with every process's log tail if one of
+    ``procs`` exits or ``timeout`` s pass first."""
     def logs() -> str:
         return '\n'.join(f'--- {n}\n{p.log_tail()}' for n, p in procs.items())
 
@@ -19,7 +19,7 @@ def wait_until(predicate: Callable[[], bool], timeout: float, what: str,
             raise AssertionError(f'exited: {dead} waiting for {what}\n{logs()}')
         return predicate()
 
-    testing.wait_until(ready, timeout, what, detail=logs)
+    testing.wait_until(ready, timeout, what, detail=logs, poll=poll)
 
 
 def started_threads(proc: NodeProcess, timeout: float = 20.0) -> list[int]:

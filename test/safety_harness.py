@@ -25,7 +25,6 @@ from nav_msgs.msg import Odometry
 from process_waits import wait_until
 from rclpy.parameter import Parameter, parameter_value_to_python
 from rclpy.parameter_client import AsyncParameterClient
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from std_srvs.srv import Trigger
 from trajectory_msgs.msg import MultiDOFJointTrajectory, MultiDOFJointTrajectoryPoint
 from vehicle_emulator import VehicleEmulator
@@ -38,7 +37,7 @@ from auv_bringup.processes import (
     start_node,
 )
 from auv_common.ros.dds_profile import PROFILES_ENV
-from auv_common.testing import SpunNode
+from auv_common.testing import SpunNode, Status, record_qos
 
 MAX_GAP_S = 0.6           # the longest silence allowed on cmd_wrench once the loop runs
 SAFE_RATE_HZ = 10.0       # the least rate of the safe output
@@ -50,10 +49,7 @@ WALL_CLOCK = ('-p', 'use_sim_time:=false')
 CONFIGURE = Transition.TRANSITION_CONFIGURE
 ACTIVATE = Transition.TRANSITION_ACTIVATE
 DEACTIVATE = Transition.TRANSITION_DEACTIVATE
-# what the observer asks for: every message of a reliable publisher, nothing replayed
-RECORD_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
-                        reliability=ReliabilityPolicy.RELIABLE,
-                        durability=DurabilityPolicy.VOLATILE)
+RECORD_QOS = record_qos()    # every message of a reliable publisher, nothing replayed
 
 
 def stamp_ns(stamp) -> int:
@@ -75,30 +71,6 @@ class Command:
     @property
     def is_zero(self) -> bool:
         return not any(self.values)
-
-
-@dataclass(frozen=True)
-class Status:
-    sent: float
-    level: bytes
-    message: str
-    values: dict[str, str]
-
-    @property
-    def state(self) -> str:
-        return self.values.get('state', '').upper()
-
-    @property
-    def reason(self) -> str:
-        return self.values.get('reason', '')
-
-    def count(self, key: str) -> int:
-        return int(self.values.get(key, '0'))
-
-    def rejected(self, prefix: str = '') -> dict[str, int]:
-        """The rejection counters whose reason starts with ``prefix``."""
-        return {k[len('rejected_'):]: int(v) for k, v in self.values.items()
-                if k.startswith('rejected_' + prefix)}
 
 
 def _sent_s(info) -> float:
@@ -132,7 +104,7 @@ class Observer(SpunNode):
             self._commands.append(cmd)
 
     def _on_diag(self, msg: DiagnosticArray, info) -> None:
-        found = [Status(_sent_s(info), s.level, s.message,
+        found = [Status(_sent_s(info), s.name, s.level, s.message,
                         {kv.key: kv.value for kv in s.values})
                  for s in msg.status if 'adaptive control' in s.name]
         with self._lock:
@@ -185,19 +157,8 @@ class Observer(SpunNode):
                    'a command and a status sent after the end of the run', procs)
 
     # --- the controller's services and parameters -------------------------------------
-    def _call(self, client, request, timeout: float = WAIT_S):
-        if not client.wait_for_service(timeout_sec=timeout):
-            raise AssertionError(f'service {client.srv_name} not available')
-        return self._result(client.call_async(request), client.srv_name, timeout)
-
-    @staticmethod
-    def _result(future, what: str, timeout: float):
-        deadline = time.monotonic() + timeout
-        while not future.done():
-            if time.monotonic() > deadline:
-                raise AssertionError(f'no answer from {what} within {timeout} s')
-            time.sleep(0.01)
-        return future.result()
+    def _call(self, client, request):
+        return self.call(client, request, WAIT_S)
 
     def transition(self, transition_id: int, label: str = '') -> bool:
         """A lifecycle transition of the controller (lifecycle_msgs/Transition id, or
@@ -219,7 +180,7 @@ class Observer(SpunNode):
         """The controller's values of ``names``, read through its parameter service."""
         if not self._params.wait_for_services(timeout_sec=WAIT_S):
             raise AssertionError('the controller\'s parameter services are not available')
-        response = self._result(self._params.get_parameters(names), 'get_parameters', WAIT_S)
+        response = self.result(self._params.get_parameters(names), 'get_parameters', WAIT_S)
         return {n: parameter_value_to_python(v) for n, v in zip(names, response.values)}
 
     def set_parameter(self, name: str, value: Any):
@@ -227,7 +188,7 @@ class Observer(SpunNode):
         if not self._params.wait_for_services(timeout_sec=WAIT_S):
             raise AssertionError('the controller\'s parameter services are not available')
         future = self._params.set_parameters([Parameter(name, value=value)])
-        return self._result(future, 'set_parameters', WAIT_S).results[0]
+        return self.result(future, 'set_parameters', WAIT_S).results[0]
 
 
 # --- the node processes -------------------------------------------------------------
@@ -353,9 +314,10 @@ def wait_tracking(observer: Observer, vehicle: RecordingVehicle,
 
 @dataclass
 class Loop:
-    """A test module's controller (and trajectory node), its observer, the limits and
-    input bounds read from its parameters, and a vehicle if it has one."""
+    """A test module's controller (and trajectory node) on ``domain``, its observer, the
+    limits and input bounds read from its parameters, and a vehicle if it has one."""
 
+    domain: int
     nodes: Nodes
     observer: Observer
     limits: tuple[float, ...]
@@ -382,10 +344,36 @@ def loop_on(tmp: Path, domain: int, *, trajectory: bool = True, vehicle: bool = 
             if trajectory:
                 nodes.start('trajectory')
             values = observer.get_parameters(list(bounds)) if bounds else {}
-            yield Loop(nodes, observer, limits_of(observer), values, the_vehicle)
+            yield Loop(domain, nodes, observer, limits_of(observer), values, the_vehicle)
         finally:
             if the_vehicle is not None:
                 the_vehicle.close()
+
+
+# --- waits of the tests ---------------------------------------------------------------
+RETRY_S = 0.5           # how often a release is asked for again, as an operator would
+
+
+def released_when_clear(observer: Observer, procs: dict[str, NodeProcess], what: str) -> str:
+    """Call ``~/release_estop`` every RETRY_S until it succeeds (bounded by WAIT_S);
+    its answer."""
+    answer: list[str] = []
+
+    def release() -> bool:
+        response = observer.release_estop()
+        if response.success:
+            answer.append(response.message)
+        return response.success
+    wait_until(release, WAIT_S, f'release_estop to succeed {what}', procs, poll=RETRY_S)
+    return answer[0]
+
+
+def lasting(seconds: float) -> None:
+    """Let what the test set up (a fault, a state, a held button) last ``seconds`` of
+    wall time: the span over which the rules of the run (check_run, over every message)
+    and the test's own assertions must hold. The caller says which rule and why that
+    span; nothing waits for anything here."""
+    time.sleep(seconds)
 
 
 # --- a reference source of the test's own -----------------------------------------

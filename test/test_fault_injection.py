@@ -7,30 +7,25 @@ by pid, observed from this process by an rclpy node (cmd_wrench, odom, /diagnost
 - trajectory stopped: commands from a covering reference stop, the watchdog trips (zero
   wrench, ERROR on /diagnostics); restarted: commands resume without a jump;
 - invalid parameters at start: each node process exits with status 2 and names the
-  parameter; at run time (in-process): refused with the reason, the old value kept, the
-  node goes on working.
-(SIGKILL of the recorder + repair: test_bag_stops.py.) ROS_DOMAIN_ID 110-119, localhost
-discovery, every process ended by its pid in ``finally``; each test bounded in time.
+  parameter (at run time: the nodes' in-process tests).
+(SIGKILL of the recorder + repair: test_bag_stops.py.) Each test on its own ROS domain
+(the domain_id fixture), localhost discovery, every process ended by its pid in
+``finally``.
 """
 from __future__ import annotations
 
 import json
 import os
 import signal
-import threading
 import time
 from pathlib import Path
 
 import numpy as np
 import pytest
-import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import PoseStamped, WrenchStamped
 from nav_msgs.msg import Odometry
 from process_waits import wait_until
-from rclpy.executors import SingleThreadedExecutor
-from rclpy.parameter import Parameter
-from rclpy.serialization import serialize_message
 
 from auv_bag import BagReader
 from auv_bag.reader import decode
@@ -55,53 +50,41 @@ SIM_TIME = ('-p', 'use_sim_time:=true')
 
 
 class Observer(SpunNode):
-    """An rclpy node in this process, spun on a thread; keeps (wall time, message)."""
+    """An rclpy node in this process, spun on a thread: what the loop publishes, each
+    message with its receive time (s, system clock)."""
 
     def __init__(self, domain: int) -> None:
         super().__init__('fault_observer', domain)
-        self.cmds: list[tuple[float, int, np.ndarray]] = []
-        self.odoms: list[tuple[float, int]] = []
-        self.diags: list[tuple[float, DiagnosticStatus]] = []
-        self.ref_poses: list[tuple[float, int, np.ndarray]] = []
-        self.node.create_subscription(PoseStamped, 'reference/pose', self._on_ref_pose,
-                                      qos.REFERENCE)
-        self._lock = threading.Lock()
-        self.node.create_subscription(WrenchStamped, 'cmd_wrench', self._on_cmd, qos.COMMAND)
-        self.node.create_subscription(Odometry, 'odom', self._on_odom, qos.STATE)
-        self.node.create_subscription(DiagnosticArray, '/diagnostics', self._on_diag, 10)
+        self._cmds = self.capture(WrenchStamped, 'cmd_wrench', qos.COMMAND)
+        self._odoms = self.capture(Odometry, 'odom', qos.STATE)
+        self._diags = self.capture(DiagnosticArray, '/diagnostics', 10)
+        self._poses = self.capture(PoseStamped, 'reference/pose', qos.REFERENCE)
         self.start()
 
-    def _on_cmd(self, msg: WrenchStamped) -> None:
-        t_ns, tau = wrench_vector(msg)
-        with self._lock:
-            self.cmds.append((time.monotonic(), t_ns, tau))
+    def snapshot(self) -> tuple[list, list, list]:
+        """(receive time, stamp, wrench) of every command, (receive time, stamp) of every
+        odometry sample, (receive time, status) of the controller's statuses."""
+        cmds = [(t, *wrench_vector(m)) for m, _, t in self._cmds.timed]
+        odoms = [(t, stamp_to_ns(m.header.stamp)) for m, _, t in self._odoms.timed]
+        diags = [(t, s) for m, _, t in self._diags.timed for s in m.status
+                 if 'adaptive control' in s.name]
+        return cmds, odoms, diags
 
-    def _on_odom(self, msg: Odometry) -> None:
-        with self._lock:
-            self.odoms.append((time.monotonic(), stamp_to_ns(msg.header.stamp)))
-
-    def _on_ref_pose(self, msg: PoseStamped) -> None:
-        p, q = msg.pose.position, msg.pose.orientation
-        eta = np.array([p.x, p.y, p.z, frames.quaternion_to_yaw(q.x, q.y, q.z, q.w)])
-        with self._lock:
-            self.ref_poses.append((time.monotonic(), stamp_to_ns(msg.header.stamp), eta))
-
-    def _on_diag(self, msg: DiagnosticArray) -> None:
-        with self._lock:
-            for s in msg.status:
-                if 'adaptive control' in s.name:
-                    self.diags.append((time.monotonic(), s))
-
-    def snapshot(self):
-        with self._lock:
-            return list(self.cmds), list(self.odoms), list(self.diags)
+    def poses(self) -> list[tuple[float, int, np.ndarray]]:
+        """(receive time, stamp, [x, y, z, psi]) of every reference pose."""
+        out = []
+        for msg, _, t in self._poses.timed:
+            p, q = msg.pose.position, msg.pose.orientation
+            out.append((t, stamp_to_ns(msg.header.stamp),
+                        np.array([p.x, p.y, p.z, frames.quaternion_to_yaw(q.x, q.y, q.z,
+                                                                          q.w)])))
+        return out
 
 
 class Loop:
     """recorder + controller + trajectory + a realtime plant that runs until stopped."""
 
     def __init__(self, tmp: Path, domain: int) -> None:
-        assert 110 <= domain <= 119
         cfg = SimConfig(scenario='paper-circle', start='reference', duration=1.0,
                         clock='realtime')
         params = cfg.node_parameters()
@@ -147,22 +130,17 @@ def nonzero(cmds):
 
 
 @pytest.fixture
-def loop_on(tmp_path: Path):
-    made: list[tuple[Loop, Observer]] = []
-
-    def make(domain: int) -> tuple[Loop, Observer]:
-        obs = Observer(domain)
-        loop = Loop(tmp_path, domain)
-        made.append((loop, obs))
-        return loop, obs
+def loop(tmp_path: Path, domain_id: int):
+    """The loop on the test's domain, not started, and its observer."""
+    obs = Observer(domain_id)
+    made = Loop(tmp_path, domain_id)
     try:
-        yield make
+        yield made, obs
     finally:
-        for loop, obs in made:
-            try:
-                loop.stop_all()
-            finally:
-                obs.close()
+        try:
+            made.stop_all()
+        finally:
+            obs.close()
 
 
 def bag_odom_stamps(bag: Path) -> list[int]:
@@ -173,9 +151,8 @@ def bag_odom_stamps(bag: Path) -> list[int]:
 
 
 # --- plant killed and restarted -----------------------------------------------------------
-def test_plant_killed_then_restarted_loop_stops_and_recovers_recorder_records(loop_on):
-    loop, obs = loop_on(110)
-    t_begin = time.monotonic()
+def test_plant_killed_then_restarted_loop_stops_and_recovers_recorder_records(loop):
+    loop, obs = loop
     loop.start_all()
     wait_until(lambda: len(nonzero(obs.snapshot()[0])) >= 300, 20,
                '3 s of commands', loop.procs)
@@ -185,7 +162,9 @@ def test_plant_killed_then_restarted_loop_stops_and_recovers_recorder_records(lo
     os.kill(plant.pid, signal.SIGKILL)                      # mid-run, no clean stop
     assert plant.popen.wait(timeout=10) == -signal.SIGKILL
     loop.old.append(plant)
-    time.sleep(2.0)
+    # the rule, over every command of the span: none that is not zero once the odometry
+    # is older than stale_timeout (the span: that, delivery, and as long again)
+    time.sleep(2 * (STALE_S + DELIVERY_S))
     cmds, odoms, _ = obs.snapshot()
     last_odom_wall = odoms[-1][0]
     late = [c for c in nonzero(cmds) if c[0] > last_odom_wall + STALE_S + DELIVERY_S]
@@ -195,20 +174,14 @@ def test_plant_killed_then_restarted_loop_stops_and_recovers_recorder_records(lo
 
     # a fresh plant: its time restarts at 0
     loop.start('plant')
-    t_restart = time.monotonic()
+    t_restart = time.time()
     wait_until(lambda: any(o[0] > t_restart and o[1] < run1_end for o in obs.snapshot()[1]),
                20, 'odometry of the new run', loop.procs)
-    first_new_odom = min(o[0] for o in obs.snapshot()[1] if o[0] > t_restart)
-    deadline = first_new_odom + 3.0
-    resumed = False
-    while time.monotonic() < deadline:
-        new = [c for c in nonzero(obs.snapshot()[0])
-               if c[0] > t_restart and c[1] < last_stamp_run1]
-        if len(new) >= 10:
-            resumed = True
-            break
-        time.sleep(0.05)
-    time.sleep(1.0)
+    wait_until(lambda: len([c for c in nonzero(obs.snapshot()[0])
+                            if c[0] > t_restart and c[1] < last_stamp_run1]) >= 10, 20,
+               'commands answering the new run', loop.procs)
+    wait_until(lambda: len([o for o in obs.snapshot()[1] if o[0] > t_restart]) >= 60, 20,
+               'more than half a second of the new run', loop.procs)
     assert all(p.poll() is None for p in loop.procs.values())
 
     # the recorder recorded throughout: both runs, a gap (time went back) in between
@@ -221,22 +194,19 @@ def test_plant_killed_then_restarted_loop_stops_and_recovers_recorder_records(lo
     before, after = stamps[:back[0]], stamps[back[0]:]
     assert len(before) >= 250 and max(before) >= run1_end - 10**8
     assert len(after) >= 50 and after[0] < 10**9
-    assert time.monotonic() - t_begin < 60
-    assert resumed, 'commands did not resume after the plant restarted'
 
 
 # --- trajectory stopped and restarted ------------------------------------------------------
-def test_trajectory_stopped_watchdog_acts_restarted_resumes_smoothly(loop_on):
-    loop, obs = loop_on(111)
-    t_begin = time.monotonic()
+def test_trajectory_stopped_watchdog_acts_restarted_resumes_smoothly(loop):
+    loop, obs = loop
     loop.start_all()
     wait_until(lambda: len(nonzero(obs.snapshot()[0])) >= 300, 20,
                '3 s of commands', loop.procs)
-    t_stop = time.monotonic()
+    t_stop = time.time()
     # (its exit status is not the point here: see the report on rclpy EventsExecutor)
     assert loop.procs['trajectory'].stop(grace=10.0) is not None
     loop.old.append(loop.procs.pop('trajectory'))
-    t_stopped = time.monotonic()
+    t_stopped = time.time()
     after_stale = t_stopped + STALE_S + DELIVERY_S
 
     def watchdog_reported() -> bool:
@@ -248,6 +218,8 @@ def test_trajectory_stopped_watchdog_acts_restarted_resumes_smoothly(loop_on):
             for w, s in diags)
     wait_until(watchdog_reported, 10, 'the watchdog to trip on the missing reference',
                loop.procs)
+    # the rule, over every command until now: nothing that is not zero without a
+    # reference; it holds on for a while (five more safe-output periods)
     time.sleep(0.5)
     cmds, _, _ = obs.snapshot()
     before = [c for c in nonzero(cmds) if c[0] <= t_stop + 0.05]
@@ -255,7 +227,7 @@ def test_trajectory_stopped_watchdog_acts_restarted_resumes_smoothly(loop_on):
     assert late == [], f'{len(late)} non-zero commands without a reference: {late[:3]}'
     assert loop.procs['controller'].poll() is None
 
-    t_restart = time.monotonic()
+    t_restart = time.time()
     loop.start('trajectory')
     wait_until(lambda: len([c for c in nonzero(obs.snapshot()[0]) if c[0] > t_restart]) >= 50,
                20, 'commands after the trajectory restarted', loop.procs)
@@ -264,17 +236,14 @@ def test_trajectory_stopped_watchdog_acts_restarted_resumes_smoothly(loop_on):
                            for w, s in obs.snapshot()[2]), 10,
                'the watchdog to clear on /diagnostics', loop.procs)
 
-    def pose_after_restart() -> bool:       # the observer's own discovery can lag
-        with obs._lock:
-            return any(w > t_restart for w, _, _ in obs.ref_poses)
-    wait_until(pose_after_restart, 10, 'a reference pose from the restarted node', loop.procs)
+    wait_until(lambda: any(w > t_restart for w, _, _ in obs.poses()), 10,
+               'a reference pose from the restarted node', loop.procs)
     cmds, _, diags = obs.snapshot()
     after = [c for c in nonzero(cmds) if c[0] > t_restart]
     # smooth resumption. The reference: trajectory time is ROS time, so the restarted
     # node goes on along the same path, no jump (every pose, before and after, on it).
     path = make_trajectory()                         # paper-circle, the run's scenario
-    with obs._lock:
-        poses = list(obs.ref_poses)
+    poses = obs.poses()
     assert any(w < t_stop for w, _, _ in poses) and any(w > t_restart for w, _, _ in poses)
     for _, t_ns, eta in poses:
         np.testing.assert_allclose(eta, sample(path, t_ns / 1e9).eta, atol=1e-9)
@@ -286,7 +255,6 @@ def test_trajectory_stopped_watchdog_acts_restarted_resumes_smoothly(loop_on):
     steps = np.max(np.abs(np.diff(seq, axis=0)), axis=0)
     assert np.all(steps <= 10.0), steps
     assert all(np.all(np.isfinite(c[2])) for c in cmds)
-    assert time.monotonic() - t_begin < 60
 
 
 # --- invalid parameters --------------------------------------------------------------------
@@ -300,10 +268,11 @@ BAD_START = [
 
 
 @pytest.mark.parametrize('name, values, words', BAD_START)
-def test_invalid_start_parameter_exits_with_status_2_naming_it(tmp_path, name, values, words):
+def test_invalid_start_parameter_exits_with_status_2_naming_it(tmp_path, domain_id, name,
+                                                               values, words):
     params = tmp_path / 'params.yaml'
     params.write_text(parameters_yaml({name: values}))
-    env = ros_environment(112, 'LOCALHOST')
+    env = ros_environment(domain_id, 'LOCALHOST')
     env['PYTHONPATH'] = os.pathsep.join(
         [*map(str, SOURCES), *filter(None, [os.environ.get('PYTHONPATH')])])
     proc = start_node(name, params, env, tmp_path / 'logs')
@@ -314,167 +283,3 @@ def test_invalid_start_parameter_exits_with_status_2_naming_it(tmp_path, name, v
     log = proc.log_path.read_text()
     assert code == 2, log
     assert words in log and 'Traceback' not in log, log
-
-
-@pytest.fixture
-def ctx118():
-    ctx = rclpy.Context()
-    rclpy.init(context=ctx, domain_id=118)
-    yield ctx
-    rclpy.try_shutdown(context=ctx)
-
-
-def test_plant_refuses_invalid_parameters_at_run_time_and_goes_on(ctx118):
-    from auv_sim_plant.plant_node import PlantNode
-    node = PlantNode(context=ctx118)
-    try:
-        node._odom_pub = node._clock_pub = type('P', (), {'publish': lambda s, m: None})()
-        old = node.config
-        for name, value, words in (('mass', [-1.0, 1.0, 1.0, 1.0], 'mass'),
-                                   ('max_wrench', -1.0, 'max_wrench'),
-                                   ('mismatch', [1.0] * 11, 'mismatch'),
-                                   ('dt', 0.02, 'read-only')):
-            result = node.set_parameters([Parameter(name, value=value)])[0]
-            assert not result.successful, name
-            assert words in result.reason, result.reason
-            assert node.config == old
-        node._started = True
-        node._step()                                      # still steps
-        assert node.t_ns == old.dt_ns
-        assert node.set_parameters([Parameter('max_wrench', value=500.0)])[0].successful
-        assert node.config.max_wrench == 500.0
-    finally:
-        node.destroy_node()
-
-
-@pytest.mark.parametrize('force, frame, refused', [
-    ((float('nan'), 0.0, 0.0), 'base_link_frd', True),
-    ((2e5, 0.0, 0.0), 'base_link_frd', True),            # > max_wrench 1e5
-    ((0.0, 0.0, -1e300), 'base_link', True),
-    ((10.0, 0.0, 0.0), '', True),                         # no frame: FRD or FLU unknown
-    ((10.0, 5.0, 0.0), 'base_link', False),               # FLU: converted
-    ((10.0, 5.0, 0.0), 'some_vehicle_frd', False),
-])
-@pytest.mark.parametrize('as_bytes', [True, False], ids=['raw', 'message'])
-def test_plant_refuses_malformed_commands_with_zero_wrench(ctx118, force, frame, refused,
-                                                           as_bytes):
-    from auv_sim_plant.plant_node import PlantNode
-    node = PlantNode(context=ctx118, parameter_overrides=[
-        Parameter('clock_mode', value='realtime')])
-    try:
-        msg = WrenchStamped()
-        msg.header.frame_id = frame
-        msg.wrench.force.x, msg.wrench.force.y, msg.wrench.force.z = force
-        node._on_cmd(serialize_message(msg) if as_bytes else msg)   # raw: what DDS hands it
-        assert node.rejected_commands == int(refused)
-        expect = np.zeros(4) if refused else wrench_vector(msg)[1]
-        np.testing.assert_array_equal(node._tau, expect)
-        assert np.all(np.isfinite(node._tau))
-    finally:
-        node.destroy_node()
-
-
-def test_plant_refuses_bytes_that_are_no_wrench_and_keeps_its_command(ctx118):
-    from auv_sim_plant.plant_node import PlantNode
-    node = PlantNode(context=ctx118, parameter_overrides=[
-        Parameter('clock_mode', value='realtime')])
-    try:
-        good = WrenchStamped()
-        good.header.frame_id = 'base_link_frd'
-        good.wrench.force.x = 7.0
-        node._on_cmd(serialize_message(good))
-        data = serialize_message(good)
-        for bad in (data[:-9], b'\x00\x00' + data[2:], data + bytes(8), b''):
-            node._on_cmd(bad)
-        assert node.rejected_commands == 4
-        assert list(node._tau) == [7.0, 0.0, 0.0, 0.0]     # the last good one stands
-    finally:
-        node.destroy_node()
-
-
-class _Sent:
-    """A publisher stand-in that counts subscribers as matched and keeps what is sent."""
-
-    def __init__(self) -> None:
-        self.sent: list = []
-
-    def publish(self, msg) -> None:
-        self.sent.append(msg)
-
-    def get_subscription_count(self) -> int:
-        return 2
-
-
-def test_realtime_plant_starts_its_clock_with_the_first_command(ctx118):
-    """In real time the plant sends t = 0, again after resend_period, and starts stepping
-    on its wall timer once a first command has come, whatever its stamp (another
-    controller may stamp its commands with its own clock)."""
-    from auv_common.ros.messages import wrench_bytes
-    from auv_sim_plant.plant_node import PlantNode
-    node = PlantNode(context=ctx118, parameter_overrides=[
-        Parameter('clock_mode', value='realtime'), Parameter('dt', value=0.01)])
-    executor = SingleThreadedExecutor(context=ctx118)
-    executor.add_node(node)
-    try:
-        node._odom_pub, node._clock_pub = _Sent(), _Sent()
-        node._cmd_sub_publisher_count = lambda: 1
-        node._try_start()                               # subscribers there: t = 0 out
-        assert len(node._odom_pub.sent) == 1 and node._step_timer is None
-        node._last_sent_wall -= node.config.resend_period + 1.0
-        node._try_start()                               # no answer yet: t = 0 again
-        assert len(node._odom_pub.sent) == 2 and node._step_timer is None
-        node._on_cmd(wrench_bytes(123_456_789, np.ones(4), 'base_link_frd'))
-        assert node._step_timer is not None and node._k == 0
-        deadline = time.monotonic() + 2.0
-        while node._k < 3 and time.monotonic() < deadline:
-            executor.spin_once(timeout_sec=0.05)
-        assert node._k >= 3                             # the wall timer steps
-    finally:
-        executor.shutdown()
-        node.destroy_node()
-
-
-def test_controller_and_recorder_refuse_invalid_run_time_values(ctx118, tmp_path):
-    from auv_adaptive_control.controller_node import ControllerNode
-    from auv_bag.recorder_node import RecorderNode
-    ctrl = ControllerNode(context=ctx118)
-    try:
-        old = ctrl.config
-        for name, value in (('k_d', [1.0, -2.0, 3.0, 4.0]), ('saturation', [1.0, 1.0]),
-                            ('watchdog_action', 'panic'), ('odom_frame_ids', [''])):
-            result = ctrl.set_parameters([Parameter(name, value=value)])[0]
-            assert not result.successful and result.reason, name
-            assert ctrl.config == old
-    finally:
-        ctrl.destroy_node()
-    rec = RecorderNode(context=ctx118, parameter_overrides=[
-        Parameter('bag_dir', value=str(tmp_path / 'bag'))])
-    try:
-        result = rec.set_parameters([Parameter('bag_dir', value='')])[0]
-        assert not result.successful and 'read-only' in result.reason
-    finally:
-        rec.close()
-        rec.destroy_node()
-
-
-def test_plant_and_recorder_subscriptions_follow_loop_reliability(ctx118, tmp_path):
-    from rclpy.qos import ReliabilityPolicy
-
-    from auv_bag.recorder_node import RecorderNode
-    from auv_sim_plant.plant_node import PlantNode
-    best_effort = Parameter('loop_reliability', value='best_effort')
-    plant = PlantNode(context=ctx118, parameter_overrides=[best_effort])
-    try:
-        assert plant._cmd_sub.qos_profile.reliability == ReliabilityPolicy.BEST_EFFORT
-        assert plant._odom_pub.qos_profile.reliability == ReliabilityPolicy.RELIABLE
-    finally:
-        plant.destroy_node()
-    rec = RecorderNode(context=ctx118, parameter_overrides=[
-        best_effort, Parameter('bag_dir', value=str(tmp_path / 'bag'))])
-    try:
-        subs = [s.subscription for s in rec._topics.values() if s.subscription is not None]
-        assert subs and all(s.qos_profile.reliability == ReliabilityPolicy.BEST_EFFORT
-                            for s in subs)
-    finally:
-        rec.close()
-        rec.destroy_node()

@@ -1,6 +1,5 @@
 """Disturbances of the simulated vehicle: Gauss-Markov current, measurement noise, model
 mismatch; their parameters, flags, and that all of it off changes nothing."""
-import copy
 import dataclasses
 import json
 import math
@@ -9,13 +8,9 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-import rclpy
 import yaml
 from hypothesis import given, settings
 from hypothesis import strategies as st
-from nav_msgs.msg import Odometry
-from rclpy.parameter import Parameter
-from rclpy.serialization import deserialize_message
 
 from auv_adaptive_control.controller_config import CONTROLLER_PARAMETERS
 from auv_adaptive_control.controller_core import ControllerCore
@@ -430,54 +425,3 @@ def test_source_yaml_declares_exactly_the_plant_defaults():
     assert values == PLANT_PARAMETERS.defaults()
     for name, value in values.items():
         assert type(value) is type(PLANT_PARAMETERS.defaults()[name]), name
-
-
-# --- plant_node in-process: the noise is drawn once per state -----------------------------
-class _Capture:
-    def __init__(self):
-        self.messages = []
-
-    def publish(self, msg):
-        self.messages.append(copy.deepcopy(msg))
-
-
-@pytest.fixture
-def plant_context():
-    ctx = rclpy.Context()
-    rclpy.init(context=ctx, domain_id=31)          # in-process: nothing is discovered
-    yield ctx
-    rclpy.try_shutdown(context=ctx)
-
-
-@pytest.mark.dds
-def test_plant_node_resends_the_same_measurement_and_matches_the_core(plant_context):
-    from auv_sim_plant.plant_node import PlantNode
-    overrides = {'model': 'body', 'noise_pose_std': [0.1, 0.1, 0.1, 0.01],
-                 'noise_twist_std': [0.05, 0.05, 0.05, 0.005], 'current': [0.1, 0.0, 0.0],
-                 'current_gm_time_constant': 20.0, 'current_gm_sigma': 0.1, 'seed': 3,
-                 'mismatch': [1.1] * 12}
-    node = PlantNode(context=plant_context, parameter_overrides=[
-        Parameter(k, value=v) for k, v in overrides.items()])
-    try:
-        node._odom_pub, node._clock_pub = _Capture(), _Capture()
-        tau = np.array([10.0, -5.0, 2.0, 1.0])
-        node._measure_and_send()
-        node._resend()                              # a lockstep resend
-        node._tau = tau.tolist()
-        node._step()
-        node._measure_and_send()
-        # the plant publishes serialized odometry (a raw publish)
-        msgs = [deserialize_message(m, Odometry) for m in node._odom_pub.messages]
-        assert len(msgs) == 3 and msgs[0] == msgs[1] and msgs[1] != msgs[2]
-        # the same numbers as the core, called as the offline run calls it
-        cfg = PLANT_PARAMETERS.build_from(overrides)
-        plant, dist = true_plant(cfg), make_disturbances(cfg)
-        x = initial_state(plant, cfg.initial_pose, cfg.initial_twist)
-        expected = [dist.measure(*pose_and_body_twist(x, plant))]
-        x = rk4_step(x, tau, plant, 0.01, current=dist.current(0))
-        expected.append(dist.measure(*pose_and_body_twist(x, plant)))
-        for msg, (eta, nu) in zip((msgs[0], msgs[2]), expected):
-            p, lin = msg.pose.pose.position, msg.twist.twist.linear
-            assert [p.x, p.y, p.z, lin.x, lin.y, lin.z] == [*eta[:3], *nu[:3]]
-    finally:
-        node.destroy_node()

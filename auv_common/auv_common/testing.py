@@ -73,10 +73,11 @@ def ros_test_environment() -> None:
 
 def wait_until(predicate: Callable[[], Any], timeout: float, what: str,
                detail: Callable[[], str] | None = None,
-               spin: Callable[[], None] | None = None) -> None:
+               spin: Callable[[], None] | None = None, poll: float = POLL_S) -> None:
     """Until ``predicate()`` holds; AssertionError naming ``what`` (and ``detail()``) if
     ``timeout`` s pass first. ``spin()`` is called between polls (an executor's
-    ``spin_once``), else the wait polls every POLL_S."""
+    ``spin_once``), else the wait polls every ``poll`` s (longer for a predicate that
+    asks something of a node, as a person would ask again)."""
     deadline = time.monotonic() + timeout
     while not predicate():
         if time.monotonic() > deadline:
@@ -86,7 +87,7 @@ def wait_until(predicate: Callable[[], Any], timeout: float, what: str,
         if spin is not None:
             spin()
         else:
-            time.sleep(POLL_S)
+            time.sleep(poll)
 
 
 def record_qos() -> Any:
@@ -247,6 +248,7 @@ class NodeUnderTest:
         self._parameters = None
         self._clock = None
         self._diagnostics: Capture | None = None
+        self._captures: list[Capture] = []
 
     @property
     def probe(self) -> Any:
@@ -262,6 +264,7 @@ class NodeUnderTest:
         """Every message on ``topic`` from now on, as a subscriber with ``qos`` gets it."""
         capture = Capture()
         self.probe.create_subscription(msg_type, topic, capture.add, qos)
+        self._captures.append(capture)
         return capture
 
     def publisher(self, msg_type: Any, topic: str, qos: Any, subscribers: int = 1) -> Any:
@@ -282,12 +285,21 @@ class NodeUnderTest:
         while time.monotonic() < end:
             self.executor.spin_once(timeout_sec=min(0.01, max(0.0, end - time.monotonic())))
 
-    def take_ready(self, rounds: int = 20) -> None:
-        """Run the callbacks ready now, waiting for none: what a node of this context
-        published is ready for the probe's subscriptions as soon as it is sent, so
-        after this a message not captured was not sent."""
-        for _ in range(rounds):
+    def take_ready(self, idle: int = 20) -> None:
+        """Run the callbacks ready now, waiting for none, until ``idle`` in a row add
+        nothing to the captures: what a node of this context published is ready for the
+        probe's subscriptions as soon as it is sent, so after this a message not
+        captured was not sent."""
+        quiet, count = 0, self._captured()
+        for _ in range(10_000):             # bounded: a node may publish on and on
             self.executor.spin_once(timeout_sec=0.0)
+            now = self._captured()
+            quiet, count = (quiet + 1 if now == count else 0), now
+            if quiet >= idle:
+                return
+
+    def _captured(self) -> int:
+        return sum(len(c) for c in self._captures)
 
     def spin_until(self, predicate: Callable[[], Any], timeout: float, what: str,
                    detail: Callable[[], str] | None = None) -> None:
