@@ -406,7 +406,7 @@ class ReferenceSource:
         self.edit = edit
         self.frame_id = 'odom_ned'
         self.sent = 0
-        self._t0 = time.time()
+        self.t0 = time.time()             # the path's time 0 (system clock, s)
         self._pub = observer.node.create_publisher(MultiDOFJointTrajectory, 'reference',
                                                    10)
         self._timer = observer.node.create_timer(0.1, self._publish)
@@ -420,7 +420,7 @@ class ReferenceSource:
         msg.joint_names = ['base_link']
         edit = self.edit
         for i in range(31):
-            values = reference_point((start_ns + i * dt) / 1e9 - self._t0)
+            values = reference_point((start_ns + i * dt) / 1e9 - self.t0)
             if edit is not None:
                 edit(values)
             transform, velocity, acceleration = Transform(), Twist(), Twist()

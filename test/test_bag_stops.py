@@ -4,7 +4,8 @@ The plant, controller and trajectory run as real processes in realtime (60 s run
 recorder is stopped after about 3 s of stepping. SIGINT and SIGTERM must leave a complete
 bag (metadata.yaml agrees with the MCAP summary, two independent readers decode every
 message); SIGKILL leaves a cut-off file that ``auv-bag repair`` makes readable with every
-complete chunk. ROS_DOMAIN_ID 91-93, localhost discovery; every process is ended by pid.
+complete chunk. Each test on its own ROS domain (the domain_id fixture), localhost
+discovery; every process is ended by pid.
 """
 from __future__ import annotations
 
@@ -42,15 +43,14 @@ OTHER_TOPICS = {'/diagnostics', '/parameter_events', '/auv/estop'}
 
 
 @pytest.fixture
-def realtime_run(tmp_path: Path, monkeypatch: pytest.MonkeyPatch
-                 ) -> Iterator[Callable[[int], tuple[dict[str, NodeProcess], Path]]]:
-    """Starts recorder + controller + trajectory + realtime plant on a domain, waits until
-    the plant has stepped for RUN_S; ends every process in the end, whatever happened."""
+def realtime_run(tmp_path: Path, domain_id: int, monkeypatch: pytest.MonkeyPatch
+                 ) -> Iterator[Callable[[], tuple[dict[str, NodeProcess], Path]]]:
+    """Starts recorder + controller + trajectory + realtime plant on the test's domain,
+    lets the plant step for RUN_S; ends every process in the end, whatever happened."""
     monkeypatch.setenv('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
     procs: dict[str, NodeProcess] = {}
 
-    def start(domain: int) -> tuple[dict[str, NodeProcess], Path]:
-        assert 91 <= domain <= 93                  # this module's domains
+    def start() -> tuple[dict[str, NodeProcess], Path]:
         cfg = SimConfig(scenario='paper-circle', start='reference', duration=60.0,
                         clock='realtime')
         params = cfg.node_parameters()
@@ -59,7 +59,7 @@ def realtime_run(tmp_path: Path, monkeypatch: pytest.MonkeyPatch
         params_file = tmp_path / 'params.yaml'
         params_file.write_text(parameters_yaml({**params, 'recorder': {
             'bag_dir': str(bag), 'run_metadata': json.dumps(run_metadata(cfg, params))}}))
-        env = ros_environment(domain, 'LOCALHOST')
+        env = ros_environment(domain_id, 'LOCALHOST')
         env['PYTHONPATH'] = os.pathsep.join(
             [*map(str, SOURCES), *filter(None, [os.environ.get('PYTHONPATH')])])
         sim_time = ('-p', 'use_sim_time:=true')
@@ -69,6 +69,7 @@ def realtime_run(tmp_path: Path, monkeypatch: pytest.MonkeyPatch
             procs[name] = start_node(name, params_file, env, logs, 'auv', extra)
         wait_until(lambda: 'starting:' in procs['plant'].log_path.read_text(), 60,
                   'the plant to start stepping', procs)
+        # the run the stop comes in the middle of: what the bag must hold is RUN_S of it
         time.sleep(RUN_S)
         alive = {n: p.poll() for n, p in procs.items()}
         assert all(c is None for c in alive.values()), alive
@@ -119,11 +120,9 @@ def messages_in_complete_chunks(path: Path) -> int:
 
 
 # --- tests --------------------------------------------------------------------------------
-@pytest.mark.parametrize('sig, domain', [(signal.SIGINT, 91), (signal.SIGTERM, 92)],
-                         ids=['SIGINT', 'SIGTERM'])
-def test_stop_signal_mid_run_leaves_a_complete_bag(realtime_run: Callable, sig: int,
-                                                   domain: int) -> None:
-    procs, bag = realtime_run(domain)
+@pytest.mark.parametrize('sig', [signal.SIGINT, signal.SIGTERM], ids=['SIGINT', 'SIGTERM'])
+def test_stop_signal_mid_run_leaves_a_complete_bag(realtime_run: Callable, sig: int) -> None:
+    procs, bag = realtime_run()
     rec = procs['recorder']
     os.kill(rec.pid, sig)
     code = rec.popen.wait(timeout=30)
@@ -145,7 +144,7 @@ def test_stop_signal_mid_run_leaves_a_complete_bag(realtime_run: Callable, sig: 
 
 def test_sigkill_mid_run_then_repair_recovers_every_complete_chunk(
         realtime_run: Callable, capsys: pytest.CaptureFixture[str]) -> None:
-    procs, bag = realtime_run(93)
+    procs, bag = realtime_run()
     rec = procs['recorder']
     os.kill(rec.pid, signal.SIGKILL)
     assert rec.popen.wait(timeout=30) == -signal.SIGKILL

@@ -4,7 +4,7 @@ measures the odometry's rate and delay, takes the gain rule's gains for them bef
 first command (reported on /diagnostics) and converges, at its own rate (control_rate
 20 Hz, commanding between samples) or answering each sample; every wrench over the
 whole run is finite and within the limits (safety_harness.check_run: no silence,
-/diagnostics right). ROS_DOMAIN_ID 154."""
+/diagnostics right). Each run on its own ROS domain (the domain_id fixture)."""
 import math
 import time
 
@@ -15,6 +15,7 @@ from safety_harness import (
     START_POSE,
     WAIT_S,
     ReferenceSource,
+    lasting,
     limits_of,
     reference_point,
     running,
@@ -24,19 +25,19 @@ from vehicle_emulator import VehicleEmulator, VehicleState
 
 pytestmark = [pytest.mark.dds, pytest.mark.slow]
 
-DOMAIN = 154
 RUN_S = 40.0
 SETTLED_S = 25.0               # errors are measured after this long
+SAMPLE_S = 0.1                 # the vehicle's error is sampled this often
 CONTROLLER = {'law': 'slotine-li', 'gain_preset': 'auto'}
 
 
 @pytest.mark.parametrize('control_rate', [20.0, 0.0])
-def test_slow_late_odometry_is_tracked_with_gains_for_its_measured_rate(tmp_path,
+def test_slow_late_odometry_is_tracked_with_gains_for_its_measured_rate(tmp_path, domain_id,
                                                                         control_rate):
-    with running(tmp_path, DOMAIN) as (nodes, observer):
+    with running(tmp_path, domain_id) as (nodes, observer):
         x0, y0, z0, psi0 = START_POSE
         start = VehicleState(eta=[x0 - 0.5, y0 + 0.3, z0 - 0.2, psi0 + 0.2])
-        vehicle = VehicleEmulator(DOMAIN, rate_hz=5.0, physics_hz=100.0, delay_s=0.1,
+        vehicle = VehicleEmulator(domain_id, rate_hz=5.0, physics_hz=100.0, delay_s=0.1,
                                   initial=start)
         try:
             nodes.start('controller', {**CONTROLLER, 'control_rate': control_rate})
@@ -47,10 +48,10 @@ def test_slow_late_odometry_is_tracked_with_gains_for_its_measured_rate(tmp_path
             t0 = time.time()
             errors, sent0 = [], vehicle.sent
             with safe_run(observer, limits, nodes.procs, since=t0) as result:
-                while time.time() - t0 < RUN_S:
-                    time.sleep(0.1)
+                while time.time() - t0 < RUN_S:     # the run: its rules over every message
+                    lasting(SAMPLE_S)
                     t, eta = time.time(), list(vehicle.state.eta)
-                    want = reference_point(t - source._t0)
+                    want = reference_point(t - source.t0)
                     wx, wy, wz = want['translation']
                     errors.append((t - t0, eta[0] - wx, eta[1] - wy, eta[2] - wz,
                                    math.remainder(eta[3] - psi0, 2 * math.pi)))

@@ -42,7 +42,7 @@ node = rclpy.create_node('ack_pub')
 pub = node.create_publisher(Int32, 'ack_probe', qos.LOOP)
 end = time.monotonic() + 20
 while pub.get_subscription_count() < 1 and time.monotonic() < end:
-    time.sleep(0.05)
+    rclpy.spin_once(node, timeout_sec=0.05)
 for i in range(4):
     pub.publish(Int32(data=i))
     print(pub.wait_for_all_acked(Duration(seconds=2.0)), flush=True)

@@ -10,12 +10,11 @@ from __future__ import annotations
 
 import json
 import math
-import time
 from pathlib import Path
 
 import pytest
 from process_waits import wait_until
-from safety_harness import WAIT_S, Nodes
+from safety_harness import WAIT_S, Nodes, lasting
 from vehicle_emulator import (
     LINEAR_DAMPING,
     MASS,
@@ -51,7 +50,7 @@ def test_a_drivers_dive_is_identified(tmp_path: Path, domain_id: int, capsys) ->
                                   initial=VehicleState(eta=list(START)))
         wait_until(lambda: any(any(c.wrench) for c in vehicle.commands()), WAIT_S,
                    'the controller commanding the vehicle', nodes.procs)
-        time.sleep(DIVE_S)                     # the dive: it has to last
+        lasting(DIVE_S)                        # the dive the bag must hold
     finally:
         for name in ('controller', 'trajectory', 'recorder'):     # the recorder last
             nodes.stop(name)

@@ -5,7 +5,8 @@ than a second; ``require_recorder`` holds the first command until a recorder has
 ``cmd_wrench``, so the recorder gets every one.
 
 The real controller and trajectory processes on the wall clock beside the vehicle
-emulator; each run is checked by safety_harness.check_run. ROS_DOMAIN_ID 17.
+emulator; each run is checked by safety_harness.check_run. One ROS domain for the module
+(auv_common.testing.next_domain).
 """
 from __future__ import annotations
 
@@ -15,13 +16,20 @@ import pytest
 from geometry_msgs.msg import WrenchStamped
 from process_waits import wait_until
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
-from safety_harness import RECORD_QOS, WAIT_S, loop_on, safe_run, stamp_ns, wait_tracking
+from safety_harness import (
+    RECORD_QOS,
+    WAIT_S,
+    lasting,
+    loop_on,
+    safe_run,
+    stamp_ns,
+    wait_tracking,
+)
 
-from auv_common.testing import SpunNode
+from auv_common.testing import SpunNode, next_domain
 
 pytestmark = pytest.mark.dds
 
-DOMAIN = 17
 MAX_AGE_S = 1.0
 LATCHED = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100,
                      reliability=ReliabilityPolicy.RELIABLE,
@@ -30,17 +38,19 @@ LATCHED = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100,
 
 @pytest.fixture(scope='module')
 def loop(tmp_path_factory):
-    with loop_on(tmp_path_factory.mktemp('safety-commands'), DOMAIN) as loop:
+    with loop_on(tmp_path_factory.mktemp('safety-commands'), next_domain()) as loop:
         yield loop
 
 
 def test_no_subscriber_is_handed_an_old_command_whatever_qos_it_asks_for(loop):
     obs, vehicle = loop.observer, loop.vehicle
     wait_tracking(obs, vehicle, loop.procs)
-    time.sleep(1.0)                               # commands before the late subscribers
+    # commands older than a late subscriber may be given, sent before it joins
+    wait_until(lambda: obs.commands(until=time.time() - 2 * MAX_AGE_S), WAIT_S,
+               'commands sent well before the late subscribers', loop.procs)
     with safe_run(obs, loop.limits, loop.procs, vehicle) as result:
         t_join = time.time()
-        with SpunNode('late_driver', DOMAIN) as driver:
+        with SpunNode('late_driver', loop.domain) as driver:
             latched = driver.capture(WrenchStamped, 'cmd_wrench', LATCHED)
             late = driver.capture(WrenchStamped, 'cmd_wrench', RECORD_QOS)
             driver.start()
@@ -67,9 +77,9 @@ def test_require_recorder_holds_the_first_command_until_a_recorder_has_matched(l
     held = obs.wait_status(lambda s: 'require_recorder' in s.reason, 'held for a recorder',
                            loop.procs, since=t_start)
     with safe_run(obs, loop.limits, loop.procs, vehicle, since=held.sent) as result:
-        time.sleep(1.0)                           # held: nothing may move meanwhile
+        lasting(1.0)            # held without a recorder: no law command (below)
         t_recorder = time.time()
-        with SpunNode('recorder', DOMAIN) as recorder:
+        with SpunNode('recorder', loop.domain) as recorder:
             recorded = recorder.capture(WrenchStamped, 'cmd_wrench', RECORD_QOS)
             recorder.start()
             wait_tracking(obs, vehicle, loop.procs)

@@ -10,7 +10,7 @@ command, ever.
 
 The real controller and trajectory processes on the wall clock beside the vehicle
 emulator; each test asserts, over its whole run, the rules of safety_harness.check_run.
-ROS_DOMAIN_ID 12.
+One ROS domain for the module (auv_common.testing.next_domain).
 """
 from __future__ import annotations
 
@@ -27,15 +27,18 @@ from safety_harness import (
     Loop,
     Observer,
     assert_safe_output,
+    lasting,
     loop_on,
+    released_when_clear,
     safe_run,
     wait_tracking,
 )
 from std_msgs.msg import Bool
 
+from auv_common.testing import next_domain
+
 pytestmark = pytest.mark.dds
 
-DOMAIN = 12
 ESTOP_QOS = {
     'default': 10,                                  # create_publisher(Bool, 'estop', 10)
     'best_effort': QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=5,
@@ -49,7 +52,7 @@ ESTOP_QOS = {
 
 @pytest.fixture(scope='module')
 def loop(tmp_path_factory):
-    with loop_on(tmp_path_factory.mktemp('safety-estop'), DOMAIN) as loop:
+    with loop_on(tmp_path_factory.mktemp('safety-estop'), next_domain()) as loop:
         yield loop
 
 
@@ -97,22 +100,6 @@ def button(loop, request):
         b.close()
 
 
-def released_after(obs: Observer, procs, what: str) -> str:
-    """Call ``~/release_estop`` every 0.5 s (as an operator would retry) until it
-    succeeds; bounded. Its answer."""
-    answer: list[str] = []
-
-    def release() -> bool:
-        response = obs.release_estop()
-        if response.success:
-            answer.append(response.message)
-            return True
-        time.sleep(0.5)
-        return False
-    wait_until(release, WAIT_S, f'release_estop to succeed {what}', procs)
-    return answer[0]
-
-
 def restarted_after_release(loop: Loop, t_release: float) -> tuple[float, object]:
     """After a release: the controller is inactive, says why, commands nothing; a
     lifecycle activation starts it again. (activation time, the status after the
@@ -120,7 +107,7 @@ def restarted_after_release(loop: Loop, t_release: float) -> tuple[float, object
     obs = loop.observer
     after = obs.wait_status(lambda s: s.values.get('estop') == 'released',
                             'the release on /diagnostics', loop.procs, since=t_release)
-    time.sleep(1.0)                      # the rule must hold for a while: nothing moves
+    lasting(1.0)        # released, not activated: no law command meanwhile (the callers')
     t_activate = time.time()
     assert obs.transition(ACTIVATE)
     wait_tracking(obs, loop.vehicle, loop.procs)
@@ -139,21 +126,24 @@ def test_estop_latches_false_does_not_release_release_refused_while_true(loop, b
         button.press()
         estop = obs.wait_state('ESTOP', loop.procs)
         refused = obs.release_estop()            # the button still says true
-        time.sleep(1.0)
+        lasting(1.0)                # held a second: zero at 10 Hz (assert_safe_output)
         button.stop()
+        t_false = time.time()
         for _ in range(3):
             button.send(False)
-            time.sleep(0.2)
-        time.sleep(1.0)
-        still = obs.statuses()[-1]
+        # a false never releases: every status for a second after them says ESTOP
+        still = obs.wait_status(lambda s: True, 'a status a second after the falses',
+                                loop.procs, since=t_false + 1.0)
+        after_false = obs.statuses(t_false, still.sent)
         t_release = time.time()
-        released = released_after(obs, loop.procs, 'once no true for 2 s')
+        released = released_when_clear(obs, loop.procs, 'once no true for 2 s')
         t_activate, after = restarted_after_release(loop, t_release)
     run = result()
     assert estop.values.get('estop') == 'latched' and estop.reason, estop.values
     assert estop.values.get('lifecycle') in ('active', 'inactive'), estop.values
     assert not refused.success and refused.message, refused
-    assert still.state == 'ESTOP' and still.values.get('estop') == 'latched', still.values
+    assert all(s.state == 'ESTOP' and s.values.get('estop') == 'latched'
+               for s in after_false), [s.message for s in after_false]
     assert 'lifecycle activation' in released, released
     assert after.state == 'INACTIVE' and 'e-stop released' in after.reason, after.message
     assert_safe_output(run, estop.sent, t_release)
@@ -167,7 +157,7 @@ def test_release_refused_within_two_seconds_of_a_true(loop, button):
         button.send(True)                         # once: the source says nothing more
         estop = obs.wait_state('ESTOP', loop.procs)
         refused = obs.release_estop()
-        released_after(obs, loop.procs, 'once the true is older than 2 s')
+        released_when_clear(obs, loop.procs, 'once the true is older than 2 s')
         t_release = time.time()
         t_activate, _ = restarted_after_release(loop, t_release)
     assert not refused.success and refused.message, refused
@@ -176,35 +166,39 @@ def test_release_refused_within_two_seconds_of_a_true(loop, button):
 
 
 def test_release_is_refused_while_any_publisher_may_still_say_true(loop):
-    """A transient-local button latched true and another saying false after it; then
-    two default-QoS buttons, one true, one false after it: refused each time while one
-    says true, released once every one is clear."""
+    """A transient-local button latched true and another saying false after it: refused
+    while the first one's kept sample says true, released once it says false; then two
+    default-QoS buttons, one true, one false after it: refused while the true is recent,
+    released once it is not."""
     obs = loop.observer
     latched_a = EStopButton(obs, ESTOP_QOS['transient_local'])
     latched_b = EStopButton(obs, ESTOP_QOS['transient_local'])
     volatile_c = EStopButton(obs, ESTOP_QOS['default'])
     volatile_d = EStopButton(obs, ESTOP_QOS['default'])
     buttons = (latched_a, latched_b, volatile_c, volatile_d)
+    latched, released, after = [], [], []
     try:
         for b in buttons:
             b.matched(loop.procs)
         wait_tracking(obs, loop.vehicle, loop.procs)
         with safe_run(obs, loop.limits, loop.procs, loop.vehicle) as result:
             latched_a.send(True)
-            estop = obs.wait_state('ESTOP', loop.procs)
-            time.sleep(2.5)                  # no true for 2 s: only A's kept sample says so
-            latched_b.send(False)
-            time.sleep(0.3)
+            latched.append(obs.wait_state('ESTOP', loop.procs))
+            # past the 2 s a true stays recent: only A's kept sample says true now
+            lasting(2.5)
+            latched_b.send(False)           # kept by B at once: what a release reads
             refused_latched = obs.release_estop()
             latched_a.send(False)
+            released.append((time.time(), released_when_clear(obs, loop.procs,
+                                                              'once A says false')))
+            after.append(restarted_after_release(loop, released[-1][0]))
             volatile_c.send(True)
-            time.sleep(0.3)
+            latched.append(obs.wait_state('ESTOP', loop.procs))     # C's true is in
             volatile_d.send(False)
-            time.sleep(0.3)
             refused_recent = obs.release_estop()
-            t_release = time.time()
-            released = released_after(obs, loop.procs, 'once every button is clear')
-            t_activate, after = restarted_after_release(loop, t_release)
+            released.append((time.time(), released_when_clear(
+                obs, loop.procs, 'once C\'s true is 2 s old')))
+            after.append(restarted_after_release(loop, released[-1][0]))
         run = result()
     finally:
         for b in buttons:
@@ -212,10 +206,11 @@ def test_release_is_refused_while_any_publisher_may_still_say_true(loop):
     assert not refused_latched.success, refused_latched.message
     assert 'transient-local e-stop publisher still says true' in refused_latched.message
     assert not refused_recent.success and 'said true' in refused_recent.message
-    assert 'lifecycle activation' in released
-    assert after.state == 'INACTIVE'
-    assert_safe_output(run, estop.sent, t_release)
-    assert_not_commanding_between(run, estop.sent, t_activate)
+    for estop, (t_release, message), (t_activate, status) in zip(latched, released, after):
+        assert 'lifecycle activation' in message, message
+        assert status.state == 'INACTIVE', status.message
+        assert_safe_output(run, estop.sent, t_release)
+        assert_not_commanding_between(run, estop.sent, t_activate)
 
 
 def test_controller_restarted_while_latched_does_not_drive_and_refuses_activation(loop):
@@ -239,11 +234,11 @@ def test_controller_restarted_while_latched_does_not_drive_and_refuses_activatio
                                       loop.procs)
             configured = obs.transition(CONFIGURE)
             activated = obs.transition(ACTIVATE)
-            # more than 2 s after the true arrived: a transient-local true still holds
-            time.sleep(max(0.0, latched.sent + 2.5 - time.time()))
+            # past the 2 s a true stays recent: only the kept sample can refuse now
+            lasting(max(0.0, latched.sent + 2.5 - time.time()))
             refused = obs.release_estop()
             button.send(False)
-            released_after(obs, loop.procs, 'after the source said false')
+            released_when_clear(obs, loop.procs, 'after the source said false')
             after_release = obs.wait_status(lambda s: s.values.get('estop') == 'released',
                                             'the release on /diagnostics', loop.procs)
             t_active = time.time()
@@ -284,11 +279,11 @@ def test_autostart_controller_restarted_without_the_profile_never_drives_while_l
             latched_again.append(obs.wait_status(
                 lambda s: s.values.get('estop') == 'latched', 'the restart to latch',
                 loop.procs, since=t_start))
-            time.sleep(1.0)                  # held: nothing may move meanwhile either
+            lasting(1.0)            # latched again: no law command meanwhile (law, below)
         t_end = time.time()
         with safe_run(obs, loop.limits, loop.procs, loop.vehicle, since=t_end):
             button.send(False)
-            released_after(obs, loop.procs, 'after the button said false')
+            released_when_clear(obs, loop.procs, 'after the button said false')
             assert obs.transition(ACTIVATE)
             wait_tracking(obs, loop.vehicle, loop.procs)
     finally:

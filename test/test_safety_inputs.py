@@ -6,8 +6,9 @@ glitch), the first sample absurd, clock skew ahead and behind, a second odometry
 a stalled vehicle, a best-effort publisher. Each test asserts, over its whole run, the
 rules of safety_harness.check_run (every wrench finite and within the controller's
 limits, no gap in cmd_wrench longer than 0.6 s, state and reason on /diagnostics, no
-wrench answering a bad sample), plus what the fault must do. ROS_DOMAIN_ID 10 (one
-controller for the module) and 14 (a fresh controller per first-sample case).
+wrench answering a bad sample), plus what the fault must do. One ROS domain for the
+module's controller (auv_common.testing.next_domain), the test's own (domain_id) for a
+fresh controller per first-sample case.
 """
 from __future__ import annotations
 
@@ -17,11 +18,14 @@ from typing import Callable
 import pytest
 from diagnostic_msgs.msg import DiagnosticStatus
 from nav_msgs.msg import Odometry
+from process_waits import wait_until
 from safety_harness import (
+    WAIT_S,
     Observer,
     RecordingVehicle,
     Status,
     assert_safe_output,
+    lasting,
     limits_of,
     loop_on,
     running,
@@ -30,16 +34,17 @@ from safety_harness import (
 )
 from vehicle_emulator import VehicleState
 
+from auv_adaptive_control.supervisor import WARN_WINDOW_S
+from auv_common.testing import next_domain
+
 pytestmark = pytest.mark.dds
 
-DOMAIN = 10
-FIRST_SAMPLE_DOMAIN = 14
 BOUNDS = ('max_speed', 'max_yaw_rate', 'max_distance', 'max_position_jump')
 
 
 @pytest.fixture(scope='module')
 def loop(tmp_path_factory):
-    with loop_on(tmp_path_factory.mktemp('safety-inputs'), DOMAIN, vehicle=False,
+    with loop_on(tmp_path_factory.mktemp('safety-inputs'), next_domain(), vehicle=False,
                  bounds=BOUNDS) as loop:
         yield loop
 
@@ -50,7 +55,7 @@ def vehicles(loop):
     made: list[RecordingVehicle] = []
 
     def make(**kwargs) -> RecordingVehicle:
-        made.append(RecordingVehicle(DOMAIN, **kwargs))
+        made.append(RecordingVehicle(loop.domain, **kwargs))
         return made[-1]
     try:
         yield make
@@ -139,18 +144,21 @@ def test_one_absurd_sample_is_rejected_and_the_next_is_answered(loop, vehicle):
         before = latest(obs)
         vehicle.set_fault(setter(f'{LINEAR}.x', 1e6), count=1)
         wait_tracking(obs, vehicle, loop.procs)
-        time.sleep(1.5)              # the next statuses: one within a second of the glitch
+        wait_until(lambda: vehicle.bad_stamps, WAIT_S, 'the absurd sample sent', loop.procs)
+        t_glitch = min(vehicle.bad_stamps) / 1e9
+        # the statuses until well after the warning's window
+        obs.wait_status(lambda s: True, 'a status after the warning window', loop.procs,
+                        since=t_glitch + WARN_WINDOW_S + 0.5)
     run = result()
-    after = run.statuses[-1]
-    assert sum(after.rejected('odom').values()) == sum(before.rejected('odom').values()) + 1, \
-        (before.values, after.values)
+    rejected = [sum(s.rejected('odom').values()) for s in run.statuses]
+    first = sum(before.rejected('odom').values())
+    assert rejected[-1] == first + 1, (before.values, run.statuses[-1].values)
     assert all(s.values.get('estimates_in_bounds') == 'true' for s in run.statuses)
-    # the first status that counts it: sent within a second of the glitch, it says WARN
-    t_glitch = min(vehicle.bad_stamps) / 1e9
-    first = next(s for s in run.statuses if sum(s.rejected('odom').values()) >
-                 sum(before.rejected('odom').values()))
-    if first.state == 'ACTIVE' and first.sent - t_glitch <= 0.9:
-        assert first.level == DiagnosticStatus.WARN, (first.level, first.message)
+    # every ACTIVE status that counts it while it is recent says WARN (at 1 Hz one may
+    # fall in the window or not: test_controller_inputs checks the rule on sim time)
+    recent = [s for s, n in zip(run.statuses, rejected) if n > first and s.state == 'ACTIVE'
+              and s.sent - t_glitch <= WARN_WINDOW_S - 0.1]
+    assert all(s.level == DiagnosticStatus.WARN for s in recent), [s.message for s in recent]
 
 
 @pytest.mark.parametrize('offset_s, states, reasons', [
@@ -181,7 +189,7 @@ def test_second_odometry_source_is_a_conflict_until_it_goes(loop, vehicle, vehic
         other = vehicles(node_name='vehicle_two',
                          initial=VehicleState(eta=[5.0, 15.0, 12.0, 0.0]))
         conflict = obs.wait_state('CONFLICT', loop.procs)
-        time.sleep(1.0)
+        lasting(1.0)                # both publish: no command answers the other (below)
         other.close()
         t_gone = time.time()
         wait_tracking(obs, vehicle, loop.procs, since=t_gone)
@@ -205,11 +213,12 @@ def test_a_source_that_joins_while_the_first_is_stalled_is_never_blended(loop, v
         obs.wait_state('STALE', loop.procs)
         other = vehicles(node_name='vehicle_two',
                          initial=VehicleState(eta=[0.5, 10.0, 10.0, 1.0]))
-        time.sleep(1.5)
+        obs.wait_status(lambda s: s.values.get('odom_publishers') == '2',
+                        'the second publisher in the graph', loop.procs)
         t_both = time.time()
         vehicle.paused = False
         conflict = obs.wait_state('CONFLICT', loop.procs, since=t_both)
-        time.sleep(1.0)
+        lasting(1.0)                # both live: never commands answering both (below)
         other.close()
         t_gone = time.time()
         wait_tracking(obs, vehicle, loop.procs, since=t_gone)
@@ -237,7 +246,7 @@ def test_stamps_jumping_back_are_a_conflict_and_never_answered(loop, vehicle):
         before = latest(obs)
         vehicle.set_fault(lagging)
         conflict = obs.wait_state('CONFLICT', loop.procs)
-        time.sleep(1.0)
+        lasting(1.0)                # two clocks in one stream: check_run's rules hold
         vehicle.set_fault(None)
         wait_tracking(obs, vehicle, loop.procs)
     assert conflict.count('source_conflicts') > before.count('source_conflicts')
@@ -249,7 +258,7 @@ def test_stalled_vehicle_gives_the_safe_output_then_tracking_resumes(loop, vehic
     with safe_run(obs, loop.limits, loop.procs, vehicle) as result:
         vehicle.paused = True
         stale = obs.wait_state('STALE', loop.procs)
-        time.sleep(1.5)
+        lasting(1.5)                # stalled: the safe output throughout (below)
         t_resume = time.time()
         vehicle.paused = False
         wait_tracking(obs, vehicle, loop.procs)
@@ -262,7 +271,7 @@ def test_best_effort_odometry_is_tracked(loop, vehicles):
     vehicle = vehicles(reliability='best_effort', depth=5)     # the sensor-data profile
     wait_tracking(obs, vehicle, loop.procs)
     with safe_run(obs, loop.limits, loop.procs, vehicle) as result:
-        time.sleep(2.0)
+        lasting(2.0)                # best effort: most samples answered over the run
     run = result()
     assert 'ACTIVE' in run.states(), run.states()
     sent = {s for s in vehicle.sent_stamps if run.since * 1e9 <= s <= run.until * 1e9}
@@ -274,10 +283,10 @@ def test_best_effort_odometry_is_tracked(loop, vehicles):
 @pytest.mark.parametrize('path, value', [(f'{POSITION}.x', 1e12), (f'{LINEAR}.x', 1e12),
                                          (f'{ANGULAR}.z', -1e12)],
                          ids=['position', 'linear', 'angular'])
-def test_first_odometry_sample_absurd_is_rejected_then_tracking_starts(tmp_path, path,
-                                                                       value):
-    with running(tmp_path, FIRST_SAMPLE_DOMAIN) as (nodes, obs):
-        vehicle = RecordingVehicle(FIRST_SAMPLE_DOMAIN, fault=setter(path, value))
+def test_first_odometry_sample_absurd_is_rejected_then_tracking_starts(tmp_path, domain_id,
+                                                                       path, value):
+    with running(tmp_path, domain_id) as (nodes, obs):
+        vehicle = RecordingVehicle(domain_id, fault=setter(path, value))
         try:
             nodes.start('controller')
             nodes.start('trajectory')

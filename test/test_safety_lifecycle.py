@@ -10,8 +10,8 @@ active (lowering is not); the controller goes on tracking.
 
 The real controller and trajectory processes on the wall clock beside the vehicle
 emulator; each test asserts, over its whole run, the rules of safety_harness.check_run.
-ROS_DOMAIN_ID 13. The tests run in file order on one controller: each checks the
-lifecycle state it starts from.
+One ROS domain for the module (auv_common.testing.next_domain). The tests run in file
+order on one controller: each checks the lifecycle state it starts from.
 """
 from __future__ import annotations
 
@@ -26,21 +26,24 @@ from safety_harness import (
     DEACTIVATE,
     Loop,
     assert_safe_output,
+    lasting,
     limits_of,
     loop_on,
+    released_when_clear,
     safe_run,
     wait_tracking,
 )
 from std_msgs.msg import Bool
 
-pytestmark = pytest.mark.dds
+from auv_common.testing import next_domain
 
-DOMAIN = 13
+pytestmark = pytest.mark.dds
 
 
 @pytest.fixture(scope='module')
 def loop(tmp_path_factory):
-    with loop_on(tmp_path_factory.mktemp('safety-lifecycle'), DOMAIN, autostart=False) as loop:
+    with loop_on(tmp_path_factory.mktemp('safety-lifecycle'), next_domain(),
+                 autostart=False) as loop:
         yield loop
 
 
@@ -60,7 +63,7 @@ def test_without_autostart_it_publishes_zeros_and_reports_inactive(loop):
     start = obs.wait_first_command(loop.procs).sent
     assert obs.lifecycle_state() == 'unconfigured'
     with safe_run(obs, loop.limits, loop.procs, loop.vehicle, since=start) as result:
-        time.sleep(max(0.0, start + 2.0 - time.time()))
+        lasting(max(0.0, start + 2.0 - time.time()))     # 2 s of it: the safe output
     run = result()
     assert_safe_output(run, run.since, run.until)
     for s in run.statuses:
@@ -79,13 +82,12 @@ def test_activate_tracks_deactivate_gives_zero_at_once(loop):
         t_activate = time.time()
         assert obs.transition(ACTIVATE)
         wait_tracking(obs, loop.vehicle, loop.procs)
-        time.sleep(1.0)
         t_request = time.time()
         assert obs.transition(DEACTIVATE)
         t_response = time.time()
         after = obs.wait_status(lambda s: s.values.get('lifecycle') == 'inactive',
                                 'lifecycle inactive again', loop.procs, since=t_request)
-        time.sleep(1.0)
+        lasting(1.0)                # inactive: no law command meanwhile (moving, below)
         t_again = time.time()                   # before: its first command may come
         assert obs.transition(ACTIVATE)         # before the answer; and it tracks again
         wait_tracking(obs, loop.vehicle, loop.procs)
@@ -130,7 +132,7 @@ def test_use_sim_time_at_run_time_is_refused_and_the_wall_clock_kept(loop):
     activated(loop)
     with safe_run(obs, loop.limits, loop.procs, loop.vehicle):
         refused = obs.set_parameter('use_sim_time', True)
-        time.sleep(2.0)             # on sim time (no /clock) it would stand still now
+        lasting(2.0)                # on sim time (no /clock) it would go silent now
         wait_tracking(obs, loop.vehicle, loop.procs)
     assert not refused.successful and refused.reason, refused
     assert obs.get_parameters(['use_sim_time'])['use_sim_time'] is False
@@ -163,15 +165,14 @@ def test_every_invalid_lifecycle_request_is_answered_and_the_controller_lives_on
             during = (obs.transition(ACTIVATE), obs.transition(DEACTIVATE),
                       obs.lifecycle_state())
             estop.publish(Bool(data=False))
-            time.sleep(2.1)                          # no true for 2 s: it may be released
-            released = obs.release_estop()
+            released = released_when_clear(obs, loop.procs, 'once no true for 2 s')
             assert obs.transition(ACTIVATE)
             wait_tracking(obs, loop.vehicle, loop.procs)
     finally:
         obs.node.destroy_publisher(estop)
     assert answers == [(ok, state) for _, ok, state in ABUSE]
     assert during == (False, False, 'inactive')
-    assert released.success, released.message
+    assert 'lifecycle activation' in released, released
     assert all(p.poll() is None for p in loop.procs.values())
 
 

@@ -15,8 +15,9 @@ wall clock beside the vehicle emulator, faults injected by the emulator's tamper
   next: refused and counted, nothing chased.
 Each test asserts, over its whole run, the rules of safety_harness.check_run (every
 wrench finite and within the limits, no gap longer than 0.6 s, state and reason on
-/diagnostics, no wrench answering a sample the fault edited). ROS_DOMAIN_ID 16 (one
-controller and vehicle for the module) and 17 (a fresh one per frame convention).
+/diagnostics, no wrench answering a sample the fault edited). One ROS domain for the
+module's controller and vehicle (auv_common.testing.next_domain), the test's own
+(domain_id) for a fresh one per frame convention.
 """
 from __future__ import annotations
 
@@ -37,6 +38,7 @@ from safety_harness import (
     ReferenceSource,
     Run,
     Status,
+    lasting,
     limits_of,
     loop_on,
     running,
@@ -46,11 +48,10 @@ from safety_harness import (
 )
 
 from auv_common.core.frames import euler_to_quaternion
+from auv_common.testing import next_domain
 
 pytestmark = pytest.mark.dds
 
-DOMAIN = 16
-FRESH_DOMAIN = 17
 SHARE = 0.3             # of the saturation: no command above it while a fault lasts
 FAULT_S = 2.0           # how long each fault lasts
 BOUNDS = ('max_roll_pitch',)
@@ -58,7 +59,7 @@ BOUNDS = ('max_roll_pitch',)
 
 @pytest.fixture(scope='module')
 def loop(tmp_path_factory):
-    with loop_on(tmp_path_factory.mktemp('safety-navigation'), DOMAIN, trajectory=False,
+    with loop_on(tmp_path_factory.mktemp('safety-navigation'), next_domain(), trajectory=False,
                  bounds=BOUNDS) as loop:
         yield loop
 
@@ -186,7 +187,7 @@ def test_navigation_that_cannot_be_followed_is_held_at_zero_then_followed_again(
         t_on = time.time()
         vehicle.set_fault(fault())
         held = obs.wait_state('NAVIGATION', loop.procs, since=t_on)
-        time.sleep(FAULT_S)                     # the fault lasts: the rule holds over it
+        lasting(FAULT_S)            # the fault lasts: small commands only (below)
         t_off = time.time()
         vehicle.set_fault(None)
         wait_tracking(obs, vehicle, loop.procs, since=t_off)
@@ -208,7 +209,7 @@ def test_a_jump_that_stays_is_followed_once_the_operator_accepts_it(loop, refere
         t_on = time.time()
         vehicle.set_fault(shift(1.5)())
         held = obs.wait_state('NAVIGATION', loop.procs, since=t_on)
-        time.sleep(FAULT_S)
+        lasting(FAULT_S)            # held however long: small commands only (below)
         t_accept = time.time()
         answer = obs.accept_navigation()
         obs.wait_state('ACTIVE', loop.procs, since=t_accept)
@@ -255,7 +256,7 @@ def test_a_reference_with_roll_in_its_rotation_is_refused(loop, reference):
         t_on = time.time()
         reference.edit = roll_in_rotation(0.8)
         stale = obs.wait_state('STALE', loop.procs, since=t_on)
-        time.sleep(1.0)
+        lasting(1.0)                # refused windows: small commands only (below)
         t_off = time.time()
         reference.edit = None
         wait_tracking(obs, loop.vehicle, loop.procs, since=t_off)
@@ -276,7 +277,7 @@ def test_windows_that_jump_between_each_other_are_not_chased(loop, reference):
         warned = obs.wait_status(
             lambda s: s.count('rejected_reference_jump') >= before.count(
                 'rejected_reference_jump') + 5, 'five windows refused', loop.procs, since=t_on)
-        time.sleep(1.0)
+        lasting(1.0)                # the jumping windows go on: nothing chased (below)
         t_off = time.time()
         reference.edit = None
     run = result()
@@ -301,12 +302,12 @@ def to_enu(point: dict[str, tuple[float, ...]]) -> None:
 
 
 @pytest.mark.parametrize('odometry_frames', ['ned', 'enu'])
-def test_an_enu_reference_is_followed_as_the_ned_one(tmp_path, odometry_frames):
+def test_an_enu_reference_is_followed_as_the_ned_one(tmp_path, domain_id, odometry_frames):
     """The vehicle sits on a reference sent in ENU (and its odometry in NED or ENU):
     the commands stay small and the vehicle stays where the reference is, depth
     included, over the whole run."""
-    with running(tmp_path, FRESH_DOMAIN) as (nodes, obs):
-        vehicle = RecordingVehicle(FRESH_DOMAIN, frames=odometry_frames)
+    with running(tmp_path, domain_id) as (nodes, obs):
+        vehicle = RecordingVehicle(domain_id, frames=odometry_frames)
         source = ReferenceSource(obs, edit=to_enu)
         source.frame_id = 'odom'
         try:
@@ -316,7 +317,7 @@ def test_an_enu_reference_is_followed_as_the_ned_one(tmp_path, odometry_frames):
             with safe_run(obs, limits, nodes.procs, vehicle, since=start) as result:
                 wait_tracking(obs, vehicle, nodes.procs)
                 t_tracking = time.time()
-                time.sleep(5.0)                 # the rule holds over the run
+                lasting(5.0)        # the vehicle kept on the ENU reference (below)
                 far = max(abs(a - b) for a, b in zip(vehicle.state.eta[:3], START_POSE[:3]))
             run = result()
         finally:

@@ -5,8 +5,9 @@ running: two sources would be a conflict); the real trajectory node with absurd 
 parameters; the first window absurd.
 
 Each test asserts, over its whole run, the rules of safety_harness.check_run, plus
-what the fault must do. ROS_DOMAIN_ID 11 (one controller and vehicle for the module)
-and 15 (a fresh controller for the first window).
+what the fault must do. One ROS domain for the module's controller and vehicle
+(auv_common.testing.next_domain), the test's own (domain_id) for a fresh controller for
+the first window.
 """
 from __future__ import annotations
 
@@ -17,6 +18,7 @@ from safety_harness import (
     RecordingVehicle,
     ReferenceSource,
     Status,
+    lasting,
     limits_of,
     loop_on,
     running,
@@ -24,17 +26,17 @@ from safety_harness import (
     wait_tracking,
 )
 
+from auv_common.testing import next_domain
+
 pytestmark = pytest.mark.dds
 
-DOMAIN = 11
-FIRST_WINDOW_DOMAIN = 15
 BOUNDS = ('max_speed', 'max_yaw_rate', 'max_acceleration', 'max_distance',
           'max_yaw_acceleration')
 
 
 @pytest.fixture(scope='module')
 def loop(tmp_path_factory):
-    with loop_on(tmp_path_factory.mktemp('safety-reference'), DOMAIN, trajectory=False,
+    with loop_on(tmp_path_factory.mktemp('safety-reference'), next_domain(), trajectory=False,
                  bounds=BOUNDS) as loop:
         yield loop
 
@@ -115,7 +117,7 @@ def test_second_reference_source_is_a_conflict_until_it_goes(loop, reference):
         other = ReferenceSource(obs)
         try:
             conflict = obs.wait_state('CONFLICT', loop.procs)
-            time.sleep(1.0)
+            lasting(1.0)            # two sources: check_run's rules hold over it
         finally:
             other.close()
         gone = time.time()
@@ -144,7 +146,7 @@ def test_trajectory_node_with_absurd_path_gives_the_safe_output(loop, path):
             lambda s: s.count('rejected_reference_bounds') > before.count(
                 'rejected_reference_bounds'), 'the absurd reference rejected', loop.procs)
         stale = obs.wait_state('STALE', loop.procs, since=rejected.sent)
-        time.sleep(1.0)
+        lasting(1.0)                # the absurd path goes on: no law command (below)
         loop.nodes.stop('trajectory')
         t_stop = time.time()
         source = ReferenceSource(obs)
@@ -159,10 +161,10 @@ def test_trajectory_node_with_absurd_path_gives_the_safe_output(loop, path):
     assert 'reference' in stale.reason, stale.reason
 
 
-def test_first_reference_window_absurd_is_rejected_then_tracking_starts(tmp_path):
+def test_first_reference_window_absurd_is_rejected_then_tracking_starts(tmp_path, domain_id):
     edit = field_edit('linear_velocity', 0, 1e12)
-    with running(tmp_path, FIRST_WINDOW_DOMAIN) as (nodes, obs):
-        vehicle = RecordingVehicle(FIRST_WINDOW_DOMAIN)
+    with running(tmp_path, domain_id) as (nodes, obs):
+        vehicle = RecordingVehicle(domain_id)
         source = ReferenceSource(obs, edit=edit)
         try:
             nodes.start('controller')

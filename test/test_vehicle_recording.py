@@ -13,8 +13,8 @@ sees what was sent. The bag must hold every command from the first one the recor
 matched (those before counted as lost), every odometry sample outside the
 stall (what was lost in it is counted), the remapped topics and their roles, the e-stop,
 /diagnostics and the nodes' parameters; analysis measures the ACTIVE time only and
-lists the e-stop; two independent readers open it. ROS_DOMAIN_ID 35; every process is
-ended by its pid.
+lists the e-stop; two independent readers open it. The test's own ROS domain (the
+domain_id fixture); every process is ended by its pid.
 """
 from __future__ import annotations
 
@@ -31,6 +31,7 @@ from typing import Iterator
 
 import pytest
 from bag_readers import counts_mcap, counts_rosbags
+from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import WrenchStamped
 from nav_msgs.msg import Odometry
 from process_waits import wait_until
@@ -48,7 +49,6 @@ from auv_common.testing import SpunNode
 
 pytestmark = pytest.mark.dds
 
-DOMAIN = 35
 REPO = Path(__file__).resolve().parents[1]
 SOURCES = [REPO / 'auv_common', REPO / 'auv_adaptive_control', REPO / 'auv_sim_plant',
            REPO / 'auv_trajectory']
@@ -64,7 +64,7 @@ STALL_MARGIN_S = 0.2
 
 class Observer(SpunNode):
     """Subscribed beside the recorder: every command and odometry sample as bytes, with
-    its arrival time; also the e-stop button."""
+    its arrival time, and /diagnostics; also the e-stop button."""
 
     def __init__(self, domain: int) -> None:
         super().__init__('observer', domain)
@@ -78,7 +78,13 @@ class Observer(SpunNode):
         self.node.create_subscription(MultiDOFJointTrajectory, 'reference',
                                       self._on_reference, deep, raw=True)
         self.estop = self.node.create_publisher(Bool, 'estop', 10)    # default QoS
+        self.diagnostics = self.capture(DiagnosticArray, '/diagnostics', 10)
         self.start()
+
+    def says_estop(self) -> bool:
+        """Whether the controller has said ESTOP on /diagnostics."""
+        return any(s.message.startswith('ESTOP') for m in self.diagnostics.messages
+                   for s in m.status)
 
     def _on_cmd(self, data: bytes) -> None:
         with self._lock:
@@ -138,7 +144,7 @@ def user_environment(domain: int) -> dict[str, str]:
 
 
 @pytest.fixture
-def vehicle_run(tmp_path: Path) -> Iterator[dict]:
+def vehicle_run(tmp_path: Path, domain_id: int) -> Iterator[dict]:
     procs: dict[str, Process | NodeProcess] = {}
     observer: Observer | None = None
     try:
@@ -149,14 +155,14 @@ def vehicle_run(tmp_path: Path) -> Iterator[dict]:
                                                 for n in ('controller', 'trajectory')}))
         logs = tmp_path / 'logs'
         bag = tmp_path / 'vehicle-run'
-        env = user_environment(DOMAIN)
+        env = user_environment(domain_id)
         procs['recorder'] = Process('recorder', [str(RECORDER), '--ros-args', '-r',
                                                  '__ns:=/auv', '-p', f'bag_dir:={bag}'],
                                     env, logs)
         wait_until(lambda: 'recorder ready' in procs['recorder'].log_path.read_text(), 60,
                    'the recorder to start', procs)
-        observer = Observer(DOMAIN)
-        node_env = ros_environment(DOMAIN, 'LOCALHOST')
+        observer = Observer(domain_id)
+        node_env = ros_environment(domain_id, 'LOCALHOST')
         node_env['PYTHONPATH'] = os.pathsep.join(
             [*map(str, SOURCES), *filter(None, [os.environ.get('PYTHONPATH')])])
         wall = ('-p', 'use_sim_time:=false')
@@ -168,7 +174,7 @@ def vehicle_run(tmp_path: Path) -> Iterator[dict]:
         wait_until(lambda: observer.references >= 4, 60, 'the trajectory publishing', procs)
         procs['vehicle'] = Process('vehicle', [
             sys.executable, str(REPO / 'test' / 'vehicle_emulator.py'), '--domain-id',
-            str(DOMAIN), '--namespace', DRIVER_NS, '--rate', '50', '--reliability',
+            str(domain_id), '--namespace', DRIVER_NS, '--rate', '50', '--reliability',
             'reliable', '--depth', '10'],
             env, logs)
         yield {'procs': procs, 'observer': observer, 'bag': bag, 'params': params}
@@ -197,26 +203,27 @@ def test_vehicle_run_stalled_recorder_and_estop_are_all_in_the_bag(vehicle_run: 
                'the controller answering the vehicle', procs)
     os.kill(recorder.pid, signal.SIGSTOP)
     t_stop = time.monotonic()
-    time.sleep(STALL_S)
+    time.sleep(STALL_S)         # the stall: what is lost in it, and only then, is counted
     t_cont = time.monotonic()
     os.kill(recorder.pid, signal.SIGCONT)
-    time.sleep(1.0)
-    # the e-stop from a default-QoS publisher, once the recorder listens
+    # the e-stop from a default-QoS publisher, once the controller (best effort) and the
+    # recorder (reliable, so the acknowledgement below is its) have matched it
     wait_until(lambda: 'recording /auv/estop' in recorder.log_path.read_text() and
-               observer.estop.get_subscription_count() >= 1, 30,
+               observer.estop.get_subscription_count() >= 2, 30,
                'the recorder subscribing estop', procs)
-    time.sleep(0.5)                     # matched on both sides
     observer.estop.publish(Bool(data=True))
     assert observer.estop.wait_for_all_acked(Duration(seconds=10))
-    time.sleep(2.5)                                 # /diagnostics is published at 1 Hz
+    wait_until(observer.says_estop, 30, 'the controller saying ESTOP on /diagnostics', procs)
     for name in ('vehicle', 'controller', 'trajectory'):
         procs[name].stop(grace=15.0)
-    time.sleep(1.0)
-    commands, odometry = observer.snapshot()
     os.kill(recorder.pid, signal.SIGINT)
     assert recorder.popen.wait(timeout=60) == 0, recorder.log_tail()
 
     got = bag_messages(bag)
+    # the observer has had every command the bag has (the controller's last one included)
+    wait_until(lambda: observer.snapshot()[0][-1:] == got[CMD][-1:], 30,
+               'the observer to have the last command', {})
+    commands, odometry = observer.snapshot()
     # every command from the first one the recorder got, in order: it learns the remapped
     # command topic from the graph, so it may match the controller a moment after the
     # observer or before it; what it missed before that is counted, nothing after
@@ -254,7 +261,7 @@ def test_vehicle_run_stalled_recorder_and_estop_are_all_in_the_bag(vehicle_run: 
     assert [decode('std_msgs/msg/Bool', m).data for m in got['/auv/estop']] == [True]
     diagnostics = [decode('diagnostic_msgs/msg/DiagnosticArray', m)
                    for m in got['/diagnostics']]
-    assert diagnostics
+    assert any(s.message.startswith('ESTOP') for d in diagnostics for s in d.status)
     # the nodes' parameters, the run's facts, all from the recorder itself
     run = meta['auv_run']
     assert run['clock_mode'] == 'wall' and run['package_version'] == __version__

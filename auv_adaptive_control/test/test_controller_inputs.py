@@ -20,6 +20,7 @@ from diagnostic_msgs.msg import DiagnosticStatus
 
 from auv_adaptive_control.laws.base import AdaptiveController
 from auv_adaptive_control.laws.paper import PAPER_PARAM_NAMES
+from auv_adaptive_control.supervisor import WARN_WINDOW_S
 from auv_common.core import frames
 from auv_common.core.reference import ReferenceSample
 from auv_common.ros.messages import (
@@ -281,3 +282,30 @@ def test_references_that_jump_turn_too_fast_or_tilt_are_rejected(c):
     c.odom(0)
     tau = c.wait_answer(0)                               # from the first window
     np.testing.assert_array_equal(tau, core_command(c, samples(100))[0])
+
+
+def test_a_recent_rejection_makes_an_active_status_warn_until_it_is_old(c):
+    """An ACTIVE status says WARN while a rejection is younger than WARN_WINDOW_S of the
+    node's (sim) time, OK once it is older."""
+    c.set_clock(LAG)
+    c.reference(0, n=300)
+    c.odom(0)
+    c.wait_answer(0)
+    c.set_clock(DT + LAG)
+    c.odom(DT, nu=(1e3, 0.0, 0.0, 0.0))                # refused: beyond max_speed
+    c.odom(DT)
+    c.wait_answer(DT)
+    warned = c.wait_status(lambda s: s.state == 'ACTIVE', 'an ACTIVE status',
+                           since=len(c.statuses()))
+    assert warned.level == DiagnosticStatus.WARN, warned.message
+    assert warned.values['rejected_odom_bounds'] == '1'
+    end = int(WARN_WINDOW_S * 1e9) + 20 * DT
+    for t in range(2 * DT, end + DT, DT):              # tracking on past the window
+        c.set_clock(t + LAG)
+        if t % (20 * DT) == 0:
+            c.reference(t)
+        c.odom(t)
+    c.wait_answer(end)
+    calm = c.wait_status(lambda s: s.state == 'ACTIVE', 'an ACTIVE status',
+                         since=len(c.statuses()))
+    assert calm.level == DiagnosticStatus.OK, calm.message

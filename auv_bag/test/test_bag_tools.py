@@ -1,8 +1,8 @@
 """auv-bag play on hand-made bags, and bad input to every tool (analyze and
 rerun-controller on the bag of a real run: test/test_bag_tools_on_a_run.py).
 
-Playback goes over DDS to a subscriber in this process (domain 95) with localhost-only
-discovery; every process started is ended by pid.
+Playback goes over DDS to a subscriber in this process, on the test's own ROS domain (the
+domain_id fixture) with localhost-only discovery; every process started is ended by pid.
 """
 from __future__ import annotations
 
@@ -12,7 +12,6 @@ import shutil
 import signal
 import subprocess
 import sys
-import time
 from pathlib import Path
 from typing import Any, Iterator
 
@@ -20,13 +19,10 @@ os.environ.setdefault('AMENT_PREFIX_PATH', sys.prefix)   # ament index finds sha
 os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
 
 import pytest
-import rclpy
 from builtin_interfaces.msg import Time
 from geometry_msgs.msg import WrenchStamped
 from mcap.writer import Writer as McapWriter
 from nav_msgs.msg import Odometry
-from rclpy.context import Context
-from rclpy.executors import SingleThreadedExecutor
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.serialization import deserialize_message, serialize_message
 from rosgraph_msgs.msg import Clock
@@ -37,9 +33,9 @@ from auv_bag.cli import Progress
 from auv_bag.cli import main as cli_main
 from auv_common.core.timebase import stamp_to_ns
 from auv_common.ros import qos
+from auv_common.testing import SpunNode, wait_until
 
 PACKAGE_ROOT = Path(__file__).resolve().parents[1]          # .../auv_bag
-PLAY_DOMAIN = 95                                             # this module's domain
 TOOLS = ('analyze', 'play', 'rerun-controller')
 
 
@@ -105,39 +101,27 @@ def write_non_ros_mcap(path: Path) -> None:
 
 
 # --- play --------------------------------------------------------------------------------
-class Listener:
-    """Raw subscriptions in this process (own Context), noting bytes and arrival times."""
+class Listener(SpunNode):
+    """Raw subscriptions in this process (own context, spun on a thread): the bytes of
+    every message on ``names`` with its receive time (s)."""
 
     def __init__(self, domain: int, names: dict[str, type]) -> None:
-        self.context = Context()
-        rclpy.init(context=self.context, domain_id=domain)
-        self.node = rclpy.create_node('play_listener', context=self.context)
-        self.executor = SingleThreadedExecutor(context=self.context)
-        self.executor.add_node(self.node)
-        self.got: dict[str, list[tuple[float, bytes]]] = {n: [] for n in names}
+        super().__init__('play_listener', domain, namespace='/')
         profile = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
                              reliability=ReliabilityPolicy.RELIABLE)
-        self._subs = [self.node.create_subscription(cls, name, self._callback(name), profile,
-                                                    raw=True)
-                      for name, cls in names.items()]
+        self._captures = {name: self.capture(cls, name, profile, raw=True)
+                          for name, cls in names.items()}
+        self.start()
 
-    def _callback(self, name: str) -> Any:
-        return lambda raw: self.got[name].append((time.monotonic(), raw))
+    @property
+    def got(self) -> dict[str, list[tuple[float, bytes]]]:
+        return {name: [(received, raw) for raw, _, received in c.timed]
+                for name, c in self._captures.items()}
 
-    def spin_until(self, done: Any, timeout: float, proc: subprocess.Popen | None = None
-                   ) -> None:
-        deadline = time.monotonic() + timeout
-        while not done() and time.monotonic() < deadline:
-            self.executor.spin_once(timeout_sec=0.02)
-            if proc is not None and proc.poll() is not None:
-                for _ in range(50):          # take what is still queued
-                    self.executor.spin_once(timeout_sec=0.02)
-                return
-
-    def close(self) -> None:
-        self.executor.shutdown()
-        self.node.destroy_node()
-        rclpy.try_shutdown(context=self.context)
+    def wait_for(self, done: Any, what: str) -> None:
+        """Until ``done()`` (play acknowledges every message before it exits: once it has,
+        what it sent is here or on its way to the callbacks)."""
+        wait_until(done, 60, what)
 
 
 PLAY_TYPES = {'/auv/odom': Odometry, '/auv/cmd_wrench': WrenchStamped, '/clock': Clock,
@@ -150,8 +134,8 @@ def same_cdr(received: bytes, sent: bytes) -> bool:
     return received[:len(sent)] == sent and len(pad) < 4 and not any(pad)
 
 
-def start_play(bag: Path, log: Path, *args: str) -> subprocess.Popen:
-    env = dict(os.environ, ROS_DOMAIN_ID=str(PLAY_DOMAIN),
+def start_play(bag: Path, log: Path, domain: int, *args: str) -> subprocess.Popen:
+    env = dict(os.environ, ROS_DOMAIN_ID=str(domain),
                ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST', PYTHONUNBUFFERED='1',
                PYTHONPATH=os.pathsep.join(filter(None, [str(PACKAGE_ROOT),
                                                         os.environ.get('PYTHONPATH')])))
@@ -162,8 +146,8 @@ def start_play(bag: Path, log: Path, *args: str) -> subprocess.Popen:
 
 
 @pytest.fixture
-def listener(localhost: None) -> Iterator[Listener]:
-    ls = Listener(PLAY_DOMAIN, PLAY_TYPES)
+def listener(localhost: None, domain_id: int) -> Iterator[Listener]:
+    ls = Listener(domain_id, PLAY_TYPES)
     try:
         yield ls
     finally:
@@ -189,14 +173,16 @@ def processes() -> Iterator[list[subprocess.Popen]]:
 
 @pytest.mark.dds
 def test_play_republishes_every_message_with_its_timing(
-        tmp_path: Path, listener: Listener, processes: list[subprocess.Popen]) -> None:
+        tmp_path: Path, listener: Listener, processes: list[subprocess.Popen],
+        domain_id: int) -> None:
     recorded = write_play_bag(tmp_path / 'bag')
     log = tmp_path / 'play.log'
-    proc = start_play(tmp_path / 'bag', log, '--rate', '10')
+    proc = start_play(tmp_path / 'bag', log, domain_id, '--rate', '10')
     processes.append(proc)
+    assert proc.wait(timeout=60) == 0, log.read_text()
     total = sum(len(v) for v in recorded.values())
-    listener.spin_until(lambda: sum(len(v) for v in listener.got.values()) >= total, 60, proc)
-    assert proc.wait(timeout=30) == 0, log.read_text()
+    listener.wait_for(lambda: sum(len(v) for v in listener.got.values()) >= total,
+                      'every message played')
     for topic, raws in recorded.items():             # every message, in order, byte for byte
         got = [raw for _, raw in listener.got[topic]]
         assert len(got) == len(raws), topic
@@ -210,15 +196,16 @@ def test_play_republishes_every_message_with_its_timing(
 
 @pytest.mark.dds
 def test_play_selected_topics_with_a_clock_from_the_log_times(
-        tmp_path: Path, listener: Listener, processes: list[subprocess.Popen]) -> None:
+        tmp_path: Path, listener: Listener, processes: list[subprocess.Popen],
+        domain_id: int) -> None:
     write_play_bag(tmp_path / 'bag')
     log = tmp_path / 'play.log'
-    proc = start_play(tmp_path / 'bag', log, '--rate', '20', '--topics', '/auv/odom',
-                      '--clock', 'log-time')
+    proc = start_play(tmp_path / 'bag', log, domain_id, '--rate', '20', '--topics',
+                      '/auv/odom', '--clock', 'log-time')
     processes.append(proc)
-    listener.spin_until(lambda: len(listener.got['/auv/odom']) >= PLAY_N and
-                        len(listener.got['/clock']) >= PLAY_N, 60, proc)
-    assert proc.wait(timeout=30) == 0, log.read_text()
+    assert proc.wait(timeout=60) == 0, log.read_text()
+    listener.wait_for(lambda: len(listener.got['/auv/odom']) >= PLAY_N and
+                      len(listener.got['/clock']) >= PLAY_N, 'the odometry and the clock')
     assert len(listener.got['/auv/odom']) == PLAY_N
     assert listener.got['/auv/cmd_wrench'] == [] and listener.got['/chatter'] == []
     clocks = [stamp_to_ns(deserialize_message(raw, Clock).clock)
@@ -229,13 +216,15 @@ def test_play_selected_topics_with_a_clock_from_the_log_times(
 
 @pytest.mark.dds
 def test_play_loop_repeats_until_sigint(tmp_path: Path, listener: Listener,
-                                        processes: list[subprocess.Popen]) -> None:
+                                        processes: list[subprocess.Popen],
+                                        domain_id: int) -> None:
     write_play_bag(tmp_path / 'bag')
     log = tmp_path / 'play.log'
-    proc = start_play(tmp_path / 'bag', log, '--rate', '20', '--loop', '--topics',
+    proc = start_play(tmp_path / 'bag', log, domain_id, '--rate', '20', '--loop', '--topics',
                       '/auv/cmd_wrench')
     processes.append(proc)
-    listener.spin_until(lambda: len(listener.got['/auv/cmd_wrench']) > 2 * PLAY_N, 60, proc)
+    listener.wait_for(lambda: len(listener.got['/auv/cmd_wrench']) > 2 * PLAY_N or
+                      proc.poll() is not None, 'two rounds of the loop')
     assert proc.poll() is None, log.read_text()
     proc.send_signal(signal.SIGINT)
     assert proc.wait(timeout=30) == 0, log.read_text()

@@ -3,8 +3,8 @@ QoS matching, loss accounting (what a late recorder missed, lifecycle events inc
 metadata, its status on /diagnostics, a file size limit reached mid-run, the
 controller's remapped topics and their roles, SIGINT/SIGTERM, SIGKILL + repair.
 
-Each test has its own ROS_DOMAIN_ID and localhost-only discovery; every recorder
-process is ended by pid in a finally block.
+Each test has its own ROS domain (the domain_id fixture) and localhost-only discovery;
+every recorder process is ended by pid in a finally block.
 """
 from __future__ import annotations
 
@@ -27,11 +27,11 @@ from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import PoseStamped, Transform, WrenchStamped
 from mcap.reader import make_reader
+from mcap.records import Message, Metadata
+from mcap.stream_reader import StreamReader
 from mcap_ros2.decoder import DecoderFactory
 from nav_msgs.msg import Odometry
-from rclpy.context import Context
 from rclpy.duration import Duration as RclDuration
-from rclpy.executors import SingleThreadedExecutor
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rosbags.rosbag2 import Reader as RosbagsReader
 from rosbags.typesys import Stores, get_types_from_msg, get_typestore
@@ -41,8 +41,9 @@ from trajectory_msgs.msg import MultiDOFJointTrajectory, MultiDOFJointTrajectory
 
 from auv_bag import BagError, BagReader, __version__, decode, qos_profile_map, repair, type_hash
 from auv_bag.cli import main as cli_main
+from auv_common import testing
 from auv_common.ros import qos, topics
-from auv_common.testing import SpunNode, checked_domain
+from auv_common.testing import SpunNode
 
 pytestmark = pytest.mark.dds      # every test here starts a recorder process
 
@@ -114,14 +115,14 @@ def expected_values(topic: str, indices: range) -> list[Any]:
 def wait_until(predicate: Callable[[], bool], timeout: float, what: str,
                rec: Recorder | None = None) -> None:
     """Poll ``predicate``; fail with the recorder's log on timeout or if it exited."""
-    deadline = time.monotonic() + timeout
-    while not predicate():
-        exited = rec is not None and rec.proc.poll() is not None
-        if exited or time.monotonic() > deadline:
-            tail = rec.output()[-3000:] if rec is not None else ''
-            why = 'the recorder exited' if exited else f'timed out after {timeout} s'
-            raise AssertionError(f'{why} waiting for {what}\n{tail}')
-        time.sleep(0.05)
+    def tail() -> str:
+        return rec.output()[-3000:] if rec is not None else ''
+
+    def ready() -> bool:
+        if rec is not None and rec.proc.poll() is not None:
+            raise AssertionError(f'the recorder exited waiting for {what}\n{tail()}')
+        return predicate()
+    testing.wait_until(ready, timeout, what, detail=tail)
 
 
 def run_metadata_param(meta: dict[str, dict[str, str]]) -> str:
@@ -177,16 +178,14 @@ class Recorder:
         self._log_file.close()
 
 
-class Peer:
-    """An in-process rclpy node with its own Context, playing the plant and controller."""
+class Peer(SpunNode):
+    """An rclpy node of the test process on its own context, spun on a thread, playing
+    the plant and controller."""
 
     def __init__(self, domain: int) -> None:
-        self.context = Context()
-        rclpy.init(context=self.context, domain_id=domain)
-        self.node = rclpy.create_node('test_peer', namespace=NS, context=self.context)
-        self.executor = SingleThreadedExecutor(context=self.context)
-        self.executor.add_node(self.node)
+        super().__init__('test_peer', domain, namespace=NS)
         self.pubs: dict[str, Any] = {}
+        self.start()
 
     def publisher(self, topic: str) -> Any:
         self.pubs[topic] = self.node.create_publisher(CLASSES[topic], topic, PROFILES[topic])
@@ -199,16 +198,10 @@ class Peer:
         for i in indices:
             for topic, pub in self.pubs.items():
                 pub.publish(make_message(topic, i))
-            time.sleep(0.002)
 
     def wait_acked(self) -> None:
         for topic, pub in self.pubs.items():
             assert pub.wait_for_all_acked(RclDuration(seconds=10)), topic
-
-    def close(self) -> None:
-        self.executor.shutdown()
-        self.node.destroy_node()
-        rclpy.try_shutdown(context=self.context)
 
 
 @pytest.fixture
@@ -217,17 +210,18 @@ def localhost(monkeypatch: pytest.MonkeyPatch) -> None:
 
 
 @pytest.fixture
-def session(tmp_path: Path, localhost: None) -> Iterator[Callable[..., tuple[Recorder, Peer]]]:
-    """Starts a recorder and a peer on a domain; always ends both."""
+def session(tmp_path: Path, localhost: None, domain_id: int
+            ) -> Iterator[Callable[..., tuple[Recorder, Peer]]]:
+    """Starts a recorder and a peer on the test's domain; always ends both."""
     started: list[Any] = []
 
-    def start(domain: int, *params: str, bag: str = 'run', peer: Peer | None = None,
+    def start(*params: str, bag: str = 'run', peer: Peer | None = None,
               file_size_limit: int | None = None) -> tuple[Recorder, Peer]:
         """A recorder, and a peer (``peer``: one started before it)."""
         if peer is None:
-            peer = Peer(checked_domain(domain))
+            peer = Peer(domain_id)
             started.append(peer)
-        rec = Recorder(tmp_path / bag, domain, tmp_path / f'{bag}.log', *params,
+        rec = Recorder(tmp_path / bag, domain_id, tmp_path / f'{bag}.log', *params,
                        file_size_limit=file_size_limit)
         started.append(rec)
         return rec, peer
@@ -254,6 +248,24 @@ def _publish_loop_topics(rec: Recorder, peer: Peer) -> None:
 
 
 # --- checks on the bag ----------------------------------------------------------------
+def on_disk(mcap_path: Path) -> tuple[int, dict[str, dict[str, str]]]:
+    """What an MCAP file being written holds so far, up to the first record not complete
+    yet (mcap's stream reader, CRCs checked): the messages of its complete chunks, and
+    its metadata records (the last of each name)."""
+    messages, metadata = 0, {}
+    if mcap_path.exists():
+        with mcap_path.open('rb') as f:
+            try:
+                for record in StreamReader(f, validate_crcs=True).records:
+                    if isinstance(record, Message):
+                        messages += 1
+                    elif isinstance(record, Metadata):
+                        metadata[record.name] = dict(record.metadata)
+            except Exception:       # noqa: BLE001 - the record being written: stop there
+                pass
+    return messages, metadata
+
+
 def values_by_topic_mcap(mcap_path: Path) -> dict[str, list[Any]]:
     out: dict[str, list[Any]] = {}
     with mcap_path.open('rb') as f:
@@ -359,18 +371,15 @@ def check_complete_bag(bag: Path, indices: range, clock_mode: str = 'sim',
 # --- tests ----------------------------------------------------------------------------
 # The SIGTERM case also runs with use_sim_time, as the simulation does: nothing may wait
 # for /clock (the plant publishes it only once it steps).
-@pytest.mark.parametrize('sig, domain, sim_time', [(signal.SIGINT, 51, 'false'),
-                                                   (signal.SIGTERM, 52, 'true')],
+@pytest.mark.parametrize('sig, sim_time', [(signal.SIGINT, 'false'), (signal.SIGTERM, 'true')],
                          ids=['SIGINT', 'SIGTERM-sim-time'])
 def test_records_everything_and_stops_cleanly(session: Callable[..., tuple[Recorder, Peer]],
-                                              tmp_path: Path, sig: int, domain: int,
-                                              sim_time: str) -> None:
-    rec, peer = session(domain, run_metadata_param(RUN_META), f'use_sim_time:={sim_time}')
+                                              tmp_path: Path, sig: int, sim_time: str) -> None:
+    rec, peer = session(run_metadata_param(RUN_META), f'use_sim_time:={sim_time}')
     _publish_loop_topics(rec, peer)
     assert 'recorder ready' in rec.output()
     peer.publish_rounds(range(N))
-    peer.wait_acked()
-    time.sleep(0.3)
+    peer.wait_acked()               # delivered: the recorder takes them before it stops
     rec.signal(sig)
     assert rec.wait() == 0, rec.output()[-3000:]
     check_complete_bag(tmp_path / 'run', range(N), sim_time=sim_time == 'true')
@@ -381,11 +390,17 @@ def test_records_everything_and_stops_cleanly(session: Callable[..., tuple[Recor
 
 def test_sigkill_then_repair(session: Callable[..., tuple[Recorder, Peer]],
                              tmp_path: Path) -> None:
-    rec, peer = session(53, run_metadata_param(RUN_META))
+    rec, peer = session(run_metadata_param(RUN_META))
     _publish_loop_topics(rec, peer)
     peer.publish_rounds(range(N))
     peer.wait_acked()
-    time.sleep(1.5)                         # > the recorder's flush period: on disk now
+    mcap = tmp_path / 'run' / 'run_0.mcap'
+
+    def flushed() -> bool:                  # the messages, and the run with its /clock
+        messages, metadata = on_disk(mcap)
+        return (messages >= N * len(topics.TYPES)
+                and metadata.get('auv_run', {}).get('clock_mode') == 'sim')
+    wait_until(flushed, 30, 'the recorder to flush them to disk', rec)
     peer.publish_rounds(range(N, N + 20))   # mid-stream when the kill comes
     rec.signal(signal.SIGKILL)
     assert rec.wait() == -signal.SIGKILL
@@ -415,11 +430,11 @@ def test_refuses_bad_bag_dir(session: Callable[..., tuple[Recorder, Peer]],
     used = tmp_path / 'used'
     used.mkdir()
     (used / 'precious.txt').write_text('keep me')
-    rec, _peer = session(54, bag='used')
+    rec, _peer = session(bag='used')
     assert rec.wait() == 2
     assert 'not empty' in rec.output()
     assert sorted(p.name for p in used.iterdir()) == ['precious.txt']
-    rec2, _ = session(54, 'run_metadata:=not-json', bag='other')
+    rec2, _ = session('run_metadata:=not-json', bag='other')
     assert rec2.wait() == 2
     assert 'run_metadata' in rec2.output()
     assert not (tmp_path / 'other').exists()
@@ -427,7 +442,7 @@ def test_refuses_bad_bag_dir(session: Callable[..., tuple[Recorder, Peer]],
 
 def test_named_topics_only(session: Callable[..., tuple[Recorder, Peer]],
                            tmp_path: Path) -> None:
-    rec, peer = session(55, 'topics:=[cmd_wrench, /clock]')
+    rec, peer = session('topics:=[cmd_wrench, /clock]')
     wait_until(lambda: 'recorder ready' in rec.output(), 30, 'the ready log line', rec)
     for topic in topics.TYPES:
         peer.publisher(topic)
@@ -435,7 +450,6 @@ def test_named_topics_only(session: Callable[..., tuple[Recorder, Peer]],
                peer.subscribers(topics.CLOCK) >= 1, 30, 'recorder subscriptions', rec)
     peer.publish_rounds(range(10))
     peer.wait_acked()
-    time.sleep(0.3)
     assert peer.subscribers(topics.ODOM) == 0
     rec.signal(signal.SIGINT)
     assert rec.wait() == 0
@@ -445,14 +459,13 @@ def test_named_topics_only(session: Callable[..., tuple[Recorder, Peer]],
 
 
 def test_late_restarted_latched_and_best_effort_publishers(
-        session: Callable[..., tuple[Recorder, Peer]], tmp_path: Path) -> None:
+        session: Callable[..., tuple[Recorder, Peer]], tmp_path: Path, domain_id: int) -> None:
     """Topics appear after the start, one publisher restarts, the e-stop is latched before
     the recorder has subscribed it, one topic is best effort: all are recorded; topics
     outside the namespace or hidden are not."""
-    rec, peer = session(56)
+    rec, peer = session()
     wait_until(lambda: 'recorder ready' in rec.output(), 30, 'the ready log line', rec)
-    time.sleep(1.0)                     # well after the start: nothing was there before
-    node = peer.node
+    node = peer.node                    # after the start: nothing was there before
     latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                          durability=DurabilityPolicy.TRANSIENT_LOCAL)
     estop = node.create_publisher(Bool, topics.ESTOP, latched)
@@ -469,13 +482,11 @@ def test_late_restarted_latched_and_best_effort_publishers(
     for i in range(20):
         for pub in (status, sensor, elsewhere, hidden):
             pub.publish(String(data=f'first {i}'))
-        time.sleep(0.005)
     diagnostics.publish(DiagnosticArray())
     for pub in (sensor, diagnostics):
         assert pub.wait_for_all_acked(RclDuration(seconds=10))
     node.destroy_publisher(sensor)          # the driver restarts: a new process
-    time.sleep(0.5)
-    restarted = Peer(56)
+    restarted = Peer(domain_id)
     try:
         sensor = restarted.node.create_publisher(String, 'sensor', 10)
         wait_until(lambda: sensor.get_subscription_count() >= 1, 30,
@@ -483,7 +494,6 @@ def test_late_restarted_latched_and_best_effort_publishers(
         for i in range(20):
             sensor.publish(String(data=f'second {i}'))
         assert sensor.wait_for_all_acked(RclDuration(seconds=10))
-        time.sleep(0.3)
     finally:
         restarted.close()
     rec.signal(signal.SIGINT)
@@ -519,7 +529,7 @@ def test_stalled_recorder_loses_nothing_publishers_hold_and_counts_the_rest(
         session: Callable[..., tuple[Recorder, Peer]], tmp_path: Path) -> None:
     """SIGSTOP, a burst, SIGCONT: a topic whose publisher keeps the project's history is
     complete; one whose publisher keeps 10 loses messages, and every one is counted."""
-    rec, peer = session(57, 'topics:=[odom, cmd_wrench]')
+    rec, peer = session('topics:=[odom, cmd_wrench]')
     wait_until(lambda: peer.subscribers(topics.ODOM) >= 1 and
                peer.subscribers(topics.CMD_WRENCH) >= 1, 30, 'recorder subscriptions', rec)
     odom = peer.publisher(topics.ODOM)                    # the project's history
@@ -543,7 +553,6 @@ def test_stalled_recorder_loses_nothing_publishers_hold_and_counts_the_rest(
         rec.signal(signal.SIGCONT)
     for pub in (odom, cmd):
         assert pub.wait_for_all_acked(RclDuration(seconds=20))
-    time.sleep(0.3)
     rec.signal(signal.SIGINT)
     assert rec.wait() == 0, rec.output()[-3000:]
     bag = tmp_path / 'run'
@@ -564,17 +573,14 @@ def test_parameter_services_answer_while_recording(
     # no executor spins the recorder: its wait loop serves ros2 param get/set itself
     from rcl_interfaces.srv import GetParameters, SetParameters
     from rclpy.parameter import Parameter, parameter_value_to_python
-    rec, peer = session(58, run_metadata_param(RUN_META), 'rescan_period:=0.5')
+    rec, peer = session(run_metadata_param(RUN_META), 'rescan_period:=0.5')
     _publish_loop_topics(rec, peer)
     get = peer.node.create_client(GetParameters, f'{NS}/recorder/get_parameters')
     put = peer.node.create_client(SetParameters, f'{NS}/recorder/set_parameters')
     assert get.wait_for_service(timeout_sec=30) and put.wait_for_service(timeout_sec=30)
 
     def call(client: Any, request: Any) -> Any:
-        future = client.call_async(request)
-        peer.executor.spin_until_future_complete(future, timeout_sec=30)
-        assert future.done(), rec.output()[-2000:]
-        return future.result()
+        return peer.call(client, request, timeout=30)
 
     answer = call(get, GetParameters.Request(names=['bag_dir', 'rescan_period']))
     values = [parameter_value_to_python(v) for v in answer.values]
@@ -596,13 +602,13 @@ def test_a_late_recorder_counts_what_was_sent_before_it_matched(
     recorder matched them, are counted lost from the first sample's sequence number."""
     from rclpy.lifecycle import LifecycleNode
     peer = Peer(domain_id)
-    worker = LifecycleNode('worker', namespace=NS, context=peer.context)
+    worker = LifecycleNode('worker', namespace=NS, context=peer.ctx)
     try:
         late = peer.node.create_publisher(String, 'late', 10)
         for i in range(30):
             late.publish(String(data=f'before {i}'))        # nobody listens yet
         worker.trigger_configure()                           # two transition events
-        rec, _ = session(domain_id, peer=peer)
+        rec, _ = session(peer=peer)
         events = f'{NS}/worker/transition_event'
         wait_until(lambda: peer.node.count_subscribers(f'{NS}/late') >= 1 and
                    peer.node.count_subscribers(events) >= 1 and
@@ -645,7 +651,7 @@ def test_a_file_size_limit_stops_the_recorder_with_an_error_on_diagnostics(
     statuses = watcher.capture(DiagnosticArray, topics.DIAGNOSTICS, 10)
     watcher.start()
     try:
-        rec, peer = session(domain_id, 'topics:=[payload]', file_size_limit=LIMIT)
+        rec, peer = session('topics:=[payload]', file_size_limit=LIMIT)
         payload = peer.node.create_publisher(UInt8MultiArray, 'payload', 100)
         wait_until(lambda: payload.get_subscription_count() >= 1, 30, 'the recorder', rec)
 
@@ -659,7 +665,7 @@ def test_a_file_size_limit_stops_the_recorder_with_an_error_on_diagnostics(
         while rec.proc.poll() is None and sent < 2000:
             payload.publish(UInt8MultiArray(data=data[sent % 7:] + data[:sent % 7]))
             sent += 1
-            time.sleep(0.002)
+            time.sleep(0.002)       # a 500 Hz source (the rate, not a wait): no queue fills
         assert rec.wait() == 1, rec.output()[-3000:]
         errors = [st for st in recorder_statuses() if st.level == DiagnosticStatus.ERROR]
     finally:
@@ -692,9 +698,9 @@ def test_the_controllers_remapped_topics_are_recorded_with_their_roles(
         session: Callable[..., tuple[Recorder, Peer]], tmp_path: Path, domain_id: int) -> None:
     """A controller whose odometry and command are remapped outside the namespace (a
     MAVROS-style driver): the recorder asks the graph, records them, names their roles."""
-    rec, peer = session(domain_id)
-    controller = rclpy.create_node('controller', namespace=NS, context=peer.context)
-    driver = rclpy.create_node('driver', context=peer.context)
+    rec, peer = session()
+    controller = rclpy.create_node('controller', namespace=NS, context=peer.ctx)
+    driver = rclpy.create_node('driver', context=peer.ctx)
     try:
         controller.create_subscription(Odometry, '/mavros/local_position/odom',
                                        lambda _m: None, 10)

@@ -199,10 +199,11 @@ class SpunNode:
                     return
                 self.errors.append(repr(exc))
 
-    def capture(self, msg_type: Any, topic: str, qos: Any) -> Capture:
-        """Every message on ``topic`` from now on (create before :meth:`start`)."""
+    def capture(self, msg_type: Any, topic: str, qos: Any, raw: bool = False) -> Capture:
+        """Every message on ``topic`` from now on (as CDR bytes if ``raw``; create before
+        :meth:`start`)."""
         capture = Capture()
-        self.node.create_subscription(msg_type, topic, capture.add, qos)
+        self.node.create_subscription(msg_type, topic, capture.add, qos, raw=raw)
         return capture
 
     def result(self, future: Any, what: str, timeout: float = WAIT_S) -> Any:
