@@ -69,6 +69,8 @@ def test_slow_late_odometry_is_tracked_with_gains_for_its_measured_rate(tmp_path
     assert len({c.stamp_ns for c in law}) == len(law)
     if control_rate:     # the law's commands carry their own time, between the samples
         assert len(law) > 2.5 * sent, (len(law), sent)
+    else:                # one command per sample (one may be in flight at the start)
+        assert len(law) <= sent + 1, (len(law), sent)
     assert run.states() == {'ACTIVE'}, [s.message for s in run.statuses if s.state != 'ACTIVE'][:5]
     final = [s for s in run.statuses if s.state == 'ACTIVE'][-1]
     assert final.values['rate_warning'] == '', final.values['rate_warning']

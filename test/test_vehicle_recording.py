@@ -244,6 +244,7 @@ def test_vehicle_run_stalled_recorder_and_estop_are_all_in_the_bag(vehicle_run: 
     with BagReader(bag) as r:
         meta = r.metadata()
     loss = {t: json.loads(v) for t, v in meta['auv_recording'].items()}
+    # no command lost once the recorder matched the controller, the stall included
     cmd_loss = loss[CMD]
     assert cmd_loss['lost'] == cmd_loss['lost_before_match'], cmd_loss
     assert cmd_loss['written'] == cmd_loss['received'] == len(got[CMD])

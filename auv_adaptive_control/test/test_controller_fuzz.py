@@ -80,20 +80,24 @@ def test_fuzzed_inputs_never_give_a_nan_or_out_of_limit_command(ros_context, dat
 @given(data=st.data(), law=st.sampled_from(['paper', 'slotine-li', 'pd']))
 def test_huge_tracking_errors_are_clipped_to_the_limits(ros_context, data, law):
     """Valid messages, far (up to 1e300 m) from the reference: the law's output is huge,
-    inf or NaN; what leaves is clipped, or nothing."""
+    inf or NaN; what leaves is clipped, or nothing, and then the node says why (the
+    inputs refused, or a FAULT)."""
     with Run(ros_context, law=law, max_speed=1000.0) as c:
-        c.set_clock(0)
+        c.set_clock(LAG)
         big = st.sampled_from([1e3, 1e6, 1e12, 1e100, 1e300, -1e300]) | st.floats(-1e300, 1e300)
         vec = st.lists(big, min_size=4, max_size=4).map(np.array)
-        c.send_reference(reference_message(0, DT, [ReferenceSample(data.draw(vec), data.draw(vec),
-                                                           data.draw(vec))
-                                           for _ in range(20)], 'odom_ned'))
+        window = [ReferenceSample(data.draw(vec), data.draw(vec), data.draw(vec))
+                  for _ in range(20)]
+        c.send_reference(reference_message(0, DT, window, 'odom_ned'))
         for k in range(5):
             msg = Odometry()
             msg.header.frame_id, msg.child_frame_id = 'odom_ned', 'base_link_frd'
             eta = np.array([*data.draw(vec)[:3], data.draw(st.floats(-3, 3))])
             c.send_odometry(fill_odometry(msg, k * DT, eta, np.array(data.draw(vec))))
         check_output(c)
+        answered = [t for t, _ in c.wrenches() if t in {k * DT for k in range(5)}]
+        assert answered or sum(c.node.rejected.values()) or c.node.state == 'FAULT', \
+            f'silent without a reason: {c.node.state}: {c.node.reason}'
 
 
 def ned_odometry(t_ns, eta, frames_ids=('odom_ned', 'base_link_frd')):
