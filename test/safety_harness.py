@@ -85,8 +85,8 @@ class Observer(SpunNode):
         self._lock = threading.Lock()
         self._commands: list[Command] = []
         self._statuses: list[Status] = []
-        self.node.create_subscription(WrenchStamped, 'cmd_wrench', self._on_cmd, RECORD_QOS)
-        self.node.create_subscription(DiagnosticArray, '/diagnostics', self._on_diag,
+        self.node.create_subscription(WrenchStamped, 'cmd_wrench', self._heard_command, RECORD_QOS)
+        self.node.create_subscription(DiagnosticArray, '/diagnostics', self._heard_status,
                                       RECORD_QOS)
         self._change_state = self.node.create_client(ChangeState,
                                                      f'{CONTROLLER}/change_state')
@@ -96,14 +96,14 @@ class Observer(SpunNode):
         self._params = AsyncParameterClient(self.node, CONTROLLER)
         self.start()
 
-    def _on_cmd(self, msg: WrenchStamped, info) -> None:
+    def _heard_command(self, msg: WrenchStamped, info) -> None:
         f, t = msg.wrench.force, msg.wrench.torque
         cmd = Command(_sent_s(info), stamp_ns(msg.header.stamp), msg.header.frame_id,
                       (f.x, f.y, f.z, t.x, t.y, t.z))
         with self._lock:
             self._commands.append(cmd)
 
-    def _on_diag(self, msg: DiagnosticArray, info) -> None:
+    def _heard_status(self, msg: DiagnosticArray, info) -> None:
         found = [Status(_sent_s(info), s.name, s.level, s.message,
                         {kv.key: kv.value for kv in s.values})
                  for s in msg.status if 'adaptive control' in s.name]
@@ -407,7 +407,7 @@ class ReferenceSource:
         self.frame_id = 'odom_ned'
         self.sent = 0
         self.t0 = time.time()             # the path's time 0 (system clock, s)
-        self._pub = observer.node.create_publisher(MultiDOFJointTrajectory, 'reference',
+        self._publisher = observer.node.create_publisher(MultiDOFJointTrajectory, 'reference',
                                                    10)
         self._timer = observer.node.create_timer(0.1, self._publish)
 
@@ -443,12 +443,12 @@ class ReferenceSource:
         return msg
 
     def _publish(self) -> None:
-        self._pub.publish(self.window())
+        self._publisher.publish(self.window())
         self.sent += 1
 
     def close(self) -> None:
         self.observer.node.destroy_timer(self._timer)
-        self.observer.node.destroy_publisher(self._pub)
+        self.observer.node.destroy_publisher(self._publisher)
 
 
 # --- the rules of every safety test -------------------------------------------------

@@ -72,11 +72,11 @@ class Observer(SpunNode):
         self._lock = threading.Lock()
         self.commands: list[bytes] = []
         self.odometry: list[tuple[float, bytes]] = []
-        self.node.create_subscription(WrenchStamped, CMD, self._on_cmd, deep, raw=True)
-        self.node.create_subscription(Odometry, ODOM, self._on_odom, deep, raw=True)
+        self.node.create_subscription(WrenchStamped, CMD, self._heard_command, deep, raw=True)
+        self.node.create_subscription(Odometry, ODOM, self._heard_odometry, deep, raw=True)
         self.references = 0
         self.node.create_subscription(MultiDOFJointTrajectory, 'reference',
-                                      self._on_reference, deep, raw=True)
+                                      self._heard_reference, deep, raw=True)
         self.estop = self.node.create_publisher(Bool, 'estop', 10)    # default QoS
         self.diagnostics = self.capture(DiagnosticArray, '/diagnostics', 10)
         self.start()
@@ -86,14 +86,14 @@ class Observer(SpunNode):
         return any(s.message.startswith('ESTOP') for m in self.diagnostics.messages
                    for s in m.status)
 
-    def _on_cmd(self, data: bytes) -> None:
+    def _heard_command(self, data: bytes) -> None:
         with self._lock:
             self.commands.append(data)
 
-    def _on_reference(self, _data: bytes) -> None:
+    def _heard_reference(self, _data: bytes) -> None:
         self.references += 1
 
-    def _on_odom(self, data: bytes) -> None:
+    def _heard_odometry(self, data: bytes) -> None:
         with self._lock:
             self.odometry.append((time.monotonic(), data))
 

@@ -90,9 +90,7 @@ def test_repeat_gets_the_same_command_and_old_stamps_are_dropped(c):
     assert not c.answers(0)
     assert [len(c.answers(t)) for t in (DT, 2 * DT)] == [2, 1]
     c.spin_until(lambda: len(c.estimates) >= 2, WAIT_S, 'two estimates')
-    # the rule: one estimate per new sample, none for the resend; what the node
-    # published is delivered in-process within this span
-    c.spin_for(0.1)
+    c.take_ready()                  # one estimate per new sample, none for the resend
     assert len(c.estimates) == 2
 
 
