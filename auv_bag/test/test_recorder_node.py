@@ -739,7 +739,7 @@ def test_the_odometry_taken_is_reported_for_a_lockstep_plant(
     reports = watcher.capture(UInt64, abs_name(topics.RECORDER_PROGRESS), qos.PROGRESS)
     watcher.start()
     try:
-        rec, peer = session(domain_id)
+        rec, peer = session()
         _publish_loop_topics(rec, peer)
         wait_until(lambda: watcher.node.count_publishers(
             abs_name(topics.RECORDER_PROGRESS)) >= 1, 30, 'the progress publisher', rec)
