@@ -5,9 +5,10 @@ setpoints and achievable wrench). Nothing private of the node is touched: what i
 read from its outputs and its public ``rejected_commands``, ``config`` and ``done``."""
 from __future__ import annotations
 
-from typing import Any
+from typing import Any, Callable, Iterator
 
 import numpy as np
+import pytest
 from geometry_msgs.msg import WrenchStamped
 from nav_msgs.msg import Odometry, Path
 from rclpy.parameter import Parameter
@@ -84,3 +85,16 @@ class PlantUnderTest(NodeUnderTest):
         """Until the node has refused ``n`` commands or setpoints in all."""
         self.spin_until(lambda: self.node.rejected_commands >= n, WAIT_S,
                         f'{n} refused commands', lambda: f'{self.node.rejected_commands}')
+
+
+@pytest.fixture
+def make_plant(ros_context: Any) -> Iterator[Callable[..., PlantUnderTest]]:
+    """Makes PlantUnderTest nodes on the test's context; closes each after the test."""
+    made: list[PlantUnderTest] = []
+
+    def make(**parameters: Any) -> PlantUnderTest:
+        made.append(PlantUnderTest(ros_context, **parameters))
+        return made[-1]
+    yield make
+    for p in made:
+        p.close()

@@ -5,7 +5,7 @@ thrusters in the loop in real time and in lockstep, and disturbances drawn once 
 state; each compared with the pure modules the offline run uses."""
 import numpy as np
 import pytest
-from plant_harness import DT_NS, PlantUnderTest
+from plant_harness import DT_NS
 
 from auv_common.core.thrusters import layout
 from auv_common.core.timebase import stamp_to_ns
@@ -24,18 +24,6 @@ from auv_sim_plant.vehicle import FOUR_DOF_ROWS, Body6Run, Thrusters
 
 pytestmark = pytest.mark.dds        # an rclpy context
 H = DT_NS / 1e9
-
-
-@pytest.fixture
-def make_plant(ros_context):
-    made = []
-
-    def make(**parameters) -> PlantUnderTest:
-        made.append(PlantUnderTest(ros_context, **parameters))
-        return made[-1]
-    yield make
-    for p in made:
-        p.close()
 
 
 def pose_and_twist(msg) -> tuple[list[float], list[float]]:

@@ -19,18 +19,6 @@ pytestmark = pytest.mark.dds        # an rclpy context
 H = DT_NS / 1e9
 
 
-@pytest.fixture
-def make_plant(ros_context):
-    made = []
-
-    def make(**parameters) -> PlantUnderTest:
-        made.append(PlantUnderTest(ros_context, **parameters))
-        return made[-1]
-    yield make
-    for p in made:
-        p.close()
-
-
 def state_after(p: PlantUnderTest, taus) -> tuple[list[float], list[float]]:
     """The paper plant's pose and twist after a step with each of ``taus`` (its RK4, as
     the node takes it, without current)."""
