@@ -736,23 +736,40 @@ def test_the_odometry_taken_is_reported_for_a_lockstep_plant(
     """recorder/progress: the sequence number of the newest odometry sample taken, at
     least once every RECORDER_PROGRESS_EVERY samples; the report is not recorded."""
     watcher = SpunNode('watcher', domain_id)
-    reports = watcher.capture(UInt64, abs_name(topics.RECORDER_PROGRESS), qos.PROGRESS)
+    reports = testing.Capture()     # every report kept here: the writer keeps the newest
+    progress = watcher.node.create_subscription(
+        UInt64, abs_name(topics.RECORDER_PROGRESS), reports.add,
+        QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE))
     watcher.start()
     try:
         rec, peer = session()
         _publish_loop_topics(rec, peer)
-        wait_until(lambda: watcher.node.count_publishers(
-            abs_name(topics.RECORDER_PROGRESS)) >= 1, 30, 'the progress publisher', rec)
+        wait_until(lambda: progress.get_publisher_count() >= 1, 30,
+                   'the progress publisher', rec)
         every = topics.RECORDER_PROGRESS_EVERY
-        n = 4 * every + 7
-        peer.publish_rounds(range(n))
-        wait_until(lambda: any(m.data == 4 * every for m in reports.messages), 30,
-                   f'the report of sample {4 * every}', rec)
+        # the reader side matching says nothing of the recorder's writer, and a report
+        # sent before that matched is lost (volatile): samples a report's worth at a time
+        # until one arrives, then the rule over the samples after
+        sent = 0
+        while not reports.messages:
+            assert sent < 40 * every, 'no progress report'
+            peer.publish_rounds(range(sent, sent + every))
+            sent += every
+            try:
+                wait_until(lambda: reports.messages, 1.0, 'a progress report', rec)
+            except AssertionError:
+                if rec.proc.poll() is not None:
+                    raise
+        start, n = sent, 4 * every + 7      # the last sample taken: sequence number sent
+        reports.clear()
+        peer.publish_rounds(range(start, start + n))
+        wait_until(lambda: any(m.data == start + 4 * every for m in reports.messages), 30,
+                   f'the report of sample {start + 4 * every}', rec)
         rec.signal(signal.SIGINT)
         assert rec.wait() == 0, rec.output()[-3000:]
         seen = [m.data for m in reports.messages]
-        assert seen == sorted(seen) and seen[-1] <= n
-        assert all(b - a <= every for a, b in zip([0, *seen], seen)), seen
+        assert seen == sorted(seen) and seen[-1] <= start + n
+        assert all(b - a <= every for a, b in zip([start, *seen], seen)), seen
         assert watcher.errors == []
         assert abs_name(topics.RECORDER_PROGRESS) not in values_by_topic_own(tmp_path / 'run')
     finally:
