@@ -197,9 +197,13 @@ def bag_messages(bag: Path) -> dict[str, list[bytes]]:
 def test_vehicle_run_stalled_recorder_and_estop_are_all_in_the_bag(vehicle_run: dict) -> None:
     procs, observer, bag = vehicle_run['procs'], vehicle_run['observer'], vehicle_run['bag']
     recorder = procs['recorder']
-    # 5 s of the loop before the stall: discovery may take a few seconds on a loaded
-    # machine to match the driver's publisher with the recorder
-    wait_until(lambda: len(observer.snapshot()[0]) >= 250, 90,
+    # 6 s of the loop before the stall from the moment the recorder has found the
+    # remapped command topic in the graph (it may take a few seconds on a loaded machine,
+    # and a moment more to match): enough commands in the bag to compare below
+    wait_until(lambda: f'recording {CMD} [' in recorder.log_path.read_text(), 90,
+               'the recorder subscribing the remapped command topic', procs)
+    seen = len(observer.snapshot()[0])
+    wait_until(lambda: len(observer.snapshot()[0]) >= seen + 300, 90,
                'the controller answering the vehicle', procs)
     os.kill(recorder.pid, signal.SIGSTOP)
     t_stop = time.monotonic()
