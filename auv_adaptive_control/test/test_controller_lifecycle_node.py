@@ -56,11 +56,14 @@ ABUSE = [((lc.ACTIVATE, ''), False, 'active'),            # activate while activ
 
 def test_every_lifecycle_request_is_answered_and_the_node_lives_on(ctrl):
     tracking(ctrl, 0)
+    # the start's four steps first: the capture has matched the node's events publisher
+    # before the requests (its transient-local history keeps 10 of the 12 events)
+    ctrl.spin_until(lambda: len(ctrl.events) >= 4, 30.0, 'the start\'s transition events')
     for k, ((transition_id, label), ok, state) in enumerate(ABUSE):
         assert ctrl.transition(transition_id, label) is ok, (transition_id, label)
         assert ctrl.lifecycle() == state, (transition_id, label)
     # the standard steps on ~/transition_event, for the accepted requests only
-    ctrl.spin_until(lambda: len(ctrl.events) >= 12, 10.0, 'the transition events')
+    ctrl.spin_until(lambda: len(ctrl.events) >= 12, 30.0, 'the transition events')
     steps = [(e.start_state.label, e.goal_state.label) for e in ctrl.events.messages]
     assert steps[:4] == [('unconfigured', 'configuring'), ('configuring', 'inactive'),
                          ('inactive', 'activating'), ('activating', 'active')]
