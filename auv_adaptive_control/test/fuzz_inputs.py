@@ -2,6 +2,7 @@
 and reference windows with any number anywhere (NaN, inf, 1e300, denormals), broken
 quaternions, odd frame ids and stamps, and sane odometry near the reference."""
 import math
+from typing import Any
 
 import numpy as np
 from hypothesis import strategies as st
@@ -10,7 +11,7 @@ from nav_msgs.msg import Odometry
 from auv_common.core import frames
 from auv_common.core.reference import ReferenceSample
 from auv_common.core.timebase import ns_to_stamp
-from auv_common.ros.messages import fill_odometry, reference_message
+from auv_common.ros.messages import fill_odometry, reference_message, wrench_vector
 
 DT = 10_000_000
 SATURATION = [200.0, 150.0, 300.0, 50.0]
@@ -78,3 +79,16 @@ def sane_odometry(t_ns):
         msg.header.frame_id, msg.child_frame_id = frames.WORLD_FRAME, draw(child)
         return fill_odometry(msg, t_ns, eta, nu)
     return make()
+
+
+def check_output(c: Any) -> None:
+    """Every command and estimate the controller under test sent so far: no roll or
+    pitch moment, finite, within SATURATION."""
+    for msg in c.commands.messages:
+        m = msg.wrench.torque
+        assert m.x == 0.0 and m.y == 0.0
+        _, tau = wrench_vector(msg)
+        assert np.all(np.isfinite(tau)), tau
+        assert np.all(np.abs(tau) <= np.array(SATURATION)), tau
+    for msg in c.estimates.messages:
+        assert np.all(np.isfinite(msg.data))

@@ -6,7 +6,7 @@ the executor's spin here). Silence: test_controller_silence_fuzz.py."""
 import numpy as np
 import pytest
 from controller_harness import LAG, ControllerUnderTest
-from fuzz_inputs import DT, SATURATION, odometry, reference, sane_odometry
+from fuzz_inputs import DT, SATURATION, check_output, odometry, reference, sane_odometry
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from nav_msgs.msg import Odometry
@@ -31,18 +31,6 @@ class Run:
 
     def __exit__(self, *exc) -> None:
         self.c.close()
-
-
-def check_output(c: ControllerUnderTest) -> None:
-    c.take_ready()                          # what the controller sent, captured
-    for msg in c.commands.messages:
-        m = msg.wrench.torque
-        assert m.x == 0.0 and m.y == 0.0
-        _, tau = wrench_vector(msg)
-        assert np.all(np.isfinite(tau)), tau
-        assert np.all(np.abs(tau) <= np.array(SATURATION)), tau
-    for msg in c.estimates.messages:
-        assert np.all(np.isfinite(msg.data))
 
 
 FUZZ = settings(max_examples=100, deadline=None,
@@ -73,6 +61,7 @@ def test_fuzzed_inputs_never_give_a_nan_or_out_of_limit_command(ros_context, dat
                 c.set_clock(t_ns)
             else:                               # the node's timers, due ones run
                 c.take_ready()
+        c.take_ready()                      # what the controller sent, captured
         check_output(c)
 
 
@@ -94,6 +83,7 @@ def test_huge_tracking_errors_are_clipped_to_the_limits(ros_context, data, law):
             msg.header.frame_id, msg.child_frame_id = 'odom_ned', 'base_link_frd'
             eta = np.array([*data.draw(vec)[:3], data.draw(st.floats(-3, 3))])
             c.send_odometry(fill_odometry(msg, k * DT, eta, np.array(data.draw(vec))))
+        c.take_ready()                      # what the controller sent, captured
         check_output(c)
         answered = [t for t, _ in c.wrenches() if t in {k * DT for k in range(5)}]
         assert answered or sum(c.node.rejected.values()) or c.node.state == 'FAULT', \

@@ -2,14 +2,11 @@
 odometry, references, clock steps and e-stops come in, a wrench goes out within SILENCE_S
 of node time after every step (the law's command or the safe output), finite and within
 the limits."""
-import numpy as np
 import pytest
 from controller_harness import ControllerUnderTest
-from fuzz_inputs import DT, SATURATION, odometry, reference, sane_odometry
+from fuzz_inputs import DT, SATURATION, check_output, odometry, reference, sane_odometry
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
-
-from auv_common.ros.messages import wrench_vector
 
 # the law overflows on 1e300-sized inputs: expected, the node must cope
 pytestmark = [pytest.mark.filterwarnings('ignore::RuntimeWarning'), pytest.mark.dds]
@@ -18,17 +15,6 @@ FUZZ = settings(max_examples=40, deadline=None,
                                        HealthCheck.too_slow, HealthCheck.data_too_large])
 LIMITS = {'saturation_preset': 'custom', 'saturation': SATURATION}
 SILENCE_S = 0.6      # the longest node-clock time without a wrench once the node runs
-
-
-def check_output(c: ControllerUnderTest) -> None:
-    for msg in c.commands.messages:
-        m = msg.wrench.torque
-        assert m.x == 0.0 and m.y == 0.0
-        _, tau = wrench_vector(msg)
-        assert np.all(np.isfinite(tau)), tau
-        assert np.all(np.abs(tau) <= np.array(SATURATION)), tau
-    for msg in c.estimates.messages:
-        assert np.all(np.isfinite(msg.data))
 
 
 @FUZZ                   # each example is a sequence of up to 40 steps
