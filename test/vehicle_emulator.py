@@ -60,6 +60,8 @@ MODELS = {
     'bluerov2': ((19.86, 20.62, 32.18, 0.592), (13.7, 0.0, 33.0, 0.0),
                  (141.0, 217.0, 190.0, 1.5)),
 }
+# printed once a force has come on every thrust topic: the thrusters are wired
+THRUSTERS_HEARD = 'driver: a force heard on every thrust topic'
 RELIABILITY = {'reliable': ReliabilityPolicy.RELIABLE,
                'best_effort': ReliabilityPolicy.BEST_EFFORT}
 
@@ -127,6 +129,7 @@ class VehicleEmulator:
             raise ValueError('thrust_matrix needs 4 rows (X, Y, Z, N) of one entry per '
                              'thrust topic')
         self._thrust = [(0.0, -math.inf)] * len(thrust_topics)     # (N, arrival)
+        self._heard: set[int] = set()       # the thrust topics a force has come on
         for i, topic in enumerate(thrust_topics):
             self.node.create_subscription(Float64, topic,
                                           lambda msg, i=i: self._on_thrust(i, msg), 10)
@@ -166,6 +169,10 @@ class VehicleEmulator:
         with self._lock:
             if math.isfinite(msg.data):
                 self._thrust[i] = (msg.data, time.monotonic())
+            if len(self._heard) < len(self._thrust):
+                self._heard.add(i)
+                if len(self._heard) == len(self._thrust):     # as a driver says it is wired
+                    print(THRUSTERS_HEARD, flush=True)
 
     def _thrust_wrench(self, now: float) -> tuple[float, ...]:
         """X, Y, Z, N (FRD) of the thrusters' newest forces; a stale one gives nothing."""

@@ -26,6 +26,7 @@ from process_waits import wait_until
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from std_msgs.msg import Float64
 from trajectory_msgs.msg import MultiDOFJointTrajectory
+from vehicle_emulator import THRUSTERS_HEARD
 
 from auv_bringup.processes import NodeProcess, start_process
 from auv_common.core.frames import wrap_angle
@@ -179,6 +180,7 @@ class Road:
     env: dict[str, str]
     observer: Observer
     procs: dict[str, NodeProcess] = field(default_factory=dict)
+    thrusters: bool = False            # the driver takes one force per thruster
 
     def ctl(self, *args: str) -> CtlResult:
         return auv_ctl(self.env, *args)
@@ -193,8 +195,13 @@ class Road:
         return {name: int(pid) for name, pid in re.findall(r'(\w+) \((\d+)\)', line)}
 
     def ready(self) -> None:
-        """Until the controller answers auv-ctl and reports the driver's odometry."""
+        """Until the controller answers auv-ctl and reports the driver's odometry (and,
+        with thrusters, the driver has heard a force on each of its thrust topics: an
+        operator activates once the driver says it is wired)."""
         self.wait(lambda: len(self.observer.odometry) > 0, 'the driver publishing')
+        if self.thrusters:
+            self.wait(lambda: THRUSTERS_HEARD in self.procs['driver'].log_path.read_text(
+                errors='replace'), 'the driver hearing every thruster topic')
         self.wait(lambda: self.ctl('status').code == 0
                   and self.observer.status().get('odom_rate_hz', '') != '',
                   'the controller answering auv-ctl status and measuring the odometry')
@@ -214,7 +221,8 @@ def start_road(domain: int, tmp: Path, arguments: dict[str, str], *,
     """The driver, then ``auv-vehicle`` with ``arguments`` (and a params file holding
     ``params`` when given), then the observer."""
     env = user_environment(domain)
-    road = Road(domain, tmp, env, Observer(domain, thruster_topics))
+    road = Road(domain, tmp, env, Observer(domain, thruster_topics),
+                thrusters=bool((driver or {}).get('thrusters')))
     try:
         road.procs['driver'] = start_process('driver', driver_command(domain, **(driver or {})),
                                              env, tmp / 'logs')

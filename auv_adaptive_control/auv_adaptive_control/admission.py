@@ -27,6 +27,12 @@ back by more than ``max_stamp_regression`` from the last one while that source i
 live (a second source); and it agrees with the window in use where their times overlap.
 An accepted sample is answered with the newest window received within ``stale_timeout``
 that covers its stamp, or waits for one (only the newest waits).
+
+After an activation with odometry flowing (``restart``), a sample no window covers is
+answered with a hold on the pose of the first such sample, at rest, until a window is
+accepted, for ``activation_hold`` at most: the vehicle holds where it was activated while
+the reference's source catches up (a trajectory node that has not heard the vehicle yet),
+instead of drifting under a zero wrench.
 """
 from __future__ import annotations
 
@@ -90,6 +96,20 @@ class Verdict(NamedTuple):
 
 
 @dataclass
+class ActivationHold:
+    """The hold an activation commands until the first reference window."""
+
+    until_ns: int                          # node clock: no hold after this
+    eta: list[float] | None = None         # the pose held (the first sample it answered)
+    # (None again once until_ns has passed; a window accepted removes the hold)
+
+    def values(self) -> tuple[list[float], list[float], list[float]]:
+        """eta_d, eta_d', eta_d'': the pose, at rest."""
+        eta = list(self.eta or ())
+        return eta, [0.0] * len(eta), [0.0] * len(eta)
+
+
+@dataclass
 class AdmissionState:
     """What admission remembers between messages."""
 
@@ -105,6 +125,7 @@ class AdmissionState:
     navigation: str | None = None         # why odometry is not followed now
     navigation_kind: str | None = None    # its rejection
     received: Counter = field(default_factory=Counter)       # messages by input
+    activation_hold: ActivationHold | None = None   # armed by restart, ended by a window
 
 
 def _reject(rejected: str, detail: str, **kwargs: Any) -> Verdict:
@@ -216,10 +237,37 @@ def source_left(state: AdmissionState) -> bool:
     return had
 
 
-def restart(state: AdmissionState) -> None:
-    """A new start (an activation): no sample waits, the navigation is taken as it is."""
+def restart(state: AdmissionState, now_ns: int, config: Any) -> None:
+    """A new start (an activation): no sample waits, the navigation is taken as it is;
+    with odometry accepted within stale_timeout, the activation hold is armed for
+    ``config.activation_hold_ns``."""
     state.pending = None
     accept_navigation(state)
+    flowing = (state.accepted_ns is not None
+               and now_ns - state.accepted_ns <= config.stale_timeout_ns)
+    state.activation_hold = (ActivationHold(now_ns + config.activation_hold_ns)
+                             if flowing and config.activation_hold_ns > 0 else None)
+
+
+def holding(state: AdmissionState) -> bool:
+    """Whether commands come from the activation hold (it has answered a sample)."""
+    return state.activation_hold is not None and state.activation_hold.eta is not None
+
+
+def _held(state: AdmissionState, eta: list[float] | None,
+          now_ns: int) -> tuple[list[float], list[float], list[float]] | None:
+    """The activation hold's reference (armed, not expired; ``eta`` starts it), or None."""
+    hold = state.activation_hold
+    if hold is None:
+        return None
+    if now_ns > hold.until_ns:
+        hold.eta = None                     # over (kept: the node tells why it ended)
+        return None
+    if hold.eta is None:
+        if eta is None:
+            return None
+        hold.eta = list(eta)
+    return hold.values()
 
 
 # --- reference ----------------------------------------------------------------------
@@ -263,6 +311,7 @@ def admit_reference(state: AdmissionState, window: ReferenceWindow | ValueError,
                 return _reject('reference_jump', f'reference {problem}')
     state.reference_arrival = arrival
     state.windows = [(now_ns, window, times, heading)] + state.windows[:1]
+    state.activation_hold = None            # the reference's source has taken over
     answer = None
     if state.pending is not None and window.covers(state.pending[0]):
         (t_ns, eta, eta_dot), state.pending = state.pending, None
@@ -276,7 +325,7 @@ def reference_at(state: AdmissionState, t_ns: int, now_ns: int,
     """The reference at ``t_ns`` from the newest window received within stale_timeout
     that covers it, or None."""
     window = _covering(state, t_ns, now_ns, config.stale_timeout_ns)
-    return None if window is None else window.values_at(t_ns)
+    return _held(state, None, now_ns) if window is None else window.values_at(t_ns)
 
 
 def _covering(state: AdmissionState, t_ns: int, now_ns: int,
@@ -289,6 +338,9 @@ def _answer_or_wait(state: AdmissionState, t_ns: int, eta: list[float],
                     eta_dot: tuple[float, ...], now_ns: int, config: Any) -> Answer | None:
     window = _covering(state, t_ns, now_ns, config.stale_timeout_ns)
     if window is None:
+        held = _held(state, eta, now_ns)
+        if held is not None:
+            return Answer(t_ns, eta, eta_dot, held)
         state.pending = (t_ns, eta, eta_dot)      # answered when its reference comes
         return None
     return Answer(t_ns, eta, eta_dot, window.values_at(t_ns))

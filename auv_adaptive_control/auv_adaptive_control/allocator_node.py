@@ -8,6 +8,10 @@ actually give, so the controller can tell which axes are saturated), and with
 ``thruster_topic_pattern`` each thruster's force alone (std_msgs/Float64, N, no stamp:
 one topic per thruster, as Gazebo's thruster plugin and BlueROV2 descriptions take it).
 
+A thruster whose own topic has no subscriber gives nothing: the achievable wrench leaves
+it out (so the controller does not adapt on the axes it serves while the driver is not
+listening), with a throttled warning naming the topics.
+
 Zero thrust, with a throttled warning, for a command that is absurd (non-finite, beyond
 ``max_wrench``, no frame_id), stamped more than ``command_timeout`` before the node's
 clock, and while no command has arrived for ``command_timeout`` (checked at 10 Hz on a
@@ -111,7 +115,25 @@ class AllocatorNode(Node):
         out = WrenchStamped()
         out.header.frame_id = self._frame_id
         ns_to_stamp(t_ns, out.header.stamp)
-        self._achievable_pub.publish(fill_wrench6(out, result.achieved))
+        self._achievable_pub.publish(fill_wrench6(out, self._delivered(result)))
+
+    def _delivered(self, result) -> np.ndarray:
+        """The wrench of the forces that reach a subscriber: with thruster topics, a
+        thruster whose topic nobody takes gives nothing."""
+        if not self._thruster_pubs:
+            return result.achieved
+        unheard = [i for i, pub in enumerate(self._thruster_pubs)
+                   if pub.get_subscription_count() == 0]
+        if not unheard:
+            return result.achieved
+        self.get_logger().warning(
+            f'{len(unheard)} of {len(self._thruster_pubs)} thruster topics have no '
+            f'subscriber (first: {self._thruster_pubs[unheard[0]].topic_name}): their '
+            'forces reach nothing; the achievable wrench leaves them out',
+            throttle_duration_sec=5.0)
+        forces = np.array(result.forces, dtype=float)
+        forces[unheard] = 0.0
+        return self.config.allocator.b_full @ forces
 
 
 def main(args=None) -> None:

@@ -57,6 +57,7 @@ class ControllerNodeConfig:
     autostart: bool = False
     estop_listen: float = -1.0       # s; -1: from the DDS discovery settings in force
     hold_timeout: float = 0.5        # s: watchdog_action hold repeats a command this long
+    activation_hold_ns: int = 5_000_000_000   # node clock: the hold of an activation
     require_recorder: bool = False
     # what the gains in force are: given, or the gain rule's for which rate (diagnostics);
     # gain_preset auto without expected_odom_rate follows the measured odometry
@@ -176,6 +177,7 @@ def _build(v: Mapping[str, Any], measured: tuple[float, float] | None = None
         autostart=bool(v['autostart']),
         estop_listen=_estop_listen(v),
         hold_timeout=_scalar(v, 'hold_timeout', 0.0, MAX_HOLD_TIMEOUT, low_open=True),
+        activation_hold_ns=to_ns(_scalar(v, 'activation_hold', 0.0, MAX_ACTIVATION_HOLD)),
         require_recorder=bool(v['require_recorder']),
         gains_source=gains.source, gains_follow_odometry=gains.follow_odometry,
         gains_await_rate=gains.await_rate,
@@ -251,6 +253,7 @@ MAX_EXPECTED_RATE = 1e4         # Hz
 MAX_CONTROL_RATE = 1e3          # Hz: a Python timer is not steadier than about 1 ms
 MAX_PREDICTION = 2.0            # s: beyond this a model of a vehicle predicts nothing useful
 MAX_HOLD_TIMEOUT = 0.9          # s: a held command ends within a second of the last one
+MAX_ACTIVATION_HOLD = 60.0      # s
 MEASURED_SLACK = 0.2            # auto gains are for a period and delay this much longer
 
 
@@ -371,6 +374,11 @@ CONTROLLER_PARAMETERS: NodeParameters[ControllerNodeConfig] = NodeParameters(
                   'publishes zero', choices=WATCHDOG_ACTIONS),
         ParamSpec('hold_timeout', 0.5, 'watchdog_action hold: how long (s, timeout clock) '
                   'after the last command it is repeated', low=0.01, high=MAX_HOLD_TIMEOUT),
+        ParamSpec('activation_hold', 5.0, 'an activation while odometry flows holds the '
+                  'pose of the first sample after it, at rest, until a reference window is '
+                  'accepted, for this long at most (s, node clock); then, with no reference, '
+                  'nothing is commanded (STALE). 0: no command before a reference',
+                  low=0.0, high=MAX_ACTIVATION_HOLD),
         ParamSpec('max_speed', 10.0, 'odometry or reference faster than this (m/s, '
                   '|linear velocity|) is rejected',
                   low=1e-3, high=INPUT_LIMIT_MAXIMA['max_speed']),

@@ -235,6 +235,8 @@ class ControllerNode(Node):
         for what, sub in (('odometry', self._odom_sub), ('reference', self._ref_sub)):
             self._count_sources(what, self.count_publishers(sub.topic_name))
         self._follow_odometry_rate()
+        if self.supervisor.holding is not None:
+            self._follow_activation_hold()
         self._refresh()
         self._publish_diagnostics_if_due()
 
@@ -308,7 +310,9 @@ class ControllerNode(Node):
         self._ctrl.fault = None             # the last good one
         self.supervisor.lifecycle_note = ''
         self._envelope = Envelope.of(self.config)
-        admission.restart(self.admission)   # the navigation taken as it is now
+        # the navigation taken as it is now; the activation hold armed
+        admission.restart(self.admission, self._now_ns(), self.config)
+        self.supervisor.holding = None
         self.supervisor.navigation = None
         if self._predictor is not None:
             self._predictor.forget()
@@ -423,6 +427,29 @@ class ControllerNode(Node):
             self.get_logger().warning(f'e-stop release refused: {message}')
         self._refresh()
         return response
+
+    def _follow_activation_hold(self) -> None:
+        """Say when the activation hold starts and ends (the ACTIVE reason while it
+        lasts)."""
+        hold = self.admission.activation_hold
+        if hold is not None and hold.eta is not None:
+            if self.supervisor.holding is None:
+                x, y, z, psi = hold.eta
+                self.supervisor.holding = (
+                    f'no reference yet: holding the pose at activation ({x:.2f}, {y:.2f}, '
+                    f'{z:.2f}) m NED, heading {math.degrees(psi):.1f} deg, until one comes '
+                    f'(at most {self.config.activation_hold_ns / 1e9:g} s)')
+                if self.state == ACTIVE:    # (else the change of state says it)
+                    self.get_logger().info(f'{ACTIVE}: {self.supervisor.holding}')
+                self._refresh()
+        elif self.supervisor.holding is not None:
+            self.supervisor.holding = None
+            if hold is None:                # removed by an accepted window
+                self.get_logger().info('reference accepted: it replaces the activation hold')
+            else:
+                self.get_logger().warning('activation hold over: no reference for '
+                                          f'{self.config.activation_hold_ns / 1e9:g} s')
+            self._refresh()
 
     # --- what the first command waits for -----------------------------------------------
     def _first_command_held(self) -> bool:
@@ -587,6 +614,8 @@ class ControllerNode(Node):
         if self._predictor is not None:
             self._predictor.record_command(t_ns, tau)
         self.supervisor.commanded(self._timeout_at(now_ns))
+        if admission.holding(self.admission) != (self.supervisor.holding is not None):
+            self._follow_activation_hold()
         if self.state != ACTIVE:
             self._refresh()
         self._alpha_pub.publish(alpha_hat_bytes(self._alpha_label,

@@ -13,7 +13,8 @@ States, highest precedence first (when several apply, the first one wins):
             rejected: the reason says which)                   -> safe output (or,
             with watchdog_action hold, the last command as it was, for hold_timeout)
   WAITING   active, but no command has gone out yet            -> safe output
-  ACTIVE    commands from the law
+  ACTIVE    commands from the law (the reason says so while they hold the pose of an
+            activation until the first reference)
 Times are seconds on the node's timeout clock (steady, or sim time when the node runs
 on sim time); the node feeds events in and asks :meth:`Supervisor.decide`.
 """
@@ -52,6 +53,7 @@ class Supervisor:
     estop: EstopLatch = field(default_factory=EstopLatch)
     startup_hold: str | None = None     # why no first command yet, besides the inputs
     navigation: str | None = None       # why the odometry is not followed (admission)
+    holding: str | None = None          # ACTIVE's reason while the activation hold commands
 
     # --- events ----------------------------------------------------------------------
     def accepted(self, what: str, now: float) -> None:
@@ -117,7 +119,7 @@ class Supervisor:
         age = now - self.last_command
         if age > self.output_timeout:       # whatever the cause: the reason says which
             return STALE, f'no command for {age:.2f} s: ' + self._details(now)
-        return ACTIVE, 'commanding'
+        return ACTIVE, self.holding or 'commanding'
 
     def holds(self, now: float, hold_timeout: float) -> bool:
         """Whether STALE's output may still be the last command (watchdog_action hold):

@@ -52,6 +52,8 @@
     watchdog_action: 'zero'
     # watchdog_action hold: how long (s, timeout clock) after the last command it is repeated
     hold_timeout: 0.5
+    # an activation while odometry flows holds the pose of the first sample after it, at rest, until a reference window is accepted, for this long at most (s, node clock); then, with no reference, nothing is commanded (STALE). 0: no command before a reference
+    activation_hold: 5.0
     # odometry or reference faster than this (m/s, |linear velocity|) is rejected
     max_speed: 10.0
     # odometry or reference turning faster than this (rad/s, |angular velocity|) is rejected

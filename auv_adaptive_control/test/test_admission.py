@@ -332,9 +332,56 @@ def test_accept_navigation_and_a_restart_take_the_navigation_as_it_is():
         == ['accepted'] * 10
     inputs.run(shifted(0, 1000, lambda i, e: [e[0] + 40.0, *e[1:]]), 10, 70)
     assert inputs.state.navigation
-    admission.restart(inputs.state)                 # an activation
+    admission.restart(inputs.state, T0 + 80 * DT, inputs.config)    # an activation
     assert inputs.state.navigation is None and inputs.state.pending is None
     assert inputs.run(shifted(0, 1000, lambda i, e: [e[0] + 40.0, *e[1:]]), 1, 80)[0].accepted
+
+
+def test_an_activation_without_a_reference_holds_the_first_pose_until_a_window():
+    """Activated while odometry flows and no window covers the time: each sample is
+    answered with a hold, at rest, on the pose of the first one; the first accepted
+    window ends it for good."""
+    inputs = Inputs()
+    drifting = [(0.0 + 0.01 * k, 10.0, 10.0, 1.0) for k in range(30)]
+    assert inputs.odom(T0, drifting[0]).answer is None          # no reference: waits
+    admission.restart(inputs.state, T0 + DT // 2, inputs.config)
+    answers = [inputs.odom(T0 + k * DT, drifting[k]).answer for k in range(1, 20)]
+    assert all(a is not None for a in answers) and admission.holding(inputs.state)
+    for a in answers:
+        eta_d, eta_d_dot, eta_d_ddot = a.reference
+        assert eta_d == list(drifting[1]) and not any(eta_d_dot) and not any(eta_d_ddot)
+    assert admission.reference_at(inputs.state, T0 + 19 * DT, T0 + 19 * DT,
+                                  inputs.config)[0] == list(drifting[1])
+    assert inputs.ref(window(T0 + 15 * DT), now=T0 + 20 * DT).accepted
+    assert inputs.state.activation_hold is None and not admission.holding(inputs.state)
+    answer = inputs.odom(T0 + 20 * DT, drifting[20]).answer
+    assert answer.reference[0] == path(T0 + 20 * DT).eta.tolist()
+    inputs.state.windows.clear()                    # the window gone: no hold comes back
+    assert inputs.odom(T0 + 60 * DT, drifting[21]).answer is None
+
+
+def test_the_activation_hold_ends_after_activation_hold_seconds():
+    inputs = Inputs(activation_hold=0.5)
+    inputs.odom(T0)
+    admission.restart(inputs.state, T0, inputs.config)
+    assert inputs.odom(T0 + DT).answer is not None
+    late = T0 + 500_000_000 + DT
+    assert inputs.odom(late).answer is None and not admission.holding(inputs.state)
+    assert inputs.state.activation_hold is not None         # over, not replaced
+    assert admission.reference_at(inputs.state, late, late, inputs.config) is None
+
+
+@pytest.mark.parametrize('case', ['no odometry', 'stale odometry', 'activation_hold 0'])
+def test_no_activation_hold_without_odometry_flowing_or_when_turned_off(case):
+    """A controller activated before any odometry (autostart in simulation), or long
+    after the last, waits for its reference as before; so does activation_hold 0."""
+    inputs = Inputs(activation_hold=0.0 if case == 'activation_hold 0' else 5.0)
+    if case != 'no odometry':
+        inputs.odom(T0)
+    at = T0 + (2 * 10**9 if case == 'stale odometry' else DT // 2)
+    admission.restart(inputs.state, at, inputs.config)
+    assert inputs.state.activation_hold is None
+    assert inputs.odom(at + DT).answer is None and inputs.state.pending is not None
 
 
 def test_a_source_that_left_is_followed_anew_by_the_next():

@@ -74,3 +74,45 @@ def test_each_thruster_force_goes_out_on_its_topic(ros_context) -> None:
 
 def _subs(under: NodeUnderTest):
     return [s for s in under.probe.subscriptions if s.msg_type is Float64]
+
+
+@pytest.mark.dds
+def test_a_thruster_topic_nobody_takes_gives_nothing_in_the_achievable_wrench(
+        ros_context) -> None:
+    """A driver listening on only some thruster topics: the achievable wrench is what
+    those thrusters give, so the controller does not adapt on what never arrives."""
+    node = AllocatorNode(context=ros_context, namespace='/auv', parameter_overrides=[
+        Parameter('layout', value='bluerov2-heavy'),
+        Parameter('thruster_topic_pattern', value=GAZEBO)])
+    under = NodeUnderTest(node, ros_context)
+    try:
+        heavy = layout('bluerov2-heavy')
+        listened = thruster_topics(GAZEBO, heavy.names)[:4]          # the horizontal four
+        forces = [under.capture(Float64, t, 10) for t in listened]
+        achievable = under.capture(WrenchStamped, topics.CMD_WRENCH_ACHIEVABLE, qos.COMMAND)
+        pub = under.probe.create_publisher(WrenchStamped, topics.CMD_WRENCH, 10)
+        under.spin_until(lambda: pub.get_subscription_count() > 0
+                         and all(c.get_publisher_count() for c in _subs(under))
+                         and achievable_matched(under), 10, 'the allocator matched')
+        msg = WrenchStamped()
+        msg.header.frame_id = 'base_link_frd'
+        ns_to_stamp(node.get_clock().now().nanoseconds, msg.header.stamp)
+        msg.wrench.force.x, msg.wrench.force.z, msg.wrench.torque.z = 40.0, -20.0, 3.0
+        pub.publish(msg)
+        under.spin_until(lambda: len(achievable) and all(len(c) for c in forces), 10,
+                         'the achievable wrench')
+        f = np.array(Allocator(heavy).allocate([40.0, 0, -20.0, 0, 0, 3.0]).forces)
+        assert np.any(f[4:]), 'the command needs the vertical thrusters'
+        f[4:] = 0.0
+        heard = heavy.full_matrix @ f
+        w = achievable.messages[-1].wrench
+        got = [w.force.x, w.force.y, w.force.z, w.torque.x, w.torque.y, w.torque.z]
+        np.testing.assert_allclose(got, heard, atol=1e-9)
+        assert abs(got[2]) < 1e-9 and got[0] == pytest.approx(40.0)    # no heave arrives
+    finally:
+        under.close()
+
+
+def achievable_matched(under: NodeUnderTest) -> bool:
+    return all(s.get_publisher_count() for s in under.probe.subscriptions
+               if s.msg_type is WrenchStamped)

@@ -183,3 +183,64 @@ def test_require_recorder_holds_the_first_command_until_a_recorder_matches(ros_c
         ctrl.executor.remove_node(recorder)
         recorder.destroy_node()
         ctrl.close()
+
+
+def _world_force(tau, psi: float) -> np.ndarray:
+    """The body-frame X, Y of ``tau`` in the world frame (NED) at heading ``psi``."""
+    c, s = np.cos(psi), np.sin(psi)
+    return np.array([c * tau[0] - s * tau[1], s * tau[0] + c * tau[1]])
+
+
+def test_an_activation_before_any_reference_holds_the_pose_until_one_comes(ros_context):
+    """Odometry flowing, no reference yet (a trajectory node that has not heard the
+    vehicle): the activation commands a hold on the first sample's pose, the reason says
+    so, and the first window takes over."""
+    c = ControllerUnderTest(ros_context, {'autostart': False})
+    try:
+        c.set_clock(0)
+        c.odom(0)
+        assert c.transition(lc.CONFIGURE) and c.transition(lc.ACTIVATE)
+        home = (0.0, 9.0, 9.0, 1.0)
+        c.set_clock(DT)
+        c.odom(DT, eta=home)                            # the pose held
+        c.set_clock(2 * DT)
+        c.odom(2 * DT, eta=(0.05, 9.0, 9.0, 1.0))       # pushed 5 cm north since
+        pull = _world_force(c.wait_command(2 * DT), home[3])
+        assert pull[0] < 0 and abs(pull[1]) < 1e-6 * abs(pull[0]), pull   # back south
+        status = c.wait_status(lambda s: 'holding the pose at activation' in s.message,
+                               'the hold in the reason')
+        assert status.state == 'ACTIVE'
+        assert '(0.00, 9.00, 9.00) m NED, heading 57.3 deg' in status.message
+        n = len(c.statuses())
+        c.reference(2 * DT)                             # the trajectory's first window
+        c.set_clock(3 * DT)
+        c.odom(3 * DT)
+        c.wait_command(3 * DT)
+        after = c.wait_status(lambda s: s.message.endswith('commanding'), 'commanding',
+                              since=n)
+        assert after.state == 'ACTIVE'
+    finally:
+        c.close()
+
+
+def test_the_activation_hold_ends_after_activation_hold_without_a_reference(ros_context):
+    c = ControllerUnderTest(ros_context, {'autostart': False, 'activation_hold': 0.05})
+    try:
+        c.set_clock(0)
+        c.odom(0)
+        assert c.transition(lc.CONFIGURE) and c.transition(lc.ACTIVATE)
+        c.set_clock(DT)
+        c.odom(DT)
+        c.wait_answer(DT)
+        n = len(c.commands)
+        for k in range(2, 12):                          # 20 .. 110 ms: past the hold
+            c.set_clock(k * DT)
+            c.odom(k * DT)
+        c.take_ready()
+        assert not any(c.answers(k * DT) for k in range(7, 12)), c.wrenches()[n:]
+        c.set_clock(60 * DT)                           # output_timeout 0.3 s later: STALE
+        stale = c.wait_state('STALE')
+        assert 'no reference' in stale.message, stale.message
+        assert not any(np.any(tau) for t, tau in c.wrenches()[n:] if t > 6 * DT)
+    finally:
+        c.close()
