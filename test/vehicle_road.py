@@ -195,10 +195,12 @@ class Road:
         return {name: int(pid) for name, pid in re.findall(r'(\w+) \((\d+)\)', line)}
 
     def ready(self) -> None:
-        """Until the controller answers auv-ctl and reports the driver's odometry (and,
-        with thrusters, the driver has heard a force on each of its thrust topics: an
+        """Until the controller answers auv-ctl and reports the driver's odometry, the
+        trajectory references the vehicle's pose (it has heard it: a start can be placed)
+        and, with thrusters, the driver has heard a force on each of its thrust topics (an
         operator activates once the driver says it is wired)."""
         self.wait(lambda: len(self.observer.odometry) > 0, 'the driver publishing')
+        self.wait(lambda: len(self.observer.windows) > 0, 'a reference window')
         if self.thrusters:
             self.wait(lambda: THRUSTERS_HEARD in self.procs['driver'].log_path.read_text(
                 errors='replace'), 'the driver hearing every thruster topic')
