@@ -120,7 +120,7 @@ def lockstep_loop(calls: int, repeats: int) -> tuple[dict[str, float], dict, lis
             traj._on_clock(time_msg)
 
         # the controller's start-up hold for a latched e-stop (steady clock) runs out
-        time.sleep(max(0.0, ctrl._listen_until - time.monotonic()))
+        time.sleep(max(0.0, ctrl._estop.startup.until - time.monotonic()))
         plant._started = True                       # as _try_start once all are matched
         plant._publish_clock()
         plant._advance()
