@@ -99,6 +99,7 @@ from .supervisor import ACTIVE, MAY_COMMAND, STALE, WAITING, Supervisor
 SAFE_OUTPUT_HZ = 20.0
 SUPERVISE_HZ = 10.0
 DIAGNOSTICS_MIN_INTERVAL_S = 0.1    # state changes faster than this are batched
+STATE_LOG_MIN_INTERVAL_S = 1.0      # s: each state's entry is logged at most this often
 REJECTIONS = (*admission.REJECTIONS, 'command_nonfinite')
 ZERO = (0.0, 0.0, 0.0, 0.0)
 RECORDERS = ('recorder', 'rosbag2_recorder')     # node names require_recorder waits for
@@ -134,6 +135,7 @@ class ControllerNode(Node):
         self._recorder_matched = False
         self.supervisor = Supervisor(cfg.output_timeout, cfg.watchdog_timeout)
         self.state, self.reason = self.supervisor.decide(self._timeout_now())
+        self._state_logged: dict[str, float] = {}    # state -> steady s of its last log
         self.qos_incompatible = 0
         self.odometry_rate = OdometryRate()
         self._gains_problem: str | None = None
@@ -219,11 +221,16 @@ class ControllerNode(Node):
         self.state, self.reason = state, reason
         self._update_freeze()
         if changed:
-            log = self.get_logger()
-            if state == ACTIVE:
-                log.info(f'{state}: {reason}', throttle_duration_sec=1.0)
-            else:
-                log.warning(f'{state}: {reason}', throttle_duration_sec=1.0)
+            # throttled per state, not per call site: a state entered is logged even
+            # when another was logged just before it (a flapping one at most every 1 s)
+            now = time.monotonic()
+            if now - self._state_logged.get(state, -math.inf) >= STATE_LOG_MIN_INTERVAL_S:
+                self._state_logged[state] = now
+                log = self.get_logger()
+                if state == ACTIVE:
+                    log.info(f'{state}: {reason}')
+                else:
+                    log.warning(f'{state}: {reason}')
             self._diagnostics_due = True
             self._publish_diagnostics_if_due()
 

@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 from controller_harness import DT, ControllerUnderTest
 from geometry_msgs.msg import WrenchStamped
+from rcl_interfaces.msg import Log
 from rclpy.node import Node
 from std_msgs.msg import Bool
 
@@ -224,7 +225,10 @@ def test_an_activation_before_any_reference_holds_the_pose_until_one_comes(ros_c
 
 
 def test_the_activation_hold_ends_after_activation_hold_without_a_reference(ros_context):
+    """The hold over, nothing is commanded: STALE, said on /diagnostics and in the log
+    (each state entered is logged, though WAITING was logged a moment before)."""
     c = ControllerUnderTest(ros_context, {'autostart': False, 'activation_hold': 0.05})
+    log = c.capture(Log, '/rosout', record_qos())
     try:
         c.set_clock(0)
         c.odom(0)
@@ -242,5 +246,11 @@ def test_the_activation_hold_ends_after_activation_hold_without_a_reference(ros_
         stale = c.wait_state('STALE')
         assert 'no reference' in stale.message, stale.message
         assert not any(np.any(tau) for t, tau in c.wrenches()[n:] if t > 6 * DT)
+        c.spin_until(lambda: _logged(log, 'STALE: '), 10.0, 'STALE in the log')
+        assert _logged(log, 'WAITING: ') and _logged(log, 'activation hold over')
     finally:
         c.close()
+
+
+def _logged(log, text: str) -> bool:
+    return any(text in m.msg for m in log.messages if m.name.endswith('controller'))
