@@ -198,7 +198,7 @@ def admit_odometry(state: AdmissionState, odom: OdometryFields | ValueError, con
                                'last one: a second source?', conflict=f'{back / 1e9:.3f} s')
             return _reject('odom_out_of_order', f'stamp {t_ns} ns after {last} ns')
         restarted = True            # after an outage: the source restarted
-        state.track.forget()
+        _forget_track(state)
         state.accepted_ns = None
     state.odom_stamp_ns, state.odom_arrival = t_ns, arrival
     inconsistent = state.track.check(t_ns, position, eta[3], linear, angular[2], limits)
@@ -221,7 +221,7 @@ def accept_navigation(state: AdmissionState) -> str:
     """The operator accepts the navigation as it is: the next sample starts a new track.
     Returns what was accepted, for the service's answer."""
     was = state.navigation
-    state.track.forget()
+    _forget_track(state)
     _set_navigation(state, None)
     return (f'accepted: the next odometry sample starts a new track (was: {was})' if was
             else 'the navigation was followed: the next odometry sample starts a new track')
@@ -232,9 +232,16 @@ def source_left(state: AdmissionState) -> bool:
     stays, or a driver started again) is followed from where it is, on a new track.
     True if there was a track to forget."""
     had = state.track.t_ns is not None
-    state.track.forget()
+    _forget_track(state)
     _set_navigation(state, None)
     return had
+
+
+def _forget_track(state: AdmissionState) -> None:
+    """A new track: the activation hold ends with the old one (its pose came from a
+    track that is no longer trusted, or from a time history that has restarted)."""
+    state.track.forget()
+    state.activation_hold = None
 
 
 def restart(state: AdmissionState, now_ns: int, config: Any) -> None:

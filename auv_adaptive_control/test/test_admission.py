@@ -371,6 +371,28 @@ def test_the_activation_hold_ends_after_activation_hold_seconds():
     assert admission.reference_at(inputs.state, late, late, inputs.config) is None
 
 
+@pytest.mark.parametrize('new_track', ['accept_navigation', 'source_left', 'time back'])
+def test_the_activation_hold_ends_with_the_track_its_pose_came_from(new_track):
+    """A glitch taken as the hold's pose must not be held after the operator accepts the
+    navigation, a source leaves, or the time history restarts: no hold, samples wait."""
+    inputs = Inputs()
+    inputs.odom(T0)
+    admission.restart(inputs.state, T0, inputs.config)
+    assert inputs.odom(T0 + DT, (20.0, 10.0, 10.0, 1.0)).answer is not None     # a glitch
+    assert admission.holding(inputs.state)
+    if new_track == 'accept_navigation':
+        admission.accept_navigation(inputs.state)
+        t = T0 + 2 * DT
+    elif new_track == 'source_left':
+        assert admission.source_left(inputs.state)
+        t = T0 + 2 * DT
+    else:
+        t = T0 - 10**9                  # sim time restarted with its source
+    verdict = inputs.odom(t)
+    assert inputs.state.activation_hold is None and not admission.holding(inputs.state)
+    assert verdict.answer is None
+
+
 @pytest.mark.parametrize('case', ['no odometry', 'stale odometry', 'activation_hold 0'])
 def test_no_activation_hold_without_odometry_flowing_or_when_turned_off(case):
     """A controller activated before any odometry (autostart in simulation), or long
