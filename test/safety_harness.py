@@ -168,7 +168,11 @@ class Observer(SpunNode):
         return self._call(self._change_state, request).success
 
     def lifecycle_state(self) -> str:
-        return self._call(self._get_state, GetState.Request()).current_state.label
+        if not self._get_state.wait_for_service(timeout_sec=WAIT_S):
+            raise AssertionError(f'service {self._get_state.srv_name} not available')
+        answer = self.ask(lambda: self._get_state.call_async(GetState.Request()),
+                          self._get_state.srv_name, WAIT_S)
+        return answer.current_state.label
 
     def release_estop(self) -> Trigger.Response:
         return self._call(self._release, Trigger.Request())
@@ -180,7 +184,8 @@ class Observer(SpunNode):
         """The controller's values of ``names``, read through its parameter service."""
         if not self._params.wait_for_services(timeout_sec=WAIT_S):
             raise AssertionError('the controller\'s parameter services are not available')
-        response = self.result(self._params.get_parameters(names), 'get_parameters', WAIT_S)
+        response = self.ask(lambda: self._params.get_parameters(names), 'get_parameters',
+                            WAIT_S)
         return {n: parameter_value_to_python(v) for n, v in zip(names, response.values)}
 
     def set_parameter(self, name: str, value: Any):
@@ -366,6 +371,20 @@ def released_when_clear(observer: Observer, procs: dict[str, NodeProcess], what:
         return response.success
     wait_until(release, WAIT_S, f'release_estop to succeed {what}', procs, poll=RETRY_S)
     return answer[0]
+
+
+BUTTON_PERIOD_S = 0.2    # how often a held button's driver sends its value again
+
+
+def repeat_until(pub, message, done: Callable[[], bool], what: str,
+                 procs: dict[str, NodeProcess]) -> None:
+    """Publish ``message`` every BUTTON_PERIOD_S until ``done()`` (bounded by WAIT_S), as a
+    held button's driver does: a best-effort message is never sent again, so one alone
+    may be lost."""
+    def sent_and_done() -> bool:
+        pub.publish(message)
+        return done()
+    wait_until(sent_and_done, WAIT_S, what, procs, poll=BUTTON_PERIOD_S)
 
 
 def lasting(seconds: float) -> None:

@@ -15,7 +15,8 @@ from diagnostic_msgs.msg import DiagnosticStatus
 from lifecycle_msgs.msg import Transition
 from process_waits import wait_until
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
-from safety_harness import WAIT_S, Observer, longest_gap, released_when_clear
+from safety_harness import (WAIT_S, Observer, longest_gap, released_when_clear,
+                            repeat_until)
 from std_msgs.msg import Bool
 
 from auv_bringup.processes import parameters_yaml, ros_environment, start_node
@@ -102,15 +103,18 @@ def test_estop_latches_a_false_does_not_release_and_release_waits_for_quiet(cont
     wait_until(lambda: pub.get_subscription_count() >= 1, WAIT_S, 'the e-stop to match',
                procs)
     t_start = time.time()
-    pub.publish(Bool(data=True))
+    # a best-effort true sent once can be lost: the button repeats it, as a held one does
+    repeat_until(pub, Bool(data=True),
+                 lambda: any(s.state == 'ESTOP' for s in obs.statuses(t_start)),
+                 'state ESTOP', procs)
     latched = obs.wait_state('ESTOP', procs, since=t_start)
     refused = obs.release_estop()                       # its source says true
     assert not refused.success and 'ago' in refused.message, refused.message
     t_false = time.time()
-    pub.publish(Bool(data=False))                       # never releases
-    # the e-stop the false leaves latched: every status for a second after it says so
-    until = obs.wait_status(lambda s: True, 'a status a second after the false', procs,
-                            since=t_false + 1.0).sent
+    # a false, sent for a second, never releases: every status from it on says ESTOP
+    repeat_until(pub, Bool(data=False), lambda: bool(obs.statuses(t_false + 1.0)),
+                 'a status a second after the false', procs)
+    until = obs.statuses(t_false + 1.0)[0].sent
     after_false = obs.statuses(t_false, until)
     assert after_false and all(s.state == 'ESTOP' for s in after_false), after_false[-1]
     # the e-stop deactivated it; activation is refused while latched, and so is a

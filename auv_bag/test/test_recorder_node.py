@@ -377,7 +377,8 @@ def test_records_everything_and_stops_cleanly(session: Callable[..., tuple[Recor
                                               tmp_path: Path, sig: int, sim_time: str) -> None:
     rec, peer = session(run_metadata_param(RUN_META), f'use_sim_time:={sim_time}')
     _publish_loop_topics(rec, peer)
-    assert 'recorder ready' in rec.output()
+    # logged once every subscription is made; the log can reach its reader after them
+    wait_until(lambda: 'recorder ready' in rec.output(), 30, 'the ready log line', rec)
     peer.publish_rounds(range(N))
     peer.wait_acked()               # delivered: the recorder takes them before it stops
     rec.signal(sig)

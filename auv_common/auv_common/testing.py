@@ -28,6 +28,7 @@ IN_PROCESS_DOMAIN = 31
 SYSTEM_DOMAINS = range(40, 100)
 POLL_S = 0.02
 WAIT_S = 10.0           # the default bound of an in-process wait
+RESEND_S = 3.0          # how long a query waits for its answer before it is asked again
 
 
 def checked_domain(domain: int) -> int:
@@ -210,6 +211,24 @@ class SpunNode:
         """The result of ``future`` (a call this node's spinning thread answers)."""
         wait_until(future.done, timeout, f'the answer of {what}')
         return future.result()
+
+    def ask(self, send: Callable[[], Any], what: str, timeout: float = WAIT_S) -> Any:
+        """The first answer to a query (``send()`` -> a future) that changes nothing where
+        it is asked, sent again every RESEND_S until one comes: an answer sent before the
+        server has matched this client's reply reader is lost, and a busy machine can
+        make discovery take that long."""
+        deadline = time.monotonic() + timeout
+        futures: list[Any] = []
+        while time.monotonic() < deadline:
+            futures.append(send())
+            resend_at = min(deadline, time.monotonic() + RESEND_S)
+            while time.monotonic() < resend_at:
+                answered = [f for f in futures if f.done()]
+                if answered:
+                    return answered[0].result()
+                time.sleep(POLL_S)
+        raise AssertionError(f'timed out after {timeout:g} s waiting for the answer of '
+                             f'{what} (asked {len(futures)} times)')
 
     def call(self, client: Any, request: Any, timeout: float = WAIT_S) -> Any:
         """A service call on a client of ``self.node``, answered while the thread spins."""
