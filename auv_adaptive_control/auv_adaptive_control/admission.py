@@ -305,17 +305,19 @@ def admit_reference(state: AdmissionState, window: ReferenceWindow | ValueError,
         return _reject('reference_stale', f'window ends {(now_ns - window.end_ns) / 1e9:.3f}'
                        ' s ago')
     if state.windows:
-        received, newest, newest_times, newest_heading = state.windows[0]
+        _, newest, newest_times, newest_heading = state.windows[0]
         back = newest.start_ns - window.start_ns
         if (_live(state.reference_arrival, arrival, config.watchdog_timeout)
                 and back > config.max_stamp_regression_ns):
             return _reject('reference_out_of_order', f'stamp {back / 1e9:.3f} s before the '
                            'last one: a second source?', conflict=f'{back / 1e9:.3f} s')
-        if now_ns - received <= config.stale_timeout_ns:        # the window in use
-            problem = reference_step_problem(newest_times, newest.arrays(), newest_heading,
-                                             times, fields, heading, limits)
-            if problem:
-                return _reject('reference_jump', f'reference {problem}')
+        # against the last window taken wherever their times overlap, fresh or not: a
+        # source that stalls past stale_timeout must not have its next window taken
+        # unchecked; a new path is taken once the last one's times are over
+        problem = reference_step_problem(newest_times, newest.arrays(), newest_heading,
+                                         times, fields, heading, limits)
+        if problem:
+            return _reject('reference_jump', f'reference {problem}')
     state.reference_arrival = arrival
     state.windows = [(now_ns, window, times, heading)] + state.windows[:1]
     state.activation_hold = None            # the reference's source has taken over

@@ -514,6 +514,17 @@ def test_a_new_path_is_taken_once_the_window_in_use_has_expired():
     assert inputs.ref(window(late, offset=5.0), now=late + 5 * DT).accepted
 
 
+def test_a_window_that_jumps_after_a_stall_of_its_source_is_refused_while_times_overlap():
+    """The source stalls past stale_timeout, then sends a window 2 m off that still
+    overlaps the last one taken: refused; one on the path is taken."""
+    for offset, rejected in ((2.0, 'reference_jump'), (0.0, None)):
+        inputs = Inputs()
+        assert inputs.ref(window(T0)).accepted
+        after_stall = T0 + 25 * DT                  # the last window covers 30 steps
+        verdict = inputs.ref(window(after_stall, offset=offset), now=T0 + 5 * DT + 10**9)
+        assert verdict.rejected == rejected, verdict.detail
+
+
 def test_reference_clock_and_second_source():
     inputs = Inputs()
     assert inputs.ref(window(T0), now=T0 - 10**9).rejected == 'reference_future'
