@@ -21,11 +21,12 @@ import pytest
 
 from auv_common.ros.ros_domain import BENCHMARK_DOMAINS
 
-# the ROS domains the tests take: in-process node tests one fixed domain (each test has a
-# private context, nothing leaves the process), system tests a new one per test; never
-# one of the benchmarks'
-IN_PROCESS_DOMAIN = 31
-SYSTEM_DOMAINS = range(40, 100)
+# the ROS domains the tests take: in-process node tests one domain (each test has a
+# private context), system tests a new one per test; never one of the benchmarks'. Each
+# test session claims one block (a lock file held while it runs), so sessions side by
+# side on one machine (two checkouts, CI beside a developer) never meet on a domain.
+IN_PROCESS_DOMAINS = range(31, 34)              # one per block
+SYSTEM_DOMAINS = range(40, 100)                 # split into as many blocks
 POLL_S = 0.02
 WAIT_S = 10.0           # the default bound of an in-process wait
 RESEND_S = 3.0          # how long a query waits for its answer before it is asked again
@@ -39,13 +40,59 @@ def checked_domain(domain: int) -> int:
     return domain
 
 
-_system_domains = itertools.cycle(SYSTEM_DOMAINS)
+class _DomainBlock:
+    """The block of domains this test session holds: claimed on first use, released
+    when the process ends (the lock goes with it)."""
+
+    def __init__(self) -> None:
+        self.index: int | None = None
+        self._lock: Any = None
+        self._system: Iterator[int] | None = None
+
+    def claim(self) -> int:
+        if self.index is None:
+            import fcntl
+            import tempfile
+            for index in range(len(IN_PROCESS_DOMAINS)):
+                path = os.path.join(tempfile.gettempdir(), f'auv-test-domains-{index}.lock')
+                lock = open(path, 'a')      # noqa: SIM115 - held for the session
+                try:
+                    fcntl.flock(lock, fcntl.LOCK_EX | fcntl.LOCK_NB)
+                except OSError:
+                    lock.close()
+                    continue
+                self.index, self._lock = index, lock
+                break
+            else:
+                raise RuntimeError(f'{len(IN_PROCESS_DOMAINS)} test sessions already run on '
+                                   'this machine (each holds a block of ROS domains): '
+                                   'wait for one to end')
+        return self.index
+
+    def in_process(self) -> int:
+        return IN_PROCESS_DOMAINS[self.claim()]
+
+    def next_system(self) -> int:
+        if self._system is None:
+            size = len(SYSTEM_DOMAINS) // len(IN_PROCESS_DOMAINS)
+            first = SYSTEM_DOMAINS[0] + self.claim() * size
+            self._system = itertools.cycle(range(first, first + size))
+        return next(self._system)
+
+
+_domains = _DomainBlock()
+
+
+def in_process_domain() -> int:
+    """The domain of this session's in-process node tests."""
+    return checked_domain(_domains.in_process())
 
 
 def next_domain() -> int:
-    """A system test's own domain: the next of SYSTEM_DOMAINS (after the last, again
-    from the first). Module-scoped fixtures take theirs from here."""
-    return checked_domain(next(_system_domains))
+    """A system test's own domain: the next of this session's block of SYSTEM_DOMAINS
+    (after the last, again from the first). Module-scoped fixtures take theirs from
+    here."""
+    return checked_domain(_domains.next_system())
 
 
 @pytest.fixture
@@ -56,10 +103,11 @@ def domain_id() -> int:
 
 @pytest.fixture
 def ros_context() -> Iterator[Any]:
-    """A private rclpy context on IN_PROCESS_DOMAIN, shut down after the test."""
+    """A private rclpy context on this session's in-process domain, shut down after the
+    test."""
     import rclpy
     ctx = rclpy.Context()
-    rclpy.init(context=ctx, domain_id=checked_domain(IN_PROCESS_DOMAIN))
+    rclpy.init(context=ctx, domain_id=in_process_domain())
     yield ctx
     rclpy.try_shutdown(context=ctx)
 
