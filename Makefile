@@ -8,8 +8,9 @@ PACKAGES := ./auv_common ./auv_adaptive_control ./auv_trajectory ./auv_sim_plant
 # ament index of the venv, so `ros2 run`-style lookups (and message definitions) resolve
 export AMENT_PREFIX_PATH := $(abspath $(VENV))
 export ROS_AUTOMATIC_DISCOVERY_RANGE ?= LOCALHOST
-# the demo's ROS domain: the user's ROS_DOMAIN_ID when set, else 42
-DEMO_DOMAIN ?= $(or $(ROS_DOMAIN_ID),42)
+# the demo's ROS domain: the user's ROS_DOMAIN_ID when set, else 17 (outside the domains
+# the tests (31-33, 40-99) and the benchmarks (100-109, 120-129) take)
+DEMO_DOMAIN ?= $(or $(ROS_DOMAIN_ID),17)
 
 .PHONY: venv install demo test test-fast bench lint clean paper-table config matrix figures \
   performance-doc docs

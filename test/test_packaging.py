@@ -240,3 +240,14 @@ def test_every_third_party_import_has_its_dependency_key(package):
                 if key not in run_keys and key not in deps['test_depend']:
                     missing.add((key, str(path.relative_to(REPO))))
     assert not missing, f'imports without a dependency key: {sorted(missing)}'
+
+
+def test_the_demo_domain_is_none_the_tests_or_the_benchmarks_take():
+    """`make demo` beside `make test` or `make bench` must not hear their nodes."""
+    from auv_common import testing
+    from auv_common.ros.ros_domain import BENCHMARK_DOMAINS
+    line = next(s for s in (REPO / 'Makefile').read_text().splitlines()
+                if s.startswith('DEMO_DOMAIN ?='))
+    fallback = int(line.rsplit(',', 1)[1].rstrip(')'))
+    taken = {*testing.IN_PROCESS_DOMAINS, *testing.SYSTEM_DOMAINS, *BENCHMARK_DOMAINS}
+    assert fallback not in taken, line
