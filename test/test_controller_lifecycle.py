@@ -15,8 +15,7 @@ from diagnostic_msgs.msg import DiagnosticStatus
 from lifecycle_msgs.msg import Transition
 from process_waits import wait_until
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
-from safety_harness import (WAIT_S, Observer, longest_gap, released_when_clear,
-                            repeat_until)
+from safety_harness import WAIT_S, Observer, longest_gap, released_when_clear, repeat_until
 from std_msgs.msg import Bool
 
 from auv_bringup.processes import parameters_yaml, ros_environment, start_node

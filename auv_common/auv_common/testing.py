@@ -23,7 +23,7 @@ from auv_common.ros.ros_domain import BENCHMARK_DOMAINS
 
 # the ROS domains the tests take: in-process node tests one domain (each test has a
 # private context), system tests a new one per test; never one of the benchmarks'. Each
-# test session claims one block (a lock file held while it runs), so sessions side by
+# pytest process claims one block (a lock file held while it runs), so test runs side by
 # side on one machine (two checkouts, CI beside a developer) never meet on a domain.
 IN_PROCESS_DOMAINS = range(31, 34)              # one per block
 SYSTEM_DOMAINS = range(40, 100)                 # split into as many blocks
@@ -41,7 +41,7 @@ def checked_domain(domain: int) -> int:
 
 
 class _DomainBlock:
-    """The block of domains this test session holds: claimed on first use, released
+    """The block of domains this pytest process holds: claimed on first use, released
     when the process ends (the lock goes with it)."""
 
     def __init__(self) -> None:
@@ -55,7 +55,7 @@ class _DomainBlock:
             import tempfile
             for index in range(len(IN_PROCESS_DOMAINS)):
                 path = os.path.join(tempfile.gettempdir(), f'auv-test-domains-{index}.lock')
-                lock = open(path, 'a')      # noqa: SIM115 - held for the session
+                lock = open(path, 'a')      # noqa: SIM115 - held while the process runs
                 try:
                     fcntl.flock(lock, fcntl.LOCK_EX | fcntl.LOCK_NB)
                 except OSError:
@@ -64,7 +64,7 @@ class _DomainBlock:
                 self.index, self._lock = index, lock
                 break
             else:
-                raise RuntimeError(f'{len(IN_PROCESS_DOMAINS)} test sessions already run on '
+                raise RuntimeError(f'{len(IN_PROCESS_DOMAINS)} pytest processes already run on '
                                    'this machine (each holds a block of ROS domains): '
                                    'wait for one to end')
         return self.index
@@ -84,12 +84,12 @@ _domains = _DomainBlock()
 
 
 def in_process_domain() -> int:
-    """The domain of this session's in-process node tests."""
+    """The domain of this process's in-process node tests."""
     return checked_domain(_domains.in_process())
 
 
 def next_domain() -> int:
-    """A system test's own domain: the next of this session's block of SYSTEM_DOMAINS
+    """A system test's own domain: the next of this process's block of SYSTEM_DOMAINS
     (after the last, again from the first). Module-scoped fixtures take theirs from
     here."""
     return checked_domain(_domains.next_system())
@@ -103,7 +103,7 @@ def domain_id() -> int:
 
 @pytest.fixture
 def ros_context() -> Iterator[Any]:
-    """A private rclpy context on this session's in-process domain, shut down after the
+    """A private rclpy context on this process's in-process domain, shut down after the
     test."""
     import rclpy
     ctx = rclpy.Context()
