@@ -466,7 +466,7 @@ class ReferenceSource:
         self.sent += 1
 
     def close(self) -> None:
-        self.observer.node.destroy_timer(self._timer)
+        self.observer.destroy_timer(self._timer)
         self.observer.node.destroy_publisher(self._publisher)
 
 

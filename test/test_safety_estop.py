@@ -61,7 +61,7 @@ class EStopButton:
     button's driver does) until ``stop``; ``send`` sends one value."""
 
     def __init__(self, observer: Observer, qos) -> None:
-        self.node = observer.node
+        self.observer, self.node = observer, observer.node
         self.pub = self.node.create_publisher(Bool, 'estop', qos)
         self._pressing = threading.Event()
         self._timer = self.node.create_timer(0.2, self._tick)
@@ -85,7 +85,7 @@ class EStopButton:
         self.pub.publish(Bool(data=value))
 
     def close(self) -> None:
-        self.node.destroy_timer(self._timer)
+        self.observer.destroy_timer(self._timer)
         self.node.destroy_publisher(self.pub)
 
 

@@ -260,6 +260,13 @@ class SpunNode:
         wait_until(future.done, timeout, f'the answer of {what}')
         return future.result()
 
+    def destroy_timer(self, timer: Any) -> None:
+        """Destroy a timer of ``self.node`` in the spinning thread (a task it runs before
+        its next wait): destroyed from another thread while the executor waits on it,
+        the executor's next look at it raises InvalidHandle."""
+        done = self.executor.create_task(lambda: self.node.destroy_timer(timer))
+        wait_until(done.done, WAIT_S, 'the spinning thread to destroy a timer')
+
     def ask(self, send: Callable[[], Any], what: str, timeout: float = WAIT_S) -> Any:
         """The first answer to a query (``send()`` -> a future) that changes nothing where
         it is asked, sent again every RESEND_S until one comes: an answer sent before the
