@@ -2,7 +2,7 @@
 the bag and the next command), with bad domains and output paths; and every law's short
 DDS run analysed as its offline run.
 
-Each test uses its own ROS_DOMAIN_ID (96-99, 26-30, or the domain_id fixture's) and
+Each test uses its own ROS_DOMAIN_ID (the domain_id fixture's) and
 localhost discovery; auv-sim runs with TMPDIR in the test's directory, so its temporary
 directory can be watched. Every process started is ended by its pid.
 """
@@ -83,13 +83,13 @@ def _cmdline(pid: int) -> str:
         return ''
 
 
-def test_sigkill_of_auv_sim_takes_its_nodes_and_temp_dir(tmp_path: Path) -> None:
-    proc, children = _start_long_run(tmp_path, 96)
+def test_sigkill_of_auv_sim_takes_its_nodes_and_temp_dir(tmp_path: Path, domain_id: int) -> None:
+    proc, children = _start_long_run(tmp_path, domain_id)
     nodes = [c for c in children if '--ros-args' in _cmdline(c)]
     assert len(nodes) == 4 and _temp_dirs(tmp_path)
     for pid in nodes:               # the user's ROS_DOMAIN_ID reached every node
         environ = Path(f'/proc/{pid}/environ').read_bytes().split(b'\0')
-        assert b'ROS_DOMAIN_ID=96' in environ
+        assert f'ROS_DOMAIN_ID={domain_id}'.encode() in environ
     proc.kill()
     proc.wait()
     try:
@@ -116,9 +116,10 @@ time.sleep(600)
 """
 
 
-def test_the_parent_death_signal_survives_the_interpreters_re_exec(tmp_path: Path) -> None:
-    parent = subprocess.Popen([sys.executable, '-c', _PARENT, str(tmp_path), '96'],
-                              stdout=subprocess.PIPE, text=True, env=_env(tmp_path, 96))
+def test_the_parent_death_signal_survives_the_interpreters_re_exec(tmp_path: Path,
+                                                                   domain_id: int) -> None:
+    parent = subprocess.Popen([sys.executable, '-c', _PARENT, str(tmp_path), str(domain_id)],
+                              stdout=subprocess.PIPE, text=True, env=_env(tmp_path, domain_id))
     try:
         node = int(parent.stdout.readline())
         wait_until(lambda: 'controller_node' in _cmdline(node) and
@@ -133,11 +134,10 @@ def test_the_parent_death_signal_survives_the_interpreters_re_exec(tmp_path: Pat
             os.kill(node, signal.SIGKILL)
 
 
-@pytest.mark.parametrize('signum,code,domain', [(signal.SIGINT, 130, 97),
-                                                (signal.SIGTERM, 143, 98)])
+@pytest.mark.parametrize('signum,code', [(signal.SIGINT, 130), (signal.SIGTERM, 143)])
 def test_signal_stops_the_nodes_closes_the_bag_and_says_where(tmp_path: Path, signum: int,
-                                                              code: int, domain: int) -> None:
-    proc, children = _start_long_run(tmp_path, domain)
+                                                              code: int, domain_id: int) -> None:
+    proc, children = _start_long_run(tmp_path, domain_id)
     proc.send_signal(signum)
     try:
         _, err = proc.communicate(timeout=120)
@@ -181,15 +181,15 @@ def _run_on_a_terminal(args: list[str], env: dict[str, str],
     return proc.returncode, b''.join(chunks).decode(errors='replace')
 
 
-def test_progress_on_a_terminal_only(tmp_path: Path) -> None:
+def test_progress_on_a_terminal_only(tmp_path: Path, domain_id: int) -> None:
     args = [*AUV_SIM, '--transport', 'dds', '--duration', '30', '--no-bag']
-    code, shown = _run_on_a_terminal(args, _env(tmp_path, 99))
+    code, shown = _run_on_a_terminal(args, _env(tmp_path, domain_id))
     assert code == 0, shown
     assert 'auv-sim: sim ' in shown and ' / 30.0 s' in shown, shown
     assert 'steps/s' in shown and 'ETA' in shown, shown
-    code, quiet = _run_on_a_terminal([*args, '--quiet'], _env(tmp_path, 99))
+    code, quiet = _run_on_a_terminal([*args, '--quiet'], _env(tmp_path, domain_id))
     assert code == 0 and 'auv-sim: sim' not in quiet
-    piped = subprocess.run(args, env=_env(tmp_path, 99), capture_output=True, text=True,
+    piped = subprocess.run(args, env=_env(tmp_path, domain_id), capture_output=True, text=True,
                            timeout=300)
     assert piped.returncode == 0 and 'auv-sim: sim' not in piped.stderr
 
@@ -238,19 +238,19 @@ def test_bad_domains_and_output_paths_are_refused(tmp_path: Path, args: list[str
     assert not Path('/nonexistent-auv-dir').exists()
 
 
-def test_a_domain_in_the_ephemeral_port_range_is_warned(tmp_path: Path) -> None:
+def test_a_domain_in_the_ephemeral_port_range_is_warned(tmp_path: Path, domain_id: int) -> None:
     proc = subprocess.run([*AUV_SIM, '--transport', 'dds', '--duration', '0.5', '--no-bag',
-                           '--quiet', '--domain-id', '150'], env=_env(tmp_path, 27),
+                           '--quiet', '--domain-id', '150'], env=_env(tmp_path, domain_id),
                           capture_output=True, text=True, timeout=300)
     assert proc.returncode == 0, proc.stderr
     assert 'ephemeral' in proc.stderr
 
 
-@pytest.mark.parametrize('law,domain', [('slotine-li', 28), ('pd', 29), ('computed-torque', 30)])
+@pytest.mark.parametrize('law', ['slotine-li', 'pd', 'computed-torque'])
 def test_every_law_over_dds_is_analysed_as_offline(tmp_path: Path, law: str,
-                                                   domain: int) -> None:
+                                                   domain_id: int) -> None:
     cfg = SimConfig(scenario='paper-circle', law=law, duration=3.0)
-    result = run_dds(cfg, tmp_path / 'bag', domain_id=domain)
+    result = run_dds(cfg, tmp_path / 'bag', domain_id=domain_id)
     assert result.ok, (result.status, result.exit_codes, result.logs)
     dds, offline = summarize(result.log), summarize(run_offline(cfg))
     offline.pop('run')

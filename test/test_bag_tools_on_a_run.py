@@ -1,5 +1,5 @@
 """auv-bag analyze and rerun-controller on the bag of a real run: a 5 s paper-circle run
-over DDS in lockstep (``run_dds``, ROS_DOMAIN_ID 94, localhost-only discovery, every process
+over DDS in lockstep (``run_dds``, a test domain of its own, localhost-only discovery, every process
 ended by pid), compared with the offline run of the same configuration. Figure tests are
 skipped without matplotlib (an optional extra); the fallback without it is tested either way.
 """
@@ -22,9 +22,9 @@ from auv_bag.cli import main as cli_main
 from auv_bringup.dds_run import run_dds
 from auv_bringup.offline import run_offline
 from auv_bringup.scenario import SimConfig
+from auv_common import testing
 from auv_common.core.metrics import max_abs_difference, summarize
 
-LOCKSTEP_DOMAIN = 94
 PAPER_FIGURES = ['estimates.png', 'fig03_path.png', 'fig04_positions.png',
                  'fig05_velocities.png', 'fig06_position_errors.png',
                  'fig07_velocity_errors.png', 'fig08_forces.png']
@@ -35,7 +35,7 @@ def lockstep(tmp_path_factory: pytest.TempPathFactory) -> tuple[Any, Path]:
     """A 5 s paper-circle run over DDS in lockstep, recorded: (SimConfig, bag dir)."""
     cfg = SimConfig(scenario='paper-circle', duration=5.0)
     bag = tmp_path_factory.mktemp('lockstep') / 'bag'
-    result = run_dds(cfg, bag, domain_id=LOCKSTEP_DOMAIN)
+    result = run_dds(cfg, bag, domain_id=testing.next_domain())
     assert result.ok, (result.status, result.exit_codes, result.logs)
     return cfg, bag
 

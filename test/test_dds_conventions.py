@@ -1,7 +1,6 @@
 """The same lockstep run with the plant publishing NED/FRD odometry and with it publishing
 REP-103 ENU/FLU odometry (as many vehicle drivers do): the controller converts at its
 boundary and answers in the vehicle's body convention, and the physical run is the same."""
-import itertools
 
 import numpy as np
 import pytest
@@ -9,9 +8,9 @@ import pytest
 from auv_bag.reader import BagReader
 from auv_bringup.dds_run import run_dds
 from auv_bringup.scenario import SimConfig
+from auv_common.testing import next_domain
 
 pytestmark = pytest.mark.dds
-_domains = itertools.count(85)          # 85-87: this file's own domains
 
 
 def test_ned_and_enu_odometry_give_the_same_physical_run(tmp_path):
@@ -21,7 +20,7 @@ def test_ned_and_enu_odometry_give_the_same_physical_run(tmp_path):
                         start='reference', duration=5.0,
                         overrides={'plant': {'frame_convention': convention}})
         bag = tmp_path / convention
-        result = run_dds(cfg, bag, domain_id=next(_domains))
+        result = run_dds(cfg, bag, domain_id=next_domain())
         assert result.ok, (result.status, result.exit_codes, result.logs)
         runs[convention] = result.log
         with BagReader(bag) as reader:        # what went over the wire

@@ -3,7 +3,6 @@ mismatch) the lockstep run of the real node processes over DDS still equals the 
 run of the same configuration to 1e-9: the plant draws the same numbers in the same order
 in both, and a lockstep resend repeats a measurement instead of drawing a new one.
 """
-import itertools
 
 import numpy as np
 import pytest
@@ -13,16 +12,6 @@ from auv_bringup.offline import run_offline
 from auv_bringup.scenario import SimConfig
 
 pytestmark = pytest.mark.dds
-
-# this file's own domains (test_dds_system.py and the shared fixture count up from 60)
-_domains = itertools.count(80)
-
-
-@pytest.fixture
-def disturbance_domain_id():
-    domain = next(_domains)
-    assert domain <= 84, 'test_dds_disturbances.py may use ROS_DOMAIN_ID 80-84 only'
-    return domain
 
 
 def assert_same_run(dds, offline, tol=1e-9):
@@ -51,10 +40,10 @@ CASES = {
 
 
 @pytest.mark.parametrize('name', CASES)
-def test_lockstep_dds_run_with_disturbances_equals_offline(tmp_path, disturbance_domain_id,
+def test_lockstep_dds_run_with_disturbances_equals_offline(tmp_path, domain_id,
                                                            name):
     cfg, pose_std = CASES[name]
-    result = run_dds(cfg, tmp_path / 'bag', domain_id=disturbance_domain_id)
+    result = run_dds(cfg, tmp_path / 'bag', domain_id=domain_id)
     assert result.ok, (result.status, result.exit_codes, result.logs)
     offline = run_offline(cfg)
     assert len(result.log.t_ns) == int(round(cfg.duration / cfg.dt)) + 1   # none lost

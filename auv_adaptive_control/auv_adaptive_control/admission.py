@@ -278,6 +278,9 @@ def _held(state: AdmissionState, eta: list[float] | None,
 
 
 # --- reference ----------------------------------------------------------------------
+CONTINUITY_TIMEOUTS = 2     # how long (in stale_timeouts) a window's path binds the next
+
+
 def admit_reference(state: AdmissionState, window: ReferenceWindow | ValueError,
                     config: Any, now_ns: int, arrival: float) -> Verdict:
     """The verdict on one reference window (NED, as messages.reference_window gives it)."""
@@ -305,19 +308,21 @@ def admit_reference(state: AdmissionState, window: ReferenceWindow | ValueError,
         return _reject('reference_stale', f'window ends {(now_ns - window.end_ns) / 1e9:.3f}'
                        ' s ago')
     if state.windows:
-        _, newest, newest_times, newest_heading = state.windows[0]
+        received, newest, newest_times, newest_heading = state.windows[0]
         back = newest.start_ns - window.start_ns
         if (_live(state.reference_arrival, arrival, config.watchdog_timeout)
                 and back > config.max_stamp_regression_ns):
             return _reject('reference_out_of_order', f'stamp {back / 1e9:.3f} s before the '
                            'last one: a second source?', conflict=f'{back / 1e9:.3f} s')
-        # against the last window taken wherever their times overlap, fresh or not: a
-        # source that stalls past stale_timeout must not have its next window taken
-        # unchecked; a new path is taken once the last one's times are over
-        problem = reference_step_problem(newest_times, newest.arrays(), newest_heading,
-                                         times, fields, heading, limits)
-        if problem:
-            return _reject('reference_jump', f'reference {problem}')
+        # against the last window taken where their times overlap, while it came within
+        # CONTINUITY_TIMEOUTS stale_timeouts: a source that stalls past stale_timeout
+        # must not have its next window taken unchecked, and a replan (however long or
+        # old its windows) is taken once the last window is that old
+        if now_ns - received <= CONTINUITY_TIMEOUTS * config.stale_timeout_ns:
+            problem = reference_step_problem(newest_times, newest.arrays(), newest_heading,
+                                             times, fields, heading, limits)
+            if problem:
+                return _reject('reference_jump', f'reference {problem}')
     state.reference_arrival = arrival
     state.windows = [(now_ns, window, times, heading)] + state.windows[:1]
     state.activation_hold = None            # the reference's source has taken over

@@ -515,14 +515,25 @@ def test_a_new_path_is_taken_once_the_window_in_use_has_expired():
 
 
 def test_a_window_that_jumps_after_a_stall_of_its_source_is_refused_while_times_overlap():
-    """The source stalls past stale_timeout, then sends a window 2 m off that still
-    overlaps the last one taken: refused; one on the path is taken."""
+    """The source stalls past stale_timeout (0.5 s), then sends a window 2 m off that
+    still overlaps the last one taken: refused; one on the path is taken."""
     for offset, rejected in ((2.0, 'reference_jump'), (0.0, None)):
         inputs = Inputs()
-        assert inputs.ref(window(T0)).accepted
+        assert inputs.ref(window(T0)).accepted      # received at T0 + 5 DT
         after_stall = T0 + 25 * DT                  # the last window covers 30 steps
-        verdict = inputs.ref(window(after_stall, offset=offset), now=T0 + 5 * DT + 10**9)
+        verdict = inputs.ref(window(after_stall, offset=offset), now=T0 + 5 * DT + 8 * 10**8)
         assert verdict.rejected == rejected, verdict.detail
+
+
+def test_a_replan_is_taken_two_stale_timeouts_after_the_last_window_however_long():
+    """Windows of 6 s every 0.1 s; the source replans 1 m off: refused while the last
+    window taken is younger than 2 stale_timeouts (1 s), taken right after."""
+    inputs = Inputs()
+    assert inputs.ref(window(T0, n=300), now=T0).accepted
+    verdicts = {k: inputs.ref(window(T0 + k * 10**8, n=300, offset=1.0), now=T0 + k * 10**8)
+                for k in range(1, 13)}
+    assert {k for k, v in verdicts.items() if v.accepted} == {11, 12}, \
+        {k: v.rejected for k, v in verdicts.items()}
 
 
 def test_reference_clock_and_second_source():

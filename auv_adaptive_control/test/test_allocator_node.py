@@ -1,4 +1,4 @@
-"""allocator_node in one process over DDS (ROS_DOMAIN_ID 32): a command in, setpoints,
+"""allocator_node in one process over DDS (the in-process test domain): a command in, setpoints,
 normalised commands and the achievable wrench out; bad or stale input gives zero thrust."""
 import time
 
@@ -17,6 +17,7 @@ from auv_adaptive_control.allocator_node import (
     AllocatorNode,
     wrench6_of,
 )
+from auv_common import testing
 from auv_common.core.allocation import Allocator
 from auv_common.core.thrusters import layout
 from auv_common.core.timebase import ns_to_stamp
@@ -25,14 +26,13 @@ from auv_common.ros.messages import alpha_hat_names
 
 pytestmark = pytest.mark.dds
 
-DOMAIN = 32
 WAIT_S = 30.0          # generous: a loaded machine
 
 
 @pytest.fixture
 def loop():
     ctx = rclpy.Context()
-    rclpy.init(context=ctx, domain_id=DOMAIN)
+    rclpy.init(context=ctx, domain_id=testing.in_process_domain())
     node = AllocatorNode(context=ctx, parameter_overrides=[
         Parameter('layout', value='vectored4'), Parameter('command_timeout', value=1.0)])
     peer = rclpy.create_node('peer', context=ctx)

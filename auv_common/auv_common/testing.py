@@ -54,14 +54,24 @@ class _DomainBlock:
             import fcntl
             import tempfile
             for index in range(len(IN_PROCESS_DOMAINS)):
-                path = os.path.join(tempfile.gettempdir(), f'auv-test-domains-{index}.lock')
-                lock = open(path, 'a')      # noqa: SIM115 - held while the process runs
+                # in /tmp (not $TMPDIR, which may be a user's own), writable by every
+                # user: DDS domains are the machine's, whoever runs the tests
+                shared = '/tmp' if os.path.isdir('/tmp') else tempfile.gettempdir()
+                path = os.path.join(shared, f'auv-test-domains-{index}.lock')
                 try:
-                    fcntl.flock(lock, fcntl.LOCK_EX | fcntl.LOCK_NB)
-                except OSError:
-                    lock.close()
+                    fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o666)
+                except OSError:             # another user's, not writable: skip it
                     continue
-                self.index, self._lock = index, lock
+                try:
+                    os.fchmod(fd, 0o666)    # past the umask, when it is ours
+                except OSError:
+                    pass
+                try:
+                    fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+                except OSError:
+                    os.close(fd)
+                    continue
+                self.index, self._lock = index, fd
                 break
             else:
                 raise RuntimeError(f'{len(IN_PROCESS_DOMAINS)} pytest processes already run on '

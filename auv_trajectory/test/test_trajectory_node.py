@@ -10,6 +10,7 @@ import rclpy
 from rclpy.parameter import Parameter
 from rosgraph_msgs.msg import Clock
 
+from auv_common import testing
 from auv_common.core.timebase import ns_to_stamp
 from auv_common.ros.messages import reference_window
 from auv_trajectory.trajectories import make_trajectory, sample
@@ -17,7 +18,6 @@ from auv_trajectory.trajectory_node import Switch, TrajectoryNode, path_sampler,
 
 os.environ.setdefault('AMENT_PREFIX_PATH', sys.prefix)
 os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
-DOMAIN = 34
 DT = 10_000_000
 
 
@@ -32,7 +32,7 @@ class Capture:
 @pytest.fixture
 def ctx():
     c = rclpy.Context()
-    rclpy.init(context=c, domain_id=DOMAIN)
+    rclpy.init(context=c, domain_id=testing.in_process_domain())
     yield c
     rclpy.try_shutdown(context=c)
 
